@@ -1,0 +1,618 @@
+"""The compound mechanism: three loops coupled through shared joint angles.
+
+Forward kinematics (paper section 3): cylinder lengths r3, r8 with their
+rates -> loop 1 (th2, th3), the lift arm gives th10, loop 2 (th8, th9), the
+bellcrank gives th12, loop 3 (th13, th14).  Reverse kinematics: lift-arm
+angle th2 and bucket angle th14 (relative to the lift arm) -> loop 3 (th12,
+th13), the bellcrank gives th9, loop 2 (r8, th8), loop 1 (r3, th3).
+
+Positions are solved in closed form at every instant (never by integrating
+accelerations), velocities and accelerations from the derivatives of Eq. 3
+(:mod:`wheel_loader_kinematics.loops`).  Every result is a :class:`State`;
+everything downstream reads a State and recomputes nothing.
+
+Assembly branches: each dyad of the forward problem (loops 1, 2 and 3) has
+two solutions.  :func:`forward` keeps the branch of the initial
+configuration; :func:`track_forward` and :class:`ForwardTracker` follow a
+motion continuously and change branch where the motion passes a dead point
+(the two solutions meet and the motion continues on the other one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+import math
+from typing import Any
+
+import numpy as np
+
+from wheel_loader_kinematics.loops import (
+    acc_term, dyad, Real, residual, solve2, unknown_acc_coefficient, vel_term, xp)
+from wheel_loader_kinematics.mechanism import Branch, Mechanism
+
+__all__ = [
+    'DEAD_POINT_ANGLE',
+    'ForwardTracker',
+    'KinematicsError',
+    'assemble_state',
+    'State',
+    'branch_of',
+    'forward',
+    'initial_state',
+    'inverse',
+    'loop_errors',
+    'track_forward',
+]
+
+#: Transmission angle (rad) below which a configuration is reported as a
+#: dead point (5 degrees).
+DEAD_POINT_ANGLE = math.radians(5.0)
+
+_TWO_PI = 2.0 * math.pi
+
+
+class KinematicsError(ValueError):
+    """An input the mechanism cannot take: out of stroke, non-finite, cannot close.
+
+    ``reason`` is a short machine-readable key (``not_finite``,
+    ``lift_out_of_stroke``, ``bucket_out_of_stroke``, ``loop1_open``,
+    ``loop2_open``, ``loop3_open``); ``index`` is the first offending sample
+    for array input (``None`` for a single pose).
+    """
+
+    def __init__(self, reason: str, message: str, index: int | None = None) -> None:
+        where = '' if index is None else f' (sample {index})'
+        super().__init__(message + where)
+        self.reason = reason
+        self.index = index
+
+
+@dataclass(frozen=True, slots=True)
+class State:
+    """Every angle and length of the compound mechanism with their rates.
+
+    Units: m, m/s, m/s^2, rad, rad/s, rad/s^2.  th2, th3, th8, th9, th10 are
+    in the frame of loops 1 and 2 (fixed to the front frame); th12, th13,
+    th14 are relative to the lift arm (loop 3 frame O4).  Each field is a
+    float for one pose or a numpy array for many.
+    """
+
+    r3: Real
+    r8: Real
+    theta2: Real
+    theta3: Real
+    theta8: Real
+    theta9: Real
+    theta10: Real
+    theta12: Real
+    theta13: Real
+    theta14: Real
+    r3_dot: Real
+    r8_dot: Real
+    omega2: Real
+    omega3: Real
+    omega8: Real
+    omega9: Real
+    omega10: Real
+    omega12: Real
+    omega13: Real
+    omega14: Real
+    r3_ddot: Real
+    r8_ddot: Real
+    alpha2: Real
+    alpha3: Real
+    alpha8: Real
+    alpha9: Real
+    alpha10: Real
+    alpha12: Real
+    alpha13: Real
+    alpha14: Real
+    e_loop1: Real
+    e_loop2: Real
+    e_loop3: Real
+    e_total: Real
+    transmission_lift: Real
+    transmission_bellcrank: Real
+    transmission_bucket: Real
+    transmission_link: Real
+    dead_point: Any
+
+    def columns(self) -> dict[str, Any]:
+        """Return the fields by name, in order (the CSV columns)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @property
+    def min_transmission(self) -> Real:
+        """Smallest forward transmission angle of the three loops (rad)."""
+        return np.minimum(np.minimum(self.transmission_lift, self.transmission_bellcrank),
+                          self.transmission_bucket)
+
+    def at(self, index: int) -> State:
+        """Return one sample of an array State as a State of floats."""
+        values = {}
+        for name, value in self.columns().items():
+            item = np.asarray(value)[index] if np.ndim(value) else value
+            values[name] = bool(item) if name == 'dead_point' else float(item)
+        return State(**values)
+
+    def __len__(self) -> int:
+        """Return the number of samples (1 for a single pose)."""
+        return int(np.size(self.r3))
+
+
+def _near(theta: Real, reference: float) -> Real:
+    """Return theta shifted by whole turns to lie within pi of ``reference``."""
+    return reference + ((theta - reference + math.pi) % _TWO_PI - math.pi)
+
+
+def _fail_where(bad: Any, reason: str, message: str) -> None:
+    """Raise KinematicsError if ``bad`` (a bool or bool array) holds anywhere."""
+    if isinstance(bad, np.ndarray):
+        if bad.any():
+            raise KinematicsError(reason, message, int(np.flatnonzero(bad)[0]))
+    elif bad:
+        raise KinematicsError(reason, message)
+
+
+def _check_finite(values: dict[str, Real]) -> None:
+    for name, value in values.items():
+        if isinstance(value, np.ndarray):
+            _fail_where(~np.isfinite(value), 'not_finite', f'{name} is not finite')
+        elif not math.isfinite(value):
+            raise KinematicsError('not_finite', f'{name} is not finite: {value!r}')
+
+
+def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12) -> None:
+    _fail_where((r3 < mech.r3_min - tolerance) | (r3 > mech.r3_max + tolerance),
+                'lift_out_of_stroke',
+                f'lift cylinder length r3 outside its stroke '
+                f'[{mech.r3_min:g}, {mech.r3_max:g}] m')
+    _fail_where((r8 < mech.r8_min - tolerance) | (r8 > mech.r8_max + tolerance),
+                'bucket_out_of_stroke',
+                f'bucket cylinder length r8 outside its stroke '
+                f'[{mech.r8_min:g}, {mech.r8_max:g}] m')
+
+
+def _check_dyad(cos_gamma: Real, loop: int, what: str, tolerance: float = 1e-9) -> None:
+    m = xp(cos_gamma)
+    _fail_where(m.absolute(cos_gamma) > 1.0 + tolerance, f'loop{loop}_open',
+                f'loop {loop} cannot close: {what}')
+
+
+def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
+    """Angle between two links folded into [0, pi/2]; 0 at a dead point."""
+    return m.asin(m.clip(m.absolute(m.sin(th_b - th_a)), 0.0, 1.0))
+
+
+# --------------------------------------------------------------------------
+# The three loops, one stage each.  Each stage returns positions, rates and
+# accelerations of its unknowns.
+
+
+def _lift_positions(mech: Mechanism, r3: Real, sign: Real) -> tuple[Real, Real, Real]:
+    """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
+    cx, cy = -mech.r1 * math.cos(mech.theta1), -mech.r1 * math.sin(mech.theta1)
+    return dyad(cx, cy, mech.r2, r3, sign)
+
+
+def _bellcrank_positions(mech: Mechanism, r8: Real, theta10: Real,
+                         sign: Real) -> tuple[Real, Real, Real]:
+    """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
+    m = xp(r8, theta10)
+    cx = -(mech.r10 * m.cos(theta10) + mech.r11 * math.cos(mech.theta11))
+    cy = -(mech.r10 * m.sin(theta10) + mech.r11 * math.sin(mech.theta11))
+    return dyad(cx, cy, r8, mech.r9, sign)
+
+
+def _bucket_positions(mech: Mechanism, theta12: Real, sign: Real) -> tuple[Real, Real, Real]:
+    """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
+    m = xp(theta12)
+    cx = -(mech.r12 * m.cos(theta12) + mech.r15 * math.cos(mech.theta15))
+    cy = -(mech.r12 * m.sin(theta12) + mech.r15 * math.sin(mech.theta15))
+    return dyad(cx, cy, mech.r13, mech.r14, sign)
+
+
+def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
+                  vel_known: tuple[Real, Real]) -> tuple[Real, Real, Real, Any]:
+    """Coefficients of two unknown angular rates and their velocities."""
+    ax, ay = unknown_acc_coefficient(ra, ca, sa, True)
+    bx, by = unknown_acc_coefficient(rb, cb, sb, True)
+    wa, wb, det = solve2(ax, ay, bx, by, -vel_known[0], -vel_known[1])
+    return wa, wb, det, (ax, ay, bx, by)
+
+
+def _sum(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
+    x = 0.0
+    y = 0.0
+    for tx, ty in terms:
+        x = x + tx
+        y = y + ty
+    return x, y
+
+
+def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
+             r3_ddot: Real, r8_ddot: Real, signs: tuple[Real, Real, Real]) -> State:
+    m = xp(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, *signs)
+    init = mech.initial
+
+    # Loop 1 (Eqs. 4-7): unknowns th2, th3; w2, w3; a2, a3.
+    th2, th3, cos1 = _lift_positions(mech, r3, signs[0])
+    _check_dyad(cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
+    c2, s2, c3, s3 = m.cos(th2), m.sin(th2), m.cos(th3), m.sin(th3)
+    w2, w3, _, (ax, ay, bx, by) = _angular_pair(
+        mech.r2, c2, s2, r3, c3, s3, vel_term(r3, r3_dot, c3, s3, 0.0))
+    kx, ky = _sum(acc_term(r3, r3_dot, r3_ddot, c3, s3, w3, 0.0),
+                  acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, 0.0))
+    a2, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    # Lift arm rigid: th10 = th2 + const.
+    th10 = th2 + mech.lift_arm_offset
+    c10, s10 = m.cos(th10), m.sin(th10)
+
+    # Loop 2 (Eqs. 8-11): unknowns th8, th9; w8, w9; a8, a9.
+    th8, th9, cos2 = _bellcrank_positions(mech, r8, th10, signs[1])
+    _check_dyad(cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
+    c8, s8, c9, s9 = m.cos(th8), m.sin(th8), m.cos(th9), m.sin(th9)
+    w8, w9, _, (ax, ay, bx, by) = _angular_pair(
+        r8, c8, s8, mech.r9, c9, s9,
+        _sum(vel_term(r8, r8_dot, c8, s8, 0.0), vel_term(mech.r10, 0.0, c10, s10, w2)))
+    kx, ky = _sum(acc_term(r8, r8_dot, r8_ddot, c8, s8, w8, 0.0),
+                  acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, 0.0),
+                  acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
+    a8, a9, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
+    th12 = th9 - th2 - mech.bellcrank_offset
+    w12 = w9 - w2
+    a12 = a9 - a2
+    c12, s12 = m.cos(th12), m.sin(th12)
+
+    # Loop 3 (Eqs. 12-15), lift-arm frame: unknowns th13, th14.
+    th13, th14, cos3 = _bucket_positions(mech, th12, signs[2])
+    _check_dyad(cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
+    c13, s13, c14, s14 = m.cos(th13), m.sin(th13), m.cos(th14), m.sin(th14)
+    w13, w14, _, (ax, ay, bx, by) = _angular_pair(
+        mech.r13, c13, s13, mech.r14, c14, s14, vel_term(mech.r12, 0.0, c12, s12, w12))
+    kx, ky = _sum(acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, a12),
+                  acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0),
+                  acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
+    a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    return assemble_state(mech, r3=r3, r8=r8,
+                  theta2=_near(th2, init.theta2), theta3=_near(th3, init.theta3),
+                  theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
+                  theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
+                  theta13=_near(th13, init.theta13), theta14=_near(th14, init.theta14),
+                  r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
+                  omega10=w2, omega12=w12, omega13=w13, omega14=w14,
+                  r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
+                  alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+
+
+def assemble_state(mech: Mechanism, **values: Real) -> State:
+    """Make a State from solved values: adds loop errors (Eqs. 17-23) and transmission angles."""
+    m = xp(*values.values())
+    e1, e2, e3, total = loop_errors(mech, values['r3'], values['r8'], values['theta2'],
+                                    values['theta3'], values['theta8'], values['theta9'],
+                                    values['theta10'], values['theta12'], values['theta13'],
+                                    values['theta14'])
+    mu_lift = _transmission(m, values['theta2'], values['theta3'])
+    mu_bellcrank = _transmission(m, values['theta8'], values['theta9'])
+    mu_bucket = _transmission(m, values['theta13'], values['theta14'])
+    mu_link = _transmission(m, values['theta12'], values['theta13'])
+    smallest = np.minimum(np.minimum(mu_lift, mu_bellcrank), mu_bucket)
+    dead = smallest < DEAD_POINT_ANGLE
+    if not isinstance(dead, np.ndarray):
+        dead = bool(dead)
+    return State(**values, e_loop1=e1, e_loop2=e2, e_loop3=e3, e_total=total,
+                 transmission_lift=mu_lift, transmission_bellcrank=mu_bellcrank,
+                 transmission_bucket=mu_bucket, transmission_link=mu_link, dead_point=dead)
+
+
+def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
+                theta8: Real, theta9: Real, theta10: Real, theta12: Real,
+                theta13: Real, theta14: Real) -> tuple[Real, Real, Real, Real]:
+    """Loop-closure errors of any configuration (Eqs. 17-22) and their Eq. 23 sum.
+
+    Returns the norm of each loop's residual vector (m) and the sum of the
+    three norms, the paper's "root-mean-square" error of Eq. 23.
+    """
+    m = xp(r3, r8, theta2, theta3, theta8, theta9, theta10, theta12, theta13, theta14)
+    ex1, ey1 = residual([(mech.r1, mech.theta1), (mech.r2, theta2), (r3, theta3)])
+    ex2, ey2 = residual([(r8, theta8), (mech.r9, theta9), (mech.r10, theta10),
+                         (mech.r11, mech.theta11)])
+    ex3, ey3 = residual([(mech.r13, theta13), (mech.r14, theta14), (mech.r12, theta12),
+                         (mech.r15, mech.theta15)])
+    e1, e2, e3 = m.hypot(ex1, ey1), m.hypot(ex2, ey2), m.hypot(ex3, ey3)
+    return e1, e2, e3, e1 + e2 + e3
+
+
+def _as_input(value: Any) -> Real:
+    """Floats stay floats (fast path); sequences become float arrays."""
+    if isinstance(value, (float, int)) and not isinstance(value, bool):
+        return float(value)
+    array = np.asarray(value, dtype=float)
+    return float(array) if array.ndim == 0 else array
+
+
+def _broadcast(*values: Any) -> list[Real]:
+    converted = [_as_input(v) for v in values]
+    if any(isinstance(v, np.ndarray) for v in converted):
+        return [np.array(v, dtype=float) for v in np.broadcast_arrays(*converted)]
+    return converted
+
+
+def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
+            r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *, branch: Branch | None = None) -> State:
+    """Forward kinematics: cylinder lengths (and rates) -> every angle (section 3).
+
+    Loop 1 (Eqs. 4-7) gives th2, th3; the lift arm gives th10; loop 2
+    (Eqs. 8-11) gives th8, th9; the bellcrank gives th12; loop 3 (Eqs. 12-15)
+    gives th13, th14.  Every pose is solved on the assembly branch ``branch``
+    (default: the initial configuration's); use :func:`track_forward` to
+    follow a motion through dead points.  Raises :class:`KinematicsError` for
+    non-finite input, lengths outside the stroke, or a loop that cannot close.
+    """
+    r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot = _broadcast(r3, r8, r3_dot, r8_dot,
+                                                          r3_ddot, r8_ddot)
+    _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
+                   'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
+    _check_stroke(mech, r3, r8)
+    b = mech.branch if branch is None else branch
+    return _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot,
+                    (float(b.lift), float(b.bellcrank), float(b.bucket)))
+
+
+def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
+            omega14: Any = 0.0, alpha2: Any = 0.0, alpha14: Any = 0.0, *,
+            check_stroke: bool = True) -> State:
+    """Reverse kinematics: lift-arm and bucket angles (and rates) -> cylinders.
+
+    ``theta2`` is the lift-arm crank angle of loop 1 and ``theta14`` the
+    bucket-crank angle relative to the lift arm (loop 3 frame).  Loop 3
+    (Eqs. 12-15) gives th12, th13; the bellcrank gives th9; loop 2 (Eqs.
+    8-11) gives r8, th8; loop 1 (Eqs. 4-7) gives r3, th3.  Raises
+    :class:`KinematicsError` for non-finite input, a pose loop 3 cannot
+    assemble, or (``check_stroke``) cylinder lengths outside the stroke.
+    """
+    th2, th14, w2, w14, a2, a14 = _broadcast(theta2, theta14, omega2, omega14,
+                                            alpha2, alpha14)
+    _check_finite({'theta2': th2, 'theta14': th14, 'omega2': w2, 'omega14': w14,
+                   'alpha2': a2, 'alpha14': a14})
+    m = xp(th2, th14, w2, w14, a2, a14)
+    init = mech.initial
+
+    # Loop 3 (Eqs. 12-15): r12 e^(i th12) + r13 e^(i th13) = -(r14, r15 terms).
+    c14, s14 = m.cos(th14), m.sin(th14)
+    cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
+    cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
+    th12, th13, cos3 = dyad(cx, cy, mech.r12, mech.r13, float(mech.branch.link))
+    _check_dyad(cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
+    c12, s12, c13, s13 = m.cos(th12), m.sin(th12), m.cos(th13), m.sin(th13)
+    w12, w13, _, (ax, ay, bx, by) = _angular_pair(
+        mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
+    kx, ky = _sum(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, a14),
+                  acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
+                  acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0))
+    a12, a13, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    # Bellcrank and lift arm rigid.
+    th9 = th12 + th2 + mech.bellcrank_offset
+    w9 = w12 + w2
+    a9 = a12 + a2
+    th10 = th2 + mech.lift_arm_offset
+    c9, s9, c10, s10 = m.cos(th9), m.sin(th9), m.cos(th10), m.sin(th10)
+
+    # Loop 2 (Eqs. 8-11): r8 e^(i th8) = -(r9, r10, r11 terms); unknowns r8', w8.
+    px = -(mech.r9 * c9 + mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
+    py = -(mech.r9 * s9 + mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
+    r8 = m.hypot(px, py)
+    th8 = m.atan2(py, px)
+    c8, s8 = px / r8, py / r8
+    kx, ky = _sum(vel_term(mech.r9, 0.0, c9, s9, w9), vel_term(mech.r10, 0.0, c10, s10, w2))
+    ax, ay = unknown_acc_coefficient(r8, c8, s8, False)
+    bx, by = unknown_acc_coefficient(r8, c8, s8, True)
+    r8_dot, w8, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    kx, ky = _sum(acc_term(r8, r8_dot, 0.0, c8, s8, w8, 0.0),
+                  acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
+                  acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
+    r8_ddot, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
+    c2, s2 = m.cos(th2), m.sin(th2)
+    px = -(mech.r1 * math.cos(mech.theta1) + mech.r2 * c2)
+    py = -(mech.r1 * math.sin(mech.theta1) + mech.r2 * s2)
+    r3 = m.hypot(px, py)
+    th3 = m.atan2(py, px)
+    c3, s3 = px / r3, py / r3
+    ax, ay = unknown_acc_coefficient(r3, c3, s3, False)
+    bx, by = unknown_acc_coefficient(r3, c3, s3, True)
+    r3_dot, w3, _ = solve2(ax, ay, bx, by, *(-v for v in vel_term(mech.r2, 0.0, c2, s2, w2)))
+    kx, ky = _sum(acc_term(r3, r3_dot, 0.0, c3, s3, w3, 0.0),
+                  acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
+    r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
+
+    if check_stroke:
+        _check_stroke(mech, r3, r8)
+    return assemble_state(mech, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
+                  theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
+                  theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
+                  theta13=_near(th13, init.theta13), theta14=th14,
+                  r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
+                  omega10=w2, omega12=w12, omega13=w13, omega14=w14,
+                  r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
+                  alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+
+
+def initial_state(mech: Mechanism) -> State:
+    """The initial configuration, closed to machine precision, at rest.
+
+    Keeps the printed inputs th2(0) and th14(0) and solves every other
+    variable by :func:`inverse` (the printed values close only to ~1e-4 m).
+    """
+    return inverse(mech, mech.initial.theta2, mech.initial.theta14, check_stroke=False)
+
+
+def branch_of(state: State) -> Branch:
+    """Return the assembly branch a (single-pose) State is on."""
+    def sign(a: float, b: float) -> int:
+        return 1 if math.sin(float(b) - float(a)) >= 0.0 else -1
+
+    return Branch(lift=sign(state.theta2, state.theta3),
+                  bellcrank=sign(state.theta8, state.theta9),
+                  bucket=sign(state.theta13, state.theta14),
+                  link=sign(state.theta12, state.theta13))
+
+
+# --------------------------------------------------------------------------
+# Following a motion through dead points.
+
+
+def _wrap(angle: Real) -> Real:
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+def _own_step(plus: Real, minus: Real, prev_plus: Real, prev_minus: Real) -> Real:
+    """Larger of the two candidates' changes between consecutive samples."""
+    return np.maximum(np.abs(_wrap(plus - prev_plus)), np.abs(_wrap(minus - prev_minus)))
+
+
+def _choose(plus: float, minus: float, step: float, previous: float,
+            before: float | None, sign: float) -> float:
+    """Pick the branch that continues a motion at one sample.
+
+    ``plus``/``minus`` are the driven angle on branch +1/-1 at this sample,
+    ``step`` the larger change of either candidate over this sample and the
+    one before (across a dead point the candidates swap roles, so each one's
+    own change is small just where the motion is fastest; the sample before
+    still shows the pace).  Where the two candidates are far apart compared
+    with ``step``,
+    the branch stays; near a dead point, where they meet, the candidate
+    closest to the linear extrapolation of the last two chosen values wins:
+    a motion that reaches the dead point and goes on passes to the other
+    branch.
+    """
+    if abs(_wrap(plus - minus)) >= _AMBIGUOUS * step:
+        return sign
+    predicted = previous if before is None else 2.0 * previous - before
+    return 1.0 if abs(_wrap(plus - predicted)) <= abs(_wrap(minus - predicted)) else -1.0
+
+
+#: Candidates closer than this many steps are decided by extrapolation.
+_AMBIGUOUS = 3.0
+
+
+def _track_signs(plus: np.ndarray, minus: np.ndarray, sign0: float) -> np.ndarray:
+    """Branch sign at every sample of a trajectory, starting on ``sign0``."""
+    n = plus.size
+    signs = np.full(n, sign0)
+    if n < 2:
+        return signs
+    gap = np.abs(_wrap(plus - minus))
+    own = np.concatenate(([0.0], _own_step(plus[1:], minus[1:], plus[:-1], minus[:-1])))
+    steps = np.maximum(own, np.concatenate(([0.0], own[:-1])))[1:]
+    for k in np.flatnonzero(gap[1:] < _AMBIGUOUS * steps) + 1:
+        chosen_1 = plus[k - 1] if signs[k - 1] > 0 else minus[k - 1]
+        before = None
+        if k >= 2:
+            before = float(plus[k - 2] if signs[k - 2] > 0 else minus[k - 2])
+        sign = _choose(float(plus[k]), float(minus[k]), float(steps[k - 1]),
+                       float(chosen_1), before, float(signs[k]))
+        if sign != signs[k]:
+            signs[k:] = sign
+    return signs
+
+
+def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
+                  r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *,
+                  start: Branch | None = None) -> State:
+    """Forward kinematics along a motion (1-D arrays in time order).
+
+    Like :func:`forward`, but the assembly branch of each loop is followed
+    continuously from ``start`` (default: the initial configuration's) and
+    changes where the motion passes a dead point, so that the bucket keeps
+    moving the way it was going.  The samples must be close enough that
+    the motion is resolved (a few samples across each dead point).
+    """
+    r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot = (
+        np.atleast_1d(v) for v in _broadcast(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
+    _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
+                   'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
+    _check_stroke(mech, r3, r8)
+    b = mech.branch if start is None else start
+
+    th2_plus = _lift_positions(mech, r3, 1.0)[0]
+    th2_minus = _lift_positions(mech, r3, -1.0)[0]
+    s1 = _track_signs(th2_plus, th2_minus, float(b.lift))
+    th2 = np.where(s1 > 0, th2_plus, th2_minus)
+    th10 = th2 + mech.lift_arm_offset
+
+    th9_plus = _bellcrank_positions(mech, r8, th10, 1.0)[1]
+    th9_minus = _bellcrank_positions(mech, r8, th10, -1.0)[1]
+    s2 = _track_signs(th9_plus, th9_minus, float(b.bellcrank))
+    th9 = np.where(s2 > 0, th9_plus, th9_minus)
+    th12 = th9 - th2 - mech.bellcrank_offset
+
+    th14_plus = _bucket_positions(mech, th12, 1.0)[1]
+    th14_minus = _bucket_positions(mech, th12, -1.0)[1]
+    s3 = _track_signs(th14_plus, th14_minus, float(b.bucket))
+    return _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, (s1, s2, s3))
+
+
+class ForwardTracker:
+    """Forward kinematics one sample at a time, following the branch.
+
+    The streaming twin of :func:`track_forward` for a node that solves one
+    pose per tick: it remembers the last two poses and applies the same
+    rule at each new one.
+    """
+
+    def __init__(self, mech: Mechanism, start: Branch | None = None) -> None:
+        """Start on ``start`` (default: the initial configuration's branch)."""
+        self.mech = mech
+        self.branch = mech.branch if start is None else start
+        # Per sample, per loop: (chosen, plus, minus) of the driven angle.
+        self._history: list[tuple[tuple[float, float, float], ...]] = []
+
+    def reset(self, start: Branch | None = None) -> None:
+        """Forget the motion so far (e.g. after a jump in the input)."""
+        self.branch = self.mech.branch if start is None else start
+        self._history.clear()
+
+    def step(self, r3: float, r8: float, r3_dot: float = 0.0, r8_dot: float = 0.0,
+             r3_ddot: float = 0.0, r8_ddot: float = 0.0) -> State:
+        """Solve the next sample; raises :class:`KinematicsError` like forward()."""
+        _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
+                       'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
+        _check_stroke(self.mech, r3, r8)
+        mech, b = self.mech, self.branch
+        th2p, th2m = _lift_positions(mech, r3, 1.0)[0], _lift_positions(mech, r3, -1.0)[0]
+        s1 = self._decide(0, th2p, th2m, b.lift)
+        th2 = th2p if s1 > 0 else th2m
+        th10 = th2 + mech.lift_arm_offset
+        th9p = _bellcrank_positions(mech, r8, th10, 1.0)[1]
+        th9m = _bellcrank_positions(mech, r8, th10, -1.0)[1]
+        s2 = self._decide(1, th9p, th9m, b.bellcrank)
+        th12 = (th9p if s2 > 0 else th9m) - th2 - mech.bellcrank_offset
+        th14p = _bucket_positions(mech, th12, 1.0)[1]
+        th14m = _bucket_positions(mech, th12, -1.0)[1]
+        s3 = self._decide(2, th14p, th14m, b.bucket)
+        state = _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, (s1, s2, s3))
+        self.branch = Branch(lift=int(s1), bellcrank=int(s2), bucket=int(s3), link=b.link)
+        self._history.append(tuple(
+            (p if sign > 0 else m, p, m)
+            for sign, p, m in ((s1, th2p, th2m), (s2, th9p, th9m), (s3, th14p, th14m))))
+        del self._history[:-2]
+        return state
+
+    def _decide(self, loop: int, plus: float, minus: float, sign: int) -> float:
+        history = self._history
+        if not history:
+            return float(sign)
+        previous, prev_plus, prev_minus = history[-1][loop]
+        step = float(_own_step(plus, minus, prev_plus, prev_minus))
+        before = None
+        if len(history) == 2:
+            before, before_plus, before_minus = history[-2][loop]
+            step = max(step, float(_own_step(prev_plus, prev_minus, before_plus, before_minus)))
+        return _choose(plus, minus, step, previous, before, float(sign))

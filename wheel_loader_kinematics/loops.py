@@ -1,0 +1,162 @@
+"""One vector loop at a time: closed-form positions, rates and residuals.
+
+Every loop of the mechanism is a sum of planar vectors ``r_i e^(i th_i) = 0``
+(Eq. 3).  Its position problem reduces either to one unknown vector (a length
+and an angle: the slider-crank solved for its cylinder) or to a dyad, two
+vectors of known length that must add up to a known vector (the two-circle
+intersection of a four-bar or of a slider-crank solved for its crank).  Its
+velocity (Eqs. 6, 10, 14) and acceleration (Eqs. 7, 11, 15) equations are
+linear in two unknown rates with the same 2x2 matrix, derived here from the
+first and second time derivatives of Eq. 3:
+
+* velocity:      sum (r_i' + i r_i w_i) e^(i th_i) = 0
+* acceleration:  sum (r_i'' - r_i w_i^2 + i (r_i a_i + 2 r_i' w_i)) e^(i th_i) = 0
+
+All functions work on Python floats (through :mod:`math`, fast for one pose)
+and on numpy arrays of any shape (vectorised, one code path for a whole
+trajectory or a workspace sweep).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+Real = Any  # float or numpy array
+
+__all__ = [
+    'Real',
+    'acc_term',
+    'dyad',
+    'residual',
+    'solve2',
+    'unknown_acc_coefficient',
+    'vel_term',
+    'xp',
+]
+
+
+class _Scalar:
+    """Math functions for Python floats (much faster than numpy on one value)."""
+
+    cos = staticmethod(math.cos)
+    sin = staticmethod(math.sin)
+    atan2 = staticmethod(math.atan2)
+    hypot = staticmethod(math.hypot)
+    acos = staticmethod(math.acos)
+    sqrt = staticmethod(math.sqrt)
+    asin = staticmethod(math.asin)
+
+    @staticmethod
+    def clip(value: float, low: float, high: float) -> float:
+        return low if value < low else high if value > high else value
+
+    @staticmethod
+    def absolute(value: float) -> float:
+        return abs(value)
+
+
+class _Vector:
+    """Math functions for numpy arrays."""
+
+    cos = staticmethod(np.cos)
+    sin = staticmethod(np.sin)
+    atan2 = staticmethod(np.arctan2)
+    hypot = staticmethod(np.hypot)
+    acos = staticmethod(np.arccos)
+    sqrt = staticmethod(np.sqrt)
+    asin = staticmethod(np.arcsin)
+    clip = staticmethod(np.clip)
+    absolute = staticmethod(np.abs)
+
+
+SCALAR = _Scalar()
+VECTOR = _Vector()
+
+
+def xp(*values: Real) -> _Scalar | _Vector:
+    """Return the math namespace that fits the values: floats or arrays."""
+    for value in values:
+        if isinstance(value, np.ndarray):
+            return VECTOR
+    return SCALAR
+
+
+def vel_term(r: Real, r_dot: Real, c: Real, s: Real, w: Real) -> tuple[Real, Real]:
+    """Velocity of one loop vector, (r' + i r w) e^(i th), as (x, y).
+
+    ``c`` and ``s`` are cos(th) and sin(th).
+    """
+    return r_dot * c - r * w * s, r_dot * s + r * w * c
+
+
+def acc_term(r: Real, r_dot: Real, r_ddot: Real, c: Real, s: Real,
+             w: Real, a: Real) -> tuple[Real, Real]:
+    """Acceleration of one loop vector as (x, y).
+
+    (r'' - r w^2 + i (r a + 2 r' w)) e^(i th), the second derivative of
+    r e^(i th): radial, centripetal, tangential and Coriolis parts.
+    """
+    radial = r_ddot - r * w * w
+    tangential = r * a + 2.0 * r_dot * w
+    return radial * c - tangential * s, radial * s + tangential * c
+
+
+def unknown_acc_coefficient(r: Real, c: Real, s: Real, rate_is_angle: bool) -> tuple[Real, Real]:
+    """Coefficient of an unknown rate in the loop equation, as (x, y).
+
+    For an unknown angular rate (w or a) of vector r e^(i th) it is
+    i r e^(i th); for an unknown length rate (r' or r'') it is e^(i th).  The
+    velocity and acceleration equations share it (the matrices of Eqs. 6/7,
+    10/11 and 14/15).
+    """
+    if rate_is_angle:
+        return -r * s, r * c
+    return c, s
+
+
+def solve2(ax: Real, ay: Real, bx: Real, by: Real,
+           cx: Real, cy: Real) -> tuple[Real, Real, Real]:
+    """Solve u (ax, ay) + v (bx, by) = (cx, cy) by Cramer's rule.
+
+    Returns ``(u, v, det)``; ``det`` is zero at a dead point of the loop,
+    where the caller reports the transmission angle.
+    """
+    det = ax * by - ay * bx
+    return (cx * by - cy * bx) / det, (ax * cy - ay * cx) / det, det
+
+
+def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
+         tolerance: float = 1e-9) -> tuple[Real, Real, Real]:
+    """Two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
+
+    Law of cosines: with d = |c| and phi = arg(c),
+    cos(th_a - phi) = (ra^2 + d^2 - rb^2) / (2 ra d).  ``cross_sign`` (+1 or
+    -1, scalar or array) is the sign of the cross product a x b, which picks
+    the assembly branch: th_a = phi - cross_sign * gamma.
+
+    Returns ``(th_a, th_b, cos_gamma)``; ``|cos_gamma| > 1`` means the loop
+    cannot close (the caller raises).  Values within ``tolerance`` of +-1 are
+    taken as the dead point itself.
+    """
+    m = xp(cx, cy, ra, rb, cross_sign)
+    d = m.hypot(cx, cy)
+    phi = m.atan2(cy, cx)
+    cos_gamma = (ra * ra + d * d - rb * rb) / (2.0 * ra * d)
+    gamma = m.acos(m.clip(cos_gamma, -1.0, 1.0))
+    th_a = phi - cross_sign * gamma
+    th_b = m.atan2(cy - ra * m.sin(th_a), cx - ra * m.cos(th_a))
+    return th_a, th_b, cos_gamma
+
+
+def residual(terms: list[tuple[Real, Real]]) -> tuple[Real, Real]:
+    """Loop-closure residual (e_x, e_y) of Eq. 16 from (r, th) pairs (Eqs. 17-22)."""
+    m = xp(*(value for term in terms for value in term))
+    ex = 0.0
+    ey = 0.0
+    for r, th in terms:
+        ex = ex + r * m.cos(th)
+        ey = ey + r * m.sin(th)
+    return ex, ey
