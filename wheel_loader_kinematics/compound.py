@@ -1,4 +1,5 @@
-"""The compound mechanism: three loops coupled through shared joint angles.
+"""
+The compound mechanism: three loops coupled through shared joint angles.
 
 Forward kinematics (paper section 3): cylinder lengths r3, r8 with their
 rates -> loop 1 (th2, th3), the lift arm gives th10, loop 2 (th8, th9), the
@@ -25,9 +26,17 @@ import math
 from typing import Any
 
 import numpy as np
-
 from wheel_loader_kinematics.loops import (
-    acc_term, dyad, Real, residual, solve2, unknown_acc_coefficient, vel_term, xp)
+    acc_term,
+    add_terms,
+    dyad,
+    Real,
+    residual,
+    solve2,
+    unknown_acc_coefficient,
+    vel_term,
+    xp,
+)
 from wheel_loader_kinematics.mechanism import Branch, Mechanism
 
 __all__ = [
@@ -52,7 +61,8 @@ _TWO_PI = 2.0 * math.pi
 
 
 class KinematicsError(ValueError):
-    """An input the mechanism cannot take: out of stroke, non-finite, cannot close.
+    """
+    An input the mechanism cannot take: out of stroke, non-finite, cannot close.
 
     ``reason`` is a short machine-readable key (``not_finite``,
     ``lift_out_of_stroke``, ``bucket_out_of_stroke``, ``loop1_open``,
@@ -69,7 +79,8 @@ class KinematicsError(ValueError):
 
 @dataclass(frozen=True, slots=True)
 class State:
-    """Every angle and length of the compound mechanism with their rates.
+    """
+    Every angle and length of the compound mechanism with their rates.
 
     Units: m, m/s, m/s^2, rad, rad/s, rad/s^2.  th2, th3, th8, th9, th10 are
     in the frame of loops 1 and 2 (fixed to the front frame); th12, th13,
@@ -221,15 +232,6 @@ def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
     return wa, wb, det, (ax, ay, bx, by)
 
 
-def _sum(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
-    x = 0.0
-    y = 0.0
-    for tx, ty in terms:
-        x = x + tx
-        y = y + ty
-    return x, y
-
-
 def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
              r3_ddot: Real, r8_ddot: Real, signs: tuple[Real, Real, Real]) -> State:
     m = xp(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, *signs)
@@ -241,8 +243,8 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
     c2, s2, c3, s3 = m.cos(th2), m.sin(th2), m.cos(th3), m.sin(th3)
     w2, w3, _, (ax, ay, bx, by) = _angular_pair(
         mech.r2, c2, s2, r3, c3, s3, vel_term(r3, r3_dot, c3, s3, 0.0))
-    kx, ky = _sum(acc_term(r3, r3_dot, r3_ddot, c3, s3, w3, 0.0),
-                  acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, 0.0))
+    kx, ky = add_terms(acc_term(r3, r3_dot, r3_ddot, c3, s3, w3, 0.0),
+                       acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, 0.0))
     a2, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Lift arm rigid: th10 = th2 + const.
@@ -255,10 +257,10 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
     c8, s8, c9, s9 = m.cos(th8), m.sin(th8), m.cos(th9), m.sin(th9)
     w8, w9, _, (ax, ay, bx, by) = _angular_pair(
         r8, c8, s8, mech.r9, c9, s9,
-        _sum(vel_term(r8, r8_dot, c8, s8, 0.0), vel_term(mech.r10, 0.0, c10, s10, w2)))
-    kx, ky = _sum(acc_term(r8, r8_dot, r8_ddot, c8, s8, w8, 0.0),
-                  acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, 0.0),
-                  acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
+        add_terms(vel_term(r8, r8_dot, c8, s8, 0.0), vel_term(mech.r10, 0.0, c10, s10, w2)))
+    kx, ky = add_terms(acc_term(r8, r8_dot, r8_ddot, c8, s8, w8, 0.0),
+                       acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, 0.0),
+                       acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
     a8, a9, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
@@ -273,20 +275,20 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
     c13, s13, c14, s14 = m.cos(th13), m.sin(th13), m.cos(th14), m.sin(th14)
     w13, w14, _, (ax, ay, bx, by) = _angular_pair(
         mech.r13, c13, s13, mech.r14, c14, s14, vel_term(mech.r12, 0.0, c12, s12, w12))
-    kx, ky = _sum(acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, a12),
-                  acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0),
-                  acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
+    kx, ky = add_terms(acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, a12),
+                       acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0),
+                       acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
     a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     return assemble_state(mech, r3=r3, r8=r8,
-                  theta2=_near(th2, init.theta2), theta3=_near(th3, init.theta3),
-                  theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
-                  theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
-                  theta13=_near(th13, init.theta13), theta14=_near(th14, init.theta14),
-                  r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
-                  omega10=w2, omega12=w12, omega13=w13, omega14=w14,
-                  r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
-                  alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+                          theta2=_near(th2, init.theta2), theta3=_near(th3, init.theta3),
+                          theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
+                          theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
+                          theta13=_near(th13, init.theta13), theta14=_near(th14, init.theta14),
+                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
+                          omega10=w2, omega12=w12, omega13=w13, omega14=w14,
+                          r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
+                          alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
 
 
 def assemble_state(mech: Mechanism, **values: Real) -> State:
@@ -312,7 +314,8 @@ def assemble_state(mech: Mechanism, **values: Real) -> State:
 def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
                 theta8: Real, theta9: Real, theta10: Real, theta12: Real,
                 theta13: Real, theta14: Real) -> tuple[Real, Real, Real, Real]:
-    """Loop-closure errors of any configuration (Eqs. 17-22) and their Eq. 23 sum.
+    """
+    Loop-closure errors of any configuration (Eqs. 17-22) and their Eq. 23 sum.
 
     Returns the norm of each loop's residual vector (m) and the sum of the
     three norms, the paper's "root-mean-square" error of Eq. 23.
@@ -344,7 +347,8 @@ def _broadcast(*values: Any) -> list[Real]:
 
 def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
             r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *, branch: Branch | None = None) -> State:
-    """Forward kinematics: cylinder lengths (and rates) -> every angle (section 3).
+    """
+    Forward kinematics: cylinder lengths (and rates) -> every angle (section 3).
 
     Loop 1 (Eqs. 4-7) gives th2, th3; the lift arm gives th10; loop 2
     (Eqs. 8-11) gives th8, th9; the bellcrank gives th12; loop 3 (Eqs. 12-15)
@@ -366,7 +370,8 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
 def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
             omega14: Any = 0.0, alpha2: Any = 0.0, alpha14: Any = 0.0, *,
             check_stroke: bool = True) -> State:
-    """Reverse kinematics: lift-arm and bucket angles (and rates) -> cylinders.
+    """
+    Reverse kinematics: lift-arm and bucket angles (and rates) -> cylinders.
 
     ``theta2`` is the lift-arm crank angle of loop 1 and ``theta14`` the
     bucket-crank angle relative to the lift arm (loop 3 frame).  Loop 3
@@ -375,8 +380,8 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     :class:`KinematicsError` for non-finite input, a pose loop 3 cannot
     assemble, or (``check_stroke``) cylinder lengths outside the stroke.
     """
-    th2, th14, w2, w14, a2, a14 = _broadcast(theta2, theta14, omega2, omega14,
-                                            alpha2, alpha14)
+    th2, th14, w2, w14, a2, a14 = _broadcast(
+        theta2, theta14, omega2, omega14, alpha2, alpha14)
     _check_finite({'theta2': th2, 'theta14': th14, 'omega2': w2, 'omega14': w14,
                    'alpha2': a2, 'alpha14': a14})
     m = xp(th2, th14, w2, w14, a2, a14)
@@ -391,9 +396,9 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     c12, s12, c13, s13 = m.cos(th12), m.sin(th12), m.cos(th13), m.sin(th13)
     w12, w13, _, (ax, ay, bx, by) = _angular_pair(
         mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
-    kx, ky = _sum(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, a14),
-                  acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
-                  acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0))
+    kx, ky = add_terms(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, a14),
+                       acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
+                       acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0))
     a12, a13, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Bellcrank and lift arm rigid.
@@ -409,13 +414,13 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     r8 = m.hypot(px, py)
     th8 = m.atan2(py, px)
     c8, s8 = px / r8, py / r8
-    kx, ky = _sum(vel_term(mech.r9, 0.0, c9, s9, w9), vel_term(mech.r10, 0.0, c10, s10, w2))
+    kx, ky = add_terms(vel_term(mech.r9, 0.0, c9, s9, w9), vel_term(mech.r10, 0.0, c10, s10, w2))
     ax, ay = unknown_acc_coefficient(r8, c8, s8, False)
     bx, by = unknown_acc_coefficient(r8, c8, s8, True)
     r8_dot, w8, _ = solve2(ax, ay, bx, by, -kx, -ky)
-    kx, ky = _sum(acc_term(r8, r8_dot, 0.0, c8, s8, w8, 0.0),
-                  acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
-                  acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
+    kx, ky = add_terms(acc_term(r8, r8_dot, 0.0, c8, s8, w8, 0.0),
+                       acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
+                       acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
     r8_ddot, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
@@ -428,24 +433,25 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     ax, ay = unknown_acc_coefficient(r3, c3, s3, False)
     bx, by = unknown_acc_coefficient(r3, c3, s3, True)
     r3_dot, w3, _ = solve2(ax, ay, bx, by, *(-v for v in vel_term(mech.r2, 0.0, c2, s2, w2)))
-    kx, ky = _sum(acc_term(r3, r3_dot, 0.0, c3, s3, w3, 0.0),
-                  acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
+    kx, ky = add_terms(acc_term(r3, r3_dot, 0.0, c3, s3, w3, 0.0),
+                       acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
     r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     if check_stroke:
         _check_stroke(mech, r3, r8)
     return assemble_state(mech, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
-                  theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
-                  theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
-                  theta13=_near(th13, init.theta13), theta14=th14,
-                  r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
-                  omega10=w2, omega12=w12, omega13=w13, omega14=w14,
-                  r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
-                  alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+                          theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
+                          theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
+                          theta13=_near(th13, init.theta13), theta14=th14,
+                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
+                          omega10=w2, omega12=w12, omega13=w13, omega14=w14,
+                          r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
+                          alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
 
 
 def initial_state(mech: Mechanism) -> State:
-    """The initial configuration, closed to machine precision, at rest.
+    """
+    Return the initial configuration, closed to machine precision, at rest.
 
     Keeps the printed inputs th2(0) and th14(0) and solves every other
     variable by :func:`inverse` (the printed values close only to ~1e-4 m).
@@ -479,7 +485,8 @@ def _own_step(plus: Real, minus: Real, prev_plus: Real, prev_minus: Real) -> Rea
 
 def _choose(plus: float, minus: float, step: float, previous: float,
             before: float | None, sign: float) -> float:
-    """Pick the branch that continues a motion at one sample.
+    """
+    Pick the branch that continues a motion at one sample.
 
     ``plus``/``minus`` are the driven angle on branch +1/-1 at this sample,
     ``step`` the larger change of either candidate over this sample and the
@@ -526,7 +533,8 @@ def _track_signs(plus: np.ndarray, minus: np.ndarray, sign0: float) -> np.ndarra
 def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
                   r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *,
                   start: Branch | None = None) -> State:
-    """Forward kinematics along a motion (1-D arrays in time order).
+    """
+    Forward kinematics along a motion (1-D arrays in time order).
 
     Like :func:`forward`, but the assembly branch of each loop is followed
     continuously from ``start`` (default: the initial configuration's) and
@@ -560,7 +568,8 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
 
 
 class ForwardTracker:
-    """Forward kinematics one sample at a time, following the branch.
+    """
+    Forward kinematics one sample at a time, following the branch.
 
     The streaming twin of :func:`track_forward` for a node that solves one
     pose per tick: it remembers the last two poses and applies the same

@@ -1,4 +1,5 @@
-"""One vector loop at a time: closed-form positions, rates and residuals.
+"""
+One vector loop at a time: closed-form positions, rates and residuals.
 
 Every loop of the mechanism is a sum of planar vectors ``r_i e^(i th_i) = 0``
 (Eq. 3).  Its position problem reduces either to one unknown vector (a length
@@ -29,6 +30,7 @@ Real = Any  # float or numpy array
 __all__ = [
     'Real',
     'acc_term',
+    'add_terms',
     'dyad',
     'residual',
     'solve2',
@@ -85,7 +87,8 @@ def xp(*values: Real) -> _Scalar | _Vector:
 
 
 def vel_term(r: Real, r_dot: Real, c: Real, s: Real, w: Real) -> tuple[Real, Real]:
-    """Velocity of one loop vector, (r' + i r w) e^(i th), as (x, y).
+    """
+    Velocity of one loop vector, (r' + i r w) e^(i th), as (x, y).
 
     ``c`` and ``s`` are cos(th) and sin(th).
     """
@@ -94,7 +97,8 @@ def vel_term(r: Real, r_dot: Real, c: Real, s: Real, w: Real) -> tuple[Real, Rea
 
 def acc_term(r: Real, r_dot: Real, r_ddot: Real, c: Real, s: Real,
              w: Real, a: Real) -> tuple[Real, Real]:
-    """Acceleration of one loop vector as (x, y).
+    """
+    Acceleration of one loop vector as (x, y).
 
     (r'' - r w^2 + i (r a + 2 r' w)) e^(i th), the second derivative of
     r e^(i th): radial, centripetal, tangential and Coriolis parts.
@@ -105,7 +109,8 @@ def acc_term(r: Real, r_dot: Real, r_ddot: Real, c: Real, s: Real,
 
 
 def unknown_acc_coefficient(r: Real, c: Real, s: Real, rate_is_angle: bool) -> tuple[Real, Real]:
-    """Coefficient of an unknown rate in the loop equation, as (x, y).
+    """
+    Coefficient of an unknown rate in the loop equation, as (x, y).
 
     For an unknown angular rate (w or a) of vector r e^(i th) it is
     i r e^(i th); for an unknown length rate (r' or r'') it is e^(i th).  The
@@ -119,7 +124,8 @@ def unknown_acc_coefficient(r: Real, c: Real, s: Real, rate_is_angle: bool) -> t
 
 def solve2(ax: Real, ay: Real, bx: Real, by: Real,
            cx: Real, cy: Real) -> tuple[Real, Real, Real]:
-    """Solve u (ax, ay) + v (bx, by) = (cx, cy) by Cramer's rule.
+    """
+    Solve u (ax, ay) + v (bx, by) = (cx, cy) by Cramer's rule.
 
     Returns ``(u, v, det)``; ``det`` is zero at a dead point of the loop,
     where the caller reports the transmission angle.
@@ -130,7 +136,8 @@ def solve2(ax: Real, ay: Real, bx: Real, by: Real,
 
 def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
          tolerance: float = 1e-9) -> tuple[Real, Real, Real]:
-    """Two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
+    """
+    Two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
 
     Law of cosines: with d = |c| and phi = arg(c),
     cos(th_a - phi) = (ra^2 + d^2 - rb^2) / (2 ra d).  ``cross_sign`` (+1 or
@@ -151,8 +158,18 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     return th_a, th_b, cos_gamma
 
 
+def add_terms(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
+    """Add loop-vector terms given as (x, y) pairs."""
+    x: Real = 0.0
+    y: Real = 0.0
+    for tx, ty in terms:
+        x = x + tx
+        y = y + ty
+    return x, y
+
+
 def residual(terms: list[tuple[Real, Real]]) -> tuple[Real, Real]:
-    """Loop-closure residual (e_x, e_y) of Eq. 16 from (r, th) pairs (Eqs. 17-22)."""
+    """Return the loop-closure error vector of Eq. 16 (Eqs. 17-22) as (e_x, e_y)."""
     m = xp(*(value for term in terms for value in term))
     ex = 0.0
     ey = 0.0

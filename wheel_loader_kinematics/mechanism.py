@@ -1,4 +1,5 @@
-"""What the machine is: the three-loop description of the front-end mechanism.
+"""
+What the machine is: the three-loop description of the front-end mechanism.
 
 A :class:`Mechanism` holds the link lengths and fixed angles of the three
 vector loops of Li, Liu & Frimpong (2015), the rigid-body offsets that couple
@@ -53,7 +54,8 @@ class MechanismError(ValueError):
 
 @dataclass(frozen=True)
 class Branch:
-    """Assembly branch of each dyad, +1 or -1: the sign of a cross product.
+    """
+    Assembly branch of each dyad, +1 or -1: the sign of a cross product.
 
     * ``lift``: r2 x r3 in loop 1 (which side of the lift cylinder the
       lift-arm crank is on);
@@ -74,7 +76,8 @@ class Branch:
 
 @dataclass(frozen=True)
 class PrintedConfiguration:
-    """The initial configuration as printed (Table 1), in metres and radians.
+    """
+    The initial configuration as printed (Table 1), in metres and radians.
 
     The printed values are rounded, so the loops close only to about 1e-4 m.
     The exact solver keeps ``theta2`` and ``theta14`` and solves the rest; the
@@ -148,7 +151,8 @@ _INITIAL_FIELDS: tuple[tuple[str, str], ...] = (
 
 
 def li2015() -> Mechanism:
-    """Return Table 1 of Li, Liu & Frimpong (2015) as a :class:`Mechanism`.
+    """
+    Return Table 1 of Li, Liu & Frimpong (2015) as a :class:`Mechanism`.
 
     The paper gives no cylinder strokes; the limits here are chosen to cover
     the case study with margin and to stay short of the stroke-end dead
@@ -217,7 +221,8 @@ def _number(data: dict[str, Any], key: str, where: str) -> float:
 
 
 def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
-    """Build and validate a :class:`Mechanism` from plain data (the YAML schema).
+    """
+    Build and validate a :class:`Mechanism` from plain data (the YAML schema).
 
     ``angle_unit`` is ``rad`` (default) or ``deg``; lengths are metres.  Every
     problem raises :class:`MechanismError` naming the field.

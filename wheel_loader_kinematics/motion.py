@@ -1,4 +1,5 @@
-"""Input motions: the paper's case-study profiles and trajectory sampling.
+"""
+Input motions: the paper's case-study profiles and trajectory sampling.
 
 :func:`li2015_case` is the case study of Li, Liu & Frimpong (2015), Fig. 8,
 exactly as printed: from rest, the lift-arm angular acceleration falls
@@ -56,7 +57,8 @@ LI2015_CASE = CaseProfile()
 
 def _ramp(t: np.ndarray, t0: float, t1: float, a0: float, a1: float,
           q0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Integrate an acceleration ramp a0 -> a1 over [t0, t1], 0 outside, from rest.
+    """
+    Integrate an acceleration ramp a0 -> a1 over [t0, t1], 0 outside, from rest.
 
     Returns position, velocity, acceleration; after t1 the joint coasts at
     its final velocity.
@@ -72,7 +74,8 @@ def _ramp(t: np.ndarray, t0: float, t1: float, a0: float, a1: float,
 
 def li2015_case(t: Any, theta2_0: float, theta14_0: float,
                 profile: CaseProfile = LI2015_CASE) -> Motion:
-    """The case-study motion at times ``t``: q1 = th2 (lift arm), q2 = th14 (bucket).
+    """
+    Return the case-study motion at times ``t``: q1 = th2, q2 = th14.
 
     ``theta2_0`` and ``theta14_0`` are the angles at t = 0 (the initial
     configuration).  Note: as printed, the lift ramp does not integrate to
@@ -88,7 +91,8 @@ def li2015_case(t: Any, theta2_0: float, theta14_0: float,
 
 
 class TrajectorySampler:
-    """Sample timed waypoints of several joints with continuous position and velocity.
+    """
+    Sample timed waypoints of several joints with continuous position and velocity.
 
     ``times`` (s, strictly increasing, shape (n,)), ``positions`` (n, k),
     optional ``velocities`` and ``accelerations`` (n, k).  Before the first
@@ -154,7 +158,8 @@ class TrajectorySampler:
 def _quintic(s: float, h: float, p0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
              p1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
              cubic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Hermite segment on s in [0, 1] with scaled end velocities/accelerations.
+    """
+    Hermite segment on s in [0, 1] with scaled end velocities/accelerations.
 
     Cubic (position and velocity matched) or quintic (also acceleration).
     Returns position, and velocity and acceleration in real time.

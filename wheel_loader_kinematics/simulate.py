@@ -1,4 +1,5 @@
-"""Time runs of the compound mechanism: the exact method and the paper's ODE method.
+"""
+Time runs of the compound mechanism: the exact method and the paper's ODE method.
 
 * :func:`simulate_exact` solves every sample in closed form
   (:func:`~wheel_loader_kinematics.compound.inverse`), from the initial
@@ -19,9 +20,8 @@ from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
-
 from wheel_loader_kinematics.compound import assemble_state, initial_state, inverse, State
-from wheel_loader_kinematics.loops import acc_term, solve2, unknown_acc_coefficient
+from wheel_loader_kinematics.loops import acc_term, add_terms, solve2, unknown_acc_coefficient
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import CaseProfile, LI2015_CASE, li2015_case
 
@@ -44,7 +44,7 @@ def case_times(step: float = 0.01, profile: CaseProfile = LI2015_CASE) -> np.nda
 
 
 def simulate_exact(mech: Mechanism, t: Any, profile: CaseProfile = LI2015_CASE) -> CaseRun:
-    """The case study solved exactly at every sample (reverse kinematics)."""
+    """Solve the case study exactly at every sample (reverse kinematics)."""
     start = initial_state(mech)
     motion = li2015_case(t, start.theta2, start.theta14, profile)
     state = inverse(mech, motion.q1, motion.q2, motion.q1_dot, motion.q2_dot,
@@ -65,29 +65,29 @@ def _accelerations(mech: Mechanism, y: np.ndarray, alpha2: float,
     w2, w3, r3d, w8, w9, w10, r8d, w12, w13, w14 = y[_N:]
     cos, sin = math.cos, math.sin
     # Loop 3 (Eq. 15): unknowns a12, a13 for the given a14.
-    c12, s12, c13, s13, c14, s14 = cos(th12), sin(th12), cos(th13), sin(th13), cos(th14), \
-        sin(th14)
+    c12, s12, c13, s13 = cos(th12), sin(th12), cos(th13), sin(th13)
+    c14, s14 = cos(th14), sin(th14)
     ax, ay = unknown_acc_coefficient(mech.r12, c12, s12, True)
     bx, by = unknown_acc_coefficient(mech.r13, c13, s13, True)
-    kx, ky = (sum(p) for p in zip(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, alpha14),
-                                  acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
-                                  acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0)))
+    kx, ky = add_terms(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, alpha14),
+                       acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
+                       acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0))
     a12, a13, _ = solve2(ax, ay, bx, by, -kx, -ky)
     a9 = a12 + alpha2
     # Loop 2 (Eq. 11): unknowns r8'', a8.
     c8, s8, c9, s9, c10, s10 = cos(th8), sin(th8), cos(th9), sin(th9), cos(th10), sin(th10)
     ax, ay = unknown_acc_coefficient(r8, c8, s8, False)
     bx, by = unknown_acc_coefficient(r8, c8, s8, True)
-    kx, ky = (sum(p) for p in zip(acc_term(r8, r8d, 0.0, c8, s8, w8, 0.0),
-                                  acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
-                                  acc_term(mech.r10, 0.0, 0.0, c10, s10, w10, alpha2)))
+    kx, ky = add_terms(acc_term(r8, r8d, 0.0, c8, s8, w8, 0.0),
+                       acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
+                       acc_term(mech.r10, 0.0, 0.0, c10, s10, w10, alpha2))
     r8dd, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
     # Loop 1 (Eq. 7): unknowns r3'', a3.
     c2, s2, c3, s3 = cos(th2), sin(th2), cos(th3), sin(th3)
     ax, ay = unknown_acc_coefficient(r3, c3, s3, False)
     bx, by = unknown_acc_coefficient(r3, c3, s3, True)
-    kx, ky = (sum(p) for p in zip(acc_term(r3, r3d, 0.0, c3, s3, w3, 0.0),
-                                  acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, alpha2)))
+    kx, ky = add_terms(acc_term(r3, r3d, 0.0, c3, s3, w3, 0.0),
+                       acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, alpha2))
     r3dd, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
     return np.array([w2, w3, r3d, w8, w9, w10, r8d, w12, w13, w14,
                      alpha2, a3, r3dd, a8, a9, alpha2, r8dd, a12, a13, alpha14])
@@ -95,7 +95,7 @@ def _accelerations(mech: Mechanism, y: np.ndarray, alpha2: float,
 
 def simulate_ode(mech: Mechanism, t: Any, profile: CaseProfile = LI2015_CASE,
                  rtol: float = 1e-10, atol: float = 1e-12) -> CaseRun:
-    """The case study integrated as the paper did, from the printed Table 1 values."""
+    """Integrate the case study as the paper did, from the printed Table 1 values."""
     t = np.asarray(t, dtype=float)
     printed = mech.initial
     y0 = np.array([getattr(printed, name) for name in _POSITIONS] + [0.0] * _N)
@@ -114,7 +114,7 @@ def simulate_ode(mech: Mechanism, t: Any, profile: CaseProfile = LI2015_CASE,
     breaks = [b for b in breaks if t[0] <= b <= t[-1]]
     pieces = []
     y = y0
-    for start, stop in zip(breaks[:-1], breaks[1:]):
+    for start, stop in zip(breaks[:-1], breaks[1:], strict=True):
         last = stop == breaks[-1]
         inside = t[(t >= start) & ((t < stop) | last)]
         points = np.unique(np.append(inside, stop))
@@ -139,7 +139,7 @@ def simulate_ode(mech: Mechanism, t: Any, profile: CaseProfile = LI2015_CASE,
 
 
 def summarize(run: CaseRun) -> dict[str, float]:
-    """The figures the paper reports: r3 and r8 at 0, 9, 18 s, r8 minimum, max Eq. 23."""
+    """Return the figures the paper reports: r3, r8 at 0, 9, 18 s, r8 minimum, Eq. 23."""
     t, s = run.t, run.state
     out: dict[str, float] = {}
     for when in (0.0, 9.0, 18.0):

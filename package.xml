@@ -1,0 +1,41 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>wheel_loader_kinematics</name>
+  <version>0.1.0</version>
+  <description>Compound closed-vector-loop kinematics of the wheel loader front-end working mechanism (Li, Liu &amp; Frimpong 2015): forward/reverse kinematics, ROS 2 node, rosbag2 record/replay.</description>
+  <maintainer email="maintainers@example.com">Wheel Loader Kinematics Maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!--
+    rosbags (pure-Python rosbag2 reader/writer) is also a runtime dependency,
+    but rosdistro has no rosdep key for it (neither python3-rosbags nor
+    python3-rosbags-pip exists), so it cannot be declared here. Install it
+    from PyPI: `pip install rosbags` (pinned in requirements.txt).
+  -->
+
+  <!--
+    The `ros2 pkg create` template also lists ament_copyright; it is left out
+    because ament_copyright is not published on PyPI, from which this
+    package's Jazzy stack is installed.
+  -->
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,85 @@
+#!/usr/bin/env bash
+# Create or refresh the project virtualenv .venv at the repo top.
+#
+# Idempotent and fast when nothing changed: requirements.txt is reinstalled
+# only when its hash (with the venv's Python version) differs from the stamp
+# left by the last successful install, and the package itself (`pip install
+# -e .`) only when setup.py, setup.cfg, package.xml or config/*.yaml changed
+# or a console script is missing. Set PYTHON to pick the interpreter that
+# creates the venv (default: python3, needs >= 3.10).
+#
+# The editable install goes through PEP 660 (pip's isolated build with a
+# current setuptools), where pip itself writes the console scripts into
+# .venv/bin. setup.cfg's [develop]/[install] script_dir=$base/lib/<pkg>
+# (the ament_python layout that colcon needs) only applies to the legacy
+# `setup.py develop` route, which old pip versions fall back to without
+# build isolation and which would put the scripts in .venv/lib/<pkg>.
+set -euo pipefail
+
+top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$top"
+venv="$top/.venv"
+py="$venv/bin/python"
+pip=("$py" -m pip --disable-pip-version-check --no-input --quiet)
+scripts=(wheel-loader-kinematics kinematics_node commander bag_recorder bag_player)
+
+# One setup at a time (parallel test runs share the venv).
+if command -v flock >/dev/null 2>&1; then
+    exec 9<"${BASH_SOURCE[0]}"
+    flock 9
+fi
+
+sha() { sha256sum | cut -d' ' -f1; }
+
+# Run a command with its output in .venv/setup.log, shown only if it fails.
+logged() {
+    if ! "$@" >"$venv/setup.log" 2>&1; then
+        cat "$venv/setup.log" >&2
+        echo "setup.sh: failed: $*" >&2
+        exit 1
+    fi
+}
+
+if ! "$py" -c 'import sys; sys.exit(sys.version_info < (3, 10))' >/dev/null 2>&1; then
+    base_python="${PYTHON:-python3}"
+    if ! "$base_python" -c 'import sys; sys.exit(sys.version_info < (3, 10))'; then
+        echo "setup.sh: $base_python is older than Python 3.10" >&2
+        exit 1
+    fi
+    rm -rf "$venv"
+    echo "setup.sh: creating .venv with $("$base_python" --version 2>&1)"
+    "$base_python" -m venv "$venv"
+fi
+
+req_stamp="$venv/.stamp-requirements"
+req_hash="$( { "$py" -VV; cat requirements.txt; } | sha)"
+if [[ ! -f $req_stamp || "$(<"$req_stamp")" != "$req_hash" ]]; then
+    echo "setup.sh: installing requirements.txt into .venv"
+    logged "${pip[@]}" install --upgrade pip
+    logged "${pip[@]}" install -r requirements.txt
+    echo "$req_hash" >"$req_stamp"
+fi
+
+pkg_stamp="$venv/.stamp-package"
+pkg_hash="$( {
+    echo "$top"
+    echo "$req_hash"
+    cat setup.py setup.cfg package.xml
+    shopt -s nullglob
+    for f in config/*.yaml; do echo "$f"; cat "$f"; done
+} | sha)"
+missing=0
+for s in "${scripts[@]}"; do
+    [[ -x $venv/bin/$s ]] || missing=1
+done
+if [[ $missing == 1 || ! -f $pkg_stamp || "$(<"$pkg_stamp")" != "$pkg_hash" ]]; then
+    echo "setup.sh: installing wheel_loader_kinematics (editable) into .venv"
+    logged "${pip[@]}" install --no-deps -e .
+    for s in "${scripts[@]}"; do
+        if [[ ! -x $venv/bin/$s ]]; then
+            echo "setup.sh: console script .venv/bin/$s was not created" >&2
+            exit 1
+        fi
+    done
+    echo "$pkg_hash" >"$pkg_stamp"
+fi

@@ -1,0 +1,1 @@
+"""Compound closed-vector-loop kinematics of the wheel loader front-end mechanism."""
