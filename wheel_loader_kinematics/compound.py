@@ -174,18 +174,17 @@ def _check_finite(values: dict[str, Real]) -> None:
 
 
 def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12) -> None:
-    _fail_where((r3 < mech.r3_min - tolerance) | (r3 > mech.r3_max + tolerance),
-                'lift_out_of_stroke',
-                f'lift cylinder length r3 outside its stroke '
-                f'[{mech.r3_min:g}, {mech.r3_max:g}] m')
-    _fail_where((r8 < mech.r8_min - tolerance) | (r8 > mech.r8_max + tolerance),
-                'bucket_out_of_stroke',
-                f'bucket cylinder length r8 outside its stroke '
-                f'[{mech.r8_min:g}, {mech.r8_max:g}] m')
+    for name, what, value, low, high in (
+            ('lift', 'lift cylinder length r3', r3, mech.r3_min, mech.r3_max),
+            ('bucket', 'bucket cylinder length r8', r8, mech.r8_min, mech.r8_max)):
+        bad = (value < low - tolerance) | (value > high + tolerance)
+        if bad is True or (isinstance(bad, np.ndarray) and bad.any()):
+            _fail_where(bad, f'{name}_out_of_stroke',
+                        f'{what} outside its stroke [{low:g}, {high:g}] m')
 
 
-def _check_dyad(cos_gamma: Real, loop: int, what: str, tolerance: float = 1e-9) -> None:
-    m = xp(cos_gamma)
+def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
+                tolerance: float = 1e-9) -> None:
     _fail_where(m.absolute(cos_gamma) > 1.0 + tolerance, f'loop{loop}_open',
                 f'loop {loop} cannot close: {what}')
 
@@ -203,24 +202,24 @@ def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
 def _lift_positions(mech: Mechanism, r3: Real, sign: Real) -> tuple[Real, Real, Real]:
     """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
     cx, cy = -mech.r1 * math.cos(mech.theta1), -mech.r1 * math.sin(mech.theta1)
-    return dyad(cx, cy, mech.r2, r3, sign)
+    return dyad(cx, cy, mech.r2, r3, sign, xp(r3, sign))
 
 
 def _bellcrank_positions(mech: Mechanism, r8: Real, theta10: Real,
                          sign: Real) -> tuple[Real, Real, Real]:
     """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
-    m = xp(r8, theta10)
+    m = xp(r8, theta10, sign)
     cx = -(mech.r10 * m.cos(theta10) + mech.r11 * math.cos(mech.theta11))
     cy = -(mech.r10 * m.sin(theta10) + mech.r11 * math.sin(mech.theta11))
-    return dyad(cx, cy, r8, mech.r9, sign)
+    return dyad(cx, cy, r8, mech.r9, sign, m)
 
 
 def _bucket_positions(mech: Mechanism, theta12: Real, sign: Real) -> tuple[Real, Real, Real]:
     """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
-    m = xp(theta12)
+    m = xp(theta12, sign)
     cx = -(mech.r12 * m.cos(theta12) + mech.r15 * math.cos(mech.theta15))
     cy = -(mech.r12 * m.sin(theta12) + mech.r15 * math.sin(mech.theta15))
-    return dyad(cx, cy, mech.r13, mech.r14, sign)
+    return dyad(cx, cy, mech.r13, mech.r14, sign, m)
 
 
 def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
@@ -239,7 +238,7 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
 
     # Loop 1 (Eqs. 4-7): unknowns th2, th3; w2, w3; a2, a3.
     th2, th3, cos1 = _lift_positions(mech, r3, signs[0])
-    _check_dyad(cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
+    _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
     c2, s2, c3, s3 = m.cos(th2), m.sin(th2), m.cos(th3), m.sin(th3)
     w2, w3, _, (ax, ay, bx, by) = _angular_pair(
         mech.r2, c2, s2, r3, c3, s3, vel_term(r3, r3_dot, c3, s3, 0.0))
@@ -253,7 +252,7 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
 
     # Loop 2 (Eqs. 8-11): unknowns th8, th9; w8, w9; a8, a9.
     th8, th9, cos2 = _bellcrank_positions(mech, r8, th10, signs[1])
-    _check_dyad(cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
+    _check_dyad(m, cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
     c8, s8, c9, s9 = m.cos(th8), m.sin(th8), m.cos(th9), m.sin(th9)
     w8, w9, _, (ax, ay, bx, by) = _angular_pair(
         r8, c8, s8, mech.r9, c9, s9,
@@ -271,7 +270,7 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
 
     # Loop 3 (Eqs. 12-15), lift-arm frame: unknowns th13, th14.
     th13, th14, cos3 = _bucket_positions(mech, th12, signs[2])
-    _check_dyad(cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
+    _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
     c13, s13, c14, s14 = m.cos(th13), m.sin(th13), m.cos(th14), m.sin(th14)
     w13, w14, _, (ax, ay, bx, by) = _angular_pair(
         mech.r13, c13, s13, mech.r14, c14, s14, vel_term(mech.r12, 0.0, c12, s12, w12))
@@ -280,7 +279,7 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
                        acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
     a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    return assemble_state(mech, r3=r3, r8=r8,
+    return assemble_state(mech, m, r3=r3, r8=r8,
                           theta2=_near(th2, init.theta2), theta3=_near(th3, init.theta3),
                           theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
                           theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
@@ -291,18 +290,19 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
                           alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
 
 
-def assemble_state(mech: Mechanism, **values: Real) -> State:
+def assemble_state(mech: Mechanism, m: Any = None, **values: Real) -> State:
     """Make a State from solved values: adds loop errors (Eqs. 17-23) and transmission angles."""
-    m = xp(*values.values())
+    if m is None:
+        m = xp(*values.values())
     e1, e2, e3, total = loop_errors(mech, values['r3'], values['r8'], values['theta2'],
                                     values['theta3'], values['theta8'], values['theta9'],
                                     values['theta10'], values['theta12'], values['theta13'],
-                                    values['theta14'])
+                                    values['theta14'], m=m)
     mu_lift = _transmission(m, values['theta2'], values['theta3'])
     mu_bellcrank = _transmission(m, values['theta8'], values['theta9'])
     mu_bucket = _transmission(m, values['theta13'], values['theta14'])
     mu_link = _transmission(m, values['theta12'], values['theta13'])
-    smallest = np.minimum(np.minimum(mu_lift, mu_bellcrank), mu_bucket)
+    smallest = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket)
     dead = smallest < DEAD_POINT_ANGLE
     if not isinstance(dead, np.ndarray):
         dead = bool(dead)
@@ -313,26 +313,30 @@ def assemble_state(mech: Mechanism, **values: Real) -> State:
 
 def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
                 theta8: Real, theta9: Real, theta10: Real, theta12: Real,
-                theta13: Real, theta14: Real) -> tuple[Real, Real, Real, Real]:
+                theta13: Real, theta14: Real, *, m: Any = None) -> tuple[Real, Real, Real, Real]:
     """
     Loop-closure errors of any configuration (Eqs. 17-22) and their Eq. 23 sum.
 
     Returns the norm of each loop's residual vector (m) and the sum of the
-    three norms, the paper's "root-mean-square" error of Eq. 23.
+    three norms, the paper's "root-mean-square" error of Eq. 23.  ``m`` is
+    the math namespace (:func:`~wheel_loader_kinematics.loops.xp`) or None.
     """
-    m = xp(r3, r8, theta2, theta3, theta8, theta9, theta10, theta12, theta13, theta14)
-    ex1, ey1 = residual([(mech.r1, mech.theta1), (mech.r2, theta2), (r3, theta3)])
+    if m is None:
+        m = xp(r3, r8, theta2, theta3, theta8, theta9, theta10, theta12, theta13, theta14)
+    ex1, ey1 = residual([(mech.r1, mech.theta1), (mech.r2, theta2), (r3, theta3)], m)
     ex2, ey2 = residual([(r8, theta8), (mech.r9, theta9), (mech.r10, theta10),
-                         (mech.r11, mech.theta11)])
+                         (mech.r11, mech.theta11)], m)
     ex3, ey3 = residual([(mech.r13, theta13), (mech.r14, theta14), (mech.r12, theta12),
-                         (mech.r15, mech.theta15)])
+                         (mech.r15, mech.theta15)], m)
     e1, e2, e3 = m.hypot(ex1, ey1), m.hypot(ex2, ey2), m.hypot(ex3, ey3)
     return e1, e2, e3, e1 + e2 + e3
 
 
 def _as_input(value: Any) -> Real:
     """Floats stay floats (fast path); sequences become float arrays."""
-    if isinstance(value, (float, int)) and not isinstance(value, bool):
+    if isinstance(value, float):
+        return value
+    if isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     array = np.asarray(value, dtype=float)
     return float(array) if array.ndim == 0 else array
@@ -340,8 +344,9 @@ def _as_input(value: Any) -> Real:
 
 def _broadcast(*values: Any) -> list[Real]:
     converted = [_as_input(v) for v in values]
-    if any(isinstance(v, np.ndarray) for v in converted):
-        return [np.array(v, dtype=float) for v in np.broadcast_arrays(*converted)]
+    for value in converted:
+        if isinstance(value, np.ndarray):
+            return [np.array(v, dtype=float) for v in np.broadcast_arrays(*converted)]
     return converted
 
 
@@ -391,8 +396,8 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     c14, s14 = m.cos(th14), m.sin(th14)
     cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
     cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
-    th12, th13, cos3 = dyad(cx, cy, mech.r12, mech.r13, float(mech.branch.link))
-    _check_dyad(cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
+    th12, th13, cos3 = dyad(cx, cy, mech.r12, mech.r13, float(mech.branch.link), m)
+    _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
     c12, s12, c13, s13 = m.cos(th12), m.sin(th12), m.cos(th13), m.sin(th13)
     w12, w13, _, (ax, ay, bx, by) = _angular_pair(
         mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
@@ -439,7 +444,7 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
 
     if check_stroke:
         _check_stroke(mech, r3, r8)
-    return assemble_state(mech, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
+    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
                           theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
                           theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
                           theta13=_near(th13, init.theta13), theta14=th14,

@@ -55,9 +55,8 @@ class _Scalar:
     def clip(value: float, low: float, high: float) -> float:
         return low if value < low else high if value > high else value
 
-    @staticmethod
-    def absolute(value: float) -> float:
-        return abs(value)
+    absolute = staticmethod(abs)
+    minimum = staticmethod(min)
 
 
 class _Vector:
@@ -72,6 +71,7 @@ class _Vector:
     asin = staticmethod(np.arcsin)
     clip = staticmethod(np.clip)
     absolute = staticmethod(np.abs)
+    minimum = staticmethod(np.minimum)
 
 
 SCALAR = _Scalar()
@@ -135,7 +135,7 @@ def solve2(ax: Real, ay: Real, bx: Real, by: Real,
 
 
 def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
-         tolerance: float = 1e-9) -> tuple[Real, Real, Real]:
+         m: _Scalar | _Vector | None = None) -> tuple[Real, Real, Real]:
     """
     Two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
 
@@ -145,10 +145,12 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     the assembly branch: th_a = phi - cross_sign * gamma.
 
     Returns ``(th_a, th_b, cos_gamma)``; ``|cos_gamma| > 1`` means the loop
-    cannot close (the caller raises).  Values within ``tolerance`` of +-1 are
-    taken as the dead point itself.
+    cannot close (the caller raises; values just beyond +-1 by round-off are
+    taken as the dead point itself).  ``m`` is the math namespace if the
+    caller knows it (see :func:`xp`).
     """
-    m = xp(cx, cy, ra, rb, cross_sign)
+    if m is None:
+        m = xp(cx, cy, ra, rb, cross_sign)
     d = m.hypot(cx, cy)
     phi = m.atan2(cy, cx)
     cos_gamma = (ra * ra + d * d - rb * rb) / (2.0 * ra * d)
@@ -168,9 +170,11 @@ def add_terms(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
     return x, y
 
 
-def residual(terms: list[tuple[Real, Real]]) -> tuple[Real, Real]:
+def residual(terms: list[tuple[Real, Real]],
+             m: _Scalar | _Vector | None = None) -> tuple[Real, Real]:
     """Return the loop-closure error vector of Eq. 16 (Eqs. 17-22) as (e_x, e_y)."""
-    m = xp(*(value for term in terms for value in term))
+    if m is None:
+        m = xp(*(value for term in terms for value in term))
     ex = 0.0
     ey = 0.0
     for r, th in terms:
