@@ -1,0 +1,570 @@
+"""
+ROS 2 message conversions and the per-tick kinematics solver.
+
+:class:`Solver` is the whole per-tick code path of ``kinematics_node``,
+shared by the node and by offline replay: it validates the input messages
+(``cylinder_command``, ``bucket_trajectory``), keeps the last valid state,
+solves the mechanism once per tick and builds the output messages
+(``joint_states``, ``joint_accelerations``, ``/diagnostics``).  It imports
+message classes only (no rclpy node), so it runs without DDS.
+
+Modes: the latest valid command of either kind sets the mode.  ``cylinder``
+(forward kinematics, section 3 of the paper: r3, r8 -> every angle, with
+:class:`~wheel_loader_kinematics.compound.ForwardTracker` following the
+assembly branch from one command to the next) or ``trajectory`` (reverse
+kinematics: the trajectory of th2, th14 is sampled at every tick with
+:class:`~wheel_loader_kinematics.motion.TrajectorySampler` and solved by
+:func:`~wheel_loader_kinematics.compound.inverse`).  Before any input the
+solver reports the initial configuration (mode ``initial``).
+
+Trajectory clock: a trajectory starts at its header stamp (zero stamp: when
+it is received) and its time runs ``SolverParams.time_scale`` times faster
+than the tick clock: ``trajectory_time = (now - start) * time_scale``
+(reported in the diagnostics as ``trajectory_time``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+import math
+from typing import Any
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from wheel_loader_kinematics.compound import (
+    branch_of,
+    ForwardTracker,
+    initial_state,
+    inverse,
+    KinematicsError,
+    State,
+)
+from wheel_loader_kinematics.mechanism import Mechanism
+from wheel_loader_kinematics.motion import TrajectorySampler
+
+__all__ = [
+    'CYLINDER_JOINTS',
+    'DIAGNOSTIC_NAME',
+    'JOINT_NAMES',
+    'JOINT_FIELDS',
+    'REJECTION_KINDS',
+    'Rejection',
+    'Solver',
+    'SolverParams',
+    'TickOutput',
+    'TRAJECTORY_JOINTS',
+    'stamp_to_ns',
+    'ns_to_stamp',
+]
+
+#: Output joint names (before the prefix) and the State fields they carry:
+#: (position, velocity, acceleration).
+JOINT_FIELDS: tuple[tuple[str, str, str, str], ...] = (
+    ('lift_arm', 'theta2', 'omega2', 'alpha2'),
+    ('bucket', 'theta14', 'omega14', 'alpha14'),
+    ('lift_cylinder', 'r3', 'r3_dot', 'r3_ddot'),
+    ('bucket_cylinder', 'r8', 'r8_dot', 'r8_ddot'),
+    ('lift_cylinder_angle', 'theta3', 'omega3', 'alpha3'),
+    ('bellcrank', 'theta9', 'omega9', 'alpha9'),
+    ('bucket_cylinder_angle', 'theta8', 'omega8', 'alpha8'),
+    ('bellcrank_relative', 'theta12', 'omega12', 'alpha12'),
+    ('link', 'theta13', 'omega13', 'alpha13'),
+    ('lift_arm_side', 'theta10', 'omega10', 'alpha10'),
+)
+JOINT_NAMES: tuple[str, ...] = tuple(j[0] for j in JOINT_FIELDS)
+
+#: Joints of the two inputs, in the order the solver uses them.
+CYLINDER_JOINTS: tuple[str, str] = ('lift_cylinder', 'bucket_cylinder')
+TRAJECTORY_JOINTS: tuple[str, str] = ('lift_arm', 'bucket')
+
+#: Name of the DiagnosticStatus the solver publishes.
+DIAGNOSTIC_NAME = 'wheel_loader_kinematics: kinematics'
+
+#: Every reason an input can be rejected for (the short keys).
+REJECTION_KINDS: tuple[str, ...] = (
+    'not_finite',
+    'unknown_joint',
+    'missing_joint',
+    'duplicate_joint',
+    'length_mismatch',
+    'lift_out_of_stroke',
+    'bucket_out_of_stroke',
+    'loop1_open',
+    'loop2_open',
+    'loop3_open',
+    'non_increasing_time',
+    'empty_trajectory',
+)
+
+_OK = DiagnosticStatus.OK
+_WARN = DiagnosticStatus.WARN
+_ERROR = DiagnosticStatus.ERROR
+
+
+@dataclass(frozen=True)
+class SolverParams:
+    """
+    Settings of the solver (the node's parameters of the same names).
+
+    ``tolerance`` (m): Eq. 23 loop-closure error above which diagnostics
+    report ERROR.  ``frame_id`` and ``joint_prefix`` go into the output
+    messages.  ``input_timeout`` (s): a ``cylinder_command`` stream older
+    than this is stale (WARN).  ``time_scale``: the trajectory clock runs
+    this many times faster than the tick clock (1.0: real time).
+    """
+
+    tolerance: float = 1e-2
+    frame_id: str = 'base_link'
+    joint_prefix: str = ''
+    input_timeout: float = 0.5
+    time_scale: float = 1.0
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first invalid setting."""
+        if not (math.isfinite(self.tolerance) and self.tolerance >= 0.0):
+            raise ValueError(f'tolerance must be finite and >= 0, got {self.tolerance!r}')
+        if not (math.isfinite(self.input_timeout) and self.input_timeout > 0.0):
+            raise ValueError(
+                f'input_timeout must be finite and > 0, got {self.input_timeout!r}')
+        if not (math.isfinite(self.time_scale) and self.time_scale > 0.0):
+            raise ValueError(f'time_scale must be finite and > 0, got {self.time_scale!r}')
+        for name in ('frame_id', 'joint_prefix'):
+            value = getattr(self, name)
+            if not isinstance(value, str) or any(c.isspace() for c in value):
+                raise ValueError(f'{name} must be a string without white space')
+
+
+@dataclass
+class TickOutput:
+    """The messages of one tick (diagnostics None when not requested)."""
+
+    joint_state: JointState
+    accelerations: JointTrajectory
+    diagnostics: DiagnosticArray | None
+
+
+@dataclass(frozen=True)
+class Rejection:
+    """Why the last rejected input was rejected (``kind`` one of REJECTION_KINDS)."""
+
+    kind: str
+    message: str
+    topic: str
+    time_ns: int
+
+    def __str__(self) -> str:
+        """Return 'topic: kind: message'."""
+        return f'{self.topic}: {self.kind}: {self.message}'
+
+
+class _Rejected(Exception):
+    """Internal: an input failed validation."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+        self.message = message
+
+
+def stamp_to_ns(stamp: Time) -> int:
+    """Return a builtin_interfaces/Time as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns: int) -> Time:
+    """Return integer nanoseconds as a builtin_interfaces/Time."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def _duration_s(duration: Duration) -> float:
+    return duration.sec + duration.nanosec * 1e-9
+
+
+@dataclass
+class _Trajectory:
+    """An accepted trajectory: sampler, start time, end time (trajectory clock)."""
+
+    sampler: TrajectorySampler
+    start_ns: int
+    end_s: float
+    finished: State | None = None
+
+
+@dataclass
+class _Counts:
+    per_kind: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECTION_KINDS, 0))
+
+    @property
+    def total(self) -> int:
+        return sum(self.per_kind.values())
+
+
+class Solver:
+    """
+    Per-tick kinematics of one mechanism: validate inputs, solve, build messages.
+
+    Call :meth:`on_cylinder_command` / :meth:`on_bucket_trajectory` for every
+    input message and :meth:`tick` at the output rate, all with the current
+    time in integer nanoseconds.  Bad input never raises: it is rejected,
+    the last valid state is kept, and the reason is counted and reported in
+    the diagnostics (:attr:`last_rejection`, :attr:`rejection_counts`).
+    """
+
+    def __init__(self, mech: Mechanism, params: SolverParams | None = None) -> None:
+        """Start at the mechanism's initial configuration (mode ``initial``)."""
+        self.mech = mech
+        self.params = SolverParams() if params is None else params
+        self.params.validate()
+        self.state: State = initial_state(mech)
+        self.mode = 'initial'
+        self.trajectory_time: float | None = None
+        self.last_rejection: Rejection | None = None
+        self.rejected_since_valid = False
+        self._counts = _Counts()
+        self._tracker = ForwardTracker(mech)
+        self._trajectory: _Trajectory | None = None
+        self._last_input_ns: int | None = None
+        self._names: list[str] = []
+        self._index: dict[tuple[str, str], dict[str, int]] = {}
+        self._apply_names()
+
+    # ------------------------------------------------------------------
+    # Settings.
+
+    def set_params(self, params: SolverParams, now_ns: int | None = None) -> None:
+        """
+        Apply new settings (validated first; raises ValueError, applies nothing).
+
+        A change of ``time_scale`` during a trajectory keeps the trajectory
+        time continuous at ``now_ns``.
+        """
+        params.validate()
+        traj = self._trajectory
+        if (traj is not None and now_ns is not None
+                and params.time_scale != self.params.time_scale):
+            elapsed = (now_ns - traj.start_ns) * 1e-9 * self.params.time_scale
+            traj.start_ns = now_ns - round(elapsed / params.time_scale * 1e9)
+        self.params = params
+        self._apply_names()
+
+    def _apply_names(self) -> None:
+        prefix = self.params.joint_prefix
+        self._names = [prefix + n for n in JOINT_NAMES]
+        # Inputs may name joints with or without the prefix.
+        self._index = {
+            joints: {**{n: i for i, n in enumerate(joints)},
+                     **{prefix + n: i for i, n in enumerate(joints)}}
+            for joints in (CYLINDER_JOINTS, TRAJECTORY_JOINTS)}
+
+    # ------------------------------------------------------------------
+    # Status.
+
+    @property
+    def rejection_counts(self) -> dict[str, int]:
+        """Rejected inputs per kind since start (a copy)."""
+        return dict(self._counts.per_kind)
+
+    @property
+    def rejections(self) -> int:
+        """Total number of rejected inputs since start."""
+        return self._counts.total
+
+    def _reject(self, kind: str, message: str, topic: str, now_ns: int) -> None:
+        self._counts.per_kind[kind] = self._counts.per_kind.get(kind, 0) + 1
+        self.last_rejection = Rejection(kind, message, topic, now_ns)
+        self.rejected_since_valid = True
+
+    def _accept(self, now_ns: int) -> None:
+        self._last_input_ns = now_ns
+        self.rejected_since_valid = False
+
+    # ------------------------------------------------------------------
+    # Validation helpers.
+
+    def _order(self, names: Any, joints: tuple[str, str]) -> list[int]:
+        """Index of each of ``joints`` in ``names``; rejects unknown/missing/duplicate."""
+        index = self._index[joints]
+        where = [-1, -1]
+        for i, name in enumerate(names):
+            j = index.get(name)
+            if j is None:
+                raise _Rejected('unknown_joint', f'unknown joint name {name!r} '
+                                f'(expected {", ".join(joints)})')
+            if where[j] >= 0:
+                raise _Rejected('duplicate_joint', f'joint {name!r} given twice')
+            where[j] = i
+        for j, i in enumerate(where):
+            if i < 0:
+                raise _Rejected('missing_joint', f'joint {joints[j]!r} missing')
+        return where
+
+    @staticmethod
+    def _values(array: Any, n: int, what: str, optional: bool) -> Any:
+        """Check a per-joint array: length n (or empty if optional) and finite."""
+        size = len(array)
+        if size == 0 and optional:
+            return None
+        if size != n:
+            raise _Rejected('length_mismatch',
+                            f'{what} has {size} values for {n} joint names')
+        for v in array:
+            if not math.isfinite(v):
+                raise _Rejected('not_finite', f'{what} is not finite: {v!r}')
+        return array
+
+    # ------------------------------------------------------------------
+    # Inputs.
+
+    def on_cylinder_command(self, msg: JointState, now_ns: int) -> None:
+        """
+        Take a ``cylinder_command`` (lift_cylinder, bucket_cylinder: m, m/s).
+
+        Solves forward kinematics for the commanded lengths (velocities
+        optional, default 0) on the branch followed from the previous
+        command; rejects the message (keeping the last valid state) if it
+        is malformed, out of stroke or cannot be assembled.  Never raises.
+        """
+        try:
+            names = msg.name
+            n = len(names)
+            order = self._order(names, CYLINDER_JOINTS)
+            position = self._values(msg.position, n, 'position', optional=False)
+            velocity = self._values(msg.velocity, n, 'velocity', optional=True)
+            self._values(msg.effort, n, 'effort', optional=True)
+            r3, r8 = float(position[order[0]]), float(position[order[1]])
+            if velocity is None:
+                r3_dot = r8_dot = 0.0
+            else:
+                r3_dot, r8_dot = float(velocity[order[0]]), float(velocity[order[1]])
+            if self.mode != 'cylinder':
+                self._tracker.reset(branch_of(self.state))
+            try:
+                state = self._tracker.step(r3, r8, r3_dot, r8_dot)
+            except KinematicsError as exc:
+                raise _Rejected(exc.reason, str(exc)) from None
+        except _Rejected as exc:
+            self._reject(exc.kind, exc.message, 'cylinder_command', now_ns)
+            return
+        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
+            self._reject('not_finite', f'cannot read message: {exc}', 'cylinder_command',
+                         now_ns)
+            return
+        self.state = state
+        self.mode = 'cylinder'
+        self._trajectory = None
+        self.trajectory_time = None
+        self._accept(now_ns)
+
+    def on_bucket_trajectory(self, msg: JointTrajectory, now_ns: int) -> None:
+        """
+        Take a ``bucket_trajectory`` (lift_arm th2, bucket th14: rad, rad/s, rad/s^2).
+
+        Like ``joint_trajectory_controller``: the trajectory replaces any
+        previous one from its header stamp (zero stamp: now); if its first
+        point is later than 0 s, the current state is prepended so that the
+        motion starts from where the mechanism is; after the last point the
+        last point is held.  Rejected (nothing changes) if malformed, times
+        not strictly increasing, empty, or a waypoint cannot be assembled
+        or is out of stroke.  Never raises.
+        """
+        try:
+            traj = self._read_trajectory(msg, now_ns)
+        except _Rejected as exc:
+            self._reject(exc.kind, exc.message, 'bucket_trajectory', now_ns)
+            return
+        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
+            self._reject('not_finite', f'cannot read message: {exc}', 'bucket_trajectory',
+                         now_ns)
+            return
+        self._trajectory = traj
+        self.mode = 'trajectory'
+        self._accept(now_ns)
+
+    def _read_trajectory(self, msg: JointTrajectory, now_ns: int) -> _Trajectory:
+        names = msg.joint_names
+        n = len(names)
+        order = self._order(names, TRAJECTORY_JOINTS)
+        points = msg.points
+        if len(points) == 0:
+            raise _Rejected('empty_trajectory', 'trajectory has no points')
+        times = np.empty(len(points))
+        positions = np.empty((len(points), 2))
+        velocities: np.ndarray | None = None
+        accelerations: np.ndarray | None = None
+        has_v = len(points[0].velocities) > 0
+        has_a = len(points[0].accelerations) > 0
+        if has_v:
+            velocities = np.empty((len(points), 2))
+        if has_a:
+            if not has_v:
+                raise _Rejected('length_mismatch', 'accelerations given without velocities')
+            accelerations = np.empty((len(points), 2))
+        for k, point in enumerate(points):
+            times[k] = _duration_s(point.time_from_start)
+            p = self._values(point.positions, n, f'point {k} positions', optional=False)
+            positions[k] = (p[order[0]], p[order[1]])
+            v = self._values(point.velocities, n, f'point {k} velocities', optional=True)
+            a = self._values(point.accelerations, n, f'point {k} accelerations',
+                             optional=True)
+            if (v is not None) != has_v or (a is not None) != has_a:
+                raise _Rejected('length_mismatch',
+                                f'point {k}: velocities/accelerations given for some '
+                                'points only')
+            if velocities is not None:
+                velocities[k] = (v[order[0]], v[order[1]])
+            if accelerations is not None:
+                accelerations[k] = (a[order[0]], a[order[1]])
+        if times[0] < 0.0:
+            raise _Rejected('non_increasing_time', 'first point has a negative time_from_start')
+        if len(times) > 1 and np.any(np.diff(times) <= 0.0):
+            k = int(np.flatnonzero(np.diff(times) <= 0.0)[0]) + 1
+            raise _Rejected('non_increasing_time',
+                            f'time_from_start of point {k} ({times[k]:g} s) is not after '
+                            f'point {k - 1} ({times[k - 1]:g} s)')
+        try:
+            inverse(self.mech, positions[:, 0], positions[:, 1])
+        except KinematicsError as exc:
+            raise _Rejected(exc.reason, f'waypoint: {exc}') from None
+        if times[0] > 0.0:
+            s = self.state
+            times = np.concatenate(([0.0], times))
+            positions = np.vstack(([s.theta2, s.theta14], positions))
+            if velocities is not None:
+                velocities = np.vstack(([s.omega2, s.omega14], velocities))
+            if accelerations is not None:
+                accelerations = np.vstack(([s.alpha2, s.alpha14], accelerations))
+        try:
+            sampler = TrajectorySampler(times, positions, velocities, accelerations)
+        except ValueError as exc:
+            raise _Rejected('not_finite', str(exc)) from None
+        start = stamp_to_ns(msg.header.stamp)
+        return _Trajectory(sampler, start if start > 0 else now_ns, float(times[-1]))
+
+    # ------------------------------------------------------------------
+    # The tick.
+
+    def _solve_trajectory(self, now_ns: int) -> None:
+        traj = self._trajectory
+        if traj is None:
+            return
+        t = (now_ns - traj.start_ns) * 1e-9 * self.params.time_scale
+        self.trajectory_time = t
+        if t < 0.0:
+            return  # not started yet: hold the current state
+        if t >= traj.end_s and traj.finished is not None:
+            self.state = traj.finished
+            return
+        pos, vel, acc = traj.sampler.sample(t)
+        try:
+            state = inverse(self.mech, float(pos[0]), float(pos[1]), float(vel[0]),
+                            float(vel[1]), float(acc[0]), float(acc[1]))
+        except KinematicsError as exc:
+            # Between waypoints the motion left the workspace: abort, hold.
+            self._reject(exc.reason, f'trajectory at t = {t:.3f} s: {exc}',
+                         'bucket_trajectory', now_ns)
+            self._trajectory = None
+            return
+        self.state = state
+        if t >= traj.end_s:
+            traj.finished = state
+
+    def tick(self, now_ns: int, diagnostics: bool = True) -> TickOutput:
+        """
+        Solve for time ``now_ns`` and build the output messages.
+
+        ``joint_state`` (stamp = ``now_ns``; position, velocity of every joint
+        of JOINT_NAMES), ``accelerations`` (one point: positions, velocities,
+        accelerations of the same joints) and, if ``diagnostics``, the
+        DiagnosticArray.  Never raises.
+        """
+        if self.mode == 'trajectory':
+            self._solve_trajectory(now_ns)
+        s = self.state
+        pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
+        vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
+        acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
+        stamp = ns_to_stamp(now_ns)
+        frame = self.params.frame_id
+        js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,
+                        position=pos, velocity=vel)
+        point = JointTrajectoryPoint(positions=pos, velocities=vel, accelerations=acc)
+        jt = JointTrajectory(header=Header(stamp=stamp, frame_id=frame),
+                             joint_names=self._names, points=[point])
+        diag = self.diagnostics(now_ns) if diagnostics else None
+        return TickOutput(js, jt, diag)
+
+    # ------------------------------------------------------------------
+    # Diagnostics.
+
+    def status(self, now_ns: int) -> tuple[bytes, str, dict[str, str]]:
+        """Level, message and key-value pairs of the current diagnostics."""
+        s, p, mech = self.state, self.params, self.mech
+        errors: list[str] = []
+        warnings: list[str] = []
+        if s.e_total > p.tolerance:
+            errors.append(f'loop-closure error {s.e_total:.3e} m above tolerance '
+                          f'{p.tolerance:.3e} m')
+        if self.rejected_since_valid and self.last_rejection is not None:
+            errors.append(f'input rejected: {self.last_rejection}')
+        age = None if self._last_input_ns is None else (now_ns - self._last_input_ns) * 1e-9
+        if self.mode == 'cylinder' and age is not None and age > p.input_timeout:
+            warnings.append(f'stale input: no cylinder_command for {age:.2f} s '
+                            f'(input_timeout {p.input_timeout:g} s)')
+        min_mu = min(s.transmission_lift, s.transmission_bellcrank, s.transmission_bucket)
+        if s.dead_point:
+            warnings.append(f'near a dead point: transmission angle '
+                            f'{math.degrees(min_mu):.2f} deg')
+        if errors:
+            level, message = _ERROR, '; '.join(errors + warnings)
+        elif warnings:
+            level, message = _WARN, '; '.join(warnings)
+        else:
+            level = _OK
+            message = {'initial': 'no input yet: initial configuration',
+                       'cylinder': 'ok: following cylinder_command',
+                       'trajectory': 'ok: following bucket_trajectory'}[self.mode]
+        last = self.last_rejection
+        values = {
+            'e_loop1': f'{s.e_loop1:.6e}',
+            'e_loop2': f'{s.e_loop2:.6e}',
+            'e_loop3': f'{s.e_loop3:.6e}',
+            'e_total': f'{s.e_total:.6e}',
+            'tolerance': f'{p.tolerance:.6e}',
+            'mode': self.mode,
+            'input_age': 'none' if age is None else f'{age:.6f}',
+            'trajectory_time': ('none' if self.trajectory_time is None
+                                else f'{self.trajectory_time:.9f}'),
+            'r3_stroke_margin': f'{min(s.r3 - mech.r3_min, mech.r3_max - s.r3):.6f}',
+            'r8_stroke_margin': f'{min(s.r8 - mech.r8_min, mech.r8_max - s.r8):.6f}',
+            'min_transmission_angle': f'{min_mu:.6f}',
+            'dead_point': 'true' if s.dead_point else 'false',
+            'last_rejection': '' if last is None else str(last),
+            'last_rejection_kind': '' if last is None else last.kind,
+            'rejections': str(self._counts.total),
+        }
+        for kind, count in self._counts.per_kind.items():
+            values[f'rejections.{kind}'] = str(count)
+        return level, message, values
+
+    def diagnostics(self, now_ns: int) -> DiagnosticArray:
+        """Return the DiagnosticArray for time ``now_ns`` (one DiagnosticStatus)."""
+        level, message, values = self.status(now_ns)
+        status = DiagnosticStatus(
+            level=level, name=DIAGNOSTIC_NAME, message=message,
+            hardware_id=self.mech.name,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        return DiagnosticArray(header=Header(stamp=ns_to_stamp(now_ns)), status=[status])
+
+
+def params_from_dict(values: dict[str, Any], base: SolverParams | None = None) -> SolverParams:
+    """Return SolverParams with the known keys of ``values`` replaced (validated)."""
+    base = SolverParams() if base is None else base
+    names = {f.name for f in fields(SolverParams)}
+    params = replace(base, **{k: v for k, v in values.items() if k in names})
+    params.validate()
+    return params
