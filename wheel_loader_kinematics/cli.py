@@ -1,0 +1,373 @@
+"""
+The ``wheel-loader-kinematics`` command line (no ROS needed).
+
+Subcommands:
+
+* ``simulate li2015 --out DIR [--step 0.01]``: the paper's case study by the
+  exact and the ODE method; writes ``DIR/li2015_case.csv`` and the figures
+  ``fig8_inputs.png``, ``fig9_cylinders.png``, ``fig10_error.png`` and
+  prints a summary;
+* ``forward --mechanism NAME_OR_YAML --input IN.csv --output OUT.csv``:
+  cylinder lengths ``t, r3, r8`` (optional ``r3_dot, r8_dot, r3_ddot,
+  r8_ddot``) -> every angle, rate, loop error and the dead-point flag,
+  following the assembly branch through dead points;
+* ``inverse --mechanism NAME_OR_YAML --input IN.csv --output OUT.csv``:
+  lift-arm and bucket angles ``t, theta2, theta14`` (optional ``omega2,
+  omega14, alpha2, alpha14``) -> cylinder lengths and everything else;
+* ``demo``, ``report``, ``replay``: hand over to the ROS pipeline, the
+  loader report and the offline bag replay.
+
+Exit status: 0 success, 1 unusable data (CSV content, a pose the mechanism
+cannot take, an output that cannot be written), 2 unusable command line
+(bad option, unknown or invalid mechanism, a part of the package that is
+not installed).  Errors go to stderr as ``wheel-loader-kinematics: error:
+...``, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+import importlib
+import math
+from pathlib import Path
+import sys
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics import csvio
+from wheel_loader_kinematics.compound import KinematicsError, State
+from wheel_loader_kinematics.mechanism import builtin_names, li2015, load_mechanism, MechanismError
+
+__all__ = ['build_parser', 'main', 'PROG']
+
+PROG = 'wheel-loader-kinematics'
+
+#: Hand-over subcommands: name -> (module, function, help).
+_PASSTHROUGH: dict[str, tuple[str, str, str]] = {
+    'demo': ('wheel_loader_kinematics.pipeline', 'main',
+             'run the node, play the case study into it, record a bag and make the figures '
+             'from it'),
+    'report': ('wheel_loader_kinematics.loader.report', 'main',
+               'write the loader design report (hinge points, metrics, drawings)'),
+    'replay': ('wheel_loader_kinematics.bag', 'replay_main',
+               "replay a recorded bag offline through the node's per-tick solver"),
+}
+
+#: The State field each KinematicsError reason is about, per direction.
+_REASON_COLUMN = {'lift_out_of_stroke': 'r3', 'bucket_out_of_stroke': 'r8'}
+
+_TRANSMISSIONS = (
+    ('transmission_lift', 'lift (crank r2 / lift cylinder r3)'),
+    ('transmission_bellcrank', 'bellcrank (bucket cylinder r8 / bellcrank r9)'),
+    ('transmission_bucket', 'bucket (link r13 / bucket crank r14)'),
+)
+
+
+class CliError(Exception):
+    """A failure to report on stderr with an exit status (1 data, 2 usage)."""
+
+    def __init__(self, message: str, status: int = 1) -> None:
+        """Keep the message and the exit status."""
+        super().__init__(message)
+        self.status = status
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that raises instead of exiting, for ``main(argv)``."""
+
+    def exit(self, status: int = 0, message: str | None = None) -> Any:  # noqa: A003
+        if message:
+            sys.stderr.write(message)
+        raise _Exit(status)
+
+
+class _Exit(Exception):
+    def __init__(self, status: int) -> None:
+        super().__init__(status)
+        self.status = status
+
+
+def _positive_step(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r} is not a number') from None
+    if not math.isfinite(value) or value <= 0.0:
+        raise argparse.ArgumentTypeError(f'the step must be a positive number of seconds, '
+                                         f'got {text!r}')
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of every subcommand."""
+    parser = _Parser(
+        prog=PROG,
+        description='Kinematics of the wheel loader front-end mechanism '
+                    '(Li, Liu & Frimpong 2015): forward and reverse kinematics of the '
+                    "three-loop compound mechanism, and the paper's case study.",
+        epilog='Exit status: 0 success, 1 bad data, 2 bad command line.')
+    commands = parser.add_subparsers(dest='command', metavar='COMMAND', parser_class=_Parser)
+    commands.required = True
+
+    sim = commands.add_parser(
+        'simulate', help="run the paper's case study (exact and ODE methods), write the CSV "
+                         'and Figs. 8-10',
+        description='Run the case study of the paper over 0-18 s by the exact method '
+                    '(closed form at every sample) and the ODE method (integration from the '
+                    'printed Table 1 values, as the paper did); write DIR/li2015_case.csv '
+                    'and fig8_inputs.png, fig9_cylinders.png, fig10_error.png; print a '
+                    'summary.')
+    sim.add_argument('case', choices=['li2015'], help='the case study (li2015: Section 5)')
+    sim.add_argument('--out', required=True, metavar='DIR', type=Path,
+                     help='output directory (created if missing)')
+    sim.add_argument('--step', type=_positive_step, default=0.01, metavar='SECONDS',
+                     help='sample step in s; must divide 18 s (default 0.01)')
+    sim.set_defaults(handler=_simulate)
+
+    names = ', '.join(builtin_names())
+    for name, required, optional, helptext in (
+            ('forward', csvio.FORWARD_REQUIRED, csvio.FORWARD_OPTIONAL,
+             'cylinder lengths -> every angle, rate, loop error and dead-point flag'),
+            ('inverse', csvio.INVERSE_REQUIRED, csvio.INVERSE_OPTIONAL,
+             'lift-arm and bucket angles -> cylinder lengths and every other variable')):
+        sub = commands.add_parser(
+            name, help=helptext,
+            description=f'{helptext[0].upper()}{helptext[1:]}.  IN.csv has a header row with '
+                        f'the columns {", ".join(required)} (optional: '
+                        f'{", ".join(optional)}; default 0), SI units, angles in rad, '
+                        f't strictly increasing.  OUT.csv has t and every State column.')
+        sub.add_argument('--mechanism', default='li2015', metavar='NAME_OR_YAML',
+                         help=f'built-in mechanism ({names}) or a YAML description '
+                              '(default li2015)')
+        sub.add_argument('--input', required=True, type=Path, metavar='IN.csv',
+                         help='input samples')
+        sub.add_argument('--output', required=True, type=Path, metavar='OUT.csv',
+                         help='output file (overwritten)')
+        sub.set_defaults(handler=_forward if name == 'forward' else _inverse)
+
+    for name, (_, _, helptext) in _PASSTHROUGH.items():
+        sub = commands.add_parser(name, help=helptext, description=helptext, add_help=False)
+        sub.add_argument('args', nargs=argparse.REMAINDER,
+                         help='arguments passed through (try: --help)')
+        sub.set_defaults(handler=_passthrough_handler(name))
+    return parser
+
+
+def _passthrough_handler(name: str) -> Callable[[argparse.Namespace], int]:
+    def handler(args: argparse.Namespace) -> int:
+        return _passthrough(name, list(args.args))
+
+    return handler
+
+
+def _passthrough(name: str, argv: list[str]) -> int:
+    """Import the subcommand's module lazily and run its main with ``argv``."""
+    module_name, function, _ = _PASSTHROUGH[name]
+    try:
+        module = importlib.import_module(module_name)
+        entry = getattr(module, function)
+    except ImportError as exc:
+        missing = getattr(exc, 'name', None)
+        if missing and module_name.startswith(missing):
+            detail = f'{module_name} is not installed in this build'
+        else:
+            detail = f'{module_name} cannot be imported: {exc}'
+        raise CliError(f'the {name!r} subcommand is not available: {detail}', 2) from None
+    except AttributeError:
+        raise CliError(f'the {name!r} subcommand is not available: {module_name} has no '
+                       f'{function}()', 2) from None
+    status = entry(argv)
+    return 0 if status is None else int(status)
+
+
+# --------------------------------------------------------------------------
+# simulate
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from wheel_loader_kinematics import plots
+    from wheel_loader_kinematics.motion import LI2015_CASE
+    from wheel_loader_kinematics.simulate import case_times, simulate_exact, simulate_ode
+
+    duration = LI2015_CASE.duration
+    samples = duration / args.step
+    if args.step > duration or abs(samples - round(samples)) > 1e-6 * max(1.0, samples):
+        raise CliError(f'--step {args.step:g} s must divide the {duration:g} s case study', 2)
+    if round(samples) > 2_000_000:
+        raise CliError(f'--step {args.step:g} s gives too many samples (at most 2e6)', 2)
+    out = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f'cannot create output directory {out}: {exc.strerror or exc}') from None
+
+    mech = li2015()
+    t = case_times(args.step)
+    exact = simulate_exact(mech, t)
+    ode = simulate_ode(mech, t)
+    csv_path = out / 'li2015_case.csv'
+    try:
+        csvio.write_state(csv_path, t, exact.state, {
+            'ode_r3': ode.state.r3, 'ode_r8': ode.state.r8, 'ode_e_total': ode.state.e_total})
+        figures = plots.write_case_figures([exact, ode], out)
+    except OSError as exc:
+        raise CliError(f'cannot write into {out}: {exc.strerror or exc}') from None
+    print(format_summary([exact, ode], args.step))
+    for path in (csv_path, *figures):
+        print(f'wrote {path}')
+    return 0
+
+
+def dead_points(t: np.ndarray, state: State) -> list[tuple[float, str, float]]:
+    """
+    List the dead points a run passes: (time, loop, transmission angle in rad).
+
+    One entry per stretch of samples flagged ``dead_point``, at the sample of
+    the smallest transmission angle in it.
+    """
+    flags = np.asarray(state.dead_point, dtype=bool)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], flags.astype(int), [0]))))
+    found = []
+    angles = np.stack([np.asarray(getattr(state, field)) for field, _ in _TRANSMISSIONS])
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        window = angles[:, start:stop]
+        loop, offset = np.unravel_index(int(np.argmin(window)), window.shape)
+        found.append((float(t[start + offset]), _TRANSMISSIONS[loop][1],
+                      float(window[loop, offset])))
+    return found
+
+
+def format_summary(runs: Sequence[Any], step: float) -> str:
+    """Format the figures the paper reports, one column per method."""
+    from wheel_loader_kinematics.simulate import summarize
+
+    summaries = [summarize(run) for run in runs]
+    t = runs[0].t
+    lines = [f'li2015 case study: 0-{t[-1]:g} s, step {step:g} s ({t.size} samples)',
+             f'{"":28s}' + ''.join(f'{run.method:>14s}' for run in runs)]
+    rows = [('r3 at 0 s (m)', 'r3_at_0s', '.5f'), ('r3 at 9 s (m)', 'r3_at_9s', '.5f'),
+            ('r3 at 18 s (m)', 'r3_at_18s', '.5f'), ('r8 at 0 s (m)', 'r8_at_0s', '.5f'),
+            ('r8 at 9 s (m)', 'r8_at_9s', '.5f'), ('r8 at 18 s (m)', 'r8_at_18s', '.5f'),
+            ('r8 minimum (m)', 'r8_min', '.5f'), ('r8 minimum at (s)', 'r8_min_time', '.2f'),
+            ('max Eq. 23 error (m)', 'e_total_max', '.3e')]
+    for label, key, fmt in rows:
+        lines.append(f'{label:28s}' + ''.join(f'{s[key]:>14{fmt}}' for s in summaries))
+    for run in runs:
+        passed = dead_points(run.t, run.state)
+        if not passed:
+            lines.append(f'dead points passed ({run.method}): none')
+        for when, loop, angle in passed:
+            lines.append(f'dead point passed ({run.method}): t = {when:.2f} s, {loop} '
+                         f'transmission angle {math.degrees(angle):.4f} deg')
+    return '\n'.join(lines)
+
+
+# --------------------------------------------------------------------------
+# forward and inverse
+
+
+def _load(name: str) -> Any:
+    try:
+        return load_mechanism(name)
+    except MechanismError as exc:
+        raise CliError(f'mechanism: {exc}', 2) from None
+
+
+def _read(path: Path, required: Sequence[str], optional: Sequence[str]) -> dict[str, Any]:
+    try:
+        return csvio.read_inputs(path, required, optional)
+    except csvio.CsvError as exc:
+        raise CliError(str(exc)) from None
+
+
+def _kinematics_error(path: Path, exc: KinematicsError, column: str | None) -> CliError:
+    """Map a KinematicsError's sample index to the input file's data row."""
+    message = str(exc)
+    if exc.index is None:
+        return CliError(f'{path}: {message}')
+    suffix = f' (sample {exc.index})'
+    if message.endswith(suffix):
+        message = message[:-len(suffix)]
+    where = csvio.describe_row(exc.index + 1)
+    if column:
+        where += f', column {column!r}'
+    return CliError(f'{path}: {where}: {message} [{exc.reason}]')
+
+
+def _write(path: Path, t: np.ndarray, state: State) -> None:
+    try:
+        csvio.write_state(path, t, state)
+    except OSError as exc:
+        raise CliError(f'cannot write {path}: {exc.strerror or exc}') from None
+
+
+def _forward(args: argparse.Namespace) -> int:
+    from wheel_loader_kinematics.compound import track_forward
+
+    mech = _load(args.mechanism)
+    data = _read(args.input, csvio.FORWARD_REQUIRED, csvio.FORWARD_OPTIONAL)
+    rates = {name: data.get(name, 0.0) for name in csvio.FORWARD_OPTIONAL}
+    try:
+        state = track_forward(mech, data['r3'], data['r8'], **rates)
+    except KinematicsError as exc:
+        raise _kinematics_error(args.input, exc, _REASON_COLUMN.get(exc.reason)) from None
+    _write(args.output, data['t'], state)
+    _report_dead_points(data['t'], state)
+    return 0
+
+
+def _inverse(args: argparse.Namespace) -> int:
+    from wheel_loader_kinematics.compound import inverse
+
+    mech = _load(args.mechanism)
+    data = _read(args.input, csvio.INVERSE_REQUIRED, csvio.INVERSE_OPTIONAL)
+    rates = {name: data.get(name, 0.0) for name in csvio.INVERSE_OPTIONAL}
+    try:
+        state = inverse(mech, data['theta2'], data['theta14'], **rates)
+    except KinematicsError as exc:
+        column = 'theta14' if exc.reason == 'loop3_open' else None
+        raise _kinematics_error(args.input, exc, column) from None
+    _write(args.output, data['t'], state)
+    _report_dead_points(data['t'], state)
+    return 0
+
+
+def _report_dead_points(t: np.ndarray, state: State) -> None:
+    for when, loop, angle in dead_points(t, state):
+        print(f'dead point at t = {when:g} s: {loop} transmission angle '
+              f'{math.degrees(angle):.4f} deg')
+
+
+# --------------------------------------------------------------------------
+
+
+def _error(message: str) -> None:
+    sys.stderr.write(f'{PROG}: error: {message}\n')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (never raises, no traceback)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        # Hand-over subcommands get their arguments verbatim (options included).
+        if argv and argv[0] in _PASSTHROUGH:
+            return _passthrough(argv[0], argv[1:])
+        try:
+            args = build_parser().parse_args(argv)
+        except _Exit as done:
+            return int(done.status)
+        return int(args.handler(args))
+    except CliError as exc:
+        _error(str(exc))
+        return exc.status
+    except KeyboardInterrupt:
+        _error('interrupted')
+        return 130
+    except Exception as exc:  # noqa: BLE001 - the command line never shows a traceback
+        _error(f'unexpected failure: {type(exc).__name__}: {exc}')
+        return 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
