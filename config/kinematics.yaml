@@ -1,0 +1,20 @@
+# Parameters of kinematics_node (node name wheel_loader_kinematics).
+# Use: kinematics_node --ros-args --params-file config/kinematics.yaml
+wheel_loader_kinematics:
+  ros__parameters:
+    # Built-in mechanism name ('li2015') or path of a mechanism YAML file (read-only).
+    mechanism: li2015
+    # Output rate of joint_states and joint_accelerations (Hz, integer 1..1000).
+    rate_hz: 100
+    # Eq. 23 loop-closure error (m) above which /diagnostics reports ERROR.
+    tolerance: 0.01
+    # header.frame_id of the output messages.
+    frame_id: base_link
+    # Prefix of every output joint name.
+    joint_prefix: ''
+    # A cylinder_command stream older than this (s) is stale: /diagnostics WARN.
+    input_timeout: 0.5
+    # Publish rate of /diagnostics (Hz).
+    diagnostics_rate_hz: 10.0
+    # The trajectory clock runs this many times faster than the node's clock.
+    time_scale: 1.0
