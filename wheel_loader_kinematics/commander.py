@@ -1,0 +1,212 @@
+"""
+The ``commander`` console script: play a motion into ``kinematics_node``.
+
+Examples::
+
+    commander --case li2015 --time-scale 6      # the paper's case study
+    commander --csv lengths.csv --as cylinder --rate 50
+    commander --csv angles.csv --as trajectory
+
+``--case li2015`` sends the case study of Li, Liu & Frimpong (2015) as one
+``bucket_trajectory`` (lift arm th2, bucket th14 with velocities and
+accelerations every ``--step`` s).  ``--csv FILE --as cylinder`` streams
+the columns ``t, r3, r8[, r3_dot, r8_dot]`` (m, m/s) as
+``cylinder_command`` at ``--rate`` Hz, linearly interpolated;
+``--as trajectory`` sends ``t, theta2, theta14[, omega2, omega14, alpha2,
+alpha14]`` (rad, rad/s, rad/s^2) as one ``bucket_trajectory``.
+``--time-scale`` must match the node's ``time_scale`` parameter: streamed
+commands are played that many times faster, and the commander waits for a
+trajectory to finish in scaled time.  Waits up to ``--timeout`` s for the
+node's subscription before sending; exits 0 when done, 1 on bad input or
+no node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from builtin_interfaces.msg import Duration
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from wheel_loader_kinematics.compound import initial_state
+from wheel_loader_kinematics.csvio import (
+    CsvError,
+    FORWARD_REQUIRED,
+    INVERSE_REQUIRED,
+    read_inputs,
+)
+from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
+from wheel_loader_kinematics.messages import CYLINDER_JOINTS, TRAJECTORY_JOINTS
+from wheel_loader_kinematics.motion import LI2015_CASE, li2015_case
+
+
+def duration(seconds: float) -> Duration:
+    """Return a builtin_interfaces/Duration of ``seconds`` (>= 0)."""
+    ns = round(seconds * 1e9)
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def trajectory_message(t: np.ndarray, q1: np.ndarray, q2: np.ndarray,
+                       v1: np.ndarray | None = None, v2: np.ndarray | None = None,
+                       a1: np.ndarray | None = None,
+                       a2: np.ndarray | None = None) -> JointTrajectory:
+    """Build a bucket_trajectory: th2 (lift_arm), th14 (bucket) at times ``t`` (s)."""
+    msg = JointTrajectory(joint_names=list(TRAJECTORY_JOINTS))
+    for k, tk in enumerate(t):
+        point = JointTrajectoryPoint(positions=[float(q1[k]), float(q2[k])],
+                                     time_from_start=duration(float(tk)))
+        if v1 is not None and v2 is not None:
+            point.velocities = [float(v1[k]), float(v2[k])]
+            if a1 is not None and a2 is not None:
+                point.accelerations = [float(a1[k]), float(a2[k])]
+        msg.points.append(point)
+    return msg
+
+
+def case_trajectory(mechanism: str = 'li2015', step: float = 0.1) -> JointTrajectory:
+    """Return the paper's case study (Fig. 8) as one bucket_trajectory, a point per ``step`` s."""
+    start = initial_state(load_mechanism(mechanism))
+    n = round(LI2015_CASE.duration / step)
+    t = np.linspace(0.0, n * step, n + 1)
+    m = li2015_case(t, start.theta2, start.theta14)
+    return trajectory_message(t, m.q1, m.q2, m.q1_dot, m.q2_dot, m.q1_ddot, m.q2_ddot)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog='commander', description=__doc__.split('\n')[1])
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument('--case', choices=['li2015'], help="play the paper's case study")
+    source.add_argument('--csv', metavar='FILE', help='play a CSV file')
+    parser.add_argument('--as', dest='kind', choices=['cylinder', 'trajectory'],
+                        default='cylinder', help='how to send --csv (default cylinder)')
+    parser.add_argument('--rate', type=float, default=50.0,
+                        help='cylinder_command rate, Hz (default 50)')
+    parser.add_argument('--step', type=float, default=0.1,
+                        help='--case waypoint spacing, s (default 0.1)')
+    parser.add_argument('--mechanism', default='li2015',
+                        help='mechanism for --case (name or YAML path)')
+    parser.add_argument('--time-scale', type=float, default=1.0,
+                        help="the node's time_scale (default 1)")
+    parser.add_argument('--timeout', type=float, default=10.0,
+                        help="seconds to wait for the node's subscription (default 10)")
+    parser.add_argument('--no-wait', action='store_true',
+                        help='exit once a trajectory is delivered, without waiting for its end')
+    return parser
+
+
+def _wait_for_subscriber(node: Node, publisher: Publisher, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() == 0:
+        if time.monotonic() > deadline:
+            return False
+        rclpy.spin_once(node, timeout_sec=0.05)
+    return True
+
+
+def _sleep(node: Node, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=min(0.05, max(deadline - time.monotonic(), 0.0)))
+
+
+def _stream_cylinders(node: Node, columns: dict[str, np.ndarray], rate: float,
+                      time_scale: float, timeout: float) -> int:
+    publisher = node.create_publisher(JointState, 'cylinder_command', 10)
+    if not _wait_for_subscriber(node, publisher, timeout):
+        return -1
+    t = columns['t']
+    rates = 'r3_dot' in columns and 'r8_dot' in columns
+    start = time.monotonic()
+    sent = 0
+    while True:
+        now = t[0] + (time.monotonic() - start) * time_scale
+        tk = min(now, t[-1])
+        msg = JointState(name=list(CYLINDER_JOINTS),
+                         position=[float(np.interp(tk, t, columns['r3'])),
+                                   float(np.interp(tk, t, columns['r8']))])
+        msg.header.stamp = node.get_clock().now().to_msg()
+        if rates:
+            msg.velocity = [float(np.interp(tk, t, columns['r3_dot'])),
+                            float(np.interp(tk, t, columns['r8_dot']))]
+        publisher.publish(msg)
+        sent += 1
+        if now >= t[-1]:
+            return sent
+        _sleep(node, 1.0 / rate)
+
+
+def _send_trajectory(node: Node, msg: JointTrajectory, time_scale: float, wait: bool,
+                     timeout: float) -> int:
+    publisher = node.create_publisher(JointTrajectory, 'bucket_trajectory', 10)
+    if not _wait_for_subscriber(node, publisher, timeout):
+        return -1
+    publisher.publish(msg)
+    end = msg.points[-1].time_from_start
+    total = (end.sec + end.nanosec * 1e-9) / time_scale
+    _sleep(node, total + 0.2 if wait else 0.5)
+    return 1
+
+
+def main(args: list[str] | None = None) -> int:
+    """Parse the command line, send the motion, return the exit code."""
+    argv = remove_ros_args(sys.argv if args is None else ['commander', *args])[1:]
+    options = _parser().parse_args(argv)
+    if not (options.rate > 0 and options.step > 0 and options.time_scale > 0
+            and options.timeout >= 0):
+        print('commander: --rate, --step and --time-scale must be > 0', file=sys.stderr)
+        return 1
+    try:
+        if options.case:
+            trajectory = case_trajectory(options.mechanism, options.step)
+            columns = None
+        elif options.kind == 'trajectory':
+            c = read_inputs(options.csv, INVERSE_REQUIRED,
+                            ('omega2', 'omega14', 'alpha2', 'alpha14'))
+            if c['t'][0] < 0.0:
+                raise CsvError(f'{options.csv}: t must start at or after 0 s')
+            trajectory = trajectory_message(c['t'], c['theta2'], c['theta14'],
+                                            c.get('omega2'), c.get('omega14'),
+                                            c.get('alpha2'), c.get('alpha14'))
+            columns = None
+        else:
+            columns = read_inputs(options.csv, FORWARD_REQUIRED, ('r3_dot', 'r8_dot'))
+            trajectory = None
+    except (CsvError, MechanismError, OSError) as exc:
+        print(f'commander: {exc}', file=sys.stderr)
+        return 1
+
+    rclpy.init(args=args)
+    node = Node('commander')
+    code = 0
+    try:
+        if trajectory is not None:
+            sent = _send_trajectory(node, trajectory, options.time_scale,
+                                    not options.no_wait, options.timeout)
+        else:
+            sent = _stream_cylinders(node, columns, options.rate, options.time_scale,
+                                     options.timeout)
+        if sent < 0:
+            print(f'commander: no subscriber (is kinematics_node running?) after '
+                  f'{options.timeout:g} s', file=sys.stderr)
+            code = 1
+        else:
+            what = 'bucket_trajectory' if trajectory is not None else 'cylinder_command'
+            node.get_logger().info(f'sent {sent} {what} message(s)')
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
