@@ -1,0 +1,381 @@
+"""Unit tests of messages.Solver in-process (no DDS): validation, modes, sampling."""
+
+import math
+
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.messages import (
+    DIAGNOSTIC_NAME,
+    JOINT_FIELDS,
+    JOINT_NAMES,
+    ns_to_stamp,
+    REJECTION_KINDS,
+    Solver,
+    SolverParams,
+    stamp_to_ns,
+)
+from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
+
+MECH = li2015()
+T0 = 1_000_000_000_000  # an arbitrary start time, ns
+MS = 1_000_000
+
+
+def cylinder(r3, r8, v3=None, v8=None, names=('lift_cylinder', 'bucket_cylinder')):
+    msg = JointState(name=list(names), position=[r3, r8])
+    if v3 is not None:
+        msg.velocity = [v3, v8]
+    return msg
+
+
+def dur(seconds):
+    ns = round(seconds * 1e9)
+    return Duration(sec=ns // 10**9, nanosec=ns % 10**9)
+
+
+def trajectory(t, q1, q2, v1=None, v2=None, a1=None, a2=None, stamp_ns=0):
+    msg = JointTrajectory(joint_names=['lift_arm', 'bucket'])
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    for k, tk in enumerate(t):
+        p = JointTrajectoryPoint(positions=[q1[k], q2[k]], time_from_start=dur(tk))
+        if v1 is not None:
+            p.velocities = [v1[k], v2[k]]
+        if a1 is not None:
+            p.accelerations = [a1[k], a2[k]]
+        msg.points.append(p)
+    return msg
+
+
+def case_message(step=0.1, stamp_ns=0):
+    start = compound.initial_state(MECH)
+    t = np.linspace(0.0, 18.0, round(18.0 / step) + 1)
+    m = li2015_case(t, start.theta2, start.theta14)
+    return t, m, trajectory(t, m.q1, m.q2, m.q1_dot, m.q2_dot, m.q1_ddot, m.q2_ddot,
+                            stamp_ns=stamp_ns)
+
+
+def values(diag):
+    (status,) = diag.status
+    return {kv.key: kv.value for kv in status.values}
+
+
+def joint(out, name):
+    i = JOINT_NAMES.index(name)
+    return out.joint_state.position[i], out.joint_state.velocity[i]
+
+
+def test_stamp_round_trip():
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 1_797_120_636_427_883_376):
+        assert stamp_to_ns(ns_to_stamp(ns)) == ns
+    assert ns_to_stamp(1_500_000_000) == Time(sec=1, nanosec=500_000_000)
+
+
+def test_initial_configuration_before_any_input():
+    solver = Solver(MECH)
+    out = solver.tick(T0)
+    init = compound.initial_state(MECH)
+    assert list(out.joint_state.name) == list(JOINT_NAMES)
+    assert stamp_to_ns(out.joint_state.header.stamp) == T0
+    assert out.joint_state.header.frame_id == 'base_link'
+    for k, (_, pos, vel, acc) in enumerate(JOINT_FIELDS):
+        assert out.joint_state.position[k] == getattr(init, pos)
+        assert out.joint_state.velocity[k] == getattr(init, vel)
+        assert out.accelerations.points[0].accelerations[k] == getattr(init, acc)
+    status = out.diagnostics.status[0]
+    assert status.name == DIAGNOSTIC_NAME
+    assert status.hardware_id == MECH.name
+    assert status.level == DiagnosticStatus.OK
+    kv = values(out.diagnostics)
+    for key in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total', 'tolerance', 'mode', 'input_age',
+                'r3_stroke_margin', 'r8_stroke_margin', 'min_transmission_angle',
+                'dead_point', 'last_rejection', 'rejections', 'trajectory_time'):
+        assert key in kv
+    assert kv['mode'] == 'initial'
+    assert float(kv['e_total']) == pytest.approx(init.e_total, rel=1e-6)
+    # Stroke margins: distance to the nearer stroke end (independent arithmetic).
+    assert float(kv['r3_stroke_margin']) == pytest.approx(
+        min(init.r3 - MECH.r3_min, MECH.r3_max - init.r3), abs=1e-6)
+
+
+def test_cylinder_command_matches_forward_and_echoes_lengths():
+    solver = Solver(MECH, SolverParams(joint_prefix='wl/', frame_id='chassis'))
+    # Names in the other order, with the prefix, with velocities.
+    msg = JointState(name=['wl/bucket_cylinder', 'wl/lift_cylinder'],
+                     position=[2.31, 2.55], velocity=[-0.02, 0.05])
+    solver.on_cylinder_command(msg, T0)
+    out = solver.tick(T0 + MS)
+    ref = compound.forward(MECH, 2.55, 2.31, 0.05, -0.02)
+    assert out.joint_state.name[0] == 'wl/lift_arm'
+    assert out.joint_state.header.frame_id == 'chassis'
+    assert joint(out, 'lift_cylinder') == (2.55, 0.05)
+    assert joint(out, 'bucket_cylinder') == (2.31, -0.02)
+    for k, (_, pos, vel, _) in enumerate(JOINT_FIELDS):
+        assert out.joint_state.position[k] == pytest.approx(getattr(ref, pos), abs=1e-12)
+        assert out.joint_state.velocity[k] == pytest.approx(getattr(ref, vel), abs=1e-12)
+    assert values(out.diagnostics)['mode'] == 'cylinder'
+    assert out.diagnostics.status[0].level == DiagnosticStatus.OK
+
+
+def test_forward_velocity_by_finite_differences():
+    """Joint velocities are the time derivatives of the positions (independent check)."""
+    solver = Solver(MECH)
+    h = 1e-6
+    r3, r8, v3, v8 = 2.4, 2.3, 0.1, -0.07
+    poses = []
+    for s in (-h, h):
+        solver.on_cylinder_command(cylinder(r3 + v3 * s, r8 + v8 * s), T0)
+        poses.append(np.array(solver.tick(T0, diagnostics=False).joint_state.position))
+    solver.on_cylinder_command(cylinder(r3, r8, v3, v8), T0)
+    vel = np.array(solver.tick(T0).joint_state.velocity)
+    np.testing.assert_allclose(vel, (poses[1] - poses[0]) / (2 * h), atol=1e-6)
+
+
+BAD_CYLINDER = {
+    'not_finite': [cylinder(math.nan, 2.3), cylinder(2.4, math.inf),
+                   cylinder(2.4, 2.3, 0.0, -math.inf)],
+    'unknown_joint': [cylinder(2.4, 2.3, names=('lift_cylinder', 'boom'))],
+    'missing_joint': [JointState(name=['lift_cylinder'], position=[2.4])],
+    'duplicate_joint': [cylinder(2.4, 2.3, names=('lift_cylinder', 'lift_cylinder'))],
+    'length_mismatch': [JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                   position=[2.4]),
+                        JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                   position=[2.4, 2.3], velocity=[0.0])],
+    'lift_out_of_stroke': [cylinder(3.5, 2.3), cylinder(1.0, 2.3)],
+    'bucket_out_of_stroke': [cylinder(2.4, 2.7)],
+    'loop3_open': [cylinder(1.9, 1.9)],
+}
+
+
+@pytest.mark.parametrize('kind', sorted(BAD_CYLINDER))
+def test_bad_cylinder_command_rejected(kind):
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    good = list(solver.tick(T0).joint_state.position)
+    for n, msg in enumerate(BAD_CYLINDER[kind], start=1):
+        solver.on_cylinder_command(msg, T0 + n * MS)
+        out = solver.tick(T0 + n * MS)
+        assert list(out.joint_state.position) == good  # last valid state kept
+        assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
+        kv = values(out.diagnostics)
+        assert kv['last_rejection_kind'] == kind
+        assert kind in out.diagnostics.status[0].message
+        assert kv[f'rejections.{kind}'] == str(n)
+        assert solver.rejection_counts[kind] == n
+    # The next valid command is taken and clears the error.
+    solver.on_cylinder_command(cylinder(2.6, 2.35), T0 + 100 * MS)
+    out = solver.tick(T0 + 100 * MS)
+    assert joint(out, 'lift_cylinder')[0] == 2.6
+    assert joint(out, 'lift_arm')[0] == pytest.approx(compound.forward(MECH, 2.6, 2.35).theta2,
+                                                      abs=1e-12)
+    assert out.diagnostics.status[0].level == DiagnosticStatus.OK
+    assert solver.rejections == len(BAD_CYLINDER[kind])
+
+
+def _point(positions, t, velocities=(), accelerations=()):
+    return JointTrajectoryPoint(positions=list(positions), velocities=list(velocities),
+                                accelerations=list(accelerations), time_from_start=dur(t))
+
+
+INIT = compound.initial_state(MECH)
+Q = (INIT.theta2, INIT.theta14)
+
+
+def _traj(points, names=('lift_arm', 'bucket')):
+    return JointTrajectory(joint_names=list(names), points=points)
+
+
+BAD_TRAJECTORY = {
+    'empty_trajectory': [_traj([])],
+    'non_increasing_time': [_traj([_point(Q, 1.0), _point(Q, 1.0)]),
+                            _traj([_point(Q, 2.0), _point(Q, 1.0)])],
+    'not_finite': [_traj([_point((math.nan, Q[1]), 1.0)]),
+                   _traj([_point(Q, 1.0, (0.0, math.inf))])],
+    'unknown_joint': [_traj([_point(Q, 1.0)], names=('lift_arm', 'stick'))],
+    'missing_joint': [_traj([_point(Q[:1], 1.0)], names=('bucket',))],
+    'length_mismatch': [_traj([_point(Q[:1], 1.0)]),
+                        _traj([_point(Q, 1.0, (0.0, 0.0)), _point(Q, 2.0)]),
+                        _traj([_point(Q, 1.0, (0.0,))])],
+    'lift_out_of_stroke': [_traj([_point((Q[0] - 0.5, Q[1]), 1.0)])],
+    'bucket_out_of_stroke': [_traj([_point((Q[0], 0.0), 1.0)])],
+}
+
+
+@pytest.mark.parametrize('kind', sorted(BAD_TRAJECTORY))
+def test_bad_trajectory_rejected(kind):
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    good = list(solver.tick(T0).joint_state.position)
+    for n, msg in enumerate(BAD_TRAJECTORY[kind], start=1):
+        solver.on_bucket_trajectory(msg, T0 + n * MS)
+        out = solver.tick(T0 + n * MS)
+        assert list(out.joint_state.position) == good
+        assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
+        kv = values(out.diagnostics)
+        assert kv['last_rejection_kind'] == kind
+        assert kv['mode'] == 'cylinder'
+        assert solver.rejection_counts[kind] == n
+
+
+def test_every_rejection_kind_is_exercised():
+    kinds = set(BAD_CYLINDER) | set(BAD_TRAJECTORY)
+    assert kinds <= set(REJECTION_KINDS)
+    assert set(REJECTION_KINDS) - kinds <= {'loop1_open', 'loop2_open'}
+
+
+def test_case_study_trajectory_matches_inverse():
+    """Reverse mode reproduces inverse() of the case-study motion at the trajectory time."""
+    stamp = T0 + 500 * MS
+    t, motion, msg = case_message(stamp_ns=stamp)
+    solver = Solver(MECH, SolverParams(time_scale=4.0))
+    solver.on_bucket_trajectory(msg, T0)
+    sampler = TrajectorySampler(t, np.c_[motion.q1, motion.q2],
+                                np.c_[motion.q1_dot, motion.q2_dot],
+                                np.c_[motion.q1_ddot, motion.q2_ddot])
+    # Before the header stamp: the initial configuration is held.
+    out = solver.tick(stamp - 100 * MS)
+    assert joint(out, 'lift_cylinder')[0] == INIT.r3
+    assert float(values(out.diagnostics)['trajectory_time']) == pytest.approx(-0.4)
+    worst_exact = worst_case = 0.0
+    for now in range(stamp, stamp + 4600 * MS, 7 * MS):
+        out = solver.tick(now, diagnostics=False)
+        tau = (now - stamp) * 1e-9 * 4.0
+        assert solver.trajectory_time == pytest.approx(tau, abs=1e-12)
+        r3, r3_dot = joint(out, 'lift_cylinder')
+        r8, r8_dot = joint(out, 'bucket_cylinder')
+        if tau <= 18.0:
+            p, v, a = sampler.sample(tau)
+            ref = compound.inverse(MECH, *p, *v, *a)
+            worst_exact = max(worst_exact, abs(r3 - ref.r3), abs(r8 - ref.r8),
+                              abs(r3_dot - ref.r3_dot), abs(r8_dot - ref.r8_dot))
+            m = li2015_case(tau, INIT.theta2, INIT.theta14)
+            ref = compound.inverse(MECH, float(m.q1), float(m.q2))
+            worst_case = max(worst_case, abs(r3 - ref.r3), abs(r8 - ref.r8))
+        else:  # after the end the last point is held
+            assert r3 == pytest.approx(compound.inverse(MECH, motion.q1[-1],
+                                                        motion.q2[-1]).r3, abs=1e-12)
+            assert r3_dot == 0.0
+    assert worst_exact < 1e-9
+    assert worst_case < 1e-4  # 0.1 s quintic waypoints of the piecewise-cubic motion
+    # The case-study facts of the brief: r3 2.17706 -> 2.80263, r8 -> 2.24795 at 18 s.
+    assert r3 == pytest.approx(2.80263, abs=1e-5)
+    assert r8 == pytest.approx(2.24795, abs=1e-5)
+
+
+def test_trajectory_starts_from_current_state_and_zero_stamp_is_now():
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    start = solver.state
+    goal = (start.theta2 + 0.05, start.theta14 - 0.05)
+    solver.on_bucket_trajectory(_traj([_point(goal, 1.0, (0.0, 0.0))]), T0 + 10 * MS)
+    out = solver.tick(T0 + 10 * MS)  # trajectory time 0: still where it was
+    assert values(out.diagnostics)['mode'] == 'trajectory'
+    assert joint(out, 'lift_arm')[0] == pytest.approx(start.theta2, abs=1e-12)
+    assert joint(out, 'lift_cylinder')[0] == pytest.approx(2.5, abs=1e-12)
+    mid = solver.tick(T0 + 510 * MS)  # halfway along the cubic: halfway there
+    assert joint(mid, 'lift_arm')[0] == pytest.approx(start.theta2 + 0.025, abs=1e-12)
+    assert joint(mid, 'bucket')[1] == pytest.approx(-0.05 * 1.5, abs=1e-12)
+    end = solver.tick(T0 + 2 * 10**9)
+    assert joint(end, 'lift_arm') == pytest.approx((goal[0], 0.0), abs=1e-12)
+    # A new trajectory replaces the old one, from the state reached.
+    solver.on_bucket_trajectory(_traj([_point(Q, 0.5)]), T0 + 3 * 10**9)
+    assert joint(solver.tick(T0 + 3 * 10**9), 'lift_arm')[0] == pytest.approx(goal[0])
+    assert joint(solver.tick(T0 + 4 * 10**9), 'lift_arm')[0] == pytest.approx(Q[0])
+
+
+def test_cylinder_after_trajectory_switches_mode():
+    solver = Solver(MECH)
+    _, _, msg = case_message()
+    solver.on_bucket_trajectory(msg, T0)
+    solver.tick(T0 + 5 * 10**9)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0 + 5 * 10**9 + MS)
+    out = solver.tick(T0 + 6 * 10**9)
+    assert values(out.diagnostics)['mode'] == 'cylinder'
+    assert values(out.diagnostics)['trajectory_time'] == 'none'
+    assert joint(out, 'lift_arm')[0] == pytest.approx(
+        compound.forward(MECH, 2.5, 2.3).theta2, abs=1e-12)
+
+
+def test_trajectory_leaving_the_stroke_between_waypoints_is_aborted():
+    # Two waypoints near the end of the lift stroke; the cubic between them
+    # overshoots past it.
+    near = compound.forward(MECH, MECH.r3_max - 0.01, 2.3)
+    sign = math.copysign(1.0, compound.inverse(MECH, near.theta2, near.theta14, 1.0).r3_dot)
+    msg = _traj([_point((near.theta2, near.theta14), 0.0, (2.0 * sign, 0.0)),
+                 _point((near.theta2, near.theta14), 1.0, (-2.0 * sign, 0.0))])
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(msg, T0)
+    assert solver.mode == 'trajectory' and solver.rejections == 0
+    held = None
+    for k in range(100):
+        out = solver.tick(T0 + k * 10 * MS)
+        if solver.rejections:
+            held = held or list(out.joint_state.position)
+            assert list(out.joint_state.position) == held
+    assert solver.rejection_counts['lift_out_of_stroke'] == 1
+    assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
+    assert joint(out, 'lift_cylinder')[0] <= MECH.r3_max
+
+
+def test_stale_cylinder_input_warns():
+    solver = Solver(MECH, SolverParams(input_timeout=0.5))
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    assert solver.tick(T0 + 400 * MS).diagnostics.status[0].level == DiagnosticStatus.OK
+    out = solver.tick(T0 + 600 * MS)
+    assert out.diagnostics.status[0].level == DiagnosticStatus.WARN
+    assert 'stale' in out.diagnostics.status[0].message
+    assert float(values(out.diagnostics)['input_age']) == pytest.approx(0.6)
+
+
+def test_tolerance_below_round_off_is_error():
+    solver = Solver(MECH, SolverParams(tolerance=1e-18))
+    out = solver.tick(T0)
+    assert compound.initial_state(MECH).e_total > 1e-18
+    assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
+    assert 'loop-closure error' in out.diagnostics.status[0].message
+
+
+def test_dead_point_warns():
+    # The case study passes a bucket dead point at the r8 minimum (t = 14.56 s).
+    m = li2015_case(14.56, INIT.theta2, INIT.theta14)
+    dead = compound.inverse(MECH, float(m.q1), float(m.q2))
+    assert dead.dead_point
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(_traj([_point((dead.theta2, dead.theta14), 0.0)]), T0)
+    out = solver.tick(T0 + MS)
+    assert out.diagnostics.status[0].level == DiagnosticStatus.WARN
+    assert values(out.diagnostics)['dead_point'] == 'true'
+    assert float(values(out.diagnostics)['min_transmission_angle']) < math.radians(5.0)
+
+
+def test_set_params_validates_and_keeps_trajectory_time_continuous():
+    solver = Solver(MECH)
+    with pytest.raises(ValueError, match='time_scale'):
+        solver.set_params(SolverParams(time_scale=0.0))
+    with pytest.raises(ValueError, match='tolerance'):
+        solver.set_params(SolverParams(tolerance=math.nan))
+    with pytest.raises(ValueError, match='frame_id'):
+        solver.set_params(SolverParams(frame_id='a b'))
+    assert solver.params == SolverParams()
+    _, _, msg = case_message()
+    solver.on_bucket_trajectory(msg, T0)
+    solver.tick(T0 + 2 * 10**9)
+    assert solver.trajectory_time == pytest.approx(2.0)
+    solver.set_params(SolverParams(time_scale=5.0), T0 + 2 * 10**9)
+    solver.tick(T0 + 3 * 10**9)
+    assert solver.trajectory_time == pytest.approx(7.0)
+    solver.set_params(SolverParams(joint_prefix='x_'))
+    assert solver.tick(T0).joint_state.name[0] == 'x_lift_arm'
+
+
+def test_malformed_message_objects_never_raise():
+    solver = Solver(MECH)
+    solver.on_cylinder_command(None, T0)
+    solver.on_bucket_trajectory(object(), T0)
+    assert solver.rejections == 2
+    assert solver.tick(T0).diagnostics.status[0].level == DiagnosticStatus.ERROR
