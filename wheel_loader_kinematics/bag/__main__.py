@@ -1,0 +1,21 @@
+"""Run the bag tools as ``python -m wheel_loader_kinematics.bag record|play|replay ARGS``."""
+
+import sys
+
+from wheel_loader_kinematics.bag import player_main, recorder_main, replay_main
+
+_COMMANDS = {'record': recorder_main, 'play': player_main, 'replay': replay_main}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Dispatch to bag_recorder, bag_player or the offline replay."""
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0] not in _COMMANDS:
+        print('usage: python -m wheel_loader_kinematics.bag {record,play,replay} ...',
+              file=sys.stderr)
+        return 2
+    return _COMMANDS[argv[0]](argv[1:])
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,150 @@
+"""
+`bag_player BAG`: publish a bag's messages on their topics with the recorded timing.
+
+The exact recorded CDR bytes are published (rclpy publishers accept serialized
+``bytes``), so what subscribers receive is byte-for-byte what was recorded.
+Messages go out at their log-time spacing divided by ``--rate``; ``--rate 0`` or
+``--fast`` publishes as fast as possible. At the end the player waits until the
+reliable publishers' messages are acknowledged, then exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import signal
+import sys
+import time
+from typing import Any
+
+from wheel_loader_kinematics.bag.common import (
+    BagError,
+    ensure_local_ros_env,
+    message_class,
+    read_bag,
+    resolve_topic,
+)
+
+__all__ = ['player_main', 'select_topics']
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='bag_player', description='Publish the messages of a rosbag2 bag on their topics.')
+    parser.add_argument('bag', help='bag directory, .mcap or .db3 file')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='FACTOR',
+                        help='playback speed factor (default 1; 0 = as fast as possible)')
+    parser.add_argument('--fast', action='store_true', help='as fast as possible (= --rate 0)')
+    parser.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',
+                        help='play only these topics (a relative name matches any namespace)')
+    parser.add_argument('--start-offset', type=float, default=0.0, metavar='SEC',
+                        help='skip the first SEC seconds of the bag')
+    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N',
+                        help='before playing, wait until every played topic has N subscribers')
+    parser.add_argument('--wait-timeout', type=float, default=10.0, metavar='SEC',
+                        help='give up waiting for subscribers after SEC seconds (exit 1)')
+    parser.add_argument('--quiet', action='store_true', help='print only errors')
+    return parser
+
+
+def select_topics(available: Sequence[str], wanted: Sequence[str] | None) -> list[str]:
+    """
+    Pick the bag topics to play.
+
+    An absolute name must match exactly; a relative one matches ``/name`` or any
+    ``/namespace/name``. Raises BagError for a wanted topic the bag does not have.
+    """
+    if wanted is None:
+        return list(available)
+    chosen: list[str] = []
+    for name in wanted:
+        exact = resolve_topic(name)
+        if name.startswith('/'):
+            hits = [t for t in available if t == exact]
+        else:
+            hits = [t for t in available if t == exact or t.endswith(exact)]
+        if not hits:
+            raise BagError(f'the bag has no topic {name!r} (it has: {", ".join(available)})')
+        chosen += [t for t in hits if t not in chosen]
+    return chosen
+
+
+def _qos() -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def player_main(argv: Sequence[str] | None = None) -> int:
+    """Run `bag_player`; return the exit code (0 played, 1 no subscribers, 2 bad input)."""
+    args = _parser().parse_args(argv)
+    rate = 0.0 if args.fast else args.rate
+    if rate < 0 or args.start_offset < 0 or args.wait_for_subscribers < 0:
+        print('bag_player: --rate, --start-offset and --wait-for-subscribers must not be '
+              'negative', file=sys.stderr)
+        return 2
+    try:
+        types = read_bag(args.bag, topics=[]).types
+        topics = select_topics(list(types), args.topics)
+        for topic in topics:
+            message_class(types[topic])
+        messages = read_bag(args.bag, topics=topics).messages
+    except BagError as exc:
+        print(f'bag_player: {exc}', file=sys.stderr)
+        return 2
+    if not messages:
+        print(f'bag_player: {args.bag}: no messages to play', file=sys.stderr)
+        return 2
+    begin = messages[0].log_time + int(round(args.start_offset * 1e9))
+    messages = [m for m in messages if m.log_time >= begin]
+    played = sorted({m.topic for m in messages})
+
+    ensure_local_ros_env()
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=None)
+    node = rclpy.create_node('bag_player')
+    code = 0
+    sent = 0
+    try:
+        publishers = {t: node.create_publisher(message_class(types[t]), t, _qos())
+                      for t in played}
+        if args.wait_for_subscribers:
+            deadline = time.monotonic() + args.wait_timeout
+            while any(p.get_subscription_count() < args.wait_for_subscribers
+                      for p in publishers.values()):
+                if time.monotonic() > deadline:
+                    missing = [t for t, p in publishers.items()
+                               if p.get_subscription_count() < args.wait_for_subscribers]
+                    print(f'bag_player: timed out waiting for {args.wait_for_subscribers} '
+                          f'subscriber(s) on {", ".join(missing)}', file=sys.stderr)
+                    return 1
+                time.sleep(0.02)
+        if not args.quiet:
+            print(f'bag_player: playing {len(messages)} messages on {", ".join(played)}',
+                  file=sys.stderr)
+        start_wall = time.monotonic()
+        for msg in messages:
+            if rate > 0:
+                delay = start_wall + (msg.log_time - begin) * 1e-9 / rate - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            publishers[msg.topic].publish(msg.data)
+            sent += 1
+        for publisher in publishers.values():
+            publisher.wait_for_all_acked(Duration(seconds=2))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if not args.quiet:
+        print(f'bag_player: published {sent} of {len(messages)} messages', file=sys.stderr)
+    return code
+
+

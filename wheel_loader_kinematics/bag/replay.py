@@ -1,0 +1,528 @@
+"""
+Offline replay: run a recorded bag's inputs through the node's Solver and compare outputs.
+
+No DDS. The exact recorded bytes of the inputs (``cylinder_command``,
+``bucket_trajectory``) are deserialized into the rclpy message classes and
+fed to :class:`~wheel_loader_kinematics.messages.Solver`, the per-tick code
+of ``kinematics_node``. The tick times are the recorded ``joint_states``
+header stamps (the node stamps each tick with the time it solved for); an
+input is applied at its recorded receive time, before the first tick whose
+time is after it. Every replayed tick is compared with the recorded one:
+position and velocity of every joint (``joint_states``), acceleration
+(``joint_accelerations``) and the loop errors of Eqs. 17-23 (``/diagnostics``).
+
+Races. The recorder and the node receive an input in two processes; an input
+that arrives within a few milliseconds of a tick may have been applied by
+the node after that tick although the recorder saw it before (or the other
+way round). For every input closer than ``race_window`` to a tick the replay
+evaluates the tick under both assignments and keeps the one that matches;
+such ticks are counted in the report. The race only decides which command a
+tick shows: the state after the tick is the same either way, so nothing
+after it depends on the choice.
+
+Solver settings come, in this order, from the command line, from the bag's
+metadata (``custom_data`` key ``wheel_loader_kinematics.solver_params``,
+JSON, which ``bag_recorder --solver-params`` writes) and from the recorded
+data itself (joint prefix and frame from ``joint_states``, tolerance and the
+trajectory clock's ``time_scale`` from the diagnostics). A trajectory with a
+zero header stamp starts when the node received it; its start is recovered
+exactly from the ``trajectory_time`` the node reported.
+"""
+
+from __future__ import annotations
+
+import argparse
+from bisect import bisect_left
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import json
+import math
+import os
+import sys
+from typing import Any
+
+from wheel_loader_kinematics.bag.common import (
+    BagError,
+    message_class,
+    read_bag,
+    TOPIC_BUCKET_TRAJECTORY,
+    TOPIC_CYLINDER_COMMAND,
+    TOPIC_DIAGNOSTICS,
+    TOPIC_JOINT_ACCELERATIONS,
+    TOPIC_JOINT_STATES,
+)
+
+__all__ = ['DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'PARAMS_KEY', 'replay', 'replay_main',
+           'ReplayReport']
+
+#: Relative tolerance on every compared value: |replayed - recorded| <= tol * max(1, |recorded|).
+#: The replay runs the same code on the same bytes, so on the recording machine the
+#: difference is exactly 0; 1e-9 leaves room for another platform's libm (a few ulp,
+#: amplified near the dead point) and is still six orders of magnitude below a 1 mm
+#: change of one link.
+DEFAULT_TOLERANCE = 1e-9
+
+#: Largest distance (s) between an input's receive time and a tick for which both
+#: assignments are tried (also at most half the tick period).
+DEFAULT_RACE_WINDOW = 0.02
+
+#: Diagnostics keys of the loop errors (m).
+LOOP_ERRORS = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')
+
+#: custom_data key of the bag metadata holding the node's solver settings (JSON).
+PARAMS_KEY = 'wheel_loader_kinematics.solver_params'
+
+_TYPES = {
+    TOPIC_CYLINDER_COMMAND: 'sensor_msgs/msg/JointState',
+    TOPIC_BUCKET_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
+    TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',
+    TOPIC_JOINT_ACCELERATIONS: 'trajectory_msgs/msg/JointTrajectory',
+    TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+@dataclass
+class ReplayReport:
+    """What the replay found: largest differences, counts, and the verdict."""
+
+    bag: str
+    mechanism: str
+    tolerance: float
+    ticks: int = 0
+    inputs: dict[str, int] = field(default_factory=dict)
+    diagnostics: int = 0
+    #: joint -> {'position': max |d|, 'velocity': ..., 'acceleration': ...}
+    joints: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: loop-error key -> max |d| (m)
+    loops: dict[str, float] = field(default_factory=dict)
+    reassigned: int = 0
+    failed_ticks: int = 0
+    first_failure: str = ''
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when every compared value is within the tolerance."""
+        return self.failed_ticks == 0
+
+    def max_difference(self) -> float:
+        """Largest absolute difference of any compared value."""
+        values = [v for d in self.joints.values() for v in d.values()] + list(
+            self.loops.values())
+        return max(values, default=0.0)
+
+    def text(self) -> str:
+        """Return the report as printed by ``replay``."""
+        inputs = ', '.join(f'{k} {v}' for k, v in self.inputs.items()) or 'none'
+        lines = [
+            f'replay {self.bag}: mechanism {self.mechanism}, {self.ticks} ticks, inputs: '
+            f'{inputs}, {self.diagnostics} diagnostics',
+            'solver: ' + ', '.join(f'{k} {v}' for k, v in self.params.items()),
+            f'{"joint":<24}{"max |d position|":>18}{"max |d velocity|":>18}'
+            f'{"max |d acceleration|":>22}',
+        ]
+        for joint, d in self.joints.items():
+            lines.append(f'{joint:<24}{d["position"]:>18.3e}{d["velocity"]:>18.3e}'
+                         f'{d["acceleration"]:>22.3e}')
+        lines.append('loop errors max |d| (m): ' + ', '.join(
+            f'{k} {v:.3e}' for k, v in self.loops.items()))
+        if self.reassigned:
+            lines.append(f'ticks matched with a racing input on the other side of the tick: '
+                         f'{self.reassigned}')
+        if self.ok:
+            lines.append(f'OK: every tick within tolerance {self.tolerance:g} '
+                         f'(largest difference {self.max_difference():.3e})')
+        else:
+            lines.append(f'FAIL: {self.failed_ticks} of {self.ticks} ticks beyond tolerance '
+                         f'{self.tolerance:g}; first: {self.first_failure}')
+        return '\n'.join(lines)
+
+
+class _Tick:
+    """One recorded tick: time, joint_states, and the matching outputs if recorded."""
+
+    __slots__ = ('time', 'joint_state', 'accelerations', 'loops', 'values')
+
+    def __init__(self, time: int, joint_state: Any) -> None:
+        self.time = time
+        self.joint_state = joint_state
+        self.accelerations: Any = None
+        self.loops: dict[str, float] | None = None
+        self.values: dict[str, str] | None = None
+
+
+def _find_topic(types: dict[str, str], name: str, namespace: str | None) -> str | None:
+    """Return the bag topic for a package topic name (namespace given or unique match)."""
+    if name.startswith('/'):
+        return name if name in types else None
+    if namespace is not None:
+        topic = '/' + '/'.join([p for p in namespace.strip('/').split('/') if p] + [name])
+        return topic if topic in types else None
+    hits = [t for t in types if t == '/' + name or t.endswith('/' + name)]
+    if len(hits) > 1:
+        raise BagError(f'several {name} topics in the bag ({", ".join(hits)}): '
+                       'choose one with --namespace')
+    return hits[0] if hits else None
+
+
+def _deserialize(msg: Any, cls: Any) -> Any:
+    from rclpy.serialization import deserialize_message
+    try:
+        return deserialize_message(msg.data, cls)
+    except Exception as exc:  # noqa: BLE001 - corrupt bytes raise several kinds
+        raise BagError(f'corrupt {msg.topic} message at log time {msg.log_time} ns '
+                       f'({exc})') from None
+
+
+def _stamp(header: Any) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _load(path: str | os.PathLike[str], namespace: str | None,
+          ) -> tuple[dict[str, Any], dict[str, str]]:
+    """Read, check and deserialize what the replay needs; raise BagError if unusable."""
+    types = read_bag(path, topics=[]).types
+    topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
+    if topics[TOPIC_JOINT_STATES] is None:
+        raise BagError(f'{path}: no joint_states topic (topics: '
+                       f'{", ".join(types) or "none"}); it is not a recording of the node')
+    if topics[TOPIC_CYLINDER_COMMAND] is None and topics[TOPIC_BUCKET_TRAJECTORY] is None:
+        raise BagError(f'{path}: neither cylinder_command nor bucket_trajectory was recorded: '
+                       'no inputs to replay')
+    for name, topic in topics.items():
+        if topic is not None and types[topic] != _TYPES[name]:
+            raise BagError(f'{path}: {topic} has type {types[topic]}, expected {_TYPES[name]}')
+    wanted = [t for t in topics.values() if t is not None]
+    contents = read_bag(path, topics=wanted)
+    classes = {name: message_class(msgtype) for name, msgtype in _TYPES.items()}
+    by_topic = {t: n for n, t in topics.items() if t is not None}
+    data: dict[str, Any] = {name: [] for name in _TYPES}
+    for msg in contents.messages:
+        name = by_topic[msg.topic]
+        data[name].append((msg.log_time, _deserialize(msg, classes[name])))
+    if not data[TOPIC_JOINT_STATES]:
+        raise BagError(f'{path}: {topics[TOPIC_JOINT_STATES]} has no messages')
+    return data, contents.custom
+
+
+def _ticks(data: dict[str, Any]) -> list[_Tick]:
+    """Collect the recorded ticks by joint_states stamp with their other outputs."""
+    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
+
+    ticks: dict[int, _Tick] = {}
+    for _, js in data[TOPIC_JOINT_STATES]:
+        stamp = _stamp(js.header)
+        ticks.setdefault(stamp, _Tick(stamp, js))
+    for _, jt in data[TOPIC_JOINT_ACCELERATIONS]:
+        tick = ticks.get(_stamp(jt.header))
+        if tick is not None and jt.points:
+            tick.accelerations = jt
+    for _, diag in data[TOPIC_DIAGNOSTICS]:
+        tick = ticks.get(_stamp(diag.header))
+        if tick is None:
+            continue
+        for status in diag.status:
+            if status.name != DIAGNOSTIC_NAME:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            try:
+                tick.loops = {k: float(values[k]) for k in LOOP_ERRORS}
+            except (KeyError, ValueError):
+                raise BagError(f'diagnostics at stamp {tick.time} ns lack the loop errors '
+                               f'{", ".join(LOOP_ERRORS)}') from None
+            tick.values = values
+    return [ticks[k] for k in sorted(ticks)]
+
+
+def _float(text: str | None) -> float | None:
+    try:
+        value = float(text) if text is not None else None
+    except ValueError:
+        return None
+    return value if value is not None and math.isfinite(value) else None
+
+
+def _infer_time_scale(ticks: list[_Tick]) -> float | None:
+    """Infer the trajectory clock rate from the reported trajectory_time (6 digits)."""
+    points = [(t.time, _float(t.values.get('trajectory_time'))) for t in ticks
+              if t.values is not None and t.values.get('mode') == 'trajectory']
+    points = [(time, v) for time, v in points if v is not None]
+    best = None
+    for (t0, v0), (t1, v1) in zip(points, points[1:], strict=False):
+        if t1 - t0 > 0 and v1 > v0 >= 0.0 and (best is None or t1 - t0 > best[0]):
+            # Pairs across a trajectory change are caught by the later comparison.
+            best = (t1 - t0, (v1 - v0) / ((t1 - t0) * 1e-9))
+    if best is None:
+        return None
+    return float(f'{best[1]:.6g}')
+
+
+def _params(data: dict[str, Any], ticks: list[_Tick], custom: dict[str, str],
+            overrides: dict[str, Any]) -> dict[str, Any]:
+    """Solver settings: command line, then bag metadata, then what the data shows."""
+    from wheel_loader_kinematics.messages import JOINT_NAMES
+
+    stored: dict[str, Any] = {}
+    if PARAMS_KEY in custom:
+        try:
+            stored = dict(json.loads(custom[PARAMS_KEY]))
+        except (ValueError, TypeError):
+            raise BagError(f'metadata {PARAMS_KEY} is not a JSON object') from None
+    inferred: dict[str, Any] = {}
+    first = ticks[0].joint_state
+    names = list(first.name)
+    if names and names[0].endswith(JOINT_NAMES[0]):
+        inferred['joint_prefix'] = names[0][:-len(JOINT_NAMES[0])]
+    inferred['frame_id'] = first.header.frame_id
+    for tick in ticks:
+        if tick.values is not None:
+            tolerance = _float(tick.values.get('tolerance'))
+            if tolerance is not None:
+                inferred['tolerance'] = tolerance
+            break
+    scale = _infer_time_scale(ticks)
+    if scale is not None:
+        inferred['time_scale'] = scale
+    merged = {**inferred, **stored, **{k: v for k, v in overrides.items() if v is not None}}
+    keep = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale')
+    return {k: merged[k] for k in keep if k in merged}
+
+
+class _Comparison:
+    """Running maxima of the differences and the failure count."""
+
+    def __init__(self, joints: Sequence[str], tolerance: float) -> None:
+        self.tolerance = tolerance
+        self.joints = {j: {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0}
+                       for j in joints}
+        self.loops = dict.fromkeys(LOOP_ERRORS, 0.0)
+
+    @staticmethod
+    def _worst(replayed: Sequence[float], recorded: Sequence[float]) -> tuple[float, float]:
+        """Largest |d| and largest |d| / max(1, |recorded|) (inf on a length mismatch)."""
+        if len(replayed) != len(recorded):
+            return math.inf, math.inf
+        worst = scaled = 0.0
+        for a, b in zip(replayed, recorded, strict=True):
+            d = abs(a - b)
+            if not d <= worst:  # also catches NaN
+                worst = d if d == d else math.inf
+            s = d / max(1.0, abs(b))
+            if not s <= scaled:
+                scaled = s if s == s else math.inf
+        return worst, scaled
+
+    def score(self, tick: _Tick, out: Any, state: Any) -> float:
+        """Largest scaled difference of a candidate output for a recorded tick."""
+        js = tick.joint_state
+        if list(out.joint_state.name) != list(js.name):
+            return math.inf
+        score = max(self._worst(out.joint_state.position, js.position)[1],
+                    self._worst(out.joint_state.velocity, js.velocity)[1])
+        if tick.accelerations is not None:
+            score = max(score, self._worst(out.accelerations.points[0].accelerations,
+                                           tick.accelerations.points[0].accelerations)[1])
+        if tick.loops is not None:
+            score = max(score, self._worst([getattr(state, k) for k in LOOP_ERRORS],
+                                           [tick.loops[k] for k in LOOP_ERRORS])[1])
+        return score
+
+    def record(self, tick: _Tick, out: Any, state: Any) -> str:
+        """Fold a chosen candidate into the maxima; return a failure note or ''."""
+        js = tick.joint_state
+        names = list(js.name)
+        if list(out.joint_state.name) != names:
+            return f'joint names differ: recorded {names}, replayed {list(out.joint_state.name)}'
+        columns = [('position', out.joint_state.position, js.position),
+                   ('velocity', out.joint_state.velocity, js.velocity)]
+        if tick.accelerations is not None:
+            columns.append(('acceleration', out.accelerations.points[0].accelerations,
+                            tick.accelerations.points[0].accelerations))
+        note = ''
+        for what, replayed, recorded in columns:
+            if len(replayed) != len(recorded):
+                return f'{what}: {len(recorded)} values recorded, {len(replayed)} replayed'
+            for name, a, b in zip(names, replayed, recorded, strict=True):
+                d = abs(a - b)
+                entry = self.joints.setdefault(
+                    name, {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0})
+                if not d <= entry[what]:
+                    entry[what] = d if d == d else math.inf
+                if not note and not d <= self.tolerance * max(1.0, abs(b)):
+                    note = f'{name} {what}: replayed {a!r}, recorded {b!r} (|d| {d:.3e})'
+        if tick.loops is not None:
+            for key in LOOP_ERRORS:
+                a, b = getattr(state, key), tick.loops[key]
+                d = abs(a - b)
+                if not d <= self.loops[key]:
+                    self.loops[key] = d if d == d else math.inf
+                if not note and not d <= self.tolerance * max(1.0, abs(b)):
+                    note = f'{key}: replayed {a!r}, recorded {b!r} m (|d| {d:.3e})'
+        return note
+
+
+def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tick],
+                           times: list[int], time_scale: float) -> int:
+    """
+    When the node received a zero-stamped trajectory (its start), from its diagnostics.
+
+    ``trajectory_time = (tick - start) * time_scale`` is reported to 1 ns; the first
+    diagnostics in trajectory mode after the receive time (before the next input)
+    gives the start back to the nanosecond. Falls back to the recorded receive time.
+    """
+    if _stamp(msg.header) > 0:
+        return log_time
+    for i in range(bisect_left(times, log_time), len(ticks)):
+        tick = ticks[i]
+        if tick.time >= until:
+            break
+        if tick.values is None or tick.values.get('mode') != 'trajectory':
+            continue
+        elapsed = _float(tick.values.get('trajectory_time'))
+        if elapsed is not None:
+            return tick.time - round(elapsed / time_scale * 1e9)
+    return log_time
+
+
+def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
+           tolerance: float = DEFAULT_TOLERANCE, *, namespace: str | None = None,
+           race_window: float = DEFAULT_RACE_WINDOW,
+           params: dict[str, Any] | None = None) -> ReplayReport:
+    """
+    Replay a bag offline through messages.Solver and compare with its recorded outputs.
+
+    ``mechanism`` is a Mechanism, a built-in name or a YAML path. ``params`` overrides
+    solver settings. Raises BagError for a bag that cannot be replayed (and
+    MechanismError for a bad mechanism).
+    """
+    from wheel_loader_kinematics.mechanism import load_mechanism, Mechanism
+    from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
+
+    mech = mechanism if isinstance(mechanism, Mechanism) else load_mechanism(mechanism)
+    data, custom = _load(path, namespace)
+    ticks = _ticks(data)
+    settings = _params(data, ticks, custom, params or {})
+    try:
+        solver_params = SolverParams(**settings)
+        solver = Solver(mech, solver_params)
+    except (TypeError, ValueError) as exc:
+        raise BagError(f'unusable solver settings {settings}: {exc}') from None
+
+    inputs = sorted([(t, 0, m) for t, m in data[TOPIC_CYLINDER_COMMAND]]
+                    + [(t, 1, m) for t, m in data[TOPIC_BUCKET_TRAJECTORY]],
+                    key=lambda item: item[0])
+    times = [t.time for t in ticks]
+    report = ReplayReport(str(path), mech.name, tolerance, ticks=len(ticks),
+                          inputs={TOPIC_CYLINDER_COMMAND: len(data[TOPIC_CYLINDER_COMMAND]),
+                                  TOPIC_BUCKET_TRAJECTORY: len(data[TOPIC_BUCKET_TRAJECTORY])},
+                          diagnostics=sum(t.loops is not None for t in ticks),
+                          params=settings)
+    compare = _Comparison([solver_params.joint_prefix + n for n in JOINT_NAMES], tolerance)
+
+    def apply(index: int) -> None:
+        log_time, kind, msg = inputs[index]
+        if kind == 0:
+            solver.on_cylinder_command(msg, log_time)
+        else:
+            until = inputs[index + 1][0] if index + 1 < len(inputs) else 2**63
+            solver.on_bucket_trajectory(msg, _trajectory_receive_ns(
+                msg, log_time, until, ticks, times, solver_params.time_scale))
+
+    nxt = 0
+    for k, tick in enumerate(ticks):
+        window = race_window * 1e9
+        if k + 1 < len(ticks):
+            window = min(window, (ticks[k + 1].time - tick.time) / 2)
+        if k > 0:
+            window = min(window, (tick.time - ticks[k - 1].time) / 2)
+        # Inputs surely before this tick.
+        while nxt < len(inputs) and inputs[nxt][0] < tick.time - window:
+            apply(nxt)
+            nxt += 1
+        # Inputs racing with it: the tick under every split, nominal first.
+        racing = nxt
+        while racing < len(inputs) and inputs[racing][0] < tick.time + window:
+            racing += 1
+        nominal = sum(1 for i in range(nxt, racing) if inputs[i][0] < tick.time)
+        if racing == nxt:
+            out = solver.tick(tick.time, diagnostics=False)
+            state = solver.state
+        else:
+            candidates = []
+            for j in range(racing - nxt + 1):
+                if j > 0:
+                    apply(nxt + j - 1)
+                out_j = solver.tick(tick.time, diagnostics=False)
+                candidates.append((out_j, solver.state, compare.score(tick, out_j,
+                                                                      solver.state)))
+            nxt = racing
+            choice = nominal
+            if not candidates[nominal][2] <= tolerance:
+                best = min(range(len(candidates)), key=lambda j: candidates[j][2])
+                if candidates[best][2] <= tolerance:
+                    choice = best
+            if choice != nominal:
+                report.reassigned += 1
+            out, state = candidates[choice][0], candidates[choice][1]
+        note = compare.record(tick, out, state)
+        if note:
+            report.failed_ticks += 1
+            if not report.first_failure:
+                report.first_failure = f'tick {k} (t = {(tick.time - times[0]) * 1e-9:.3f} s ' \
+                                       f'after the first): {note}'
+    report.joints = compare.joints
+    report.loops = compare.loops
+    return report
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics replay',
+        description="Replay a recorded bag offline through the node's per-tick solver and "
+                    'compare every tick with the recorded outputs. Exit 0 within tolerance, '
+                    '1 beyond it, 2 unusable bag or arguments.')
+    parser.add_argument('bag', help='bag directory, .mcap or .db3 file')
+    parser.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
+                        help='relative tolerance: |d| <= T * max(1, |recorded|) '
+                             f'(default {DEFAULT_TOLERANCE:g})')
+    parser.add_argument('--mechanism', default='li2015',
+                        help='built-in mechanism name or YAML file (default li2015)')
+    parser.add_argument('--namespace', default=None,
+                        help='namespace of the recorded topics (default: found in the bag)')
+    parser.add_argument('--time-scale', type=float, default=None,
+                        help="the node's time_scale (default: from the bag)")
+    parser.add_argument('--race-window', type=float, default=DEFAULT_RACE_WINDOW,
+                        metavar='SEC', help='inputs this close to a tick may be assigned to '
+                                            f'either side (default {DEFAULT_RACE_WINDOW:g})')
+    return parser
+
+
+def replay_main(argv: Sequence[str] | None = None) -> int:
+    """Run ``wheel-loader-kinematics replay``; return 0 match, 1 mismatch, 2 unusable input."""
+    from wheel_loader_kinematics.mechanism import MechanismError
+
+    parser = _parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return 0 if exc.code == 0 else 2
+    if not (math.isfinite(args.tolerance) and args.tolerance >= 0.0):
+        print('replay: --tolerance must be a finite number >= 0', file=sys.stderr)
+        return 2
+    if not (math.isfinite(args.race_window) and args.race_window >= 0.0):
+        print('replay: --race-window must be a finite number >= 0', file=sys.stderr)
+        return 2
+    try:
+        report = replay(args.bag, args.mechanism, args.tolerance, namespace=args.namespace,
+                        race_window=args.race_window,
+                        params={'time_scale': args.time_scale})
+    except BagError as exc:
+        print(f'replay: error: {exc}', file=sys.stderr)
+        return 2
+    except (MechanismError, OSError) as exc:
+        print(f'replay: error: mechanism {args.mechanism!r}: {exc}', file=sys.stderr)
+        return 2
+    print(report.text())
+    return 0 if report.ok else 1
+
+
