@@ -139,8 +139,8 @@ def read_inputs(path: str | Path, required: Sequence[str],
             line = data[row - 1][0]
             raise CsvError(
                 f"{path}: {_where(row, line, header_line)}, column 't': time "
-                f'{columns["t"][row - 1]!r} does not increase (previous row has '
-                f'{columns["t"][row - 2]!r}); t must be strictly increasing',
+                f'{float(columns["t"][row - 1])!r} does not increase (previous row has '
+                f'{float(columns["t"][row - 2])!r}); t must be strictly increasing',
                 row=row, column='t')
     return columns
 
