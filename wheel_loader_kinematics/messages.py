@@ -529,6 +529,7 @@ class Solver:
                        'cylinder': 'ok: following cylinder_command',
                        'trajectory': 'ok: following bucket_trajectory'}[self.mode]
         last = self.last_rejection
+        b = branch_of(s)
         values = {
             'e_loop1': f'{s.e_loop1:.6e}',
             'e_loop2': f'{s.e_loop2:.6e}',
@@ -543,6 +544,7 @@ class Solver:
             'r8_stroke_margin': f'{min(s.r8 - mech.r8_min, mech.r8_max - s.r8):.6f}',
             'min_transmission_angle': f'{min_mu:.6f}',
             'dead_point': 'true' if s.dead_point else 'false',
+            'branch': f'lift={b.lift:+d} bellcrank={b.bellcrank:+d} bucket={b.bucket:+d}',
             'last_rejection': '' if last is None else str(last),
             'last_rejection_kind': '' if last is None else last.kind,
             'rejections': str(self._counts.total),

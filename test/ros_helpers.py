@@ -1,0 +1,210 @@
+"""
+Helpers for tests that talk to kinematics_node over real DDS.
+
+The node runs in a subprocess (its console script, or ``python -m``); the
+test side is a :class:`Probe`: an rclpy node in its own Context that
+publishes commands and collects every output message.  Traffic stays on
+this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``) in the domain the
+test module picks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def ros_env(domain_id: int) -> dict[str, str]:
+    """Return os.environ for a DDS process confined to this host and ``domain_id``."""
+    env = dict(os.environ)
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='wlk_roslog_'))
+    env.setdefault('PYTHONUNBUFFERED', '1')
+    # For the `python -m` fallback when the package is not installed.
+    env['PYTHONPATH'] = os.pathsep.join(
+        p for p in (str(REPO), env.get('PYTHONPATH', '')) if p)
+    return env
+
+
+def node_command() -> list[str]:
+    """Return the command that starts kinematics_node (console script if installed)."""
+    for candidate in (REPO / '.venv' / 'bin' / 'kinematics_node',
+                      Path(sys.executable).parent / 'kinematics_node'):
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return [str(candidate)]
+    found = shutil.which('kinematics_node')
+    if found:
+        return [found]
+    return [sys.executable, '-m', 'wheel_loader_kinematics.node']
+
+
+class NodeProcess:
+    """A process started with ``--ros-args`` arguments; stdout/stderr go to files."""
+
+    def __init__(self, command: Sequence[str], domain_id: int, log_dir: Path,
+                 ros_args: Sequence[str] = (), name: str = 'node') -> None:
+        """Start ``command`` with ``--ros-args *ros_args`` in ``domain_id``."""
+        log_dir.mkdir(parents=True, exist_ok=True)
+        self.stdout_path = log_dir / f'{name}.stdout'
+        self.stderr_path = log_dir / f'{name}.stderr'
+        env = ros_env(domain_id)
+        env['ROS_LOG_DIR'] = str(log_dir / 'ros_log')
+        args = list(command) + (['--ros-args', *ros_args] if ros_args else [])
+        with self.stdout_path.open('wb') as out, self.stderr_path.open('wb') as err:
+            self.process = subprocess.Popen(args, env=env, stdout=out, stderr=err,
+                                            cwd=str(log_dir))
+
+    @property
+    def pid(self) -> int:
+        """Return the process id."""
+        return self.process.pid
+
+    def alive(self) -> bool:
+        """Return True while the process runs."""
+        return self.process.poll() is None
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Send ``sig``, wait up to ``timeout`` s (then kill); return the exit code."""
+        if self.process.poll() is None:
+            self.process.send_signal(sig)
+            try:
+                self.process.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        return self.process.returncode
+
+    def stderr(self) -> str:
+        """Return what the process wrote to stderr so far."""
+        return self.stderr_path.read_text(errors='replace')
+
+    def stdout(self) -> str:
+        """Return what the process wrote to stdout so far."""
+        return self.stdout_path.read_text(errors='replace')
+
+
+def diag_values(msg: DiagnosticArray) -> dict[str, str] | None:
+    """Return the key-values of the node's DiagnosticStatus in ``msg`` (None if absent)."""
+    for status in msg.status:
+        if status.name == DIAGNOSTIC_NAME:
+            return {kv.key: kv.value for kv in status.values}
+    return None
+
+
+def diag_status(msg: DiagnosticArray) -> Any:
+    """Return the node's DiagnosticStatus in ``msg`` (None if absent)."""
+    for status in msg.status:
+        if status.name == DIAGNOSTIC_NAME:
+            return status
+    return None
+
+
+class Probe:
+    """A test-side rclpy node: publishes inputs, records every output."""
+
+    def __init__(self, domain_id: int, namespace: str = '') -> None:
+        """Create a Context in ``domain_id`` and the publishers/subscriptions."""
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='wlk_roslog_'))
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('test_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.joint_states: list[JointState] = []
+        self.accelerations: list[JointTrajectory] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        self.namespace = namespace
+        self.subscribe(namespace)
+        qos = QoSProfile(depth=1000)
+        self.cylinder_pub = self.node.create_publisher(
+            JointState, f'{namespace}/cylinder_command', qos)
+        self.trajectory_pub = self.node.create_publisher(
+            JointTrajectory, f'{namespace}/bucket_trajectory', qos)
+
+    def subscribe(self, namespace: str) -> None:
+        """Record joint_states, joint_accelerations (under ``namespace``) and /diagnostics."""
+        node = self.node
+        node.create_subscription(JointState, f'{namespace}/joint_states',
+                                 self.joint_states.append, 1000)
+        node.create_subscription(JointTrajectory, f'{namespace}/joint_accelerations',
+                                 self.accelerations.append, 1000)
+        node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+                                 100)
+
+    def now_ns(self) -> int:
+        """Return the probe node's clock in ns."""
+        return self.node.get_clock().now().nanoseconds
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for ``seconds``."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.01, max(deadline - time.monotonic(), 0)))
+
+    def wait_for(self, predicate: Callable[[], Any], timeout: float = 10.0) -> Any:
+        """Spin until ``predicate()`` is truthy; return its value (None on timeout)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            value = predicate()
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                return None
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def wait_future(self, future: Any, timeout: float = 10.0) -> Any:
+        """Spin until ``future`` is done; return its result."""
+        self.wait_for(future.done, timeout)
+        assert future.done(), 'service call timed out'
+        return future.result()
+
+    def wait_matched(self, timeout: float = 15.0) -> bool:
+        """Wait until both input publishers are matched with the node's subscriptions."""
+        return bool(self.wait_for(lambda: self.cylinder_pub.get_subscription_count() > 0
+                                  and self.trajectory_pub.get_subscription_count() > 0,
+                                  timeout))
+
+    def latest_diagnostic(self, after: int = 0,
+                          predicate: Callable[[Any, dict], bool] | None = None,
+                          timeout: float = 5.0) -> tuple[Any, dict[str, str]] | None:
+        """Wait for a node diagnostic stamped after ``after`` ns matching ``predicate``."""
+        def find() -> tuple[Any, dict[str, str]] | None:
+            for msg in reversed(self.diagnostics):
+                status = diag_status(msg)
+                if status is None:
+                    continue
+                stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+                if stamp <= after:
+                    return None
+                values = {kv.key: kv.value for kv in status.values}
+                if predicate is None or predicate(status, values):
+                    return status, values
+            return None
+        return self.wait_for(find, timeout)
+
+    def close(self) -> None:
+        """Destroy the node and shut the Context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,334 @@
+"""
+kinematics_node end to end: a real node process over real DDS.
+
+One node (time_scale 8, so the 18 s case study plays in 2.25 s) serves the
+tests in file order; the signal tests start their own nodes in a namespace.
+The test side is a :class:`ros_helpers.Probe` in this module's own domain.
+"""
+
+import math
+import signal
+import statistics
+from types import SimpleNamespace
+
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_helpers import node_command, NodeProcess, Probe
+from sensor_msgs.msg import JointState
+from test_messages import BAD_CYLINDER, BAD_TRAJECTORY, case_message
+from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
+from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
+
+DOMAIN_ID = 53
+TIME_SCALE = 8.0
+MECH = li2015()
+INIT = compound.initial_state(MECH)
+NODE_ARGS = ['-p', f'time_scale:={TIME_SCALE}', '-p', 'rate_hz:=100', '-p',
+             'diagnostics_rate_hz:=20.0', '-p', 'input_timeout:=0.5']
+
+
+@pytest.fixture(scope='module')
+def probe():
+    p = Probe(DOMAIN_ID)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+@pytest.fixture(scope='module')
+def kin_node(probe, tmp_path_factory):
+    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path_factory.mktemp('node'),
+                       NODE_ARGS, name='kinematics_node')
+    try:
+        assert probe.wait_for(lambda: probe.joint_states, 20.0), \
+            f'no joint_states from the node; stderr:\n{proc.stderr()}'
+        assert probe.wait_matched(), 'node subscriptions not matched'
+        yield proc
+    finally:
+        code = proc.stop(signal.SIGINT)
+        assert code == 0, proc.stderr()
+        assert 'Traceback' not in proc.stderr()
+
+
+def cylinder(r3, r8, v3=None, v8=None):
+    msg = JointState(name=['lift_cylinder', 'bucket_cylinder'], position=[r3, r8])
+    if v3 is not None:
+        msg.velocity = [v3, v8]
+    return msg
+
+
+def stamp_ns(msg):
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+def branch_of_joint_state(js):
+    """Return the assembly branch of the configuration a JointState describes."""
+    angles = {pos: js.position[k] for k, (_, pos, _, _) in enumerate(JOINT_FIELDS)}
+    return compound.branch_of(SimpleNamespace(**angles))
+
+
+def echo_of(probe, r3, r8):
+    """Wait for the JointState echoing the commanded lengths exactly."""
+    def find():
+        for js in reversed(probe.joint_states):
+            if js.position[2] == r3 and js.position[3] == r8:
+                return js
+        return None
+    return probe.wait_for(find, 5.0)
+
+
+def test_initial_configuration_before_any_input(probe, kin_node):
+    js = probe.joint_states[0]
+    assert list(js.name) == list(JOINT_NAMES)
+    assert js.header.frame_id == 'base_link'
+    for k, (_, pos, _, _) in enumerate(JOINT_FIELDS):
+        assert js.position[k] == pytest.approx(getattr(INIT, pos), abs=1e-12)
+        assert js.velocity[k] == 0.0
+    found = probe.latest_diagnostic(predicate=lambda s, v: v['mode'] == 'initial')
+    assert found is not None
+    status, values = found
+    assert status.level == DiagnosticStatus.OK
+    assert status.hardware_id == 'li2015'
+    for key in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total', 'tolerance', 'input_age',
+                'r3_stroke_margin', 'r8_stroke_margin', 'min_transmission_angle',
+                'dead_point', 'last_rejection', 'rejections'):
+        assert key in values
+    assert float(values['e_total']) < 1e-12
+
+
+def test_cylinder_commands_match_forward(probe, kin_node):
+    poses = [(r3, r8, 0.05 * k, -0.03 * k)
+             for k, (r3, r8) in enumerate([(2.3, 2.4), (2.5, 2.3), (2.7, 2.45), (2.2, 2.5),
+                                           (2.6, 2.35), (2.45, 2.25), (2.8, 2.5)])]
+    for r3, r8, v3, v8 in poses:
+        probe.cylinder_pub.publish(cylinder(r3, r8, v3, v8))
+        js = echo_of(probe, r3, r8)
+        assert js is not None, f'no JointState for r3={r3}, r8={r8}'
+        ref = compound.forward(MECH, r3, r8, v3, v8)
+        assert js.velocity[2] == v3 and js.velocity[3] == v8
+        for k, (name, pos, vel, _) in enumerate(JOINT_FIELDS):
+            assert js.position[k] == pytest.approx(getattr(ref, pos), abs=1e-9), name
+            assert js.velocity[k] == pytest.approx(getattr(ref, vel), abs=1e-9), name
+    # joint_accelerations: same joints, same tick stamps, forward accelerations.
+    acc = probe.wait_for(lambda: [a for a in probe.accelerations
+                                  if a.points[0].positions[2] == poses[-1][0]], 5.0)
+    assert acc
+    point = acc[-1].points[0]
+    ref = compound.forward(MECH, *poses[-1])
+    assert list(acc[-1].joint_names) == list(JOINT_NAMES)
+    assert list(point.velocities)[3] == poses[-1][3]
+    for k, (name, _, _, alpha) in enumerate(JOINT_FIELDS):
+        assert point.accelerations[k] == pytest.approx(getattr(ref, alpha), abs=1e-9), name
+    stamps = {stamp_ns(js) for js in probe.joint_states}
+    assert stamp_ns(acc[-1]) in stamps
+
+
+def test_case_study_trajectory_matches_inverse(probe, kin_node):
+    """
+    Cylinder lengths along the paper's case study match compound.inverse().
+
+    The trajectory is stamped 0.3 s ahead, so the node's trajectory time of
+    every JointState is (stamp - start) * time_scale, known here exactly.
+    """
+    start = probe.now_ns() + 300_000_000
+    t, motion, msg = case_message(step=0.1, stamp_ns=start)
+    sampler = TrajectorySampler(t, np.c_[motion.q1, motion.q2],
+                                np.c_[motion.q1_dot, motion.q2_dot],
+                                np.c_[motion.q1_ddot, motion.q2_ddot])
+    probe.joint_states.clear()
+    probe.trajectory_pub.publish(msg)
+    end = start + round(18.0 / TIME_SCALE * 1e9)
+    assert probe.wait_for(lambda: probe.joint_states and
+                          stamp_ns(probe.joint_states[-1]) > end + 100_000_000, 10.0)
+    during = [js for js in probe.joint_states if start <= stamp_ns(js) <= end]
+    assert len(during) > 100  # 2.25 s at 100 Hz
+    worst_exact = worst_case = 0.0
+    for js in during:
+        tau = (stamp_ns(js) - start) * 1e-9 * TIME_SCALE
+        p, v, a = sampler.sample(tau)
+        ref = compound.inverse(MECH, *p, *v, *a)
+        worst_exact = max(worst_exact, abs(js.position[2] - ref.r3),
+                          abs(js.position[3] - ref.r8), abs(js.velocity[2] - ref.r3_dot),
+                          abs(js.velocity[3] - ref.r8_dot))
+        m = li2015_case(tau, INIT.theta2, INIT.theta14)
+        ref = compound.inverse(MECH, float(m.q1), float(m.q2))
+        worst_case = max(worst_case, abs(js.position[2] - ref.r3), abs(js.position[3] - ref.r8))
+    assert worst_exact < 1e-9
+    assert worst_case < 1e-4
+    # Before the start the previous state is held; after the end the last point.
+    last = probe.joint_states[-1]
+    assert last.position[2] == pytest.approx(2.80263, abs=1e-5)
+    assert last.position[3] == pytest.approx(2.24795, abs=1e-5)
+    found = probe.latest_diagnostic(after=end, predicate=lambda s, v: v['mode'] == 'trajectory')
+    assert found is not None
+    assert float(found[1]['trajectory_time']) > 18.0
+    # The bucket passed its dead point at 14.56 s onto the other branch.
+    b = compound.branch_of(INIT)
+    assert found[1]['branch'] == (f'lift={b.lift:+d} bellcrank={b.bellcrank:+d} '
+                                  f'bucket={-b.bucket:+d}')
+
+
+def test_out_of_stroke_command_is_error_with_reason(probe, kin_node):
+    probe.cylinder_pub.publish(cylinder(2.5, 2.3))
+    assert echo_of(probe, 2.5, 2.3)
+    after = probe.now_ns()
+    probe.cylinder_pub.publish(cylinder(3.5, 2.3))
+    found = probe.latest_diagnostic(
+        after=after, predicate=lambda s, v: s.level == DiagnosticStatus.ERROR)
+    assert found is not None
+    status, values = found
+    assert values['last_rejection_kind'] == 'lift_out_of_stroke'
+    assert 'lift_out_of_stroke' in status.message
+    assert probe.joint_states[-1].position[2] == 2.5  # last valid state kept
+
+
+def test_stale_input_warns(probe, kin_node):
+    probe.cylinder_pub.publish(cylinder(2.4, 2.3))
+    assert echo_of(probe, 2.4, 2.3)
+    after = probe.now_ns()
+    fresh = probe.latest_diagnostic(after=after)
+    assert fresh is not None and fresh[0].level == DiagnosticStatus.OK, fresh
+    stale = probe.latest_diagnostic(
+        after=after + 500_000_000, predicate=lambda s, v: s.level == DiagnosticStatus.WARN)
+    assert stale is not None
+    assert 'stale' in stale[0].message
+    assert float(stale[1]['input_age']) > 0.5
+
+
+def test_storm_of_malformed_messages(probe, kin_node):
+    """Over 1000 bad messages of every kind: each reported, the node survives."""
+    before = probe.latest_diagnostic()
+    rejected_before = int(before[1]['rejections'])
+    sent = 0
+    batches = [(kind, msg, probe.cylinder_pub) for kind, msgs in BAD_CYLINDER.items()
+               for msg in msgs]
+    batches += [(kind, msg, probe.trajectory_pub) for kind, msgs in BAD_TRAJECTORY.items()
+                for msg in msgs]
+    per_batch = -(-1000 // len(batches))
+    for kind, msg, publisher in batches:
+        after = probe.now_ns()
+        for k in range(per_batch):
+            publisher.publish(msg)
+            sent += 1
+            if k % 5 == 4:  # ~500 messages/s: the node's queues (depth 10) keep up
+                probe.spin(0.01)
+        found = probe.latest_diagnostic(
+            after=after, predicate=lambda s, v, kind=kind: v['last_rejection_kind'] == kind)
+        assert found is not None, f'no diagnostics for {kind}'
+        assert found[0].level == DiagnosticStatus.ERROR
+        assert kind in found[0].message
+    assert sent >= 1000
+    assert kin_node.alive()
+    after = probe.now_ns()
+    probe.cylinder_pub.publish(cylinder(2.55, 2.31))
+    js = echo_of(probe, 2.55, 2.31)
+    assert js is not None
+    # The case study left the bucket on its other assembly branch (past the
+    # dead point); the node stays on the branch the mechanism is on.
+    ref = compound.forward(MECH, 2.55, 2.31, branch=branch_of_joint_state(js))
+    for k, (name, pos, _, _) in enumerate(JOINT_FIELDS):
+        assert js.position[k] == pytest.approx(getattr(ref, pos), abs=1e-9), name
+    ok = probe.latest_diagnostic(after=after,
+                                 predicate=lambda s, v: s.level == DiagnosticStatus.OK)
+    assert ok is not None
+    counted = int(ok[1]['rejections']) - rejected_before
+    # Queues may drop a few under load; all but a handful must be seen.
+    assert 0.95 * sent <= counted <= sent, (counted, sent)
+    for kind in set(BAD_CYLINDER) | set(BAD_TRAJECTORY):
+        assert int(ok[1][f'rejections.{kind}']) > 0
+
+
+@pytest.fixture(scope='module')
+def params(probe, kin_node):
+    client = AsyncParameterClient(probe.node, 'wheel_loader_kinematics')
+    assert client.wait_for_services(10.0)
+    return client
+
+
+def set_params(probe, client, **values):
+    response = probe.wait_future(client.set_parameters(
+        [Parameter(name, value=value) for name, value in values.items()]))
+    return response.results
+
+
+@pytest.mark.parametrize('name, value', [
+    ('rate_hz', 0), ('rate_hz', 5000), ('rate_hz', 10.5), ('tolerance', -1.0),
+    ('tolerance', 'tight'), ('tolerance', math.nan), ('time_scale', 0.0),
+    ('input_timeout', -0.1), ('diagnostics_rate_hz', 0.0), ('frame_id', 'base link'),
+    ('mechanism', 'other'), ('joint_prefix', 3),
+])
+def test_invalid_parameter_rejected_with_reason(probe, params, name, value):
+    before = probe.wait_future(params.get_parameters([name])).values[0]
+    (result,) = set_params(probe, params, **{name: value})
+    assert not result.successful
+    assert result.reason
+    assert probe.wait_future(params.get_parameters([name])).values[0] == before
+
+
+def test_parameter_changes_apply_atomically(probe, params):
+    # A valid and an invalid value together: nothing is applied.
+    response = probe.wait_future(params.set_parameters_atomically(
+        [Parameter('tolerance', value=0.3), Parameter('rate_hz', value=0)]))
+    assert not response.result.successful
+    assert probe.wait_future(params.get_parameters(['tolerance'])).values[0].double_value \
+        == 0.01
+    # Tolerance below round-off: the loop-closure error is reported as ERROR.
+    (result,) = set_params(probe, params, tolerance=1e-18)
+    assert result.successful, result.reason
+    after = probe.now_ns()
+    found = probe.latest_diagnostic(
+        after=after, predicate=lambda s, v: float(v['tolerance']) == 1e-18)
+    assert found is not None
+    assert found[0].level == DiagnosticStatus.ERROR
+    assert 'loop-closure' in found[0].message
+    assert float(found[1]['e_total']) > 1e-18
+    (result,) = set_params(probe, params, tolerance=0.01)
+    assert result.successful
+    # rate_hz applies: stamps 20 ms apart at 50 Hz.
+    (result,) = set_params(probe, params, rate_hz=50)
+    assert result.successful, result.reason
+    after = probe.now_ns() + 200_000_000
+    probe.spin(1.0)
+    stamps = [stamp_ns(js) for js in probe.joint_states if stamp_ns(js) > after]
+    assert len(stamps) > 10
+    assert statistics.median(np.diff(stamps)) == pytest.approx(20e6, rel=0.2)
+    results = set_params(probe, params, rate_hz=100, frame_id='chassis')
+    assert [r.successful for r in results] == [True, True]
+    assert probe.wait_for(lambda: probe.joint_states[-1].header.frame_id == 'chassis', 5.0)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_signal_exits_cleanly(probe, kin_node, tmp_path, sig):
+    ns = f'/sig{int(sig)}'
+    seen = []
+    probe.node.create_subscription(JointState, f'{ns}/joint_states', seen.append, 10)
+    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path, ['-r', f'__ns:={ns}'],
+                       name='sig')
+    try:
+        assert probe.wait_for(lambda: seen, 20.0), proc.stderr()
+    finally:
+        code = proc.stop(sig, timeout=10.0)
+    assert code == 0, proc.stderr()
+    assert 'Traceback' not in proc.stderr()
+
+
+@pytest.mark.parametrize('args, message', [
+    (['-p', 'rate_hz:=0'], 'invalid parameters'),
+    (['-p', 'mechanism:=/nonexistent/mechanism.yaml'], 'cannot load the mechanism'),
+])
+def test_bad_start_up_parameters_exit_non_zero(tmp_path, args, message):
+    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path, args, name='bad')
+    try:
+        proc.process.wait(timeout=30.0)
+    finally:
+        proc.stop(signal.SIGKILL)
+    assert proc.process.returncode not in (0, None)
+    assert message in proc.stderr()
+    assert 'Traceback' not in proc.stderr()
+
