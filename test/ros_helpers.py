@@ -33,16 +33,21 @@ from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
 REPO = Path(__file__).resolve().parents[1]
 
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    """Return os.environ for a DDS process confined to this host and ``domain_id``."""
+def ros_env(domain_id: int, python_path: Sequence[str] | None = None) -> dict[str, str]:
+    """
+    Return os.environ for a DDS process confined to this host and ``domain_id``.
+
+    PYTHONPATH gets the repository in front (for the ``python -m`` fallback)
+    unless ``python_path`` gives it exactly.
+    """
     env = dict(os.environ)
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='wlk_roslog_'))
     env.setdefault('PYTHONUNBUFFERED', '1')
-    # For the `python -m` fallback when the package is not installed.
-    env['PYTHONPATH'] = os.pathsep.join(
-        p for p in (str(REPO), env.get('PYTHONPATH', '')) if p)
+    if python_path is None:
+        python_path = [str(REPO), env.get('PYTHONPATH', '')]
+    env['PYTHONPATH'] = os.pathsep.join(p for p in python_path if p)
     return env
 
 
@@ -62,12 +67,14 @@ class NodeProcess:
     """A process started with ``--ros-args`` arguments; stdout/stderr go to files."""
 
     def __init__(self, command: Sequence[str], domain_id: int, log_dir: Path,
-                 ros_args: Sequence[str] = (), name: str = 'node') -> None:
+                 ros_args: Sequence[str] = (), name: str = 'node',
+                 python_path: Sequence[str] | None = None) -> None:
         """Start ``command`` with ``--ros-args *ros_args`` in ``domain_id``."""
         log_dir.mkdir(parents=True, exist_ok=True)
         self.stdout_path = log_dir / f'{name}.stdout'
         self.stderr_path = log_dir / f'{name}.stderr'
-        env = ros_env(domain_id)
+        env = ros_env(domain_id, python_path)
+        self.env = env
         env['ROS_LOG_DIR'] = str(log_dir / 'ros_log')
         args = list(command) + (['--ros-args', *ros_args] if ros_args else [])
         with self.stdout_path.open('wb') as out, self.stderr_path.open('wb') as err:
