@@ -371,7 +371,9 @@ def test_unexpected_failure_has_no_traceback(capsys, monkeypatch, tmp_path):
 
 
 def _console_script():
-    found = shutil.which('wheel-loader-kinematics')
+    """Return the installed script (next to this Python, or on PATH), else ``-m``."""
+    beside = Path(sys.executable).parent / 'wheel-loader-kinematics'
+    found = str(beside) if beside.is_file() else shutil.which('wheel-loader-kinematics')
     if found:
         return [found], dict(os.environ)
     env = dict(os.environ)
