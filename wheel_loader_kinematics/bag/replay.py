@@ -20,11 +20,10 @@ such ticks are counted in the report. The race only decides which command a
 tick shows: the state after the tick is the same either way, so nothing
 after it depends on the choice.
 
-Solver settings come, in this order, from the command line, from the bag's
-metadata (``custom_data`` key ``wheel_loader_kinematics.solver_params``,
-JSON, which ``bag_recorder --solver-params`` writes) and from the recorded
-data itself (joint prefix and frame from ``joint_states``, tolerance and the
-trajectory clock's ``time_scale`` from the diagnostics). A trajectory with a
+Solver settings come from the command line or else from the recorded data
+itself: joint prefix and frame from ``joint_states``, tolerance and the
+trajectory clock's ``time_scale`` from the diagnostics (``time_scale`` is the
+rate of the reported ``trajectory_time``, rounded to 6 significant digits). A trajectory with a
 zero header stamp starts when the node received it; its start is recovered
 exactly from the ``trajectory_time`` the node reported.
 """
@@ -34,8 +33,8 @@ from __future__ import annotations
 import argparse
 from bisect import bisect_left
 from collections.abc import Sequence
+import copy
 from dataclasses import dataclass, field
-import json
 import math
 import os
 import sys
@@ -52,7 +51,7 @@ from wheel_loader_kinematics.bag.common import (
     TOPIC_JOINT_STATES,
 )
 
-__all__ = ['DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'PARAMS_KEY', 'replay', 'replay_main',
+__all__ = ['DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'replay', 'replay_main',
            'ReplayReport']
 
 #: Relative tolerance on every compared value: |replayed - recorded| <= tol * max(1, |recorded|).
@@ -68,9 +67,6 @@ DEFAULT_RACE_WINDOW = 0.02
 
 #: Diagnostics keys of the loop errors (m).
 LOOP_ERRORS = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')
-
-#: custom_data key of the bag metadata holding the node's solver settings (JSON).
-PARAMS_KEY = 'wheel_loader_kinematics.solver_params'
 
 _TYPES = {
     TOPIC_CYLINDER_COMMAND: 'sensor_msgs/msg/JointState',
@@ -178,8 +174,7 @@ def _stamp(header: Any) -> int:
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
-def _load(path: str | os.PathLike[str], namespace: str | None,
-          ) -> tuple[dict[str, Any], dict[str, str]]:
+def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]:
     """Read, check and deserialize what the replay needs; raise BagError if unusable."""
     types = read_bag(path, topics=[]).types
     topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
@@ -202,7 +197,7 @@ def _load(path: str | os.PathLike[str], namespace: str | None,
         data[name].append((msg.log_time, _deserialize(msg, classes[name])))
     if not data[TOPIC_JOINT_STATES]:
         raise BagError(f'{path}: {topics[TOPIC_JOINT_STATES]} has no messages')
-    return data, contents.custom
+    return data
 
 
 def _ticks(data: dict[str, Any]) -> list[_Tick]:
@@ -257,17 +252,10 @@ def _infer_time_scale(ticks: list[_Tick]) -> float | None:
     return float(f'{best[1]:.6g}')
 
 
-def _params(data: dict[str, Any], ticks: list[_Tick], custom: dict[str, str],
-            overrides: dict[str, Any]) -> dict[str, Any]:
-    """Solver settings: command line, then bag metadata, then what the data shows."""
+def _params(ticks: list[_Tick], overrides: dict[str, Any]) -> dict[str, Any]:
+    """Solver settings: the command line's, else what the recorded data shows."""
     from wheel_loader_kinematics.messages import JOINT_NAMES
 
-    stored: dict[str, Any] = {}
-    if PARAMS_KEY in custom:
-        try:
-            stored = dict(json.loads(custom[PARAMS_KEY]))
-        except (ValueError, TypeError):
-            raise BagError(f'metadata {PARAMS_KEY} is not a JSON object') from None
     inferred: dict[str, Any] = {}
     first = ticks[0].joint_state
     names = list(first.name)
@@ -283,7 +271,7 @@ def _params(data: dict[str, Any], ticks: list[_Tick], custom: dict[str, str],
     scale = _infer_time_scale(ticks)
     if scale is not None:
         inferred['time_scale'] = scale
-    merged = {**inferred, **stored, **{k: v for k, v in overrides.items() if v is not None}}
+    merged = {**inferred, **{k: v for k, v in overrides.items() if v is not None}}
     keep = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale')
     return {k: merged[k] for k in keep if k in merged}
 
@@ -384,6 +372,87 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
     return log_time
 
 
+class _Feeder:
+    """
+    Feed inputs to the Solver and evaluate a tick under each way a race could have gone.
+
+    ``applied`` inputs have been given to the solver; it only grows, as in the node.
+    To try a tick with fewer racing inputs than the nominal assignment the solver is
+    restored from a copy taken before the racing inputs were applied.
+    """
+
+    def __init__(self, solver: Any, inputs: list[tuple[int, int, Any]], ticks: list[_Tick],
+                 time_scale: float) -> None:
+        self.solver = solver
+        self.inputs = inputs
+        self.ticks = ticks
+        self.times = [t.time for t in ticks]
+        self.time_scale = time_scale
+        self.applied = 0
+
+    def apply_until(self, count: int) -> None:
+        """Apply the inputs up to index ``count`` (exclusive)."""
+        while self.applied < count:
+            log_time, kind, msg = self.inputs[self.applied]
+            if kind == 0:
+                self.solver.on_cylinder_command(msg, log_time)
+            else:
+                nxt = self.applied + 1
+                until = self.inputs[nxt][0] if nxt < len(self.inputs) else 2**63
+                self.solver.on_bucket_trajectory(msg, _trajectory_receive_ns(
+                    msg, log_time, until, self.ticks, self.times, self.time_scale))
+            self.applied += 1
+
+    def _evaluate(self, tick: _Tick, score: Any) -> tuple[Any, Any, float]:
+        out = self.solver.tick(tick.time, diagnostics=False)
+        return out, self.solver.state, score(tick, out, self.solver.state)
+
+    def best(self, tick: _Tick, surely: int, nominal: int, latest: int, score: Any,
+             tolerance: float) -> tuple[bool, Any, Any]:
+        """
+        Return (reassigned, output, state) of the tick as the node most likely ran it.
+
+        The nominal assignment if it matches within the tolerance; else the first other
+        one that does (more inputs first, then fewer); else the closest one.
+        """
+        self.apply_until(surely)
+        base = self.applied
+        nominal = max(nominal, base)
+        latest = max(latest, nominal)
+        # A copy from before the racing inputs, to try the tick with fewer of them.
+        before = copy.deepcopy(self.solver) if base < nominal else None
+        self.apply_until(nominal)
+        tried = {nominal: self._evaluate(tick, score)}
+        if tried[nominal][2] <= tolerance:
+            return False, tried[nominal][0], tried[nominal][1]
+        at_nominal = copy.deepcopy(self.solver) if nominal < latest else None
+        while self.applied < latest:
+            self.apply_until(self.applied + 1)
+            tried[self.applied] = self._evaluate(tick, score)
+            if tried[self.applied][2] <= tolerance:
+                return True, tried[self.applied][0], tried[self.applied][1]
+        if before is not None:
+            self._restore(before, base)
+            for count in range(base, nominal):
+                self.apply_until(count)
+                tried[count] = self._evaluate(tick, score)
+                if tried[count][2] <= tolerance:
+                    return True, tried[count][0], tried[count][1]
+        # Nothing matches: report the closest assignment, the nominal one on a tie.
+        choice = min(tried, key=lambda c: (tried[c][2], abs(c - nominal)))
+        if choice < self.applied:
+            if choice >= nominal and at_nominal is not None:
+                self._restore(at_nominal, nominal)
+            else:
+                self._restore(before, base)
+        self.apply_until(choice)
+        return choice != nominal, tried[choice][0], tried[choice][1]
+
+    def _restore(self, snapshot: Any, applied: int) -> None:
+        self.solver = copy.deepcopy(snapshot)
+        self.applied = applied
+
+
 def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
            tolerance: float = DEFAULT_TOLERANCE, *, namespace: str | None = None,
            race_window: float = DEFAULT_RACE_WINDOW,
@@ -399,9 +468,9 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
 
     mech = mechanism if isinstance(mechanism, Mechanism) else load_mechanism(mechanism)
-    data, custom = _load(path, namespace)
+    data = _load(path, namespace)
     ticks = _ticks(data)
-    settings = _params(data, ticks, custom, params or {})
+    settings = _params(ticks, params or {})
     try:
         solver_params = SolverParams(**settings)
         solver = Solver(mech, solver_params)
@@ -419,51 +488,20 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
                           params=settings)
     compare = _Comparison([solver_params.joint_prefix + n for n in JOINT_NAMES], tolerance)
 
-    def apply(index: int) -> None:
-        log_time, kind, msg = inputs[index]
-        if kind == 0:
-            solver.on_cylinder_command(msg, log_time)
-        else:
-            until = inputs[index + 1][0] if index + 1 < len(inputs) else 2**63
-            solver.on_bucket_trajectory(msg, _trajectory_receive_ns(
-                msg, log_time, until, ticks, times, solver_params.time_scale))
-
-    nxt = 0
+    feeder = _Feeder(solver, inputs, ticks, solver_params.time_scale)
+    window = race_window * 1e9
+    input_times = [item[0] for item in inputs]
     for k, tick in enumerate(ticks):
-        window = race_window * 1e9
-        if k + 1 < len(ticks):
-            window = min(window, (ticks[k + 1].time - tick.time) / 2)
-        if k > 0:
-            window = min(window, (tick.time - ticks[k - 1].time) / 2)
-        # Inputs surely before this tick.
-        while nxt < len(inputs) and inputs[nxt][0] < tick.time - window:
-            apply(nxt)
-            nxt += 1
-        # Inputs racing with it: the tick under every split, nominal first.
-        racing = nxt
-        while racing < len(inputs) and inputs[racing][0] < tick.time + window:
-            racing += 1
-        nominal = sum(1 for i in range(nxt, racing) if inputs[i][0] < tick.time)
-        if racing == nxt:
-            out = solver.tick(tick.time, diagnostics=False)
-            state = solver.state
-        else:
-            candidates = []
-            for j in range(racing - nxt + 1):
-                if j > 0:
-                    apply(nxt + j - 1)
-                out_j = solver.tick(tick.time, diagnostics=False)
-                candidates.append((out_j, solver.state, compare.score(tick, out_j,
-                                                                      solver.state)))
-            nxt = racing
-            choice = nominal
-            if not candidates[nominal][2] <= tolerance:
-                best = min(range(len(candidates)), key=lambda j: candidates[j][2])
-                if candidates[best][2] <= tolerance:
-                    choice = best
-            if choice != nominal:
-                report.reassigned += 1
-            out, state = candidates[choice][0], candidates[choice][1]
+        after = ticks[k + 1].time if k + 1 < len(ticks) else 2**63
+        # Inputs up to `surely` were applied before this tick whatever the race; up to
+        # `nominal` by their receive times; up to `latest` if the node was quicker than
+        # the recorder (never past the next tick).
+        surely = bisect_left(input_times, tick.time - window)
+        nominal = bisect_left(input_times, tick.time)
+        latest = bisect_left(input_times, min(tick.time + window, after))
+        reassigned, out, state = feeder.best(tick, surely, nominal, latest, compare.score,
+                                             tolerance)
+        report.reassigned += reassigned
         note = compare.record(tick, out, state)
         if note:
             report.failed_ticks += 1

@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# Regenerate the committed test bags test/data/*.mcap with the package's own tools and the
+# real node: `bash scripts/make_test_bags.sh [OUTDIR]` (default test/data).
+#
+#   li2015_case.mcap       the paper's case study (18 s) sent by `commander --case li2015` as
+#                          one bucket_trajectory; node at 50 Hz, time_scale 6 (3 s of bag).
+#   dead_point_forward.mcap  forward kinematics: cylinder_command streamed at 50 Hz from a CSV
+#                          of r3(t), r8(t) (with rates) of the exact case-study solution,
+#                          t = 12..17 s, through the bucket's dead point at 14.56 s; played
+#                          2.5 times faster than real time (2 s of bag).
+#
+# Each bag is made in two stages so the node and the recorder both see every input:
+#   1. `commander` plays into `bag_recorder` alone -> inputs bag (commander waits for one
+#      subscriber only, so with the node also present one of the two could miss the start);
+#   2. `kinematics_node` + `bag_recorder` (all default topics) + `bag_player INPUTS
+#      --wait-for-subscribers 2` (node and recorder matched before the first message).
+# Then the bag is checked: offline replay must match (exit 0), and the node must have
+# followed the inputs (diagnostics mode).  Uses the venv python (PYTHON, default
+# /tmp/venv/bin/python or .venv/bin/python); DDS stays on this host.
+set -euo pipefail
+
+top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+out="$(cd "$top" && mkdir -p "${1:-test/data}" && cd "${1:-test/data}" && pwd)"
+if [[ -z ${PYTHON:-} ]]; then
+    if [[ -x $top/.venv/bin/python ]]; then PYTHON=$top/.venv/bin/python
+    else PYTHON=/tmp/venv/bin/python; fi
+fi
+work="$(mktemp -d "${TMPDIR:-/tmp}/wheel_loader_test_bags.XXXXXX")"
+export PYTHONPATH="$top${PYTHONPATH:+:$PYTHONPATH}"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-71}"
+export ROS_LOG_DIR="$work/roslog"
+bag=("$PYTHON" -m wheel_loader_kinematics.bag)
+pids=()
+
+cleanup() {
+    for pid in "${pids[@]}"; do
+        kill -INT "$pid" 2>/dev/null || true
+    done
+    for pid in "${pids[@]}"; do
+        wait "$pid" 2>/dev/null || true
+    done
+    rm -rf "$work"
+}
+trap cleanup EXIT
+
+# Stop a background process with SIGINT and wait for it (it finalises its bag).
+stop() {
+    kill -INT "$1"
+    wait "$1"
+}
+
+# record_inputs NAME COMMANDER-ARGS...: stage 1.
+record_inputs() {
+    local name=$1; shift
+    "${bag[@]}" record -o "$work/$name.inputs" --quiet cylinder_command bucket_trajectory &
+    local rec=$!; pids+=("$rec")
+    "$PYTHON" -m wheel_loader_kinematics.commander --timeout 20 "$@"
+    sleep 0.3
+    stop "$rec"
+}
+
+# record_run NAME NODE-PARAMS...: stage 2, then copy the .mcap and check it.
+record_run() {
+    local name=$1; shift
+    local params=()
+    for p in "$@"; do params+=(-p "$p"); done
+    "$PYTHON" -m wheel_loader_kinematics.node --ros-args "${params[@]}" &
+    local node=$!; pids+=("$node")
+    "${bag[@]}" record -o "$work/$name" --quiet &
+    local rec=$!; pids+=("$rec")
+    sleep 0.5  # a few ticks of the initial configuration before the first input
+    "${bag[@]}" play "$work/$name.inputs" --wait-for-subscribers 2 --wait-timeout 30
+    sleep "$TAIL"
+    stop "$rec"
+    stop "$node"
+    cp "$work/$name/$name.mcap" "$out/$name.mcap"
+    "${bag[@]}" replay "$out/$name.mcap" | tail -n 1
+    "$PYTHON" - "$out/$name.mcap" <<'EOF'
+import sys
+from rosbags.typesys import get_typestore, Stores
+from wheel_loader_kinematics.bag.common import read_bag
+store = get_typestore(Stores.ROS2_JAZZY)
+modes = set()
+for m in read_bag(sys.argv[1], ['/diagnostics']).messages:
+    diag = store.deserialize_cdr(m.data, m.msgtype)
+    modes |= {kv.value for s in diag.status for kv in s.values if kv.key == 'mode'}
+if modes <= {'initial'}:
+    sys.exit(f'{sys.argv[1]}: the node never followed an input (modes {modes})')
+print(f'{sys.argv[1]}: node modes {sorted(modes)}')
+EOF
+    ls -l "$out/$name.mcap"
+}
+
+# 1. The case study as a bucket trajectory, 18 s in 3 s of node time.
+record_inputs li2015_case --case li2015 --time-scale 6 --no-wait
+TAIL=3.5 record_run li2015_case rate_hz:=50 time_scale:=6.0 diagnostics_rate_hz:=25.0
+
+# 2. Forward kinematics through the dead point, cylinder lengths from the exact solution.
+"$PYTHON" - "$work/dead_point.csv" <<'EOF'
+import sys
+import numpy as np
+from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.simulate import simulate_exact
+t = np.round(np.arange(1200, 1701) * 0.01, 2)
+s = simulate_exact(li2015(), t).state
+with open(sys.argv[1], 'w') as f:
+    f.write('t,r3,r8,r3_dot,r8_dot\n')
+    for row in zip(t, s.r3, s.r8, s.r3_dot, s.r8_dot):
+        f.write(','.join(repr(float(v)) for v in row) + '\n')
+EOF
+record_inputs dead_point_forward --csv "$work/dead_point.csv" --as cylinder --rate 50 \
+    --time-scale 2.5
+TAIL=0.5 record_run dead_point_forward rate_hz:=50 diagnostics_rate_hz:=25.0
