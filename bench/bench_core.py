@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+import os
 import platform
 import time
 from typing import Any
@@ -52,7 +53,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     mech = li2015()
     print(f'wheel_loader_kinematics core benchmark (Python {platform.python_version()}, '
-          f'numpy {np.__version__}, {platform.machine()})')
+          f'numpy {np.__version__}, {platform.machine()}, {os.cpu_count()} CPUs, '
+          f'load average {os.getloadavg()[0]:.2f})')
 
     # One pose, floats in: forward with rates.
     n_single = 20000
