@@ -1,7 +1,9 @@
 """Tests of the wheel-loader-kinematics command line, in process and as a console script."""
 
+import contextlib
 import csv
 import dataclasses
+import io
 import math
 import os
 from pathlib import Path
@@ -55,8 +57,6 @@ def _run(capsys, *argv):
 @pytest.fixture(scope='module')
 def simulated(tmp_path_factory):
     out = tmp_path_factory.mktemp('simulate')
-    import contextlib
-    import io
     stdout, stderr = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
         status = cli.main(['simulate', 'li2015', '--out', str(out)])
