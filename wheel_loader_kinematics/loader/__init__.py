@@ -1,0 +1,16 @@
+"""
+The machine behind the loops: hinge points, bucket tip, design metrics, statics, pictures.
+
+* :mod:`~wheel_loader_kinematics.loader.hinge`: the hinge-point description
+  (pins in the machine frame) and its conversion to a
+  :class:`~wheel_loader_kinematics.mechanism.Mechanism`; the built-in
+  5-tonne-class loader;
+* :mod:`~wheel_loader_kinematics.loader.geometry`: pin positions, bucket
+  tip kinematics, reverse kinematics from a bucket pose;
+* :mod:`~wheel_loader_kinematics.loader.metrics`: ISO 7131 style design
+  metrics (dump height and reach, levelling, rollback, transmission angles);
+* :mod:`~wheel_loader_kinematics.loader.statics`: cylinder and pin forces by
+  virtual work and per-body equilibrium, lift capacity, breakout force;
+* :mod:`~wheel_loader_kinematics.loader.drawing`: linkage pictures (PNG, GIF);
+* :mod:`~wheel_loader_kinematics.loader.report`: the ``report`` subcommand.
+"""

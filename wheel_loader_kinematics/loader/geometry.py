@@ -1,0 +1,281 @@
+"""
+Pins and bucket in the machine frame: positions, tip kinematics, pose inverse.
+
+Every pin of a :class:`~wheel_loader_kinematics.loader.hinge.Linkage` is a
+sum of rotating vectors of the three loops (Eq. 3), so its position,
+velocity and acceleration follow from a
+:class:`~wheel_loader_kinematics.compound.State` in closed form:
+
+* A fixed; B = A - r1 e^(i th1); D = A + r11 e^(i th11); C = A + r2 e^(i th2);
+* F = A - r10 e^(i th10); X4 direction phi4 = th2 + x4_offset;
+  O5 = F - r15 e^(i (th15 + phi4));
+* E = F - r9 e^(i th9) (= D + r8 e^(i th8)); G = F + r12 e^(i (th12 + phi4));
+  H = G + r13 e^(i (th13 + phi4));
+* bucket absolute angle psi = th14 + phi4 (direction of r14 = O5 - H);
+  any bucket point P = O5 + R(psi) p, with p in the bucket frame.
+
+A vector c e^(i a) has rate c a' i e^(i a) and acceleration
+c (a'' i - a'^2) e^(i a).  Everything is vectorised: floats in, floats out;
+arrays in, arrays out.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics.compound import inverse, State
+from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.loops import xp
+from wheel_loader_kinematics.mechanism import Mechanism
+
+__all__ = [
+    'PointKinematics',
+    'bucket_angle',
+    'bucket_point',
+    'linkage_points',
+    'pin_positions',
+    'pose_inverse',
+    'psi',
+    'tip_kinematics',
+]
+
+Pair = tuple[Any, Any]
+
+
+class PointKinematics(tuple):
+    """Position, velocity and acceleration of a point, each an (x, z) pair."""
+
+    __slots__ = ()
+
+    def __new__(cls, position: Pair, velocity: Pair, acceleration: Pair) -> PointKinematics:
+        """Pack the three (x, z) pairs."""
+        return super().__new__(cls, (position, velocity, acceleration))
+
+    @property
+    def position(self) -> Pair:
+        """Position (x, z), m."""
+        return self[0]
+
+    @property
+    def velocity(self) -> Pair:
+        """Velocity (x, z), m/s."""
+        return self[1]
+
+    @property
+    def acceleration(self) -> Pair:
+        """Acceleration (x, z), m/s^2."""
+        return self[2]
+
+
+def _terms(linkage: Linkage, state: State, which: str,
+           local: tuple[float, float] | None = None) -> list[tuple[Any, Any, Any, Any]]:
+    """Rotating vectors (length, angle, rate, acceleration) from A to a pin."""
+    m = linkage.mechanism
+    x4 = state.theta2 + linkage.x4_offset
+    w2, a2 = state.omega2, state.alpha2
+    arm = [(-m.r10, state.theta10, state.omega10, state.alpha10),
+           (-m.r15, m.theta15 + x4, w2, a2)]
+    if which == 'A':
+        return []
+    if which == 'B':
+        return [(-m.r1, m.theta1, 0.0, 0.0)]
+    if which == 'D':
+        return [(m.r11, m.theta11, 0.0, 0.0)]
+    if which == 'C':
+        return [(m.r2, state.theta2, w2, a2)]
+    if which == 'F':
+        return arm[:1]
+    if which == 'O5':
+        return arm
+    if which == 'E':
+        return arm[:1] + [(-m.r9, state.theta9, state.omega9, state.alpha9)]
+    if which == 'G':
+        return arm[:1] + [(m.r12, state.theta12 + x4, state.omega12 + w2, state.alpha12 + a2)]
+    if which == 'H':
+        return arm[:1] + [(m.r12, state.theta12 + x4, state.omega12 + w2, state.alpha12 + a2),
+                          (m.r13, state.theta13 + x4, state.omega13 + w2, state.alpha13 + a2)]
+    if which == 'bucket':
+        u, w = local
+        psi_ = state.theta14 + x4
+        return arm + [(math.hypot(u, w), psi_ + math.atan2(w, u), state.omega14 + w2,
+                       state.alpha14 + a2)]
+    raise KeyError(which)
+
+
+def _sum_terms(linkage: Linkage, terms: list[tuple[Any, Any, Any, Any]],
+               rates: bool) -> tuple[Pair, Pair, Pair]:
+    values = [v for t in terms for v in t]
+    mm = xp(*[v for v in values if isinstance(v, np.ndarray)] or [0.0])
+    x, z = linkage.origin
+    vx = vz = ax = az = 0.0
+    for c, angle, rate, acc in terms:
+        ca, sa = mm.cos(angle), mm.sin(angle)
+        x = x + c * ca
+        z = z + c * sa
+        if rates:
+            vx = vx - c * rate * sa
+            vz = vz + c * rate * ca
+            ax = ax - c * (acc * sa + rate * rate * ca)
+            az = az + c * (acc * ca - rate * rate * sa)
+    return (x, z), (vx, vz), (ax, az)
+
+
+#: Pins in drawing order.
+PINS = ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')
+
+
+def pin_positions(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[str, Pair]:
+    """Every pin's position (x, z) in the machine frame, plus the tip ``T`` and ``heel``."""
+    linkage = linkage_of(mech_or_linkage)
+    out = {name: _sum_terms(linkage, _terms(linkage, state, name), False)[0] for name in PINS}
+    out['T'] = bucket_point(linkage, state, linkage.tip).position
+    out['heel'] = bucket_point(linkage, state, linkage.heel).position
+    return out
+
+
+def pin_kinematics(mech_or_linkage: Mechanism | Linkage, state: State,
+                   name: str) -> PointKinematics:
+    """Position, velocity and acceleration of one pin (``A`` ... ``O5``)."""
+    linkage = linkage_of(mech_or_linkage)
+    return PointKinematics(*_sum_terms(linkage, _terms(linkage, state, name), True))
+
+
+def bucket_point(mech_or_linkage: Mechanism | Linkage, state: State,
+                 local: tuple[float, float]) -> PointKinematics:
+    """
+    Kinematics of a point fixed to the bucket, given in the bucket frame.
+
+    P = O5 + R(psi) p with psi = th14 + th2 + x4_offset (rate omega14 +
+    omega2, acceleration alpha14 + alpha2).
+    """
+    linkage = linkage_of(mech_or_linkage)
+    return PointKinematics(*_sum_terms(linkage, _terms(linkage, state, 'bucket', local), True))
+
+
+def tip_kinematics(mech_or_linkage: Mechanism | Linkage, state: State) -> PointKinematics:
+    """Position, velocity and acceleration of the cutting-edge tip T."""
+    linkage = linkage_of(mech_or_linkage)
+    return bucket_point(linkage, state, linkage.tip)
+
+
+def psi(linkage: Linkage, state: State) -> Any:
+    """Bucket absolute angle psi = th14 + th2 + x4_offset (direction of O5 - H)."""
+    return state.theta14 + state.theta2 + linkage.x4_offset
+
+
+def bucket_angle(mech_or_linkage: Mechanism | Linkage, state: State) -> Any:
+    """
+    Bucket floor angle to the ground (rad): + rolled back, - dumped (discharge).
+
+    0 when the floor (heel -> tip) is horizontal, wrapped into (-pi, pi].
+    """
+    linkage = linkage_of(mech_or_linkage)
+    value = linkage.facing * (psi(linkage, state) - linkage.psi_flat)
+    return (value + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def lift_arm_angle(mech_or_linkage: Mechanism | Linkage, state: State) -> Any:
+    """Angle of the line A -> O5 above the horizontal, toward the bucket side (rad)."""
+    linkage = linkage_of(mech_or_linkage)
+    x, z = pin_positions(linkage, state)['O5']
+    return np.arctan2(np.asarray(z) - linkage.origin[1],
+                      linkage.facing * (np.asarray(x) - linkage.origin[0]))
+
+
+def _arm_geometry(linkage: Linkage) -> tuple[float, float]:
+    """Length and angle offset of A -> O5: O5 = A + rho e^(i (th2 + gamma))."""
+    m = linkage.mechanism
+    x4 = linkage.x4_offset
+    vx = -m.r10 * math.cos(m.initial.theta10) - m.r15 * math.cos(m.theta15 + x4
+                                                               + m.initial.theta2)
+    vz = -m.r10 * math.sin(m.initial.theta10) - m.r15 * math.sin(m.theta15 + x4
+                                                               + m.initial.theta2)
+    return math.hypot(vx, vz), math.atan2(vz, vx) - m.initial.theta2
+
+
+def pose_inverse(mech_or_linkage: Mechanism | Linkage, tip_z: Any, floor_angle: Any,
+                 tip_z_dot: Any = 0.0, floor_angle_dot: Any = 0.0,
+                 tip_z_ddot: Any = 0.0, floor_angle_ddot: Any = 0.0, *,
+                 upper: bool | None = None, check_stroke: bool = True) -> State:
+    """
+    Reverse kinematics from a bucket pose in the machine frame.
+
+    ``tip_z`` is the cutting-edge height above the ground (m) and
+    ``floor_angle`` the bucket floor angle to the ground (rad, + rolled back,
+    see :func:`bucket_angle`).  The bucket angle fixes psi; the tip height
+    then fixes th2 in closed form: T_z = A_z + rho sin(th2 + gamma) + (R(psi)
+    t)_z, two solutions, of which the one nearer the layout's lift-arm
+    angle is taken (``upper`` picks the solution with the lift arm above or
+    below its horizontal instead).  The rates follow from differentiating
+    the same relation.  Then th14 = psi - th2 - x4_offset and
+    :func:`~wheel_loader_kinematics.compound.inverse` gives the cylinders.
+    Raises ``ValueError`` if the tip height cannot be reached at that angle.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    m = linkage.mechanism
+    z = np.asarray(tip_z, dtype=float) + linkage.ground_z
+    beta = np.asarray(floor_angle, dtype=float)
+    scalar = z.ndim == 0 and beta.ndim == 0
+    psi_ = linkage.psi_flat + linkage.facing * beta
+    psi_dot = linkage.facing * np.asarray(floor_angle_dot, dtype=float)
+    psi_ddot = linkage.facing * np.asarray(floor_angle_ddot, dtype=float)
+    rho, gamma = _arm_geometry(linkage)
+    u, w = linkage.tip
+    tx = np.cos(psi_) * u - np.sin(psi_) * w
+    tz = np.sin(psi_) * u + np.cos(psi_) * w
+    s = (z - linkage.origin[1] - tz) / rho
+    if np.any(~np.isfinite(s)) or np.any(np.abs(s) > 1.0):
+        raise ValueError(
+            f'tip height {float(np.max(np.abs(tip_z))):.4g} m cannot be reached at this '
+            "bucket angle (beyond the lift arm's reach)")
+    base = np.arcsin(s)
+    candidates = (base - gamma, math.pi - base - gamma)
+    if upper is None:
+        reference = m.initial.theta2
+        dist = [np.abs(np.angle(np.exp(1j * (c - reference)))) for c in candidates]
+        th2 = np.where(dist[0] <= dist[1], candidates[0], candidates[1])
+    else:
+        # Solution with the lift arm A -> O5 pointing toward the bucket side.
+        first_fwd = linkage.facing * np.cos(candidates[0] + gamma) >= 0.0
+        th2 = np.where(first_fwd, candidates[0], candidates[1])
+    reference = m.initial.theta2
+    th2 = reference + np.angle(np.exp(1j * (th2 - reference)))
+    c = rho * np.cos(th2 + gamma)
+    w2 = (np.asarray(tip_z_dot, dtype=float) - tx * psi_dot) / c
+    a2 = (np.asarray(tip_z_ddot, dtype=float) + rho * np.sin(th2 + gamma) * w2 ** 2
+          - tx * psi_ddot + tz * psi_dot ** 2) / c
+    th14 = psi_ - th2 - linkage.x4_offset
+    th14 = m.initial.theta14 + np.angle(np.exp(1j * (th14 - m.initial.theta14)))
+    args = [th2, th14, w2, psi_dot - w2, a2, psi_ddot - a2]
+    if scalar:
+        args = [float(v) for v in args]
+    return inverse(m, *args, check_stroke=check_stroke)
+
+
+def linkage_points(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[str, Pair]:
+    """
+    Points for RViz markers for one pose: every pin, the tip and the heel.
+
+    Returns ``{name: (x, z)}`` in the machine frame (y = 0) for ``A`` ...
+    ``O5``, ``T`` (cutting-edge tip) and ``heel``; the link and cylinder
+    segments are :data:`SEGMENTS` (pairs of these names).  A Mechanism
+    without hinge points is placed by
+    :func:`~wheel_loader_kinematics.loader.hinge.assumed_linkage`.  Cheap:
+    closed form, no solver.
+    """
+    pins = pin_positions(mech_or_linkage, state)
+    return {k: (float(v[0]), float(v[1])) for k, v in pins.items()}
+
+
+#: Segments to draw: (body, first point, second point).
+SEGMENTS: tuple[tuple[str, str, str], ...] = (
+    ('frame', 'A', 'B'), ('frame', 'A', 'D'),
+    ('lift_cylinder', 'B', 'C'), ('bucket_cylinder', 'D', 'E'),
+    ('lift_arm', 'A', 'C'), ('lift_arm', 'C', 'F'), ('lift_arm', 'A', 'F'),
+    ('lift_arm', 'F', 'O5'),
+    ('bellcrank', 'E', 'F'), ('bellcrank', 'F', 'G'), ('link', 'G', 'H'),
+    ('bucket', 'H', 'O5'), ('bucket', 'O5', 'heel'), ('bucket', 'heel', 'T'),
+    ('bucket', 'H', 'T'),
+)

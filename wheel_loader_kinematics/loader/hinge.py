@@ -1,0 +1,622 @@
+"""
+Hinge-point description of a loader front end and its conversion to a Mechanism.
+
+The machine frame follows REP 103: x forward, z up, the linkage in the x-z
+plane (y to the left, out of the drawing).  A description gives the pin
+centres at one assembled pose, the *layout*, and the cylinders' strokes:
+
+* front frame: ``A`` lift-arm pivot, ``B`` lift-cylinder base, ``D``
+  bucket-cylinder base;
+* lift arm: ``C`` lift-cylinder rod pin, ``F`` bellcrank pivot (the paper's
+  O4), ``O5`` bucket pivot;
+* bellcrank: ``E`` bucket-cylinder rod pin, ``G`` link pin;
+* bucket: ``H`` link pin, ``T`` cutting-edge tip, optional ``heel`` (rear end
+  of the bucket floor; without it the floor is horizontal at the layout).
+
+The three vector loops of Li, Liu & Frimpong (2015), Eq. 3, follow from the
+pins: loop 1 r1 = A - B, r2 = C - A, r3 = B - C; loop 2 r8 = E - D,
+r9 = F - E, r10 = A - F, r11 = D - A; loop 3 in the lift-arm frame O4 (X4
+along F -> O5) r12 = G - F, r13 = H - G, r14 = O5 - H, r15 = F - O5 (so
+theta15 = 180 deg).  Every printed value of the resulting
+:class:`~wheel_loader_kinematics.mechanism.Mechanism` is the exact value of
+the layout, so its initial configuration closes to machine precision.
+
+What the loops do not hold (where the lift arm and bucket are in the machine
+frame, the tip, the ground, the cylinders' bores) is kept in a
+:class:`Linkage` next to the Mechanism.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics.compound import forward, KinematicsError
+from wheel_loader_kinematics.mechanism import (
+    li2015,
+    Mechanism,
+    mechanism_from_dict,
+    MechanismError,
+)
+import yaml
+
+__all__ = [
+    'BucketData',
+    'Cylinder',
+    'FRAME_PINS',
+    'Linkage',
+    'PIN_NAMES',
+    'assumed_linkage',
+    'builtin_loader_path',
+    'li2015_linkage',
+    'linkage_from_hinge_dict',
+    'linkage_of',
+    'load_linkage',
+    'loader_5t',
+    'loader_5t_linkage',
+    'mechanism_from_hinge_dict',
+]
+
+#: Pins a description must give, in the order of the docstring.
+PIN_NAMES: tuple[str, ...] = ('A', 'B', 'D', 'C', 'F', 'O5', 'E', 'G', 'H', 'T')
+#: Pins fixed to the front frame.
+FRAME_PINS: tuple[str, ...] = ('A', 'B', 'D')
+#: Which body each pin belongs to (the second body of a joint in brackets).
+PIN_BODIES: dict[str, str] = {
+    'A': 'front frame / lift arm', 'B': 'front frame / lift cylinder',
+    'D': 'front frame / bucket cylinder', 'C': 'lift cylinder / lift arm',
+    'F': 'lift arm / bellcrank', 'O5': 'lift arm / bucket',
+    'E': 'bucket cylinder / bellcrank', 'G': 'bellcrank / link', 'H': 'link / bucket',
+    'T': 'bucket (cutting-edge tip)', 'heel': 'bucket (floor heel)',
+}
+
+#: Two pins closer than this (m) are taken as coincident (except D on A).
+COINCIDENT = 1e-3
+#: Smallest transmission angle (rad) a layout may have: 1 degree.
+LAYOUT_MIN_TRANSMISSION = math.radians(1.0)
+_GRAVITY = 9.80665
+_DATA_DIR = Path(__file__).resolve().parent.parent / 'data'
+
+
+def _wrap(angle: float) -> float:
+    """Wrap an angle into (-pi, pi]."""
+    wrapped = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def _angle(v: np.ndarray) -> float:
+    return math.atan2(float(v[1]), float(v[0]))
+
+
+def _norm(v: np.ndarray) -> float:
+    return math.hypot(float(v[0]), float(v[1]))
+
+
+def _rotate(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """
+    A hydraulic cylinder (or a set of equal ones acting together).
+
+    Lengths are pin-to-pin (m), ``bore`` and ``rod`` diameters (m), ``count``
+    the number of cylinders in parallel (two lift cylinders act as one
+    vector r3 of the planar model).
+    """
+
+    min_length: float
+    max_length: float
+    bore: float = 0.0
+    rod: float = 0.0
+    count: int = 1
+
+    @property
+    def piston_area(self) -> float:
+        """Total piston-side area of all cylinders (m^2)."""
+        return self.count * math.pi * self.bore ** 2 / 4.0
+
+    @property
+    def annulus_area(self) -> float:
+        """Total rod-side (annulus) area of all cylinders (m^2)."""
+        return self.count * math.pi * (self.bore ** 2 - self.rod ** 2) / 4.0
+
+    @property
+    def stroke(self) -> float:
+        """Available stroke (m)."""
+        return self.max_length - self.min_length
+
+    def pressure(self, force: Any) -> Any:
+        """Pressure (Pa) that produces a total force (N, + pushes) on the loaded side."""
+        force = np.asarray(force, dtype=float)
+        if self.bore <= 0.0:
+            return np.full_like(force, math.nan)
+        annulus = self.annulus_area if self.annulus_area > 0.0 else math.nan
+        return np.where(force >= 0.0, force / self.piston_area, -force / annulus)
+
+
+@dataclass(frozen=True)
+class BucketData:
+    """Bucket and load data for the statics (all optional)."""
+
+    capacity: float = 0.0        # heaped capacity, m^3 (ISO 7546)
+    width: float = 0.0           # bucket width, m
+    rated_load: float = 0.0      # rated operating load, kg (ISO 14397-1)
+    mass: float = 0.0            # empty bucket mass, kg
+    load_point: tuple[float, float] | None = None   # load centre in the bucket frame, m
+    mass_point: tuple[float, float] | None = None   # bucket centre of mass, bucket frame
+
+
+@dataclass(frozen=True)
+class Linkage:
+    """
+    A Mechanism with its placement in the machine frame.
+
+    * ``origin``: the lift-arm pivot A in the machine frame (m);
+    * ``x4_offset``: direction of X4 (F -> O5) minus theta2 (rad);
+    * ``tip``, ``heel``: cutting-edge tip and floor heel in the bucket frame
+      (origin O5, x along r14 = O5 - H), m;
+    * ``psi_flat``: bucket absolute angle (theta14 + X4 direction) at which
+      the bucket floor is horizontal;
+    * ``facing``: +1 if the bucket faces +x (REP 103 forward), -1 if -x;
+    * ``ground_z``: height of the ground plane in the machine frame (m);
+    * ``front_x``: foremost point of the machine other than the linkage (front
+      tyres), the reference of the dump reach (m);
+    * ``outline``: bucket outline points in the bucket frame (for drawings);
+    * ``carry_height``: bucket-pivot height of the carry position (m);
+    * ``relief_pressure``: main relief pressure (Pa, 0 if not given);
+    * ``pins``: the layout's pin positions as given (machine frame);
+    * ``assumptions``: notes on placements the description did not give.
+    """
+
+    mechanism: Mechanism
+    origin: tuple[float, float]
+    x4_offset: float
+    tip: tuple[float, float]
+    heel: tuple[float, float]
+    psi_flat: float
+    facing: int = 1
+    ground_z: float = 0.0
+    front_x: float = 0.0
+    lift_cylinder: Cylinder | None = None
+    bucket_cylinder: Cylinder | None = None
+    bucket: BucketData = BucketData()
+    outline: tuple[tuple[float, float], ...] = ()
+    pins: dict[str, tuple[float, float]] = field(default_factory=dict, compare=False)
+    assumptions: tuple[str, ...] = ()
+    carry_height: float = 0.5
+    relief_pressure: float = 0.0
+
+    def __hash__(self) -> int:
+        """Hash by the mechanism (pins are a dict)."""
+        return hash((self.mechanism, self.origin, self.x4_offset, self.tip))
+
+    @property
+    def name(self) -> str:
+        """The mechanism's name."""
+        return self.mechanism.name
+
+    def cylinders(self) -> tuple[Cylinder, Cylinder]:
+        """Return (lift, bucket) cylinders; strokes from the Mechanism if no data."""
+        m = self.mechanism
+        lift = self.lift_cylinder or Cylinder(m.r3_min, m.r3_max)
+        bucket = self.bucket_cylinder or Cylinder(m.r8_min, m.r8_max)
+        return lift, bucket
+
+
+# --------------------------------------------------------------------------
+# Reading a description.
+
+
+def _point(data: Any, key: str, where: str) -> np.ndarray:
+    if key not in data:
+        raise MechanismError(f'{where}: missing hinge point {key!r} ({PIN_BODIES[key]})')
+    value = data[key]
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)):
+        raise MechanismError(
+            f'{where}: hinge point {key!r} must be a pair of numbers [x, z], got {value!r}')
+    point = np.array([float(value[0]), float(value[1])])
+    if not np.all(np.isfinite(point)):
+        raise MechanismError(f'{where}: hinge point {key!r} must be finite, got {value!r}')
+    return point
+
+
+def _positive(data: dict[str, Any], key: str, where: str, default: float | None = None,
+              allow_zero: bool = False) -> float:
+    if key not in data:
+        if default is None:
+            raise MechanismError(f'{where}: missing field {key!r}')
+        return default
+    value = data[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise MechanismError(f'{where}: field {key!r} must be a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        raise MechanismError(f'{where}: field {key!r} must be a positive number, got {value!r}')
+    return value
+
+
+def _number(data: dict[str, Any], key: str, where: str, default: float) -> float:
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not math.isfinite(float(value)):
+        raise MechanismError(f'{where}: field {key!r} must be a finite number, got {value!r}')
+    return float(value)
+
+
+def _mapping(data: dict[str, Any], key: str, where: str, required: bool) -> dict[str, Any]:
+    value = data.get(key)
+    if value is None:
+        if required:
+            raise MechanismError(f'{where}: missing mapping {key!r}')
+        return {}
+    if not isinstance(value, dict):
+        raise MechanismError(f'{where}: {key!r} must be a mapping, got {value!r}')
+    return value
+
+
+def _check_keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(str(k) for k in set(data) - allowed)
+    if unknown:
+        raise MechanismError(f'{where}: unknown field(s) {", ".join(unknown)}')
+
+
+def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
+    spec = _mapping(data, key, where, required=True)
+    here = f'{where}: {key}'
+    _check_keys(spec, {'min_length', 'max_length', 'bore', 'rod', 'count'}, here)
+    low = _positive(spec, 'min_length', here)
+    high = _positive(spec, 'max_length', here)
+    if low >= high:
+        raise MechanismError(
+            f'{here}: min_length = {low:g} m must be below max_length = {high:g} m')
+    bore = _positive(spec, 'bore', here, default=0.0, allow_zero=True)
+    rod = _positive(spec, 'rod', here, default=0.0, allow_zero=True)
+    if bore and rod >= bore:
+        raise MechanismError(f'{here}: rod = {rod:g} m must be smaller than bore = {bore:g} m')
+    count = spec.get('count', 1)
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise MechanismError(f'{here}: count must be a positive integer, got {count!r}')
+    return Cylinder(low, high, bore, rod, count)
+
+
+_TOP_KEYS = {'name', 'length_unit', 'hinge_points', 'lift_cylinder', 'bucket_cylinder',
+             'ground_z', 'front_x', 'bucket', 'carry_height', 'description',
+             'relief_pressure'}
+_BUCKET_KEYS = {'capacity', 'width', 'rated_load', 'mass', 'load_point', 'mass_point',
+                'outline'}
+
+
+def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
+                            check_range: bool = True) -> Linkage:
+    """
+    Build and validate a :class:`Linkage` from a hinge-point description.
+
+    Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` with a
+    message naming the field or pin for every problem: missing or non-finite
+    pins, coincident pins, a layout at a dead point, a cylinder outside its
+    stroke at the layout, strokes the linkage cannot follow (the last check,
+    :func:`check_working_range`, is skipped with ``check_range=False``).
+    """
+    if not isinstance(data, dict):
+        raise MechanismError(f'{source}: a hinge-point description must be a mapping')
+    _check_keys(data, _TOP_KEYS, source)
+    unit = data.get('length_unit', 'm')
+    if unit not in ('m', 'mm'):
+        raise MechanismError(f"{source}: length_unit must be 'm' or 'mm', got {unit!r}")
+    scale = 1e-3 if unit == 'mm' else 1.0
+    hinge = _mapping(data, 'hinge_points', source, required=True)
+    where = f'{source}: hinge_points'
+    _check_keys(hinge, set(PIN_NAMES) | {'heel'}, where)
+    pins = {key: _point(hinge, key, where) * scale for key in PIN_NAMES}
+    if 'heel' in hinge:
+        pins['heel'] = _point(hinge, 'heel', where) * scale
+
+    names = list(pins)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if {a, b} == {'A', 'D'} or 'heel' in (a, b):
+                continue
+            if _norm(pins[a] - pins[b]) < COINCIDENT:
+                raise MechanismError(
+                    f'{where}: pins {a!r} ({PIN_BODIES[a]}) and {b!r} ({PIN_BODIES[b]}) '
+                    f'coincide ({_norm(pins[a] - pins[b]):.3g} m apart); the linkage '
+                    'cannot be formed')
+
+    lift = _cylinder(data, 'lift_cylinder', source)
+    bucket_cyl = _cylinder(data, 'bucket_cylinder', source)
+    for key, cyl in (('lift_cylinder', lift), ('bucket_cylinder', bucket_cyl)):
+        if unit == 'mm':
+            cyl = Cylinder(cyl.min_length * scale, cyl.max_length * scale,
+                           cyl.bore * scale, cyl.rod * scale, cyl.count)
+        if key == 'lift_cylinder':
+            lift = cyl
+        else:
+            bucket_cyl = cyl
+    for key, cyl, (p, q) in (('lift_cylinder', lift, ('B', 'C')),
+                             ('bucket_cylinder', bucket_cyl, ('D', 'E'))):
+        length = _norm(pins[q] - pins[p])
+        if not cyl.min_length - 1e-9 <= length <= cyl.max_length + 1e-9:
+            raise MechanismError(
+                f'{source}: {key} length at the layout |{q} - {p}| = {length:.4f} m lies '
+                f'outside its stroke [{cyl.min_length:g}, {cyl.max_length:g}] m')
+
+    bucket_data = _mapping(data, 'bucket', source, required=False)
+    _check_keys(bucket_data, _BUCKET_KEYS, f'{source}: bucket')
+    ground_z = _number(data, 'ground_z', source, 0.0) * scale
+    front_x = _number(data, 'front_x', source, float(pins['A'][0]) / scale) * scale
+    carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
+    relief = _positive(data, 'relief_pressure', source, 0.0, True)
+
+    mech = _mechanism_from_pins(pins, lift, bucket_cyl, str(data.get('name', Path(
+        source).stem)), source)
+    linkage = _placement(mech, pins, lift, bucket_cyl, ground_z, front_x, carry,
+                         bucket_data, scale, source)
+    linkage = Linkage(**{**linkage.__dict__, 'relief_pressure': relief})
+    if check_range:
+        check_working_range(linkage, source)
+    _REGISTRY[mech] = linkage
+    return linkage
+
+
+def mechanism_from_hinge_dict(data: Any, source: str = '<dict>') -> Mechanism:
+    """
+    Convert a hinge-point description to a validated Mechanism.
+
+    The hook :func:`wheel_loader_kinematics.mechanism.load_mechanism` calls
+    for YAML files with a top-level ``hinge_points`` key.  The placement
+    (pins, tip, cylinders) stays available through :func:`linkage_of`.
+    """
+    return linkage_from_hinge_dict(data, source).mechanism
+
+
+def _mechanism_from_pins(pins: dict[str, np.ndarray], lift: Cylinder, bucket: Cylinder,
+                         name: str, source: str) -> Mechanism:
+    """Return the loop description of a layout; every initial value exact."""
+    a, b, c, d = pins['A'], pins['B'], pins['C'], pins['D']
+    e, f, g, h, o5 = pins['E'], pins['F'], pins['G'], pins['H'], pins['O5']
+    r1, r2, r3, r8, r9, r10 = b - a, c - a, b - c, e - d, f - e, a - f
+    r1 = a - b
+    r11 = d - a
+    x4 = _angle(o5 - f)
+    rel = {'theta12': _wrap(_angle(g - f) - x4), 'theta13': _wrap(_angle(h - g) - x4),
+           'theta14': _wrap(_angle(o5 - h) - x4)}
+    theta2 = _angle(r2)
+    initial = {'r3': _norm(r3), 'theta2': theta2, 'theta3': _angle(r3), 'r8': _norm(r8),
+               'theta8': _angle(r8), 'theta9': _angle(r9), 'theta10': _angle(r10), **rel}
+    data = {
+        'name': name, 'angle_unit': 'rad',
+        'r1': _norm(r1), 'theta1': _angle(r1), 'r2': _norm(r2),
+        'r9': _norm(r9), 'r10': _norm(r10), 'r11': _norm(r11),
+        'theta11': _angle(r11) if _norm(r11) > 0.0 else math.pi,
+        'r12': _norm(g - f), 'r13': _norm(h - g), 'r14': _norm(o5 - h),
+        'r15': _norm(f - o5), 'theta15': math.pi,
+        'r3_min': lift.min_length, 'r3_max': lift.max_length,
+        'r8_min': bucket.min_length, 'r8_max': bucket.max_length,
+        'initial': initial,
+    }
+    # Dead points at the layout: the assembly branch would be undefined.
+    for loop, (what, u, v) in {
+            1: ('lift-arm crank C - A and lift cylinder B - C', r2, r3),
+            2: ('bucket cylinder E - D and bellcrank arm F - E', r8, r9),
+            3: ('link H - G and bucket crank O5 - H', h - g, o5 - h),
+            4: ('bellcrank arm G - F and link H - G', g - f, h - g)}.items():
+        cross = abs(float(u[0] * v[1] - u[1] * v[0])) / (_norm(u) * _norm(v))
+        if cross < math.sin(LAYOUT_MIN_TRANSMISSION):
+            raise MechanismError(
+                f'{source}: hinge_points: {what} are in line at the layout (dead point, '
+                f'transmission angle {math.degrees(math.asin(min(cross, 1.0))):.2f} deg); '
+                'move a pin so the loop has a definite assembly')
+        del loop
+    try:
+        return mechanism_from_dict(data, source=source)
+    except MechanismError as exc:
+        raise MechanismError(f'{exc} (derived from the hinge points)') from None
+
+
+def _placement(mech: Mechanism, pins: dict[str, np.ndarray], lift: Cylinder,
+               bucket_cyl: Cylinder, ground_z: float, front_x: float, carry: float,
+               bucket_data: dict[str, Any], scale: float, source: str) -> Linkage:
+    """Placement of a Mechanism from its layout pins."""
+    o5, h, t = pins['O5'], pins['H'], pins['T']
+    x4 = _angle(o5 - pins['F'])
+    psi0 = _angle(o5 - h)                     # bucket absolute angle at the layout
+    tip = _rotate(t - o5, -psi0)
+    assumptions: list[str] = []
+    if 'heel' in pins:
+        heel_point = pins['heel']
+        if _norm(t - heel_point) < COINCIDENT:
+            raise MechanismError(f'{source}: hinge_points: heel and T coincide')
+    else:
+        ahead = 1.0 if t[0] >= o5[0] else -1.0
+        heel_point = t - np.array([ahead * 0.5 * _norm(t - o5), 0.0])
+        assumptions.append('no heel given: the bucket floor is horizontal at the layout')
+    facing = 1 if t[0] >= heel_point[0] else -1
+    floor0 = _angle(t - heel_point)
+    psi_flat = _wrap(psi0 - (floor0 - (0.0 if facing > 0 else math.pi)))
+    heel = _rotate(heel_point - o5, -psi0)
+
+    def local(key: str) -> tuple[float, float] | None:
+        if key not in bucket_data:
+            return None
+        point = _point(bucket_data, key, f'{source}: bucket') * scale
+        return tuple(float(v) for v in _rotate(point - o5, -psi0))
+
+    outline: tuple[tuple[float, float], ...] = ()
+    if 'outline' in bucket_data:
+        raw = bucket_data['outline']
+        if not isinstance(raw, list) or len(raw) < 3:
+            raise MechanismError(f'{source}: bucket: outline must be a list of >= 3 points')
+        outline = tuple(
+            tuple(float(v) for v in _rotate(_point({'outline': p}, 'outline',
+                                                   f'{source}: bucket') * scale - o5, -psi0))
+            for p in raw)
+    bucket = BucketData(
+        capacity=_positive(bucket_data, 'capacity', f'{source}: bucket', 0.0, True),
+        width=_positive(bucket_data, 'width', f'{source}: bucket', 0.0, True) * scale,
+        rated_load=_positive(bucket_data, 'rated_load', f'{source}: bucket', 0.0, True),
+        mass=_positive(bucket_data, 'mass', f'{source}: bucket', 0.0, True),
+        load_point=local('load_point'), mass_point=local('mass_point'))
+    return Linkage(
+        mechanism=mech, origin=(float(pins['A'][0]), float(pins['A'][1])),
+        x4_offset=_wrap(x4 - mech.initial.theta2), tip=(float(tip[0]), float(tip[1])),
+        heel=(float(heel[0]), float(heel[1])), psi_flat=psi_flat, facing=facing,
+        ground_z=ground_z, front_x=front_x, lift_cylinder=lift, bucket_cylinder=bucket_cyl,
+        bucket=bucket, outline=outline,
+        pins={k: (float(v[0]), float(v[1])) for k, v in pins.items()},
+        assumptions=tuple(assumptions), carry_height=carry)
+
+
+#: Samples per cylinder stroke in the working-range check.
+RANGE_SAMPLES = 41
+
+
+def check_working_range(linkage: Linkage, source: str = '<linkage>') -> None:
+    """
+    Reject strokes the linkage cannot follow.
+
+    Every combination of lift- and bucket-cylinder lengths within the
+    strokes (a grid of :data:`RANGE_SAMPLES` squared poses) must close all
+    three loops; otherwise the message names the cylinder length and loop.
+    """
+    mech = linkage.mechanism
+    r3 = np.linspace(mech.r3_min, mech.r3_max, RANGE_SAMPLES)
+    r8 = np.linspace(mech.r8_min, mech.r8_max, RANGE_SAMPLES)
+    g3, g8 = np.meshgrid(r3, r8, indexing='ij')
+    try:
+        forward(mech, g3.ravel(), g8.ravel())
+    except KinematicsError as exc:
+        k = exc.index if exc.index is not None else 0
+        what = {'loop1_open': 'the lift cylinder cannot reach the lift arm',
+                'loop2_open': 'the bucket cylinder cannot reach the bellcrank',
+                'loop3_open': 'the link cannot reach the bucket crank'}.get(exc.reason, str(exc))
+        raise MechanismError(
+            f'{source}: the strokes cannot be reached: at lift cylinder length '
+            f'{g3.ravel()[k]:.4f} m and bucket cylinder length {g8.ravel()[k]:.4f} m '
+            f'{what} ({exc.reason}); shorten the stroke or move the pins') from None
+
+
+# --------------------------------------------------------------------------
+# Linkages of Mechanisms without hinge points, and the built-ins.
+
+_REGISTRY: dict[Mechanism, Linkage] = {}
+
+
+def assumed_linkage(mech: Mechanism) -> Linkage:
+    """
+    Place a loop-only Mechanism (e.g. Table 1) in the machine frame by assumption.
+
+    Assumptions (documented in the README): A at the origin; the loop 1 and
+    2 angles as printed, in the machine frame; the bucket pivot O5 on the
+    line A -> F extended (a straight lift arm, X4 along -r10); the tip at
+    (1.0, 0.45) m in the bucket frame (origin O5, x along H -> O5); the
+    floor horizontal at the initial configuration; the ground through the
+    lowest pin; the facing (+x or -x) from where the tip lies.
+    """
+    init = mech.initial
+    x4 = init.theta10 + math.pi
+    psi0 = init.theta14 + x4
+    tip = np.array(_ASSUMED_TIP)
+    tip_abs = _rotate(tip, psi0)
+    facing = 1 if tip_abs[0] >= 0.0 else -1
+    heel = _rotate(tip_abs - np.array([0.5 * facing, 0.0]), -psi0)
+    floor0 = _angle(tip_abs - _rotate(heel, psi0))
+    psi_flat = _wrap(psi0 - (floor0 - (0.0 if facing > 0 else math.pi)))
+    linkage = Linkage(
+        mechanism=mech, origin=(0.0, 0.0), x4_offset=_wrap(x4 - init.theta2),
+        tip=(float(tip[0]), float(tip[1])), heel=(float(heel[0]), float(heel[1])),
+        psi_flat=psi_flat, facing=facing, ground_z=0.0, front_x=0.0,
+        assumptions=(
+            'A at the origin; loop 1 and 2 angles as printed, in the machine frame',
+            'bucket pivot O5 on the line A -> F extended (straight lift arm)',
+            f'cutting-edge tip at {_ASSUMED_TIP} m in the bucket frame (x along H -> O5); '
+            'floor horizontal at the initial configuration; ground through the lowest pin',
+        ))
+    pins = _pins_of_initial(linkage)
+    ground = min(p[1] for p in pins.values())
+    return Linkage(**{**linkage.__dict__, 'pins': pins, 'ground_z': float(ground),
+                      'front_x': float(pins['A'][0])})
+
+
+#: Assumed tip of a loop-only Mechanism in the bucket frame (m).
+_ASSUMED_TIP = (1.0, 0.45)
+
+
+def _pins_of_initial(linkage: Linkage) -> dict[str, tuple[float, float]]:
+    from wheel_loader_kinematics.compound import initial_state
+    from wheel_loader_kinematics.loader.geometry import pin_positions
+    pins = pin_positions(linkage, initial_state(linkage.mechanism))
+    return {k: (float(v[0]), float(v[1])) for k, v in pins.items()}
+
+
+def li2015_linkage() -> Linkage:
+    """Table 1 of the paper placed by the assumptions of :func:`assumed_linkage`."""
+    return linkage_of(li2015())
+
+
+def linkage_of(mech: Mechanism | Linkage) -> Linkage:
+    """Return the Linkage of a Mechanism: its hinge points if known, else assumed."""
+    if isinstance(mech, Linkage):
+        return mech
+    linkage = _REGISTRY.get(mech)
+    if linkage is None:
+        linkage = assumed_linkage(mech)
+        _REGISTRY[mech] = linkage
+    return linkage
+
+
+def builtin_loader_path() -> Path:
+    """Path of the built-in 5-tonne-class description (package data)."""
+    return _DATA_DIR / 'loader_5t.yaml'
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
+
+
+def loader_5t_linkage() -> Linkage:
+    """Return the built-in 5-tonne-class wheel loader (``data/loader_5t.yaml``)."""
+    path = builtin_loader_path()
+    return linkage_from_hinge_dict(_read_yaml(path), source='loader_5t')
+
+
+def loader_5t() -> Mechanism:
+    """Built-in factory for ``mechanism.register_builtin('loader_5t', ...)``."""
+    return loader_5t_linkage().mechanism
+
+
+def load_linkage(name_or_path: str | Path) -> Linkage:
+    """
+    Return a Linkage by built-in name (``loader_5t``, ``li2015``) or YAML path.
+
+    A YAML file with ``hinge_points`` gives its own placement; a loop-only
+    description is placed by :func:`assumed_linkage`.
+    """
+    key = str(name_or_path)
+    if key == 'loader_5t':
+        return loader_5t_linkage()
+    if key == 'li2015':
+        return li2015_linkage()
+    path = Path(key)
+    if not path.is_file():
+        raise MechanismError(
+            f'{key!r} is neither a built-in description (li2015, loader_5t) '
+            'nor a readable YAML file')
+    data = _read_yaml(path)
+    if isinstance(data, dict) and 'hinge_points' in data:
+        return linkage_from_hinge_dict(data, source=str(path))
+    return linkage_of(mechanism_from_dict(data, source=str(path)))
+
+
+def gravity() -> float:
+    """Return standard gravity (m/s^2)."""
+    return _GRAVITY
