@@ -44,10 +44,16 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# Stop a background process with SIGINT and wait for it (it finalises its bag).
+# Stop a background process with SIGINT and wait for it (a recorder finalises its bag).
 stop() {
     kill -INT "$1"
     wait "$1"
+}
+
+# Stop the node: a non-zero exit is reported but does not spoil the recorded bag.
+stop_node() {
+    kill -INT "$1"
+    wait "$1" || echo "make_test_bags.sh: warning: kinematics_node exited with $?" >&2
 }
 
 # record_inputs NAME COMMANDER-ARGS...: stage 1.
@@ -73,7 +79,7 @@ record_run() {
     "${bag[@]}" play "$work/$name.inputs" --wait-for-subscribers 2 --wait-timeout 30
     sleep "$TAIL"
     stop "$rec"
-    stop "$node"
+    stop_node "$node"
     cp "$work/$name/$name.mcap" "$out/$name.mcap"
     "${bag[@]}" replay "$out/$name.mcap" | tail -n 1
     "$PYTHON" - "$out/$name.mcap" <<'EOF'

@@ -11,14 +11,18 @@ time is after it. Every replayed tick is compared with the recorded one:
 position and velocity of every joint (``joint_states``), acceleration
 (``joint_accelerations``) and the loop errors of Eqs. 17-23 (``/diagnostics``).
 
-Races. The recorder and the node receive an input in two processes; an input
-that arrives within a few milliseconds of a tick may have been applied by
-the node after that tick although the recorder saw it before (or the other
-way round). For every input closer than ``race_window`` to a tick the replay
-evaluates the tick under both assignments and keeps the one that matches;
-such ticks are counted in the report. The race only decides which command a
-tick shows: the state after the tick is the same either way, so nothing
-after it depends on the choice.
+Races. The recorder and the node receive an input in two processes, not at
+the same moment: the node may apply an input after a tick that the recorder
+saw it before (callback latency), or long before the recorder got it (a
+reliable sample repaired late to the recorder: 0.3 s seen at the start of a
+stream). When a tick does not match under the nominal assignment, the
+replay evaluates it with fewer inputs (back to what the previous tick
+showed) and with more (those the recorder received up to ``race_window``
+after the tick) and keeps the matching assignment nearest to the nominal
+one; such ticks are counted in the report. Inputs are applied in order and
+never taken back across ticks, as in the node. A race only changes which
+command a tick shows, never the values computed from it, so a changed
+mechanism or solver still fails every tick.
 
 Solver settings come from the command line or else from the recorded data
 itself: joint prefix and frame from ``joint_states``, tolerance and the
@@ -61,9 +65,8 @@ __all__ = ['DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'replay', 'replay_main',
 #: change of one link.
 DEFAULT_TOLERANCE = 1e-9
 
-#: Largest distance (s) between an input's receive time and a tick for which both
-#: assignments are tried (also at most half the tick period).
-DEFAULT_RACE_WINDOW = 0.02
+#: How much earlier (s) than the recorder the node may have received an input.
+DEFAULT_RACE_WINDOW = 1.0
 
 #: Diagnostics keys of the loop errors (m).
 LOOP_ERRORS = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')
@@ -407,44 +410,45 @@ class _Feeder:
         out = self.solver.tick(tick.time, diagnostics=False)
         return out, self.solver.state, score(tick, out, self.solver.state)
 
-    def best(self, tick: _Tick, surely: int, nominal: int, latest: int, score: Any,
+    def best(self, tick: _Tick, nominal: int, latest: int, score: Any,
              tolerance: float) -> tuple[bool, Any, Any]:
         """
         Return (reassigned, output, state) of the tick as the node most likely ran it.
 
-        The nominal assignment if it matches within the tolerance; else the first other
-        one that does (more inputs first, then fewer); else the closest one.
+        Inputs before ``nominal`` were received (by the recorder) before the tick, those
+        before ``latest`` within the race window after it. The nominal assignment wins
+        if it matches within the tolerance; else the matching one nearest to it (the
+        node may have lagged any number of inputs behind the recorder, back to what the
+        previous tick showed, or received inputs up to the window earlier); else the
+        nominal one is kept and reported.
         """
-        self.apply_until(surely)
-        base = self.applied
-        nominal = max(nominal, base)
+        floor = self.applied
+        nominal = max(nominal, floor)
         latest = max(latest, nominal)
-        # A copy from before the racing inputs, to try the tick with fewer of them.
-        before = copy.deepcopy(self.solver) if base < nominal else None
+        before = copy.deepcopy(self.solver) if floor < nominal else None
         self.apply_until(nominal)
-        tried = {nominal: self._evaluate(tick, score)}
-        if tried[nominal][2] <= tolerance:
-            return False, tried[nominal][0], tried[nominal][1]
+        result = self._evaluate(tick, score)
+        if result[2] <= tolerance:
+            return False, result[0], result[1]
+        tried = {nominal: result}
         at_nominal = copy.deepcopy(self.solver) if nominal < latest else None
-        while self.applied < latest:
+        while self.applied < latest:  # the node was quicker than the recorder
             self.apply_until(self.applied + 1)
             tried[self.applied] = self._evaluate(tick, score)
             if tried[self.applied][2] <= tolerance:
-                return True, tried[self.applied][0], tried[self.applied][1]
-        if before is not None:
-            self._restore(before, base)
-            for count in range(base, nominal):
+                break
+        if before is not None:  # the node was slower than the recorder
+            self._restore(before, floor)
+            for count in range(floor, nominal):
                 self.apply_until(count)
                 tried[count] = self._evaluate(tick, score)
-                if tried[count][2] <= tolerance:
-                    return True, tried[count][0], tried[count][1]
-        # Nothing matches: report the closest assignment, the nominal one on a tie.
-        choice = min(tried, key=lambda c: (tried[c][2], abs(c - nominal)))
+        matches = [c for c in tried if tried[c][2] <= tolerance]
+        choice = min(matches, key=lambda c: (abs(c - nominal), c)) if matches else nominal
         if choice < self.applied:
-            if choice >= nominal and at_nominal is not None:
+            if choice >= nominal:
                 self._restore(at_nominal, nominal)
             else:
-                self._restore(before, base)
+                self._restore(before, floor)
         self.apply_until(choice)
         return choice != nominal, tried[choice][0], tried[choice][1]
 
@@ -492,15 +496,9 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     window = race_window * 1e9
     input_times = [item[0] for item in inputs]
     for k, tick in enumerate(ticks):
-        after = ticks[k + 1].time if k + 1 < len(ticks) else 2**63
-        # Inputs up to `surely` were applied before this tick whatever the race; up to
-        # `nominal` by their receive times; up to `latest` if the node was quicker than
-        # the recorder (never past the next tick).
-        surely = bisect_left(input_times, tick.time - window)
         nominal = bisect_left(input_times, tick.time)
-        latest = bisect_left(input_times, min(tick.time + window, after))
-        reassigned, out, state = feeder.best(tick, surely, nominal, latest, compare.score,
-                                             tolerance)
+        latest = bisect_left(input_times, tick.time + window)
+        reassigned, out, state = feeder.best(tick, nominal, latest, compare.score, tolerance)
         report.reassigned += reassigned
         note = compare.record(tick, out, state)
         if note:
@@ -530,8 +528,9 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--time-scale', type=float, default=None,
                         help="the node's time_scale (default: from the bag)")
     parser.add_argument('--race-window', type=float, default=DEFAULT_RACE_WINDOW,
-                        metavar='SEC', help='inputs this close to a tick may be assigned to '
-                                            f'either side (default {DEFAULT_RACE_WINDOW:g})')
+                        metavar='SEC', help='how much earlier than the recorder the node may '
+                                            'have received an input (default '
+                                            f'{DEFAULT_RACE_WINDOW:g})')
     return parser
 
 
