@@ -1,0 +1,373 @@
+"""
+The main job: run the case study through the ROS node, record it, and report from the bag.
+
+``wheel-loader-kinematics demo [--out DIR] [--mechanism NAME_OR_YAML]`` (this
+module's :func:`main`) starts ``kinematics_node``, ``bag_recorder`` (every
+default topic, MCAP, into ``DIR/run``) and ``commander --case li2015``, which
+sends the paper's 18 s case study as one ``bucket_trajectory``. The node runs
+the trajectory clock ``--time-scale`` times faster (default 6: 3 s of wall
+time; ``--time-scale 1`` plays it in real time). When the trajectory has
+ended the recorder and the node are stopped with SIGINT (the bag is
+finalised), then everything is taken from the bag:
+
+* the figures (Figs. 8-10 of the paper, :mod:`wheel_loader_kinematics.plots`)
+  of the node's recorded run, with the exact offline solution for comparison;
+* a summary on stdout (also ``DIR/summary.txt``): the largest loop errors the
+  node reported (Eqs. 17-23), the extremes of the cylinder lengths r3 and r8,
+  any dead point the node flagged (diagnostics ``dead_point``), and the verdict
+  of the offline replay of the bag through the node's Solver.
+
+``commander`` waits for one subscriber before sending; if the recorder was
+matched before the node, the node can miss the trajectory. The run is then
+detected from the bag (the node never left the initial configuration) and
+repeated (up to three attempts).
+
+Exit status: 0 done, 1 the run failed (a process failed, the node never
+followed the trajectory, the bag does not replay), 2 bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ['BagRun', 'main', 'read_run', 'summarize_run']
+
+#: Node settings of the demo run: output rate, diagnostics rate.
+RATE_HZ = 100
+DIAGNOSTICS_RATE_HZ = 25.0
+ATTEMPTS = 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics demo',
+        description="Run the paper's case study through kinematics_node, record it to "
+                    'OUT/run (MCAP) and make the figures and a summary from the bag.')
+    parser.add_argument('--out', type=Path, default=Path('out'),
+                        help='output directory (default out/)')
+    parser.add_argument('--mechanism', default='li2015',
+                        help='built-in mechanism name or YAML file (default li2015)')
+    parser.add_argument('--time-scale', type=float, default=6.0,
+                        help='trajectory clock speed-up of the node (default 6: the 18 s '
+                             'case study in 3 s; 1 = real time)')
+    return parser
+
+
+def _env(out: Path) -> dict[str, str]:
+    """Environment of the child processes: DDS on this host, logs in OUT."""
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    if 'ROS_LOG_DIR' not in os.environ:
+        os.environ['ROS_LOG_DIR'] = str((out / 'ros_log').resolve())
+    Path(os.environ['ROS_LOG_DIR']).mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    top = str(Path(__file__).resolve().parent.parent)
+    env['PYTHONPATH'] = top + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH') else '')
+    env.setdefault('MPLBACKEND', 'Agg')
+    return env
+
+
+class _Processes:
+    """Child processes started in order, stopped with SIGINT in reverse order."""
+
+    def __init__(self, env: dict[str, str], logs: Path) -> None:
+        self.env = env
+        self.logs = logs
+        self.running: list[tuple[str, subprocess.Popen[bytes]]] = []
+
+    def start(self, name: str, args: list[str]) -> subprocess.Popen[bytes]:
+        """Start ``python ARGS`` with its output in LOGS/NAME.log."""
+        log = (self.logs / f'{name}.log').open('wb')
+        proc = subprocess.Popen([sys.executable, *args], env=self.env, stdout=log,
+                                stderr=subprocess.STDOUT)
+        log.close()
+        self.running.append((name, proc))
+        return proc
+
+    def stop(self, proc: subprocess.Popen[bytes], timeout: float = 15.0) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if proc.poll() is not None:
+                break
+            proc.send_signal(sig)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                continue
+        self.running = [(n, p) for n, p in self.running if p is not proc]
+        return proc.wait()
+
+    def stop_all(self) -> None:
+        """Stop every process still running, the last started first."""
+        for _, proc in reversed(list(self.running)):
+            self.stop(proc)
+
+
+def _wait_for_graph(timeout: float) -> bool:
+    """Wait until the node publishes joint_states and node + recorder take the inputs."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        probe = rclpy.create_node('wheel_loader_pipeline_probe', context=context)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if (probe.count_publishers('/joint_states') >= 1
+                    and probe.count_subscribers('/joint_states') >= 1
+                    and probe.count_subscribers('/bucket_trajectory') >= 2):
+                return True
+            time.sleep(0.05)
+        return False
+    finally:
+        context.try_shutdown()
+
+
+def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -> str:
+    """Run node, recorder and commander once; return '' or what went wrong."""
+    logs = out / 'logs'
+    logs.mkdir(parents=True, exist_ok=True)
+    procs = _Processes(env, logs)
+    try:
+        node = procs.start('kinematics_node', [
+            '-m', 'wheel_loader_kinematics.node', '--ros-args',
+            '-p', f'mechanism:={mechanism}', '-p', f'rate_hz:={RATE_HZ}',
+            '-p', f'time_scale:={time_scale!r}',
+            '-p', f'diagnostics_rate_hz:={DIAGNOSTICS_RATE_HZ!r}'])
+        recorder = procs.start('bag_recorder', [
+            '-m', 'wheel_loader_kinematics.bag', 'record', '-o', str(out / 'run'),
+            '--overwrite'])
+        if not _wait_for_graph(30.0):
+            return 'kinematics_node or bag_recorder did not come up within 30 s'
+        time.sleep(0.2)  # a few ticks of the initial configuration
+        commander = procs.start('commander', [
+            '-m', 'wheel_loader_kinematics.commander', '--case', 'li2015',
+            '--mechanism', mechanism, '--time-scale', repr(time_scale), '--timeout', '30'])
+        code = commander.wait(timeout=18.0 / time_scale + 60.0)
+        procs.running = [(n, p) for n, p in procs.running if p is not commander]
+        if code != 0:
+            return f'commander exited with {code} (see {logs / "commander.log"})'
+        time.sleep(0.3)
+        if procs.stop(recorder) != 0:
+            return f'bag_recorder failed (see {logs / "bag_recorder.log"})'
+        procs.stop(node)
+        return ''
+    except subprocess.TimeoutExpired:
+        return 'commander did not finish'
+    finally:
+        procs.stop_all()
+
+
+@dataclass
+class BagRun:
+    """The node's recorded run: tick times, case time, State, and the diagnostics."""
+
+    stamps: np.ndarray        # tick stamps, ns
+    t: np.ndarray             # case-study time of each tick (s; < 0 before the start)
+    state: Any                # State of arrays, one sample per tick
+    diag_t: np.ndarray        # case-study time of each diagnostics message
+    diag: list[dict[str, str]]
+    inputs: int               # bucket_trajectory messages in the bag
+
+
+def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
+    """Read the node's outputs from a bag into a State (raises BagError if unusable)."""
+    from rosbags.typesys import get_typestore, Stores
+    from wheel_loader_kinematics.bag.common import BagError, read_bag
+    from wheel_loader_kinematics.compound import assemble_state
+    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME, JOINT_FIELDS
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    contents = read_bag(bag)
+    joints: dict[int, Any] = {}
+    accelerations: dict[int, Any] = {}
+    diagnostics: list[tuple[int, dict[str, str]]] = []
+    inputs = 0
+    for msg in contents.messages:
+        name = msg.topic.rsplit('/', 1)[-1]
+        if name not in ('joint_states', 'joint_accelerations', 'diagnostics',
+                        'bucket_trajectory'):
+            continue
+        value = store.deserialize_cdr(msg.data, msg.msgtype)
+        stamp = value.header.stamp.sec * 1_000_000_000 + value.header.stamp.nanosec
+        if name == 'joint_states':
+            joints[stamp] = value
+        elif name == 'joint_accelerations' and value.points:
+            accelerations[stamp] = value.points[0].accelerations
+        elif name == 'diagnostics':
+            for status in value.status:
+                if status.name == DIAGNOSTIC_NAME:
+                    diagnostics.append((stamp, {kv.key: kv.value for kv in status.values}))
+        else:
+            inputs += 1
+    stamps = np.array(sorted(s for s in joints if s in accelerations), dtype=np.int64)
+    if len(stamps) == 0:
+        raise BagError(f'{bag}: no joint_states with joint_accelerations')
+    values: dict[str, Any] = {}
+    for column, (_, pos, vel, acc) in enumerate(JOINT_FIELDS):
+        values[pos] = np.array([joints[s].position[column] for s in stamps])
+        values[vel] = np.array([joints[s].velocity[column] for s in stamps])
+        values[acc] = np.array([accelerations[s][column] for s in stamps])
+    state = assemble_state(mechanism, **values)
+    # The trajectory starts when the node received it: start = tick - trajectory_time / scale.
+    start = None
+    for stamp, d in diagnostics:
+        if d.get('mode') == 'trajectory' and d.get('trajectory_time', 'none') != 'none':
+            start = stamp - round(float(d['trajectory_time']) / time_scale * 1e9)
+            break
+    origin = start if start is not None else int(stamps[0])
+    t = (stamps - origin) * 1e-9 * time_scale
+    diag_t = np.array([(s - origin) * 1e-9 * time_scale for s, _ in diagnostics])
+    return BagRun(stamps, t, state, diag_t, [d for _, d in diagnostics], inputs)
+
+
+def _dead_point_stretches(t: np.ndarray, flags: np.ndarray) -> list[tuple[float, float]]:
+    """Return the (first, last) times of each stretch of consecutive flagged samples."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], flags.astype(int), [0]))))
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2],
+                                                           strict=True)]
+
+
+def summarize_run(run: BagRun, duration: float) -> list[str]:
+    """Return the summary lines: loop errors, cylinder extremes, dead points."""
+    lines = []
+    during = (run.t >= -1e-9) & (run.t <= duration + 1e-9)
+    reported = {k: max((float(d[k]) for d in run.diag if k in d), default=math.nan)
+                for k in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')}
+    lines.append('max loop errors reported by the node (m): ' + ', '.join(
+        f'{k} {v:.3e}' for k, v in reported.items()) + f' (over {len(run.diag)} diagnostics)')
+    recomputed = float(np.max(run.state.e_total[during])) if during.any() else math.nan
+    lines.append(f'max Eq. 23 error of the recorded joint values (m): {recomputed:.3e}')
+    t = run.t[during]
+    for label, key in (('lift cylinder r3', 'r3'), ('bucket cylinder r8', 'r8')):
+        if not during.any():
+            break
+        x = np.asarray(getattr(run.state, key))[during]
+        lo, hi = int(np.argmin(x)), int(np.argmax(x))
+        lines.append(f'{label}: min {x[lo]:.5f} m at t = {t[lo]:.2f} s, max {x[hi]:.5f} m '
+                     f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, end {x[-1]:.5f} m')
+    flags = np.array([d.get('dead_point') == 'true' for d in run.diag], dtype=bool)
+    stretches = _dead_point_stretches(run.diag_t, flags) if len(flags) else []
+    if stretches:
+        mu = [(float(d['min_transmission_angle']), run.diag_t[i])
+              for i, d in enumerate(run.diag) if d.get('dead_point') == 'true']
+        angle, when = min(mu)
+        lines.append('dead point flagged by the node (diagnostics dead_point) at t = ' + ', '.join(
+            f'{a:.2f}' + (f'..{b:.2f}' if b > a else '') for a, b in stretches)
+            + f' s; smallest transmission angle {math.degrees(angle):.2f} deg at '
+            f't = {when:.2f} s')
+    else:
+        lines.append('dead point: none flagged by the node')
+    if during.any():
+        mu_bucket = np.asarray(run.state.transmission_bucket)[during]
+        i = int(np.argmin(mu_bucket))
+        lines.append(f'bucket transmission angle (link r13 / bucket crank r14) of the '
+                     f'recorded ticks: smallest {math.degrees(mu_bucket[i]):.2f} deg at '
+                     f't = {t[i]:.2f} s')
+    return lines
+
+
+def _figures(run: BagRun, mech: Any, out: Path, duration: float) -> list[Path]:
+    """Write Figs. 8-10 of the recorded run, with the exact offline solution to compare."""
+    from wheel_loader_kinematics import plots
+    from wheel_loader_kinematics.compound import State
+    from wheel_loader_kinematics.simulate import case_times, CaseRun, simulate_exact
+
+    during = (run.t >= -1e-9) & (run.t <= duration + 1e-9)
+    state = State(**{k: np.asarray(v)[during] for k, v in run.state.columns().items()})
+    recorded = CaseRun('kinematics_node (bag)', run.t[during], state)
+    exact = simulate_exact(mech, case_times(0.01))
+    return plots.write_case_figures([recorded, exact], out)
+
+
+def _replay_line(bag: Path, mechanism: str) -> tuple[bool, str]:
+    """Replay the bag offline through the Solver; return (ok, the verdict line)."""
+    from wheel_loader_kinematics.bag import BagError, replay
+    try:
+        report = replay(bag, mechanism)
+    except BagError as exc:
+        return False, f'offline replay: error: {exc}'
+    return report.ok, 'offline replay through the Solver: ' + report.text().splitlines()[-1]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the demo; return 0 done, 1 failed run, 2 bad arguments."""
+    from wheel_loader_kinematics.bag import BagError
+    from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
+    from wheel_loader_kinematics.motion import LI2015_CASE
+
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return 0 if exc.code == 0 else 2
+    if not (math.isfinite(args.time_scale) and 1e-3 <= args.time_scale <= 1000.0):
+        print('demo: --time-scale must be in [0.001, 1000]', file=sys.stderr)
+        return 2
+    mechanism = args.mechanism
+    if Path(mechanism).is_file():
+        mechanism = str(Path(mechanism).resolve())
+    try:
+        mech = load_mechanism(mechanism)
+    except (MechanismError, OSError) as exc:
+        print(f'demo: error: {exc}', file=sys.stderr)
+        return 2
+    out: Path = args.out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f'demo: error: cannot create {out}: {exc}', file=sys.stderr)
+        return 2
+    env = _env(out)
+    bag = out / 'run'
+    duration = LI2015_CASE.duration
+    run = None
+    for attempt in range(1, ATTEMPTS + 1):
+        print(f'demo: attempt {attempt}: kinematics_node + bag_recorder + commander --case '
+              f'li2015 (time_scale {args.time_scale:g}: {duration / args.time_scale:.1f} s)',
+              file=sys.stderr, flush=True)
+        problem = _record(out, mechanism, args.time_scale, env)
+        if problem:
+            print(f'demo: error: {problem}', file=sys.stderr)
+            return 1
+        try:
+            run = read_run(bag, mech, args.time_scale)
+        except BagError as exc:
+            print(f'demo: error: {exc}', file=sys.stderr)
+            return 1
+        if any(d.get('mode') == 'trajectory' for d in run.diag):
+            break
+        print('demo: the node never received the trajectory (commander matched the '
+              'recorder first); running again', file=sys.stderr)
+        run = None
+    if run is None:
+        print(f'demo: error: the node did not follow the trajectory in {ATTEMPTS} attempts',
+              file=sys.stderr)
+        return 1
+    figures = _figures(run, mech, out, duration)
+    ok, replay_line = _replay_line(bag, mechanism)
+    lines = [f'demo: recorded {bag} (mcap): {len(run.stamps)} ticks at {RATE_HZ} Hz, '
+             f'{len(run.diag)} diagnostics; case study {duration:g} s at time_scale '
+             f'{args.time_scale:g}; mechanism {mech.name}']
+    lines += summarize_run(run, duration)
+    lines.append(replay_line)
+    lines.append('figures: ' + ', '.join(str(p) for p in figures))
+    text = '\n'.join(lines)
+    print(text, flush=True)
+    (out / 'summary.txt').write_text(text + '\n', encoding='utf-8')
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
