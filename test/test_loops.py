@@ -17,13 +17,13 @@ from wheel_loader_kinematics.loops import (
 
 def test_dyad_345_triangle_by_hand():
     # a (length 3) + b (length 4) = c = (5, 0): a right triangle, gamma = acos(3/5).
-    th_a, th_b, cos_gamma = dyad(5.0, 0.0, 3.0, 4.0, 1.0)
+    th_a, th_b, cos_gamma, *_ = dyad(5.0, 0.0, 3.0, 4.0, 1.0)
     assert cos_gamma == pytest.approx(0.6, abs=1e-15)
     # Cross product a x b > 0: a points below c, b above.
     assert (3 * math.cos(th_a), 3 * math.sin(th_a)) == pytest.approx((1.8, -2.4), abs=1e-14)
     assert (4 * math.cos(th_b), 4 * math.sin(th_b)) == pytest.approx((3.2, 2.4), abs=1e-14)
     # Other branch: mirror image.
-    th_a, th_b, _ = dyad(5.0, 0.0, 3.0, 4.0, -1.0)
+    th_a, th_b, *_ = dyad(5.0, 0.0, 3.0, 4.0, -1.0)
     assert (3 * math.cos(th_a), 3 * math.sin(th_a)) == pytest.approx((1.8, 2.4), abs=1e-14)
     assert (4 * math.cos(th_b), 4 * math.sin(th_b)) == pytest.approx((3.2, -2.4), abs=1e-14)
 
@@ -36,7 +36,10 @@ def test_dyad_branch_sign_is_the_cross_product():
         phi = rng.uniform(-math.pi, math.pi)
         cx, cy = d * math.cos(phi), d * math.sin(phi)
         for sign in (1.0, -1.0):
-            th_a, th_b, _ = dyad(cx, cy, ra, rb, sign)
+            th_a, th_b, _, cos_a, sin_a, cos_b, sin_b = dyad(cx, cy, ra, rb, sign)
+            # The directions it returns are those of the angles it returns.
+            assert (cos_a, sin_a) == pytest.approx((math.cos(th_a), math.sin(th_a)), abs=1e-14)
+            assert (cos_b, sin_b) == pytest.approx((math.cos(th_b), math.sin(th_b)), abs=1e-12)
             assert ra * math.cos(th_a) + rb * math.cos(th_b) == pytest.approx(cx, abs=1e-12)
             assert ra * math.sin(th_a) + rb * math.sin(th_b) == pytest.approx(cy, abs=1e-12)
             assert math.copysign(1.0, math.sin(th_b - th_a)) == sign
@@ -50,10 +53,10 @@ def test_dyad_vectorised_equals_scalar():
     phi = rng.uniform(-math.pi, math.pi, n)
     sign = rng.choice([-1.0, 1.0], n)
     cx, cy = d * np.cos(phi), d * np.sin(phi)
-    th_a, th_b, cos_gamma = dyad(cx, cy, ra, rb, sign)
+    vectorised = dyad(cx, cy, ra, rb, sign)
     for i in range(n):
         expected = dyad(float(cx[i]), float(cy[i]), float(ra[i]), float(rb[i]), float(sign[i]))
-        assert (th_a[i], th_b[i], cos_gamma[i]) == pytest.approx(expected, abs=1e-14)
+        assert [value[i] for value in vectorised] == pytest.approx(expected, abs=1e-14)
 
 
 def test_dyad_that_cannot_close_reports_cos_beyond_one():

@@ -32,8 +32,10 @@ from wheel_loader_kinematics.loops import (
     dyad,
     Real,
     residual,
+    SCALAR,
     solve2,
     unknown_acc_coefficient,
+    VECTOR,
     vel_term,
     xp,
 )
@@ -74,6 +76,7 @@ class KinematicsError(ValueError):
         where = '' if index is None else f' (sample {index})'
         super().__init__(message + where)
         self.reason = reason
+        self.detail = message
         self.index = index
 
 
@@ -151,9 +154,15 @@ class State:
         return int(np.size(self.r3))
 
 
+_STATE_FIELDS = tuple(f.name for f in fields(State))
+
+
 def _near(theta: Real, reference: float) -> Real:
     """Return theta shifted by whole turns to lie within pi of ``reference``."""
-    return reference + ((theta - reference + math.pi) % _TWO_PI - math.pi)
+    turns = (theta - reference) / _TWO_PI
+    if isinstance(turns, np.ndarray):
+        return theta - _TWO_PI * np.rint(turns)
+    return theta - _TWO_PI * round(turns)
 
 
 def _fail_where(bad: Any, reason: str, message: str) -> None:
@@ -199,27 +208,39 @@ def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
 # accelerations of its unknowns.
 
 
-def _lift_positions(mech: Mechanism, r3: Real, sign: Real) -> tuple[Real, Real, Real]:
+def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real) -> tuple[Real, ...]:
     """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
     cx, cy = -mech.r1 * math.cos(mech.theta1), -mech.r1 * math.sin(mech.theta1)
-    return dyad(cx, cy, mech.r2, r3, sign, xp(r3, sign))
+    return dyad(cx, cy, mech.r2, r3, sign, m)
 
 
-def _bellcrank_positions(mech: Mechanism, r8: Real, theta10: Real,
-                         sign: Real) -> tuple[Real, Real, Real]:
+def _bellcrank_positions(mech: Mechanism, m: Any, r8: Real, c10: Real, s10: Real,
+                         sign: Real) -> tuple[Real, ...]:
     """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
-    m = xp(r8, theta10, sign)
-    cx = -(mech.r10 * m.cos(theta10) + mech.r11 * math.cos(mech.theta11))
-    cy = -(mech.r10 * m.sin(theta10) + mech.r11 * math.sin(mech.theta11))
+    cx = -(mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
+    cy = -(mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
     return dyad(cx, cy, r8, mech.r9, sign, m)
 
 
-def _bucket_positions(mech: Mechanism, theta12: Real, sign: Real) -> tuple[Real, Real, Real]:
+def _bucket_positions(mech: Mechanism, m: Any, c12: Real, s12: Real,
+                      sign: Real) -> tuple[Real, ...]:
     """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
-    m = xp(theta12, sign)
-    cx = -(mech.r12 * m.cos(theta12) + mech.r15 * math.cos(mech.theta15))
-    cy = -(mech.r12 * m.sin(theta12) + mech.r15 * math.sin(mech.theta15))
+    cx = -(mech.r12 * c12 + mech.r15 * math.cos(mech.theta15))
+    cy = -(mech.r12 * s12 + mech.r15 * math.sin(mech.theta15))
     return dyad(cx, cy, mech.r13, mech.r14, sign, m)
+
+
+def _rotate(c: Real, s: Real, angle: float) -> tuple[Real, Real]:
+    """Return cos and sin of (th + angle) from cos and sin of th."""
+    ca, sa = math.cos(angle), math.sin(angle)
+    return c * ca - s * sa, s * ca + c * sa
+
+
+def _bellcrank_relative(mech: Mechanism, c2: Real, s2: Real, c9: Real,
+                        s9: Real) -> tuple[Real, Real]:
+    """Return cos and sin of th12 = th9 - th2 - bellcrank_offset (the bellcrank is rigid)."""
+    cb, sb = _rotate(c2, s2, mech.bellcrank_offset)
+    return c9 * cb + s9 * sb, s9 * cb - c9 * sb
 
 
 def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
@@ -231,15 +252,14 @@ def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
     return wa, wb, det, (ax, ay, bx, by)
 
 
-def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
-             r3_ddot: Real, r8_ddot: Real, signs: tuple[Real, Real, Real]) -> State:
-    m = xp(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, *signs)
+def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
+             r3_ddot: Real, r8_ddot: Real, b1: Real, b2: Real, b3: Real) -> State:
+    """Solve loops 1, 2, 3 in turn on branches b1, b2, b3 (+1/-1, scalars or arrays)."""
     init = mech.initial
 
     # Loop 1 (Eqs. 4-7): unknowns th2, th3; w2, w3; a2, a3.
-    th2, th3, cos1 = _lift_positions(mech, r3, signs[0])
+    th2, th3, cos1, c2, s2, c3, s3 = _lift_positions(mech, m, r3, b1)
     _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
-    c2, s2, c3, s3 = m.cos(th2), m.sin(th2), m.cos(th3), m.sin(th3)
     w2, w3, _, (ax, ay, bx, by) = _angular_pair(
         mech.r2, c2, s2, r3, c3, s3, vel_term(r3, r3_dot, c3, s3, 0.0))
     kx, ky = add_terms(acc_term(r3, r3_dot, r3_ddot, c3, s3, w3, 0.0),
@@ -247,13 +267,12 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
     a2, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Lift arm rigid: th10 = th2 + const.
-    th10 = th2 + mech.lift_arm_offset
-    c10, s10 = m.cos(th10), m.sin(th10)
+    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
 
     # Loop 2 (Eqs. 8-11): unknowns th8, th9; w8, w9; a8, a9.
-    th8, th9, cos2 = _bellcrank_positions(mech, r8, th10, signs[1])
+    th8, th9, cos2, c8, s8, c9, s9 = _bellcrank_positions(
+        mech, m, r8, c10, s10, b2)
     _check_dyad(m, cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
-    c8, s8, c9, s9 = m.cos(th8), m.sin(th8), m.cos(th9), m.sin(th9)
     w8, w9, _, (ax, ay, bx, by) = _angular_pair(
         r8, c8, s8, mech.r9, c9, s9,
         add_terms(vel_term(r8, r8_dot, c8, s8, 0.0), vel_term(mech.r10, 0.0, c10, s10, w2)))
@@ -263,15 +282,13 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
     a8, a9, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
-    th12 = th9 - th2 - mech.bellcrank_offset
     w12 = w9 - w2
     a12 = a9 - a2
-    c12, s12 = m.cos(th12), m.sin(th12)
+    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
 
     # Loop 3 (Eqs. 12-15), lift-arm frame: unknowns th13, th14.
-    th13, th14, cos3 = _bucket_positions(mech, th12, signs[2])
+    th13, th14, cos3, c13, s13, c14, s14 = _bucket_positions(mech, m, c12, s12, b3)
     _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
-    c13, s13, c14, s14 = m.cos(th13), m.sin(th13), m.cos(th14), m.sin(th14)
     w13, w14, _, (ax, ay, bx, by) = _angular_pair(
         mech.r13, c13, s13, mech.r14, c14, s14, vel_term(mech.r12, 0.0, c12, s12, w12))
     kx, ky = add_terms(acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, a12),
@@ -279,13 +296,15 @@ def _forward(mech: Mechanism, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
                        acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
     a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    return assemble_state(mech, m, r3=r3, r8=r8,
-                          theta2=_near(th2, init.theta2), theta3=_near(th3, init.theta3),
-                          theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
-                          theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
+    th2 = _near(th2, init.theta2)
+    th9 = _near(th9, init.theta9)
+    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
+                          theta8=_near(th8, init.theta8), theta9=th9,
+                          theta10=_near(th2 + mech.lift_arm_offset, init.theta10),
+                          theta12=_near(th9 - th2 - mech.bellcrank_offset, init.theta12),
                           theta13=_near(th13, init.theta13), theta14=_near(th14, init.theta14),
-                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
-                          omega10=w2, omega12=w12, omega13=w13, omega14=w14,
+                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8,
+                          omega9=w9, omega10=w2, omega12=w12, omega13=w13, omega14=w14,
                           r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
                           alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
 
@@ -368,8 +387,36 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
                    'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
     _check_stroke(mech, r3, r8)
     b = mech.branch if branch is None else branch
-    return _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot,
-                    (float(b.lift), float(b.bellcrank), float(b.bucket)))
+    return _chunked(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot,
+                    float(b.lift), float(b.bellcrank), float(b.bucket))
+
+
+#: Arrays longer than this are solved block by block: the temporaries of a
+#: block stay in cache, which is faster than one pass over a long array.
+_CHUNK = 16384
+
+
+def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
+    """Run ``solve(mech, m, *args)`` on floats, or on arrays block by block."""
+    arrays = [a for a in args if isinstance(a, np.ndarray)]
+    if not arrays:
+        return solve(mech, SCALAR, *args)
+    shape, n = arrays[0].shape, arrays[0].size
+    if n <= _CHUNK:
+        return solve(mech, VECTOR, *args)
+    flat = [a.reshape(-1) if isinstance(a, np.ndarray) else a for a in args]
+    out = {name: np.empty(n, dtype=bool if name == 'dead_point' else float)
+           for name in _STATE_FIELDS}
+    for start in range(0, n, _CHUNK):
+        block = [a[start:start + _CHUNK] if isinstance(a, np.ndarray) else a for a in flat]
+        try:
+            part = solve(mech, VECTOR, *block)
+        except KinematicsError as exc:
+            index = None if exc.index is None else start + exc.index
+            raise KinematicsError(exc.reason, exc.detail, index) from None
+        for name in _STATE_FIELDS:
+            out[name][start:start + _CHUNK] = getattr(part, name)
+    return State(**{name: value.reshape(shape) for name, value in out.items()})
 
 
 def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
@@ -389,16 +436,24 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
         theta2, theta14, omega2, omega14, alpha2, alpha14)
     _check_finite({'theta2': th2, 'theta14': th14, 'omega2': w2, 'omega14': w14,
                    'alpha2': a2, 'alpha14': a14})
-    m = xp(th2, th14, w2, w14, a2, a14)
+    state = _chunked(_inverse, mech, th2, th14, w2, w14, a2, a14)
+    if check_stroke:
+        _check_stroke(mech, state.r3, state.r8)
+    return state
+
+
+def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real,
+             a2: Real, a14: Real) -> State:
+    """Solve loops 3, 2, 1 in turn for the lift-arm and bucket motion."""
     init = mech.initial
 
     # Loop 3 (Eqs. 12-15): r12 e^(i th12) + r13 e^(i th13) = -(r14, r15 terms).
     c14, s14 = m.cos(th14), m.sin(th14)
     cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
     cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
-    th12, th13, cos3 = dyad(cx, cy, mech.r12, mech.r13, float(mech.branch.link), m)
+    th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, mech.r12, mech.r13,
+                                                float(mech.branch.link), m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
-    c12, s12, c13, s13 = m.cos(th12), m.sin(th12), m.cos(th13), m.sin(th13)
     w12, w13, _, (ax, ay, bx, by) = _angular_pair(
         mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
     kx, ky = add_terms(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, a14),
@@ -411,7 +466,10 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     w9 = w12 + w2
     a9 = a12 + a2
     th10 = th2 + mech.lift_arm_offset
-    c9, s9, c10, s10 = m.cos(th9), m.sin(th9), m.cos(th10), m.sin(th10)
+    c2, s2 = m.cos(th2), m.sin(th2)
+    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    cb, sb = _rotate(c12, s12, mech.bellcrank_offset)
+    c9, s9 = cb * c2 - sb * s2, sb * c2 + cb * s2
 
     # Loop 2 (Eqs. 8-11): r8 e^(i th8) = -(r9, r10, r11 terms); unknowns r8', w8.
     px = -(mech.r9 * c9 + mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
@@ -429,7 +487,6 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     r8_ddot, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
-    c2, s2 = m.cos(th2), m.sin(th2)
     px = -(mech.r1 * math.cos(mech.theta1) + mech.r2 * c2)
     py = -(mech.r1 * math.sin(mech.theta1) + mech.r2 * s2)
     r3 = m.hypot(px, py)
@@ -442,8 +499,6 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
                        acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
     r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    if check_stroke:
-        _check_stroke(mech, r3, r8)
     return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
                           theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
                           theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
@@ -553,23 +608,23 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
                    'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
     _check_stroke(mech, r3, r8)
     b = mech.branch if start is None else start
+    m = VECTOR
 
-    th2_plus = _lift_positions(mech, r3, 1.0)[0]
-    th2_minus = _lift_positions(mech, r3, -1.0)[0]
-    s1 = _track_signs(th2_plus, th2_minus, float(b.lift))
-    th2 = np.where(s1 > 0, th2_plus, th2_minus)
-    th10 = th2 + mech.lift_arm_offset
-
-    th9_plus = _bellcrank_positions(mech, r8, th10, 1.0)[1]
-    th9_minus = _bellcrank_positions(mech, r8, th10, -1.0)[1]
-    s2 = _track_signs(th9_plus, th9_minus, float(b.bellcrank))
-    th9 = np.where(s2 > 0, th9_plus, th9_minus)
-    th12 = th9 - th2 - mech.bellcrank_offset
-
-    th14_plus = _bucket_positions(mech, th12, 1.0)[1]
-    th14_minus = _bucket_positions(mech, th12, -1.0)[1]
-    s3 = _track_signs(th14_plus, th14_minus, float(b.bucket))
-    return _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, (s1, s2, s3))
+    # Each loop's driven angle on both branches, then the branch sequence,
+    # loop by loop (loop 2 depends on loop 1's choice, loop 3 on loop 2's).
+    plus, minus = _lift_positions(mech, m, r3, 1.0), _lift_positions(mech, m, r3, -1.0)
+    b1 = _track_signs(plus[0], minus[0], float(b.lift))
+    c2, s2 = np.where(b1 > 0, plus[3], minus[3]), np.where(b1 > 0, plus[4], minus[4])
+    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    plus = _bellcrank_positions(mech, m, r8, c10, s10, 1.0)
+    minus = _bellcrank_positions(mech, m, r8, c10, s10, -1.0)
+    b2 = _track_signs(plus[1], minus[1], float(b.bellcrank))
+    c9, s9 = np.where(b2 > 0, plus[5], minus[5]), np.where(b2 > 0, plus[6], minus[6])
+    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
+    plus = _bucket_positions(mech, m, c12, s12, 1.0)
+    minus = _bucket_positions(mech, m, c12, s12, -1.0)
+    b3 = _track_signs(plus[1], minus[1], float(b.bucket))
+    return _chunked(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
 
 
 class ForwardTracker:
@@ -599,23 +654,27 @@ class ForwardTracker:
         _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
                        'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
         _check_stroke(self.mech, r3, r8)
-        mech, b = self.mech, self.branch
-        th2p, th2m = _lift_positions(mech, r3, 1.0)[0], _lift_positions(mech, r3, -1.0)[0]
-        s1 = self._decide(0, th2p, th2m, b.lift)
-        th2 = th2p if s1 > 0 else th2m
-        th10 = th2 + mech.lift_arm_offset
-        th9p = _bellcrank_positions(mech, r8, th10, 1.0)[1]
-        th9m = _bellcrank_positions(mech, r8, th10, -1.0)[1]
-        s2 = self._decide(1, th9p, th9m, b.bellcrank)
-        th12 = (th9p if s2 > 0 else th9m) - th2 - mech.bellcrank_offset
-        th14p = _bucket_positions(mech, th12, 1.0)[1]
-        th14m = _bucket_positions(mech, th12, -1.0)[1]
-        s3 = self._decide(2, th14p, th14m, b.bucket)
-        state = _forward(mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, (s1, s2, s3))
-        self.branch = Branch(lift=int(s1), bellcrank=int(s2), bucket=int(s3), link=b.link)
+        mech, b, m = self.mech, self.branch, SCALAR
+        plus, minus = _lift_positions(mech, m, r3, 1.0), _lift_positions(mech, m, r3, -1.0)
+        b1 = self._decide(0, plus[0], minus[0], b.lift)
+        chosen = [(plus[0], minus[0])]
+        _, _, _, c2, s2, _, _ = plus if b1 > 0 else minus
+        c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+        plus = _bellcrank_positions(mech, m, r8, c10, s10, 1.0)
+        minus = _bellcrank_positions(mech, m, r8, c10, s10, -1.0)
+        b2 = self._decide(1, plus[1], minus[1], b.bellcrank)
+        chosen.append((plus[1], minus[1]))
+        _, _, _, _, _, c9, s9 = plus if b2 > 0 else minus
+        c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
+        plus = _bucket_positions(mech, m, c12, s12, 1.0)
+        minus = _bucket_positions(mech, m, c12, s12, -1.0)
+        b3 = self._decide(2, plus[1], minus[1], b.bucket)
+        chosen.append((plus[1], minus[1]))
+        state = _forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
+        self.branch = Branch(lift=int(b1), bellcrank=int(b2), bucket=int(b3), link=b.link)
         self._history.append(tuple(
-            (p if sign > 0 else m, p, m)
-            for sign, p, m in ((s1, th2p, th2m), (s2, th9p, th9m), (s3, th14p, th14m))))
+            (p if sign > 0 else q, p, q) for sign, (p, q) in zip((b1, b2, b3), chosen,
+                                                                   strict=True)))
         del self._history[:-2]
         return state
 

@@ -135,29 +135,37 @@ def solve2(ax: Real, ay: Real, bx: Real, by: Real,
 
 
 def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
-         m: _Scalar | _Vector | None = None) -> tuple[Real, Real, Real]:
+         m: _Scalar | _Vector | None = None) -> tuple[Real, ...]:
     """
-    Two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
+    Find two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
 
     Law of cosines: with d = |c| and phi = arg(c),
-    cos(th_a - phi) = (ra^2 + d^2 - rb^2) / (2 ra d).  ``cross_sign`` (+1 or
-    -1, scalar or array) is the sign of the cross product a x b, which picks
-    the assembly branch: th_a = phi - cross_sign * gamma.
+    cos(th_a - phi) = (ra^2 + d^2 - rb^2) / (2 ra d) = cos(gamma).
+    ``cross_sign`` (+1 or -1, scalar or array) is the sign of the cross
+    product a x b, which picks the assembly branch: th_a = phi - cross_sign *
+    gamma.  The directions come from the vectors themselves (a = ra (cos
+    th_a, sin th_a), b = c - a), so the trigonometric functions of the
+    angles need not be evaluated again.
 
-    Returns ``(th_a, th_b, cos_gamma)``; ``|cos_gamma| > 1`` means the loop
-    cannot close (the caller raises; values just beyond +-1 by round-off are
-    taken as the dead point itself).  ``m`` is the math namespace if the
-    caller knows it (see :func:`xp`).
+    Returns ``(th_a, th_b, cos_gamma, cos_a, sin_a, cos_b, sin_b)``;
+    ``|cos_gamma| > 1`` means the loop cannot close (the caller raises;
+    values just beyond +-1 by round-off are taken as the dead point itself).
+    ``m`` is the math namespace if the caller knows it (see :func:`xp`).
     """
     if m is None:
         m = xp(cx, cy, ra, rb, cross_sign)
     d = m.hypot(cx, cy)
-    phi = m.atan2(cy, cx)
+    ux = cx / d
+    uy = cy / d
     cos_gamma = (ra * ra + d * d - rb * rb) / (2.0 * ra * d)
-    gamma = m.acos(m.clip(cos_gamma, -1.0, 1.0))
-    th_a = phi - cross_sign * gamma
-    th_b = m.atan2(cy - ra * m.sin(th_a), cx - ra * m.cos(th_a))
-    return th_a, th_b, cos_gamma
+    cg = m.clip(cos_gamma, -1.0, 1.0)
+    sg = cross_sign * m.sqrt(1.0 - cg * cg)
+    cos_a = ux * cg + uy * sg
+    sin_a = uy * cg - ux * sg
+    bx = cx - ra * cos_a
+    by = cy - ra * sin_a
+    return (m.atan2(sin_a, cos_a), m.atan2(by, bx), cos_gamma,
+            cos_a, sin_a, bx / rb, by / rb)
 
 
 def add_terms(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
