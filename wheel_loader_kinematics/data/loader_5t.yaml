@@ -32,7 +32,7 @@ lift_cylinder:         # two cylinders in parallel, one on each lift arm
   rod: 0.080
   count: 2
 bucket_cylinder:       # one cylinder between the lift arms
-  min_length: 1.420
+  min_length: 1.450
   max_length: 1.850
   bore: 0.180
   rod: 0.090

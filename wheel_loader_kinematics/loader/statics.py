@@ -1,0 +1,296 @@
+"""
+Statics of the front end: cylinder forces by virtual work, pin forces per body.
+
+The linkage has two degrees of freedom, q = (th2, th14): the lift-arm angle
+and the bucket angle relative to the lift arm.  The cylinders' lengths
+depend on them through the loops (Eqs. 4-15):
+
+* dr3/dth2 = -r2 sin(th3 - th2) (loop 1, projected on r3), dr3/dth14 = 0;
+* dr8 = -r9 sin(th8 - th9) dth9 - r10 sin(th8 - th10) dth2 (loop 2,
+  projected on r8), with dth9 = dth12 + dth2 (bellcrank rigid) and
+  dth12/dth14 = -r14 sin(th13 - th14) / (r12 sin(th13 - th12)) (loop 3,
+  projected on r13).
+
+A force W at a bucket point P does virtual work W . dP with
+dP/dth2 = i (P - A) and dP/dth14 = i (P - O5).  Equilibrium (virtual work,
+the cylinders' forces F positive when pushing the pins apart):
+
+    F3 dr3 + F8 dr8 + W . dP = 0  for every (dth2, dth14),
+
+two linear equations for F3 and F8.  The pin forces then follow from the
+equilibrium of each body in turn (bucket, bellcrank, lift arm; the link and
+the cylinders are two-force members), and the moment balances left over
+check the virtual-work forces.  Member weights are not included; loads are
+forces on the bucket.  All functions broadcast over array States.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import reduce
+import math
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics.compound import State
+from wheel_loader_kinematics.loader.geometry import bucket_point, pin_positions, pose_inverse
+from wheel_loader_kinematics.loader.hinge import gravity, Linkage, linkage_of
+from wheel_loader_kinematics.mechanism import Mechanism
+
+__all__ = [
+    'BREAKOUT_OFFSET',
+    'Breakout',
+    'PinForces',
+    'breakout_force',
+    'cylinder_forces',
+    'cylinder_jacobian',
+    'lift_capacity',
+    'load_local',
+    'pin_forces',
+    'virtual_power',
+]
+
+#: ISO 14397-2: the breakout force acts 0.1 m behind the cutting-edge tip.
+BREAKOUT_OFFSET = 0.1
+
+Pair = tuple[Any, Any]
+
+
+def _cross(a: Pair, b: Pair) -> Any:
+    return a[0] * b[1] - a[1] * b[0]
+
+
+def _sub(a: Pair, b: Pair) -> Pair:
+    return (np.asarray(a[0]) - b[0], np.asarray(a[1]) - b[1])
+
+
+def _unit(a: Pair) -> Pair:
+    n = np.hypot(a[0], a[1])
+    return (a[0] / n, a[1] / n)
+
+
+def load_local(linkage: Linkage, point: str | tuple[float, float]) -> tuple[float, float]:
+    """
+    Bucket-frame coordinates of a named load point: ``tip``, ``load``, ``mass``, ``heel``.
+
+    ``load`` is the load centre of the description (default: midway between
+    O5 and the tip), ``mass`` the bucket's centre of mass; a pair is taken as
+    bucket-frame coordinates already.
+    """
+    if not isinstance(point, str):
+        return (float(point[0]), float(point[1]))
+    if point == 'tip':
+        return linkage.tip
+    if point == 'heel':
+        return linkage.heel
+    if point == 'load':
+        return linkage.bucket.load_point or (0.5 * linkage.tip[0], 0.5 * linkage.tip[1])
+    if point == 'mass':
+        return linkage.bucket.mass_point or load_local(linkage, 'load')
+    raise ValueError(f'unknown load point {point!r} (tip, load, mass, heel or (u, w))')
+
+
+def cylinder_jacobian(mech_or_linkage: Mechanism | Linkage, state: State) -> tuple[Any, Any, Any]:
+    """Return (dr3/dth2, dr8/dth2, dr8/dth14) at a State (dr3/dth14 = 0)."""
+    m = linkage_of(mech_or_linkage).mechanism
+    s = state
+    a = -m.r2 * np.sin(s.theta3 - s.theta2)
+    dth12 = -m.r14 * np.sin(s.theta13 - s.theta14) / (m.r12 * np.sin(s.theta13 - s.theta12))
+    k9 = -m.r9 * np.sin(s.theta8 - s.theta9)
+    b = k9 - m.r10 * np.sin(s.theta8 - s.theta10)
+    c = k9 * dth12
+    return a, b, c
+
+
+def _generalized(linkage: Linkage, state: State, force: Pair, local: tuple[float, float]
+                 ) -> tuple[Any, Any, Pair]:
+    """Generalised forces (Q2, Q14) of a force at a bucket point, and the point."""
+    pins = pin_positions(linkage, state)
+    p = bucket_point(linkage, state, local).position
+    a = (linkage.origin[0], linkage.origin[1])
+    rel_a = _sub(p, a)
+    rel_o = _sub(p, pins['O5'])
+    # dP/dq = i (P - pivot) = (-(z), x): W . dP/dq = cross(P - pivot, W).
+    return _cross(rel_a, force), _cross(rel_o, force), p
+
+
+def cylinder_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
+                    point: str | tuple[float, float] = 'load') -> tuple[Any, Any]:
+    """
+    Total cylinder forces (N, + pushing) that hold a force on the bucket.
+
+    ``force`` (fx, fz) in N acts at ``point`` (see :func:`load_local`); for
+    a payload of mass m use (0, -m g).  Virtual work: with Q the generalised
+    forces of the load and (a, b, c) from :func:`cylinder_jacobian`,
+    F8 = -Q14 / c and F3 = -(Q2 + b F8) / a.  The lift force is that of all
+    lift cylinders together (divide by their count for one).
+    """
+    linkage = linkage_of(mech_or_linkage)
+    local = load_local(linkage, point)
+    q2, q14, _ = _generalized(linkage, state, force, local)
+    a, b, c = cylinder_jacobian(linkage, state)
+    f8 = -q14 / c
+    f3 = -(q2 + b * f8) / a
+    return f3, f8
+
+
+def virtual_power(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
+                  point: str | tuple[float, float] = 'load') -> Any:
+    """Sum of the powers F3 r3' + F8 r8' + W . v_P at a moving State (W)."""
+    linkage = linkage_of(mech_or_linkage)
+    f3, f8 = cylinder_forces(linkage, state, force, point)
+    v = bucket_point(linkage, state, load_local(linkage, point)).velocity
+    return f3 * state.r3_dot + f8 * state.r8_dot + force[0] * v[0] + force[1] * v[1]
+
+
+@dataclass(frozen=True)
+class PinForces:
+    """
+    Pin and cylinder forces of one load case (N), with the equilibrium residuals.
+
+    ``pins[name]`` is (fx, fz) acting on the first body named:
+
+    A: front frame on lift arm; B: front frame on lift cylinder; C: lift
+    cylinder on lift arm; D: front frame on bucket cylinder; E: bucket
+    cylinder on bellcrank; F: lift arm on bellcrank; G: link on bellcrank;
+    H: link on bucket; O5: lift arm on bucket.
+
+    ``lift_force``/``bucket_force`` are the cylinders' total forces (+ push),
+    ``link_force`` the link's (+ tension).  ``residuals[body]`` is
+    (|sum of forces|, |sum of moments|) divided by the largest force (and
+    that times the largest lever) acting on the body.
+    """
+
+    pins: dict[str, Pair]
+    lift_force: Any
+    bucket_force: Any
+    link_force: Any
+    residuals: dict[str, tuple[Any, Any]]
+
+    def magnitudes(self) -> dict[str, Any]:
+        """Return each pin force's magnitude (N)."""
+        return {k: np.hypot(v[0], v[1]) for k, v in self.pins.items()}
+
+
+def pin_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
+               point: str | tuple[float, float] = 'load') -> PinForces:
+    """
+    Pin forces of every joint for a force on the bucket (per-body equilibrium).
+
+    Bucket: moments about O5 give the link force, forces give O5.
+    Bellcrank: forces give F (its moment balance is a check).  Lift arm:
+    forces give A (its moment balance about A is a check).  The cylinder
+    forces come from :func:`cylinder_forces` (virtual work).
+    """
+    linkage = linkage_of(mech_or_linkage)
+    local = load_local(linkage, point)
+    f3, f8 = cylinder_forces(linkage, state, force, point)
+    pins = pin_positions(linkage, state)
+    p = bucket_point(linkage, state, local).position
+    w = (np.asarray(force[0], dtype=float), np.asarray(force[1], dtype=float))
+    a, c, d, e = linkage.origin, pins['C'], pins['D'], pins['E']
+    f, g, h, o5, b = pins['F'], pins['G'], pins['H'], pins['O5'], pins['B']
+    u_bc = _unit(_sub(c, b))
+    u_de = _unit(_sub(e, d))
+    u_hg = _unit(_sub(g, h))
+    # Bucket: W at P, link tension s along H -> G at H, pin O5.
+    s = -_cross(_sub(p, o5), w) / _cross(_sub(h, o5), u_hg)
+    f_h = (s * u_hg[0], s * u_hg[1])
+    r_o5 = (-(w[0] + f_h[0]), -(w[1] + f_h[1]))
+    # Bellcrank: cylinder at E, link at G (tension pulls G toward H), pin F.
+    f_e = (f8 * u_de[0], f8 * u_de[1])
+    f_g = (-s * u_hg[0], -s * u_hg[1])
+    r_f = (-(f_e[0] + f_g[0]), -(f_e[1] + f_g[1]))
+    # Lift arm: lift cylinder at C, bellcrank at F, bucket at O5, frame at A.
+    f_c = (f3 * u_bc[0], f3 * u_bc[1])
+    r_a = (-(f_c[0] - r_f[0] - r_o5[0]), -(f_c[1] - r_f[1] - r_o5[1]))
+
+    def residual(forces: list[tuple[Pair, Pair]], pivot: Pair) -> tuple[Any, Any]:
+        fx = sum(fv[0] for _, fv in forces)
+        fz = sum(fv[1] for _, fv in forces)
+        moment = sum(_cross(_sub(at, pivot), fv) for at, fv in forces)
+        scale = reduce(np.maximum, [np.hypot(fv[0], fv[1]) for _, fv in forces])
+        lever = reduce(np.maximum, [np.hypot(*_sub(at, pivot)) for at, _ in forces])
+        return np.hypot(fx, fz) / scale, np.abs(moment) / (scale * lever)
+
+    neg = lambda v: (-v[0], -v[1])  # noqa: E731
+    residuals = {
+        'bucket': residual([(p, w), (h, f_h), (o5, r_o5)], o5),
+        'bellcrank': residual([(e, f_e), (g, f_g), (f, r_f)], f),
+        'lift_arm': residual([(c, f_c), (f, neg(r_f)), (o5, neg(r_o5)), (a, r_a)], a),
+        'front_end': residual([(p, w), (a, r_a), (b, f_c), (d, f_e)], a),
+    }
+    return PinForces(
+        pins={'A': r_a, 'B': f_c, 'C': f_c, 'D': f_e, 'E': f_e, 'F': r_f, 'G': f_g, 'H': f_h,
+              'O5': r_o5},
+        lift_force=f3, bucket_force=f8, link_force=s, residuals=residuals)
+
+
+def lift_capacity(mech_or_linkage: Mechanism | Linkage, state: State,
+                  pressure: float | None = None,
+                  point: str | tuple[float, float] = 'load') -> Any:
+    """
+    Largest vertical load (N) the lift cylinders can hold at a bucket point.
+
+    The bucket cylinder is held; the lift cylinders act at ``pressure`` (Pa,
+    default the description's relief pressure) on the piston side (or the
+    rod side if holding needs pulling).  Capacity = available force / force
+    needed per newton of load (virtual work); ``inf`` where the lift
+    cylinders carry none of the load.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    lift, _ = linkage.cylinders()
+    p = linkage.relief_pressure if pressure is None else pressure
+    f3_unit, _ = cylinder_forces(linkage, state, (0.0, -1.0), point)
+    available = np.where(f3_unit >= 0.0, p * lift.piston_area, p * lift.annulus_area)
+    with np.errstate(divide='ignore'):
+        return available / np.abs(f3_unit)
+
+
+@dataclass(frozen=True)
+class Breakout:
+    """Breakout force (ISO 14397-2) by the bucket and by the lift cylinders (N)."""
+
+    by_bucket_cylinder: float
+    by_lift_cylinders: float
+    state: State
+    point: tuple[float, float]   # machine-frame position where it acts
+
+
+def breakout_force(mech_or_linkage: Mechanism | Linkage,
+                   pressure: float | None = None) -> Breakout:
+    """
+    Breakout force at the cutting edge, bucket floor on the ground (ISO 14397-2).
+
+    Pose: bucket floor horizontal with the cutting edge at ground level.
+    The vertical upward force acts ``BREAKOUT_OFFSET`` (0.1 m) behind the tip
+    along the floor.  By the bucket cylinder (rollback, lift cylinders
+    held): available bucket-cylinder force / force per newton; by the lift
+    cylinders (bucket cylinder held): likewise.  Pressure default: the
+    description's relief pressure.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    lift, bucket = linkage.cylinders()
+    p = linkage.relief_pressure if pressure is None else pressure
+    state = pose_inverse(linkage, 0.0, 0.0, check_stroke=False)
+    tx, tz = linkage.tip
+    hx, hz = linkage.heel
+    n = math.hypot(tx - hx, tz - hz)
+    local = (tx - BREAKOUT_OFFSET * (tx - hx) / n, tz - BREAKOUT_OFFSET * (tz - hz) / n)
+    # The bucket pushes the material up: the material pushes the bucket down.
+    f3, f8 = cylinder_forces(linkage, state, (0.0, -1.0), local)
+
+    def capacity(unit: float, cyl: Any) -> float:
+        area = cyl.piston_area if unit >= 0.0 else cyl.annulus_area
+        return float(p * area / abs(unit)) if unit != 0.0 else math.inf
+
+    where = bucket_point(linkage, state, local).position
+    return Breakout(by_bucket_cylinder=capacity(float(f8), bucket),
+                    by_lift_cylinders=capacity(float(f3), lift), state=state,
+                    point=(float(where[0]), float(where[1])))
+
+
+def payload_force(linkage: Linkage, mass: float | None = None) -> Pair:
+    """Gravity force (N) of a payload (default: the rated load) as (fx, fz)."""
+    m = linkage.bucket.rated_load if mass is None else mass
+    return (0.0, -m * gravity())
