@@ -157,12 +157,9 @@ class State:
 _STATE_FIELDS = tuple(f.name for f in fields(State))
 
 
-def _near(theta: Real, reference: float) -> Real:
+def _near(m: Any, theta: Real, reference: float) -> Real:
     """Return theta shifted by whole turns to lie within pi of ``reference``."""
-    turns = (theta - reference) / _TWO_PI
-    if isinstance(turns, np.ndarray):
-        return theta - _TWO_PI * np.rint(turns)
-    return theta - _TWO_PI * round(turns)
+    return theta - _TWO_PI * m.rint((theta - reference) / _TWO_PI)
 
 
 def _fail_where(bad: Any, reason: str, message: str) -> None:
@@ -194,8 +191,9 @@ def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12)
 
 def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
                 tolerance: float = 1e-9) -> None:
-    _fail_where(m.absolute(cos_gamma) > 1.0 + tolerance, f'loop{loop}_open',
-                f'loop {loop} cannot close: {what}')
+    bad = m.absolute(cos_gamma) > 1.0 + tolerance
+    if m.any(bad):
+        _fail_where(bad, f'loop{loop}_open', f'loop {loop} cannot close: {what}')
 
 
 def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
@@ -296,13 +294,14 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
                        acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
     a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    th2 = _near(th2, init.theta2)
-    th9 = _near(th9, init.theta9)
-    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
-                          theta8=_near(th8, init.theta8), theta9=th9,
-                          theta10=_near(th2 + mech.lift_arm_offset, init.theta10),
-                          theta12=_near(th9 - th2 - mech.bellcrank_offset, init.theta12),
-                          theta13=_near(th13, init.theta13), theta14=_near(th14, init.theta14),
+    th2 = _near(m, th2, init.theta2)
+    th9 = _near(m, th9, init.theta9)
+    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(m, th3, init.theta3),
+                          theta8=_near(m, th8, init.theta8), theta9=th9,
+                          theta10=_near(m, th2 + mech.lift_arm_offset, init.theta10),
+                          theta12=_near(m, th9 - th2 - mech.bellcrank_offset, init.theta12),
+                          theta13=_near(m, th13, init.theta13),
+                          theta14=_near(m, th14, init.theta14),
                           r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8,
                           omega9=w9, omega10=w2, omega12=w12, omega13=w13, omega14=w14,
                           r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
@@ -499,10 +498,11 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
                        acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
     r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(th3, init.theta3),
-                          theta8=_near(th8, init.theta8), theta9=_near(th9, init.theta9),
-                          theta10=_near(th10, init.theta10), theta12=_near(th12, init.theta12),
-                          theta13=_near(th13, init.theta13), theta14=th14,
+    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(m, th3, init.theta3),
+                          theta8=_near(m, th8, init.theta8), theta9=_near(m, th9, init.theta9),
+                          theta10=_near(m, th10, init.theta10),
+                          theta12=_near(m, th12, init.theta12),
+                          theta13=_near(m, th13, init.theta13), theta14=th14,
                           r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
                           omega10=w2, omega12=w12, omega13=w13, omega14=w14,
                           r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,

@@ -57,6 +57,8 @@ class _Scalar:
 
     absolute = staticmethod(abs)
     minimum = staticmethod(min)
+    rint = staticmethod(round)
+    any = staticmethod(bool)
 
 
 class _Vector:
@@ -72,6 +74,8 @@ class _Vector:
     clip = staticmethod(np.clip)
     absolute = staticmethod(np.abs)
     minimum = staticmethod(np.minimum)
+    rint = staticmethod(np.rint)
+    any = staticmethod(np.any)
 
 
 SCALAR = _Scalar()
