@@ -228,8 +228,9 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
     dump['reach_45'] = linkage.facing * (float(tip[0]) - linkage.front_x) if reachable else None
     dump['r8_45'] = float(state45.r8)
     if not reachable:
-        notes.append('45 deg discharge at maximum height is outside the bucket-cylinder '
-                     f'stroke (largest discharge {math.degrees(-lowest):.1f} deg)')
+        notes.append('45 deg discharge at maximum height is not reachable: it needs '
+                     f'r8 = {float(state45.r8):.3f} m (stroke {m.r8_min:g} .. {m.r8_max:g} m); '
+                     f'largest discharge in the stroke {math.degrees(-lowest):.1f} deg')
     out['dump'] = dump
 
     # Dig pose: floor on the ground, tip at ground level.

@@ -1,0 +1,282 @@
+"""
+Pictures of the front end (matplotlib, Agg backend): linkage, tip paths, GIF, report plots.
+
+* :func:`draw_linkage`: the linkage in the machine x-z plane at chosen poses
+  (PNG);
+* :func:`plot_tip_path`: the cutting-edge tip's path over a motion;
+* :func:`animate`: an animated GIF of a motion (``PillowWriter``);
+* :func:`plot_lift_report`: cylinder lengths, tip height, bucket angle and
+  cylinder forces against the lift-arm angle;
+* :func:`work_cycle`: a dig - rollback - lift - dump - lower cylinder
+  program for the pictures and the GIF.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use('Agg')
+
+from matplotlib import animation  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from wheel_loader_kinematics.compound import State, track_forward  # noqa: E402
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_angle,
+    lift_arm_angle,
+    pin_positions,  # noqa: E402
+    tip_kinematics,
+)
+from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of  # noqa: E402
+from wheel_loader_kinematics.loader.statics import (
+    cylinder_forces,
+    payload_force,  # noqa: E402
+)
+from wheel_loader_kinematics.mechanism import Mechanism  # noqa: E402
+
+__all__ = [
+    'animate',
+    'draw_linkage',
+    'plot_lift_report',
+    'plot_tip_path',
+    'work_cycle',
+]
+
+_COLOURS = {
+    'frame': '#7f7f7f', 'lift_arm': '#f2a900', 'bellcrank': '#d95f02', 'link': '#1b9e77',
+    'bucket': '#4d4d4d', 'lift_cylinder': '#1f78b4', 'bucket_cylinder': '#6a3d9a',
+}
+
+
+def _bucket_outline(linkage: Linkage, state: State) -> np.ndarray:
+    """Bucket outline points in the machine frame for one pose."""
+    pins = pin_positions(linkage, state)
+    if linkage.outline:
+        psi = float(state.theta14 + state.theta2 + linkage.x4_offset)
+        c, s = math.cos(psi), math.sin(psi)
+        o5 = np.array([float(pins['O5'][0]), float(pins['O5'][1])])
+        local = np.asarray(linkage.outline)
+        return o5 + np.column_stack([c * local[:, 0] - s * local[:, 1],
+                                     s * local[:, 0] + c * local[:, 1]])
+    return np.array([[float(pins[k][0]), float(pins[k][1])]
+                     for k in ('T', 'heel', 'O5', 'H')])
+
+
+def _cylinder(ax: Any, base: np.ndarray, rod_end: np.ndarray, closed: float,
+              colour: str, alpha: float) -> None:
+    """Draw a cylinder: barrel from the base (0.9 of the closed length), rod to the pin."""
+    v = rod_end - base
+    length = float(np.hypot(*v))
+    barrel = base + v * min(0.9 * closed / length, 1.0)
+    ax.plot(*np.column_stack([base, barrel]), color=colour, lw=7, alpha=alpha,
+            solid_capstyle='round')
+    ax.plot(*np.column_stack([base, rod_end]), color=colour, lw=2.5, alpha=alpha)
+
+
+def _draw_pose(ax: Any, linkage: Linkage, state: State, alpha: float = 1.0,
+               labels: bool = False) -> None:
+    pins = {k: np.array([float(v[0]), float(v[1])]) for k, v in
+            pin_positions(linkage, state).items()}
+    lift, bucket = linkage.cylinders()
+    ax.fill(*np.column_stack([pins['A'], pins['B'], pins['D']]), color=_COLOURS['frame'],
+            alpha=0.25 * alpha)
+    ax.fill(*np.column_stack([pins['A'], pins['C'], pins['O5'], pins['F']]),
+            color=_COLOURS['lift_arm'], alpha=0.55 * alpha, ec=_COLOURS['lift_arm'])
+    outline = _bucket_outline(linkage, state)
+    ax.fill(outline[:, 0], outline[:, 1], color=_COLOURS['bucket'], alpha=0.25 * alpha,
+            ec=_COLOURS['bucket'], lw=1.5)
+    ax.plot(*np.column_stack([pins['H'], pins['O5']]), color=_COLOURS['bucket'], lw=3,
+            alpha=alpha)
+    ax.fill(*np.column_stack([pins['E'], pins['F'], pins['G']]), color=_COLOURS['bellcrank'],
+            alpha=0.7 * alpha, ec=_COLOURS['bellcrank'], lw=2)
+    ax.plot(*np.column_stack([pins['G'], pins['H']]), color=_COLOURS['link'], lw=3,
+            alpha=alpha)
+    _cylinder(ax, pins['B'], pins['C'], lift.min_length, _COLOURS['lift_cylinder'], alpha)
+    _cylinder(ax, pins['D'], pins['E'], bucket.min_length, _COLOURS['bucket_cylinder'],
+              alpha)
+    names = ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')
+    xy = np.array([pins[k] for k in names])
+    ax.plot(xy[:, 0], xy[:, 1], 'o', ms=5, mfc='white', mec='black', alpha=alpha)
+    ax.plot(*pins['T'], 'v', color='crimson', ms=6, alpha=alpha)
+    if labels:
+        for k in names + ('T',):
+            ax.annotate(k, pins[k], textcoords='offset points', xytext=(5, 5), fontsize=8)
+
+
+def _setup(ax: Any, linkage: Linkage, title: str) -> None:
+    ax.axhline(linkage.ground_z, color='saddlebrown', lw=1.5)
+    if linkage.facing > 0 and linkage.front_x > linkage.origin[0]:
+        radius = linkage.front_x
+        ax.add_patch(plt.Circle((0.0, linkage.ground_z + radius), radius, fill=False,
+                                color='black', lw=1, ls='--', alpha=0.4))
+    ax.set_aspect('equal')
+    ax.set_xlabel('x (forward), m')
+    ax.set_ylabel('z (up), m')
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+
+
+def draw_linkage(mech_or_linkage: Mechanism | Linkage, states: State | Sequence[State],
+                 path: str | Path, *, title: str | None = None) -> Path:
+    """
+    Draw the linkage at one or more poses (x-z plane) into a PNG; return its path.
+
+    ``states`` is one State, a sequence of single-pose States, or an array
+    State (every sample drawn).  The first pose is drawn solid and labelled,
+    the others faded.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    poses = _poses(states)
+    fig, ax = plt.subplots(figsize=(9, 6))
+    try:
+        for k, state in enumerate(poses):
+            _draw_pose(ax, linkage, state, alpha=1.0 if k == 0 else 0.35, labels=k == 0)
+        _setup(ax, linkage, title or f'{linkage.name}: linkage')
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
+def _poses(states: State | Sequence[State]) -> list[State]:
+    if isinstance(states, State):
+        n = len(states)
+        return [states] if np.ndim(states.r3) == 0 else [states.at(i) for i in range(n)]
+    return list(states)
+
+
+def plot_tip_path(mech_or_linkage: Mechanism | Linkage, state: State, path: str | Path, *,
+                  title: str | None = None, poses: int = 3) -> Path:
+    """Plot the cutting-edge tip's path over an array State, with a few poses drawn."""
+    linkage = linkage_of(mech_or_linkage)
+    x, z = tip_kinematics(linkage, state).position
+    o5 = pin_positions(linkage, state)['O5']
+    fig, ax = plt.subplots(figsize=(9, 6))
+    try:
+        n = len(state)
+        for k in np.linspace(0, n - 1, poses).astype(int):
+            _draw_pose(ax, linkage, state.at(int(k)), alpha=0.3)
+        ax.plot(x, z, color='crimson', lw=2, label='cutting-edge tip T')
+        ax.plot(o5[0], o5[1], color='black', lw=1, ls=':', label='bucket pivot O5')
+        ax.legend(loc='best')
+        _setup(ax, linkage, title or f'{linkage.name}: bucket-tip path')
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
+def animate(mech_or_linkage: Mechanism | Linkage, state: State, path: str | Path, *,
+            fps: int = 12, frames: int = 60, title: str | None = None) -> Path:
+    """Write an animated GIF of a motion (an array State); return its path."""
+    linkage = linkage_of(mech_or_linkage)
+    n = len(state)
+    index = np.unique(np.linspace(0, n - 1, min(frames, n)).astype(int))
+    pins = pin_positions(linkage, state)
+    xs = np.concatenate([np.atleast_1d(v[0]) for v in pins.values()])
+    zs = np.concatenate([np.atleast_1d(v[1]) for v in pins.values()])
+    tip_x, tip_z = tip_kinematics(linkage, state).position
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    writer = animation.PillowWriter(fps=fps)
+    try:
+        with writer.saving(fig, str(path), dpi=80):
+            for k in index:
+                ax.clear()
+                ax.plot(tip_x[:k + 1], tip_z[:k + 1], color='crimson', lw=1.5)
+                _draw_pose(ax, linkage, state.at(int(k)))
+                _setup(ax, linkage, title or f'{linkage.name}')
+                ax.set_xlim(xs.min() - 0.8, xs.max() + 1.0)
+                ax.set_ylim(min(zs.min(), linkage.ground_z) - 0.3, zs.max() + 0.8)
+                writer.grab_frame()
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
+def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> State:
+    """
+    Return a dig, rollback, lift, dump and lower cycle of cylinder lengths, tracked.
+
+    Piecewise linear in the cylinder lengths: from the dig pose (floor on the
+    ground; the layout if its pose is unknown), roll back to full bucket
+    extension, lift to full height, dump to the bucket cylinder's shortest
+    length, then lower and level back to the start.
+    """
+    from wheel_loader_kinematics.loader.geometry import pose_inverse
+    linkage = linkage_of(mech_or_linkage)
+    m = linkage.mechanism
+    try:
+        start = pose_inverse(linkage, 0.0, 0.0)
+        r3_0, r8_0 = float(start.r3), float(start.r8)
+    except ValueError:
+        r3_0, r8_0 = m.initial.r3, m.initial.r8
+    r3_0 = min(max(r3_0, m.r3_min), m.r3_max)
+    r8_0 = min(max(r8_0, m.r8_min), m.r8_max)
+    knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
+             (r3_0, r8_0)]
+    per = max(samples // (len(knots) - 1), 2)
+    r3, r8 = [], []
+    for (a3, a8), (b3, b8) in zip(knots[:-1], knots[1:], strict=True):
+        s = np.linspace(0.0, 1.0, per, endpoint=False)
+        r3.append(a3 + (b3 - a3) * s)
+        r8.append(a8 + (b8 - a8) * s)
+    r3.append([knots[-1][0]])
+    r8.append([knots[-1][1]])
+    return track_forward(m, np.concatenate(r3), np.concatenate(r8))
+
+
+def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,
+                     r8: float | None = None, load_mass: float | None = None,
+                     samples: int = 81) -> Path:
+    """
+    Plot cylinder lengths, tip height, bucket angle and cylinder forces vs lift-arm angle.
+
+    Full lift with the bucket cylinder held at ``r8`` (default: fully
+    extended, the loaded, rolled-back bucket); forces hold ``load_mass``
+    (default the rated load) at the load centre.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    m = linkage.mechanism
+    hold = m.r8_max if r8 is None else r8
+    r3 = np.linspace(m.r3_min, m.r3_max, samples)
+    state = track_forward(m, r3, np.full_like(r3, hold))
+    arm = np.degrees(lift_arm_angle(linkage, state))
+    tip = tip_kinematics(linkage, state).position
+    beta = np.degrees(bucket_angle(linkage, state))
+    mass = linkage.bucket.rated_load if load_mass is None else load_mass
+    f3, f8 = cylinder_forces(linkage, state, payload_force(linkage, mass or 1000.0))
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    try:
+        ax = axes[0, 0]
+        ax.plot(arm, state.r3, label='lift cylinder r3')
+        ax.plot(arm, state.r8, label='bucket cylinder r8 (held)')
+        ax.set_ylabel('length, m')
+        ax.legend()
+        ax = axes[0, 1]
+        ax.plot(arm, np.asarray(tip[1]) - linkage.ground_z, color='crimson')
+        ax.set_ylabel('tip height above ground, m')
+        ax = axes[1, 0]
+        ax.plot(arm, beta, color='black')
+        ax.set_ylabel('bucket floor angle to ground, deg\n(+ rolled back)')
+        ax = axes[1, 1]
+        ax.plot(arm, f3 / 1e3, label='lift cylinders (total)')
+        ax.plot(arm, f8 / 1e3, label='bucket cylinder')
+        ax.set_ylabel(f'force holding {mass or 1000.0:.0f} kg, kN (+ push)')
+        ax.legend()
+        for ax in axes[1]:
+            ax.set_xlabel('lift-arm angle A -> O5 above horizontal, deg')
+        for ax in axes.ravel():
+            ax.grid(alpha=0.3)
+        fig.suptitle(f'{linkage.name}: full lift, bucket cylinder held at {hold:.3f} m')
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)

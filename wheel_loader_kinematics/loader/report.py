@@ -1,0 +1,214 @@
+"""
+The ``wheel-loader-kinematics report`` subcommand: design metrics of a loader description.
+
+Usage::
+
+    wheel-loader-kinematics report [DESCRIPTION] [--load-mass KG] [--pressure PA]
+                                   [--json] [--figures DIR] [--gif PATH]
+
+DESCRIPTION is ``loader_5t`` (default), ``li2015`` or a YAML file (hinge
+points, or the loop schema placed by assumption).  Exit status 0 on success,
+2 on a bad description or bad arguments (with the reason on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import json
+import math
+from pathlib import Path
+import sys
+from typing import Any
+
+from wheel_loader_kinematics.compound import KinematicsError
+from wheel_loader_kinematics.loader.hinge import load_linkage
+from wheel_loader_kinematics.mechanism import MechanismError
+
+__all__ = ['format_report', 'main']
+
+
+def _deg(value: Any) -> str:
+    return '-' if value is None or not math.isfinite(value) else f'{math.degrees(value):.1f} deg'
+
+
+def _m(value: Any) -> str:
+    return '-' if value is None else f'{value:.3f} m'
+
+
+def _kn(value: Any) -> str:
+    return '-' if value is None else f'{value / 1e3:.1f} kN'
+
+
+def _mpa(value: Any) -> str:
+    return '-' if value is None else f'{value / 1e6:.1f} MPa'
+
+
+def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> str:
+    """Render :func:`~wheel_loader_kinematics.loader.metrics.design_metrics` as text."""
+    r = metrics
+    la, dump, rb, dig = r['lift_arm'], r['dump'], r['rollback'], r['digging']
+    lines = [f'Front-end design report: {r["name"]}', '']
+    lines += [
+        'Lift arm',
+        f'  lift-arm angle A->O5 (min .. max)       {_deg(la["angle_min"])} .. '
+        f'{_deg(la["angle_max"])} (swing {_deg(la["swing"])})',
+        f'  hinge pin height (lowest .. max lift)   {_m(la["hinge_pin_height_min"])} .. '
+        f'{_m(la["hinge_pin_height_max"])}',
+        '',
+        'Dump (ISO 7131, lift arm at maximum height)',
+        f'  dump clearance at 45 deg discharge      {_m(dump["clearance_45"])}',
+        f'  dump reach at 45 deg discharge          {_m(dump["reach_45"])}',
+        f'  discharge angle at maximum height       {_deg(dump["discharge_angle_max_height"])}',
+        '',
+        'Rollback (bucket cylinder at full stroke)',
+        f'  at ground level                         {_deg(rb["ground"])}',
+        f'  in the carry position                   {_deg(rb["carry"])}',
+        f'  at maximum height                       {_deg(rb["max_height"])}',
+        '',
+        'Digging',
+        f'  digging depth (floor level, arm lowest) {_m(dig["digging_depth"])}',
+        f'  tip reach at ground (dig pose)          {_m(dig["reach_at_ground"])}',
+        '',
+        'Levelling over the full lift (bucket cylinder held)',
+    ]
+    for key, label in (('held_at_full_rollback', 'held fully extended'),
+                       ('held_at_dig', 'held at the dig length')):
+        lev = r['levelling'].get(key)
+        if lev is None:
+            lines.append(f'  {label:38s}  -')
+        else:
+            lines.append(f'  {label:38s}  floor {_deg(lev["start"])} -> {_deg(lev["end"])}, '
+                         f'range {_deg(lev["range"])} (r8 = {lev["r8"]:.3f} m)')
+    lines += ['', 'Smallest transmission angle over the stroke rectangle']
+    for key, label in (('lift', 'loop 1 lift arm / lift cylinder'),
+                       ('bellcrank', 'loop 2 bucket cylinder / bellcrank'),
+                       ('bucket', 'loop 3 link / bucket crank'),
+                       ('link', 'loop 3 bellcrank / link (toggle)')):
+        t = r['transmission'].get(key)
+        if t is None:
+            lines.append(f'  {label:38s}  - (no pose closes)')
+            continue
+        flag = '  DEAD POINT' if t['dead_point'] else ''
+        lines.append(f'  {label:38s}  {_deg(t["min"])} at r3 = {t["r3"]:.3f}, '
+                     f'r8 = {t["r8"]:.3f} m{flag}')
+    if r['transmission'].get('closed_fraction', 1.0) < 1.0:
+        lines.append(f'  only {100 * r["transmission"]["closed_fraction"]:.0f} % of the stroke '
+                     'rectangle closes')
+    s = r['strokes']
+    lines += ['', 'Cylinder strokes (used by the working cycle / available)']
+    for key, label in (('lift', 'lift cylinders'), ('bucket', 'bucket cylinder')):
+        c = s[key]
+        lines.append(f'  {label:38s}  {c["used"]:.3f} / {c["available"]:.3f} m '
+                     f'(lengths {c["min_length"]:.3f} .. {c["max_length"]:.3f} m)')
+    br = r.get('bucket_range') or {}
+    if br:
+        lines += ['', 'Bucket range over the strokes',
+                  f'  bucket angle rel. lift arm (theta14)    {_deg(br["theta14_min"])} .. '
+                  f'{_deg(br["theta14_max"])}',
+                  f'  floor angle to ground                   {_deg(br["floor_angle_min"])} .. '
+                  f'{_deg(br["floor_angle_max"])}']
+    st = r['statics']
+    if st.get('hold_lift_force_max') is not None:
+        lines += ['', f'Statics (load {st["load_mass"]:.0f} kg at the load centre, bucket '
+                      'cylinder fully extended, full lift)',
+                  f'  largest holding force, lift cylinders   {_kn(st["hold_lift_force_max"])} '
+                  f'({_mpa(st.get("hold_lift_pressure_max"))})',
+                  f'  largest holding force, bucket cylinder  '
+                  f'{_kn(st["hold_bucket_force_max"])} '
+                  f'({_mpa(st.get("hold_bucket_pressure_max"))})']
+        if 'lift_capacity_min' in st:
+            g = 9.80665
+            lines += [f'  lift capacity at {_mpa(st["relief_pressure"]):8s} (min over lift) '
+                      f'{st["lift_capacity_min"] / g / 1e3:.2f} t '
+                      f'(ground {st["lift_capacity_at_ground"] / g / 1e3:.2f} t, '
+                      f'max height {st["lift_capacity_at_max"] / g / 1e3:.2f} t)']
+        if 'breakout_bucket_cylinder' in st:
+            lines += [f'  breakout force (ISO 14397-2), bucket    '
+                      f'{_kn(st["breakout_bucket_cylinder"])}',
+                      f'  breakout force, lift cylinders          '
+                      f'{_kn(st["breakout_lift_cylinders"])}']
+    cap = r.get('capacity') or {}
+    if cap.get('struck'):
+        lines += ['', f'Bucket capacity from the outline (ISO 7546): struck {cap["struck"]:.2f} '
+                      f'm3, heaped {cap["heaped"]:.2f} m3']
+    if r['notes'] or assumptions:
+        lines += ['', 'Notes']
+        lines += [f'  - {n}' for n in r['notes']]
+        lines += [f'  - assumed: {a}' for a in assumptions]
+    return '\n'.join(lines)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics report',
+        description='Design metrics of a wheel-loader front end (ISO 7131 terms).')
+    p.add_argument('description', nargs='?', default='loader_5t',
+                   help='loader_5t (default), li2015 or a YAML description')
+    p.add_argument('--load-mass', type=float, default=None,
+                   help='payload for the statics, kg (default: the rated load)')
+    p.add_argument('--pressure', type=float, default=None,
+                   help='hydraulic pressure for capacity and breakout, Pa '
+                        '(default: the relief pressure of the description)')
+    p.add_argument('--json', action='store_true', help='print the metrics as JSON')
+    p.add_argument('--figures', type=Path, default=None,
+                   help='write linkage.png, tip_path.png and lift_report.png here')
+    p.add_argument('--gif', type=Path, default=None, help='write a work-cycle GIF here')
+    return p
+
+
+class _Fail(Exception):
+    pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the report subcommand; return the exit status (0 ok, 2 bad input)."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:
+        return int(exc.code or 0) if exc.code in (0, None) else 2
+    try:
+        return _run(args)
+    except (MechanismError, KinematicsError, ValueError, OSError) as exc:
+        print(f'wheel-loader-kinematics report: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from wheel_loader_kinematics.loader.metrics import design_metrics
+
+    linkage = load_linkage(args.description)
+    for name, value in (('--load-mass', args.load_mass), ('--pressure', args.pressure)):
+        if value is not None and (not math.isfinite(value) or value < 0.0):
+            raise ValueError(f'{name} must be a non-negative number, got {value}')
+    if args.pressure is not None:
+        linkage = replace(linkage, relief_pressure=args.pressure)
+    metrics = design_metrics(linkage, load_mass=args.load_mass)
+    if args.json:
+        print(json.dumps(metrics, indent=2, default=float))
+    else:
+        print(format_report(metrics, linkage.assumptions))
+    if args.figures is not None or args.gif is not None:
+        from wheel_loader_kinematics.loader import drawing
+        cycle = drawing.work_cycle(linkage)
+        if args.figures is not None:
+            args.figures.mkdir(parents=True, exist_ok=True)
+            n = len(cycle)
+            drawing.draw_linkage(linkage, [cycle.at(k) for k in (0, n // 4, n // 2,
+                                                                 3 * n // 4)],
+                                 args.figures / 'linkage.png')
+            drawing.plot_tip_path(linkage, cycle, args.figures / 'tip_path.png')
+            drawing.plot_lift_report(linkage, args.figures / 'lift_report.png',
+                                     load_mass=args.load_mass)
+            print(f'figures written to {args.figures}')
+        if args.gif is not None:
+            drawing.animate(linkage, cycle, args.gif)
+            print(f'animation written to {args.gif}')
+    return 0
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())
