@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['BagRun', 'main', 'read_run', 'summarize_run']
+__all__ = ['BagRun', 'main', 'Processes', 'read_run', 'summarize_run']
 
 #: Node settings of the demo run: output rate, diagnostics rate.
 RATE_HZ = 100
@@ -78,7 +78,7 @@ def _env(out: Path) -> dict[str, str]:
     return env
 
 
-class _Processes:
+class Processes:
     """Child processes started in order, stopped with SIGINT in reverse order."""
 
     def __init__(self, env: dict[str, str], logs: Path) -> None:
@@ -139,7 +139,7 @@ def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -
     """Run node, recorder and commander once; return '' or what went wrong."""
     logs = out / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
-    procs = _Processes(env, logs)
+    procs = Processes(env, logs)
     try:
         node = procs.start('kinematics_node', [
             '-m', 'wheel_loader_kinematics.node', '--ros-args',

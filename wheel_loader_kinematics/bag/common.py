@@ -98,11 +98,12 @@ class BagMessage:
 
 @dataclass(frozen=True)
 class BagContents:
-    """What :func:`read_bag` returns: topic types, messages, metadata custom_data."""
+    """What :func:`read_bag` returns: topic types, messages, custom_data, start time."""
 
     types: dict[str, str]
     messages: list[BagMessage]
     custom: dict[str, str]
+    start_time: int | None  # log time of the bag's first message (ns), None if empty
 
 
 def read_bag(path: str | os.PathLike[str], topics: list[str] | None = None) -> BagContents:
@@ -123,6 +124,7 @@ def read_bag(path: str | os.PathLike[str], topics: list[str] | None = None) -> B
         with Reader(path) as reader:
             types = {c.topic: c.msgtype for c in reader.connections}
             custom = dict(getattr(reader.storage.metadata, 'custom', None) or {})
+            start = reader.start_time if reader.message_count else None
             wanted = [c for c in reader.connections if topics is None or c.topic in topics]
             messages = []
             if wanted:
@@ -136,4 +138,4 @@ def read_bag(path: str | os.PathLike[str], topics: list[str] | None = None) -> B
         raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: '
                        f'{reason.splitlines()[0]})') from None
     order = sorted(range(len(messages)), key=lambda i: (messages[i].log_time, i))
-    return BagContents(types, [messages[i] for i in order], custom)
+    return BagContents(types, [messages[i] for i in order], custom, start)

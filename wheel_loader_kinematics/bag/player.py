@@ -89,15 +89,22 @@ def player_main(argv: Sequence[str] | None = None) -> int:
         topics = select_topics(list(types), args.topics)
         for topic in topics:
             message_class(types[topic])
-        messages = read_bag(args.bag, topics=topics).messages
+        contents = read_bag(args.bag, topics=topics)
+        messages = contents.messages
     except BagError as exc:
         print(f'bag_player: {exc}', file=sys.stderr)
         return 2
     if not messages:
         print(f'bag_player: {args.bag}: no messages to play', file=sys.stderr)
         return 2
-    begin = messages[0].log_time + int(round(args.start_offset * 1e9))
+    # Offsets count from the bag's first message (any topic), as in `ros2 bag play`.
+    origin = contents.start_time if contents.start_time is not None else messages[0].log_time
+    begin = origin + int(round(args.start_offset * 1e9))
     messages = [m for m in messages if m.log_time >= begin]
+    if not messages:
+        print(f'bag_player: {args.bag}: no messages after --start-offset {args.start_offset:g} s',
+              file=sys.stderr)
+        return 2
     played = sorted({m.topic for m in messages})
 
     ensure_local_ros_env()
