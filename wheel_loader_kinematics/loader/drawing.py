@@ -1,6 +1,10 @@
 """
 Pictures of the front end (matplotlib, Agg backend): linkage, tip paths, GIF, report plots.
 
+Figures are made with the object-oriented API on an Agg canvas (no pyplot,
+no global backend switch), so the module works headless and next to other
+matplotlib users.
+
 * :func:`draw_linkage`: the linkage in the machine x-z plane at chosen poses
   (PNG);
 * :func:`plot_tip_path`: the cutting-edge tip's path over a motion;
@@ -18,26 +22,21 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use('Agg')
-
-from matplotlib import animation  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from wheel_loader_kinematics.compound import State, track_forward  # noqa: E402
+from matplotlib import animation
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle
+import numpy as np
+from wheel_loader_kinematics.compound import State, track_forward
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     lift_arm_angle,
-    pin_positions,  # noqa: E402
+    pin_positions,
     tip_kinematics,
 )
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of  # noqa: E402
-from wheel_loader_kinematics.loader.statics import (
-    cylinder_forces,
-    payload_force,  # noqa: E402
-)
-from wheel_loader_kinematics.mechanism import Mechanism  # noqa: E402
+from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.loader.statics import cylinder_forces, payload_force
+from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [
     'animate',
@@ -51,6 +50,14 @@ _COLOURS = {
     'frame': '#7f7f7f', 'lift_arm': '#f2a900', 'bellcrank': '#d95f02', 'link': '#1b9e77',
     'bucket': '#4d4d4d', 'lift_cylinder': '#1f78b4', 'bucket_cylinder': '#6a3d9a',
 }
+
+
+def _figure(size: tuple[float, float], rows: int = 1, cols: int = 1,
+            **kwargs: Any) -> tuple[Figure, Any]:
+    """Return a Figure on an Agg canvas and its axes."""
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(rows, cols, **kwargs)
 
 
 def _bucket_outline(linkage: Linkage, state: State) -> np.ndarray:
@@ -112,8 +119,8 @@ def _setup(ax: Any, linkage: Linkage, title: str) -> None:
     ax.axhline(linkage.ground_z, color='saddlebrown', lw=1.5)
     if linkage.facing > 0 and linkage.front_x > linkage.origin[0]:
         radius = linkage.front_x
-        ax.add_patch(plt.Circle((0.0, linkage.ground_z + radius), radius, fill=False,
-                                color='black', lw=1, ls='--', alpha=0.4))
+        ax.add_patch(Circle((0.0, linkage.ground_z + radius), radius, fill=False,
+                            color='black', lw=1, ls='--', alpha=0.4))
     ax.set_aspect('equal')
     ax.set_xlabel('x (forward), m')
     ax.set_ylabel('z (up), m')
@@ -132,7 +139,7 @@ def draw_linkage(mech_or_linkage: Mechanism | Linkage, states: State | Sequence[
     """
     linkage = linkage_of(mech_or_linkage)
     poses = _poses(states)
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, ax = _figure((9, 6))
     try:
         for k, state in enumerate(poses):
             _draw_pose(ax, linkage, state, alpha=1.0 if k == 0 else 0.35, labels=k == 0)
@@ -140,7 +147,7 @@ def draw_linkage(mech_or_linkage: Mechanism | Linkage, states: State | Sequence[
         fig.tight_layout()
         fig.savefig(path, dpi=110)
     finally:
-        plt.close(fig)
+        fig.clear()
     return Path(path)
 
 
@@ -157,7 +164,7 @@ def plot_tip_path(mech_or_linkage: Mechanism | Linkage, state: State, path: str 
     linkage = linkage_of(mech_or_linkage)
     x, z = tip_kinematics(linkage, state).position
     o5 = pin_positions(linkage, state)['O5']
-    fig, ax = plt.subplots(figsize=(9, 6))
+    fig, ax = _figure((9, 6))
     try:
         n = len(state)
         for k in np.linspace(0, n - 1, poses).astype(int):
@@ -169,7 +176,7 @@ def plot_tip_path(mech_or_linkage: Mechanism | Linkage, state: State, path: str 
         fig.tight_layout()
         fig.savefig(path, dpi=110)
     finally:
-        plt.close(fig)
+        fig.clear()
     return Path(path)
 
 
@@ -183,7 +190,7 @@ def animate(mech_or_linkage: Mechanism | Linkage, state: State, path: str | Path
     xs = np.concatenate([np.atleast_1d(v[0]) for v in pins.values()])
     zs = np.concatenate([np.atleast_1d(v[1]) for v in pins.values()])
     tip_x, tip_z = tip_kinematics(linkage, state).position
-    fig, ax = plt.subplots(figsize=(8, 5.5))
+    fig, ax = _figure((8, 5.5))
     writer = animation.PillowWriter(fps=fps)
     try:
         with writer.saving(fig, str(path), dpi=80):
@@ -196,7 +203,7 @@ def animate(mech_or_linkage: Mechanism | Linkage, state: State, path: str | Path
                 ax.set_ylim(min(zs.min(), linkage.ground_z) - 0.3, zs.max() + 0.8)
                 writer.grab_frame()
     finally:
-        plt.close(fig)
+        fig.clear()
     return Path(path)
 
 
@@ -252,7 +259,7 @@ def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,
     beta = np.degrees(bucket_angle(linkage, state))
     mass = linkage.bucket.rated_load if load_mass is None else load_mass
     f3, f8 = cylinder_forces(linkage, state, payload_force(linkage, mass or 1000.0))
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig, axes = _figure((10, 7), 2, 2, sharex=True)
     try:
         ax = axes[0, 0]
         ax.plot(arm, state.r3, label='lift cylinder r3')
@@ -278,5 +285,5 @@ def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,
         fig.tight_layout()
         fig.savefig(path, dpi=110)
     finally:
-        plt.close(fig)
+        fig.clear()
     return Path(path)

@@ -127,11 +127,20 @@ PINS = ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')
 
 
 def pin_positions(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[str, Pair]:
-    """Every pin's position (x, z) in the machine frame, plus the tip ``T`` and ``heel``."""
+    """
+    Return every pin's position (x, z) in the machine frame, plus ``T`` and ``heel``.
+
+    For an array State every coordinate is an array of the State's shape
+    (the frame pins A, B, D repeated).
+    """
     linkage = linkage_of(mech_or_linkage)
     out = {name: _sum_terms(linkage, _terms(linkage, state, name), False)[0] for name in PINS}
     out['T'] = bucket_point(linkage, state, linkage.tip).position
     out['heel'] = bucket_point(linkage, state, linkage.heel).position
+    shape = np.shape(state.theta2)
+    if shape:
+        out = {k: (np.broadcast_to(v[0], shape), np.broadcast_to(v[1], shape))
+               for k, v in out.items()}
     return out
 
 
@@ -187,11 +196,9 @@ def lift_arm_angle(mech_or_linkage: Mechanism | Linkage, state: State) -> Any:
 def _arm_geometry(linkage: Linkage) -> tuple[float, float]:
     """Length and angle offset of A -> O5: O5 = A + rho e^(i (th2 + gamma))."""
     m = linkage.mechanism
-    x4 = linkage.x4_offset
-    vx = -m.r10 * math.cos(m.initial.theta10) - m.r15 * math.cos(m.theta15 + x4
-                                                               + m.initial.theta2)
-    vz = -m.r10 * math.sin(m.initial.theta10) - m.r15 * math.sin(m.theta15 + x4
-                                                               + m.initial.theta2)
+    x4 = linkage.x4_offset + m.theta15 + m.initial.theta2
+    vx = -m.r10 * math.cos(m.initial.theta10) - m.r15 * math.cos(x4)
+    vz = -m.r10 * math.sin(m.initial.theta10) - m.r15 * math.sin(x4)
     return math.hypot(vx, vz), math.atan2(vz, vx) - m.initial.theta2
 
 

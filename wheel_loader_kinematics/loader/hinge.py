@@ -128,7 +128,7 @@ class Cylinder:
 
     @property
     def stroke(self) -> float:
-        """Available stroke (m)."""
+        """Return the available stroke in metres."""
         return self.max_length - self.min_length
 
     def pressure(self, force: Any) -> Any:
@@ -198,7 +198,7 @@ class Linkage:
 
     @property
     def name(self) -> str:
-        """The mechanism's name."""
+        """Return the mechanism's name."""
         return self.mechanism.name
 
     def cylinders(self) -> tuple[Cylinder, Cylinder]:
@@ -618,5 +618,5 @@ def load_linkage(name_or_path: str | Path) -> Linkage:
 
 
 def gravity() -> float:
-    """Return standard gravity (m/s^2)."""
+    """Return standard gravity in metres per second squared."""
     return _GRAVITY

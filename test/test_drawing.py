@@ -1,0 +1,66 @@
+"""Pictures: linkage PNG, tip paths (work cycle and the case study), GIF, report plots."""
+
+import numpy as np
+from PIL import Image
+import pytest
+from wheel_loader_kinematics.loader import drawing
+from wheel_loader_kinematics.loader.geometry import pin_positions, tip_kinematics
+from wheel_loader_kinematics.loader.hinge import li2015_linkage, loader_5t_linkage
+from wheel_loader_kinematics.loader.report import main
+from wheel_loader_kinematics.simulate import case_times, simulate_exact
+
+
+def _is_png(path):
+    with Image.open(path) as image:
+        return image.format == 'PNG' and image.size[0] > 300
+
+
+def test_linkage_png_at_chosen_poses(tmp_path):
+    linkage = loader_5t_linkage()
+    cycle = drawing.work_cycle(linkage, samples=80)
+    out = drawing.draw_linkage(linkage, [cycle.at(0), cycle.at(40)], tmp_path / 'l.png')
+    assert _is_png(out)
+    assert _is_png(drawing.draw_linkage(linkage, cycle.at(0), tmp_path / 'one.png'))
+
+
+def test_work_cycle_visits_the_stroke_ends():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    cycle = drawing.work_cycle(linkage, samples=80)
+    assert np.max(cycle.r3) == pytest.approx(m.r3_max)
+    assert np.min(cycle.r8) == pytest.approx(m.r8_min)
+    assert np.max(cycle.r8) == pytest.approx(m.r8_max)
+    # Starts and ends in the dig pose: tip on the ground.
+    z = np.asarray(tip_kinematics(linkage, cycle).position[1])
+    assert z[0] == pytest.approx(linkage.ground_z, abs=1e-9)
+    assert z[-1] == pytest.approx(z[0], abs=1e-9)
+
+
+def test_tip_paths_and_gif(tmp_path):
+    linkage = loader_5t_linkage()
+    cycle = drawing.work_cycle(linkage, samples=40)
+    assert _is_png(drawing.plot_tip_path(linkage, cycle, tmp_path / 'tip.png'))
+    gif = drawing.animate(linkage, cycle, tmp_path / 'cycle.gif', frames=6)
+    with Image.open(gif) as image:
+        assert image.format == 'GIF' and image.n_frames == 6
+
+
+def test_case_study_tip_path(tmp_path):
+    run = simulate_exact(li2015_linkage().mechanism, case_times(0.5))
+    linkage = li2015_linkage()
+    out = drawing.plot_tip_path(linkage, run.state, tmp_path / 'case.png',
+                                title='li2015 case study (assumed placement)')
+    assert _is_png(out)
+    # The tip follows the bucket pivot at the fixed offset.
+    tip = tip_kinematics(linkage, run.state).position
+    o5 = pin_positions(linkage, run.state)['O5']
+    np.testing.assert_allclose(np.hypot(tip[0] - o5[0], tip[1] - o5[1]),
+                               np.hypot(*linkage.tip), atol=1e-12)
+
+
+def test_lift_report_plot_and_report_figures(tmp_path, capsys):
+    assert _is_png(drawing.plot_lift_report(loader_5t_linkage(), tmp_path / 'r.png',
+                                            samples=21))
+    assert main(['loader_5t', '--figures', str(tmp_path / 'fig')]) == 0
+    for name in ('linkage.png', 'tip_path.png', 'lift_report.png'):
+        assert _is_png(tmp_path / 'fig' / name)

@@ -1,0 +1,288 @@
+"""Hinge-point descriptions: conversion to a Mechanism, pins, tip kinematics, pose inverse."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from wheel_loader_kinematics.compound import forward, initial_state, track_forward
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_angle,
+    linkage_points,
+    pin_kinematics,
+    pin_positions,
+    pose_inverse,
+    SEGMENTS,
+    tip_kinematics,
+)
+from wheel_loader_kinematics.loader.hinge import (
+    builtin_loader_path,
+    li2015_linkage,
+    linkage_from_hinge_dict,
+    linkage_of,
+    load_linkage,
+    loader_5t,
+    loader_5t_linkage,
+    mechanism_from_hinge_dict,
+)
+from wheel_loader_kinematics.mechanism import li2015, load_mechanism, MechanismError
+import yaml
+
+
+def parallelogram_description() -> dict:
+    """
+    Return a hand-built Z-bar whose loops 2 and 3 are parallelograms.
+
+    D-A-F-E and F-G-H-O5 are parallelograms, so with the bucket cylinder
+    held at |F - A| the bellcrank and the bucket only translate while the
+    lift arm turns: the levelling error is zero in closed form.
+    """
+    a = np.array([0.0, 2.0])
+    d = a + np.array([0.0, 0.5])
+    u = np.array([math.cos(math.radians(-20.0)), math.sin(math.radians(-20.0))])
+    f = a + 1.5 * u
+    e = d + (f - a)
+    g = f + np.array([0.3, -0.5])
+    o5 = f + 1.2 * u
+    h = o5 + (g - f)
+    c = a + 0.7 * np.array([math.cos(math.radians(-60.0)), math.sin(math.radians(-60.0))])
+    b = a + np.array([-0.4, -1.4])
+    t = o5 + np.array([1.0, -0.4])
+    pins = {'A': a, 'B': b, 'C': c, 'D': d, 'E': e, 'F': f, 'G': g, 'H': h, 'O5': o5, 'T': t,
+            'heel': t - np.array([0.9, 0.0])}
+    r3 = float(np.hypot(*(c - b)))
+    return {
+        'name': 'parallelogram',
+        'hinge_points': {k: [float(v[0]), float(v[1])] for k, v in pins.items()},
+        'lift_cylinder': {'min_length': r3 - 0.25, 'max_length': r3 + 0.35, 'bore': 0.16,
+                          'rod': 0.08, 'count': 2},
+        'bucket_cylinder': {'min_length': 1.45, 'max_length': 1.55, 'bore': 0.18, 'rod': 0.09},
+        'relief_pressure': 18e6,
+    }
+
+
+def _five_t() -> dict:
+    return yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+
+
+def _norm(p, q):
+    return np.hypot(np.asarray(p[0]) - q[0], np.asarray(p[1]) - q[1])
+
+
+@pytest.mark.parametrize('make', [_five_t, parallelogram_description])
+def test_layout_converts_exactly(make):
+    data = make()
+    linkage = linkage_from_hinge_dict(data)
+    mech = linkage.mechanism
+    state = initial_state(mech)
+    pins = {k: np.array(v) for k, v in data['hinge_points'].items()}
+    assert state.r3 == pytest.approx(np.hypot(*(pins['B'] - pins['C'])), abs=1e-12)
+    assert state.r8 == pytest.approx(np.hypot(*(pins['E'] - pins['D'])), abs=1e-12)
+    for name, value in pin_positions(linkage, state).items():
+        assert value[0] == pytest.approx(pins[name][0], abs=1e-12), name
+        assert value[1] == pytest.approx(pins[name][1], abs=1e-12), name
+    # The solved initial configuration is the printed (layout) one.
+    for key in ('theta3', 'theta8', 'theta9', 'theta10', 'theta12', 'theta13'):
+        assert getattr(state, key) == pytest.approx(getattr(mech.initial, key), abs=1e-12)
+    assert mech.theta15 == pytest.approx(math.pi)
+    assert state.e_total < 1e-12
+
+
+def test_builtin_factory_and_yaml_dispatch(tmp_path):
+    mech = loader_5t()
+    assert mech.name == 'loader_5t'
+    path = tmp_path / 'copy.yaml'
+    path.write_text(builtin_loader_path().read_text(encoding='utf-8'), encoding='utf-8')
+    loaded = load_mechanism(path)
+    assert loaded.r1 == mech.r1 and loaded.initial == mech.initial
+    # The placement stays known for a Mechanism loaded through the core.
+    assert linkage_of(loaded).tip == pytest.approx(loader_5t_linkage().tip)
+    assert load_linkage('loader_5t').mechanism == mech
+    assert mechanism_from_hinge_dict(_five_t(), source='x').r9 == pytest.approx(mech.r9)
+
+
+def test_lift_loop_obeys_law_of_cosines():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, 25)
+    state = forward(m, r3, np.full_like(r3, m.initial.r8))
+    pins = pin_positions(linkage, state)
+    ab = np.array(pins['B']) - np.array(pins['A'])
+    ac = np.array(pins['C']) - np.array(pins['A'])
+    angle = np.arctan2(ab[1] * ac[0] - ab[0] * ac[1], ab[0] * ac[0] + ab[1] * ac[1])
+    expected = np.sqrt(m.r1 ** 2 + m.r2 ** 2 - 2 * m.r1 * m.r2 * np.cos(angle))
+    np.testing.assert_allclose(expected, r3, atol=1e-12)
+    np.testing.assert_allclose(_norm(pins['C'], pins['B']), r3, atol=1e-12)
+
+
+def test_bodies_stay_rigid_over_the_range():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    r3, r8 = np.meshgrid(np.linspace(m.r3_min, m.r3_max, 9),
+                         np.linspace(m.r8_min, m.r8_max, 9))
+    state = forward(m, r3.ravel(), r8.ravel())
+    pins = pin_positions(linkage, state)
+    layout = linkage.pins
+    for body in (('A', 'C', 'F', 'O5'), ('E', 'F', 'G'), ('O5', 'H', 'T', 'heel')):
+        for i, p in enumerate(body):
+            for q in body[i + 1:]:
+                np.testing.assert_allclose(_norm(pins[p], pins[q]),
+                                           _norm(layout[p], layout[q]), atol=1e-12)
+    np.testing.assert_allclose(_norm(pins['E'], pins['D']), r8.ravel(), atol=1e-12)
+    np.testing.assert_allclose(_norm(pins['H'], pins['G']), m.r13, atol=1e-12)
+    for name in ('A', 'B', 'D'):
+        np.testing.assert_allclose(pins[name][0], layout[name][0], atol=1e-15)
+
+
+def _trajectory(t):
+    """Smooth cylinder motion through the 5-t loader's range with its rates."""
+    r3 = 1.7 + 0.3 * np.sin(0.7 * t)
+    r8 = 1.6 + 0.15 * np.cos(1.1 * t)
+    return (r3, r8, 0.21 * np.cos(0.7 * t), -0.165 * np.sin(1.1 * t),
+            -0.147 * np.sin(0.7 * t), -0.1815 * np.cos(1.1 * t))
+
+
+@pytest.mark.parametrize('name', ['T', 'O5', 'G', 'H', 'E', 'C'])
+def test_point_rates_match_finite_differences(name):
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    t = np.linspace(0.0, 6.0, 13)
+    h = 1e-5
+
+    def kin(tt):
+        state = forward(m, *_trajectory(tt))
+        if name == 'T':
+            return tip_kinematics(linkage, state)
+        return pin_kinematics(linkage, state, name)
+
+    now, plus, minus = kin(t), kin(t + h), kin(t - h)
+    for k in range(2):
+        fd_v = (plus.position[k] - minus.position[k]) / (2 * h)
+        fd_a = (plus.velocity[k] - minus.velocity[k]) / (2 * h)
+        np.testing.assert_allclose(now.velocity[k], fd_v, atol=1e-7)
+        np.testing.assert_allclose(now.acceleration[k], fd_a, atol=1e-6)
+
+
+def test_single_pose_floats_match_vectorised():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    state = forward(m, 1.8, 1.6, 0.1, -0.05)
+    one = tip_kinematics(linkage, state)
+    many = tip_kinematics(linkage, forward(m, [1.8, 1.9], [1.6, 1.6], 0.1, -0.05))
+    assert isinstance(one.position[0], float)
+    assert one.velocity[1] == pytest.approx(float(many.velocity[1][0]), abs=1e-14)
+
+
+def test_pose_inverse_round_trip_with_rates():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    r3, r8 = np.linspace(1.4, 2.1, 8), np.linspace(1.5, 1.8, 8)
+    state = forward(m, r3, r8)
+    tip_z = np.asarray(tip_kinematics(linkage, state).position[1]) - linkage.ground_z
+    beta = bucket_angle(linkage, state)
+    back = pose_inverse(linkage, tip_z, beta)
+    np.testing.assert_allclose(back.r3, r3, atol=1e-10)
+    np.testing.assert_allclose(back.r8, r8, atol=1e-10)
+    # Rates: a tip moving up at 0.2 m/s while the bucket rolls back at 0.1 rad/s.
+    h = 1e-6
+    s0 = pose_inverse(linkage, 1.5, 0.3, 0.2, 0.1, 0.05, -0.02)
+    sp = pose_inverse(linkage, 1.5 + 0.2 * h + 0.025 * h * h, 0.3 + 0.1 * h - 0.01 * h * h)
+    sm = pose_inverse(linkage, 1.5 - 0.2 * h + 0.025 * h * h, 0.3 - 0.1 * h - 0.01 * h * h)
+    assert s0.r3_dot == pytest.approx((sp.r3 - sm.r3) / (2 * h), abs=1e-7)
+    assert s0.r8_dot == pytest.approx((sp.r8 - sm.r8) / (2 * h), abs=1e-7)
+    assert s0.r3_ddot == pytest.approx((sp.r3 - 2 * s0.r3 + sm.r3) / h ** 2, abs=2e-3)
+    tip = tip_kinematics(linkage, s0)
+    assert tip.position[1] - linkage.ground_z == pytest.approx(1.5, abs=1e-12)
+    assert tip.velocity[1] == pytest.approx(0.2, abs=1e-12)
+    assert tip.acceleration[1] == pytest.approx(0.05, abs=1e-12)
+    assert bucket_angle(linkage, s0) == pytest.approx(0.3, abs=1e-12)
+    with pytest.raises(ValueError, match='cannot be reached'):
+        pose_inverse(linkage, 25.0, 0.0)
+
+
+def test_parallelogram_levels_exactly():
+    linkage = linkage_from_hinge_dict(parallelogram_description())
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, 50)
+    held = m.r10                       # cylinder as long as A-F: a parallelogram
+    state = track_forward(m, r3, np.full_like(r3, held))
+    np.testing.assert_allclose(bucket_angle(linkage, state), 0.0, atol=1e-12)
+    np.testing.assert_allclose(state.theta9, state.theta9[0], atol=1e-12)
+    assert np.ptp(state.theta2) > 0.5
+
+
+def test_li2015_assumed_placement():
+    linkage = li2015_linkage()
+    mech = li2015()
+    state = initial_state(mech)
+    pins = pin_positions(linkage, state)
+    assert pins['A'] == (0.0, 0.0)
+    # Printed angles in the machine frame: C - A along theta2, A - B along theta1.
+    assert math.atan2(pins['C'][1], pins['C'][0]) == pytest.approx(state.theta2, abs=1e-12)
+    # O5 on the line A -> F extended, beyond F.
+    f, o5 = np.array(pins['F']), np.array(pins['O5'])
+    assert abs(f[0] * o5[1] - f[1] * o5[0]) < 1e-12
+    assert np.hypot(*o5) == pytest.approx(mech.r10 + mech.r15, abs=1e-12)
+    assert linkage.assumptions
+    points = linkage_points(mech, state)
+    assert set(points) >= {'A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5', 'T'}
+    assert all(isinstance(v[0], float) for v in points.values())
+    for _, p, q in SEGMENTS:
+        assert p in points and q in points
+
+
+def _bad(mutate):
+    data = _five_t()
+    mutate(data)
+    return data
+
+
+@pytest.mark.parametrize('mutate, message', [
+    (lambda d: d['hinge_points'].pop('G'), "missing hinge point 'G'"),
+    (lambda d: d['hinge_points'].__setitem__('F', [float('nan'), 1.0]), "'F' must be finite"),
+    (lambda d: d['hinge_points'].__setitem__('H', 'x'), "'H' must be a pair"),
+    (lambda d: d['hinge_points'].__setitem__('C', [-0.6, 2.0]), "'A'.*and 'C'.*coincide"),
+    (lambda d: d['lift_cylinder'].__setitem__('min_length', 1.5), 'lift_cylinder length at '
+     'the layout'),
+    (lambda d: d['bucket_cylinder'].__setitem__('max_length', 1.2), 'min_length .* must be '
+     'below max_length'),
+    (lambda d: d['bucket_cylinder'].__setitem__('max_length', 1.95), 'strokes cannot be '
+     'reached.*link cannot reach the bucket crank'),
+    (lambda d: d['lift_cylinder'].pop('max_length'), "missing field 'max_length'"),
+    (lambda d: d['lift_cylinder'].__setitem__('rod', 0.2), 'rod .* smaller than bore'),
+    (lambda d: d.__setitem__('colour', 'yellow'), 'unknown field.*colour'),
+    (lambda d: d.__setitem__('length_unit', 'ft'), 'length_unit'),
+    (lambda d: d.pop('hinge_points'), "missing mapping 'hinge_points'"),
+    (lambda d: d['hinge_points'].__setitem__('G', [1.351, 0.918]), 'in line at the layout'),
+])
+def test_bad_descriptions_are_rejected(mutate, message):
+    with pytest.raises(MechanismError, match=message):
+        linkage_from_hinge_dict(_bad(mutate), source='bad.yaml')
+
+
+def test_bad_yaml_file_through_load_mechanism(tmp_path):
+    data = _five_t()
+    data['hinge_points'].pop('O5')
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    with pytest.raises(MechanismError, match="missing hinge point 'O5'"):
+        load_mechanism(path)
+    with pytest.raises(MechanismError, match='must be a mapping'):
+        linkage_from_hinge_dict([1, 2, 3])
+
+
+def test_millimetre_descriptions_match_metres():
+    data = _five_t()
+    mm = copy.deepcopy(data)
+    mm['length_unit'] = 'mm'
+    mm['hinge_points'] = {k: [1000 * v[0], 1000 * v[1]] for k, v in data['hinge_points'].items()}
+    for key in ('lift_cylinder', 'bucket_cylinder'):
+        for field in ('min_length', 'max_length', 'bore', 'rod'):
+            mm[key][field] = 1000 * data[key][field]
+    for key in ('ground_z', 'front_x', 'carry_height'):
+        mm[key] = 1000 * data[key]
+    mm['bucket'] = {}
+    a = linkage_from_hinge_dict(data).mechanism
+    b = linkage_from_hinge_dict(mm).mechanism
+    assert b.r13 == pytest.approx(a.r13, abs=1e-12)
+    assert b.r8_max == pytest.approx(a.r8_max, abs=1e-12)
