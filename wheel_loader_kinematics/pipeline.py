@@ -17,10 +17,12 @@ finalised), then everything is taken from the bag:
   any dead point the node flagged (diagnostics ``dead_point``), and the verdict
   of the offline replay of the bag through the node's Solver.
 
-``commander`` waits for one subscriber before sending; if the recorder was
-matched before the node, the node can miss the trajectory. The run is then
-detected from the bag (the node never left the initial configuration) and
-repeated (up to three attempts).
+``commander`` sends as soon as one subscriber is matched, so with both the
+node and the recorder listening one of them can miss the only message. The
+demo therefore remaps the commander's topic to a relay in this process that
+forwards the exact bytes once node and recorder are both matched. A run in
+which the node or the bag still lacks the trajectory is detected from the bag
+and repeated (up to three attempts).
 
 Exit status: 0 done, 1 the run failed (a process failed, the node never
 followed the trajectory, the bag does not replay), 2 bad arguments.
@@ -114,25 +116,70 @@ class Processes:
             self.stop(proc)
 
 
-def _wait_for_graph(timeout: float) -> bool:
-    """Wait until the node publishes joint_states and node + recorder take the inputs."""
-    import rclpy
-    from rclpy.context import Context
+#: Where the demo's commander publishes; the relay forwards it to bucket_trajectory.
+RELAY_TOPIC = '/wheel_loader_demo/bucket_trajectory'
 
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        probe = rclpy.create_node('wheel_loader_pipeline_probe', context=context)
+
+class _Relay:
+    """
+    Forward the commander's trajectory (exact bytes) once node and recorder are matched.
+
+    ``commander`` sends as soon as one subscriber is matched; with the node and the
+    recorder both listening, either could still be unmatched and miss the only
+    message. The commander's topic is remapped to RELAY_TOPIC, where only this
+    relay listens, and the relay's publisher on ``/bucket_trajectory`` is matched
+    with both before the commander starts.
+    """
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from trajectory_msgs.msg import JointTrajectory
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('wheel_loader_demo_relay', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.forwarded = 0
+        self.publisher = self.node.create_publisher(JointTrajectory, '/bucket_trajectory', qos)
+        self.node.create_subscription(JointTrajectory, RELAY_TOPIC, self._forward, qos,
+                                      raw=True)
+
+    def _forward(self, data: bytes) -> None:
+        self.publisher.publish(data)
+        self.forwarded += 1
+
+    def wait_ready(self, timeout: float) -> bool:
+        """Wait until node and recorder subscribe and the node publishes joint_states."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if (probe.count_publishers('/joint_states') >= 1
-                    and probe.count_subscribers('/joint_states') >= 1
-                    and probe.count_subscribers('/bucket_trajectory') >= 2):
+            if (self.publisher.get_subscription_count() >= 2
+                    and self.node.count_publishers('/joint_states') >= 1
+                    and self.node.count_subscribers('/joint_states') >= 1):
                 return True
-            time.sleep(0.05)
+            self.executor.spin_once(timeout_sec=0.05)
         return False
-    finally:
-        context.try_shutdown()
+
+    def spin_while(self, proc: subprocess.Popen[bytes], timeout: float) -> int | None:
+        """Forward messages until ``proc`` exits; return its exit code (None on timeout)."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        self.executor.spin_once(timeout_sec=0.05)
+        self.publisher.wait_for_all_acked(Duration(seconds=5))
+        return proc.poll()
+
+    def close(self) -> None:
+        """Destroy the node and shut its Context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
 
 
 def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -> str:
@@ -140,6 +187,7 @@ def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -
     logs = out / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     procs = Processes(env, logs)
+    relay = _Relay()
     try:
         node = procs.start('kinematics_node', [
             '-m', 'wheel_loader_kinematics.node', '--ros-args',
@@ -149,25 +197,29 @@ def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -
         recorder = procs.start('bag_recorder', [
             '-m', 'wheel_loader_kinematics.bag', 'record', '-o', str(out / 'run'),
             '--overwrite'])
-        if not _wait_for_graph(30.0):
+        if not relay.wait_ready(30.0):
             return 'kinematics_node or bag_recorder did not come up within 30 s'
         time.sleep(0.2)  # a few ticks of the initial configuration
         commander = procs.start('commander', [
             '-m', 'wheel_loader_kinematics.commander', '--case', 'li2015',
-            '--mechanism', mechanism, '--time-scale', repr(time_scale), '--timeout', '30'])
-        code = commander.wait(timeout=18.0 / time_scale + 60.0)
+            '--mechanism', mechanism, '--time-scale', repr(time_scale), '--timeout', '30',
+            '--ros-args', '-r', f'bucket_trajectory:={RELAY_TOPIC}'])
+        code = relay.spin_while(commander, 18.0 / time_scale + 60.0)
+        if code is None:
+            return 'commander did not finish'
         procs.running = [(n, p) for n, p in procs.running if p is not commander]
         if code != 0:
             return f'commander exited with {code} (see {logs / "commander.log"})'
+        if relay.forwarded != 1:
+            return f'expected one trajectory from commander, got {relay.forwarded}'
         time.sleep(0.3)
         if procs.stop(recorder) != 0:
             return f'bag_recorder failed (see {logs / "bag_recorder.log"})'
         procs.stop(node)
         return ''
-    except subprocess.TimeoutExpired:
-        return 'commander did not finish'
     finally:
         procs.stop_all()
+        relay.close()
 
 
 @dataclass
@@ -175,7 +227,7 @@ class BagRun:
     """The node's recorded run: tick times, case time, State, and the diagnostics."""
 
     stamps: np.ndarray        # tick stamps, ns
-    t: np.ndarray             # case-study time of each tick (s; < 0 before the start)
+    t: np.ndarray             # case-study time of each tick (s; 0 before the start)
     state: Any                # State of arrays, one sample per tick
     diag_t: np.ndarray        # case-study time of each diagnostics message
     diag: list[dict[str, str]]
@@ -228,8 +280,9 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
             start = stamp - round(float(d['trajectory_time']) / time_scale * 1e9)
             break
     origin = start if start is not None else int(stamps[0])
-    t = (stamps - origin) * 1e-9 * time_scale
-    diag_t = np.array([(s - origin) * 1e-9 * time_scale for s, _ in diagnostics])
+    # Ticks before the trajectory started hold its first point: they count as t = 0.
+    t = np.maximum((stamps - origin) * 1e-9 * time_scale, 0.0)
+    diag_t = np.array([max((s - origin) * 1e-9 * time_scale, 0.0) for s, _ in diagnostics])
     return BagRun(stamps, t, state, diag_t, [d for _, d in diagnostics], inputs)
 
 
@@ -243,7 +296,7 @@ def _dead_point_stretches(t: np.ndarray, flags: np.ndarray) -> list[tuple[float,
 def summarize_run(run: BagRun, duration: float) -> list[str]:
     """Return the summary lines: loop errors, cylinder extremes, dead points."""
     lines = []
-    during = (run.t >= -1e-9) & (run.t <= duration + 1e-9)
+    during = run.t <= duration + 1e-9
     reported = {k: max((float(d[k]) for d in run.diag if k in d), default=math.nan)
                 for k in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')}
     lines.append('max loop errors reported by the node (m): ' + ', '.join(
@@ -285,7 +338,7 @@ def _figures(run: BagRun, mech: Any, out: Path, duration: float) -> list[Path]:
     from wheel_loader_kinematics.compound import State
     from wheel_loader_kinematics.simulate import case_times, CaseRun, simulate_exact
 
-    during = (run.t >= -1e-9) & (run.t <= duration + 1e-9)
+    during = run.t <= duration + 1e-9
     state = State(**{k: np.asarray(v)[during] for k, v in run.state.columns().items()})
     recorded = CaseRun('kinematics_node (bag)', run.t[during], state)
     exact = simulate_exact(mech, case_times(0.01))
@@ -346,10 +399,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except BagError as exc:
             print(f'demo: error: {exc}', file=sys.stderr)
             return 1
-        if any(d.get('mode') == 'trajectory' for d in run.diag):
+        if run.inputs >= 1 and any(d.get('mode') == 'trajectory' for d in run.diag):
             break
-        print('demo: the node never received the trajectory (commander matched the '
-              'recorder first); running again', file=sys.stderr)
+        print('demo: the node or the recorder missed the trajectory; running again',
+              file=sys.stderr)
         run = None
     if run is None:
         print(f'demo: error: the node did not follow the trajectory in {ATTEMPTS} attempts',

@@ -1,0 +1,82 @@
+"""
+The main job end to end: node, recorder and commander as processes, report from the bag.
+
+One short run (time_scale 9: the 18 s case study in 2 s). Truth: the exact
+method's case-study figures (r3 2.17706 -> 2.81742 at 9 s, r8 minimum
+2.19905 m at the bucket's dead point, 14.56 s), the loop errors being
+round-off, and the offline replay of the recorded bag.
+"""
+
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import pytest
+from ros_helpers import ros_env
+from wheel_loader_kinematics import pipeline
+from wheel_loader_kinematics.bag import replay
+
+DOMAIN_ID = 88
+
+
+@pytest.fixture(scope='module')
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp('demo')
+    env = ros_env(DOMAIN_ID)
+    env['ROS_LOG_DIR'] = str(out / 'test_ros_log')
+    result = subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.pipeline',
+                             '--out', str(out), '--time-scale', '9'], env=env,
+                            capture_output=True, text=True, timeout=300)
+    return out, result
+
+
+def number(pattern: str, text: str) -> float:
+    """Return the first number captured by ``pattern`` in ``text``."""
+    match = re.search(pattern, text)
+    assert match, f'{pattern!r} not in:\n{text}'
+    return float(match.group(1))
+
+
+def test_demo_runs_and_writes_everything(demo):
+    out, result = demo
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert 'Traceback' not in result.stderr
+    assert (out / 'run' / 'metadata.yaml').is_file() and list((out / 'run').glob('*.mcap'))
+    for name in ('fig8_inputs.png', 'fig9_cylinders.png', 'fig10_error.png'):
+        assert (out / name).read_bytes().startswith(b'\x89PNG'), name
+    assert (out / 'summary.txt').read_text().strip() == result.stdout.strip()
+
+
+def test_demo_summary_is_the_case_study(demo):
+    _, result = demo
+    text = result.stdout
+    assert number(r'e_total (\S+)', text) < 1e-12
+    r3 = re.search(r'lift cylinder r3: min (\S+) m at t = (\S+) s, max (\S+) m at t = (\S+) s',
+                   text)
+    assert r3, text
+    assert float(r3.group(1)) == pytest.approx(2.17706, abs=1e-4)
+    assert float(r3.group(3)) == pytest.approx(2.81742, abs=1e-4)
+    assert float(r3.group(4)) == pytest.approx(9.0, abs=0.3)
+    r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
+    assert float(r8.group(1)) == pytest.approx(2.19905, abs=3e-4)
+    assert float(r8.group(2)) == pytest.approx(14.56, abs=0.3)
+    dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at t = (\d+\.\d+)',
+                  text)
+    assert 13.0 < dead < 14.56
+    assert 'offline replay through the Solver: OK' in text
+
+
+def test_demo_bag_replays(demo):
+    out, _ = demo
+    report = replay(out / 'run')
+    assert report.ok and report.inputs['bucket_trajectory'] == 1
+
+
+def test_demo_rejects_bad_arguments(tmp_path, capsys):
+    assert pipeline.main(['--out', str(tmp_path), '--mechanism',
+                          str(tmp_path / 'none.yaml')]) == 2
+    assert pipeline.main(['--time-scale', '0']) == 2
+    assert pipeline.main(['--bogus']) == 2
+    assert 'Traceback' not in capsys.readouterr().err
+    assert not list(Path(tmp_path).iterdir())

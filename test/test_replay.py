@@ -1,0 +1,273 @@
+"""
+Offline replay of recorded bags through messages.Solver, and the bags through the node.
+
+The committed bags (test/data, made by scripts/make_test_bags.sh) were recorded
+from the real node. Offline replay must reproduce every recorded tick: the
+same code on the same bytes gives bit-identical numbers on the recording
+machine (observed difference 0 for joints, < 1e-21 m for the loop errors,
+which the diagnostics print to 7 digits), so the default relative tolerance
+1e-9 passes here and elsewhere, while a 1 mm change of one link (a 1e-3
+relative change of the outputs) must fail it. Independent truth for the
+bags themselves: the case-study figures of the exact method (r3 at the end
+2.80263 m, r8 minimum 2.19905 m) and the dead-point flag.
+"""
+
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from ros_helpers import node_command, NodeProcess, ros_env
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+from wheel_loader_kinematics.bag import replay, replay_main
+from wheel_loader_kinematics.bag.common import read_bag
+from wheel_loader_kinematics.bag.replay import DEFAULT_TOLERANCE
+from wheel_loader_kinematics.mechanism import li2015
+import yaml
+
+DOMAIN_ID = 87
+DATA = Path(__file__).resolve().parent / 'data'
+CASE_BAG = DATA / 'li2015_case.mcap'
+FORWARD_BAG = DATA / 'dead_point_forward.mcap'
+BAGS = [CASE_BAG, FORWARD_BAG]
+STORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def rewrite(src: Path, dst: Path, change=None) -> Path:
+    """Copy a bag message by message; ``change(topic, time, data)`` -> (time, data) or None."""
+    with Reader(src) as reader, Writer(dst, version=9,
+                                       storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=c.msgdef.data,
+                                             rihs01=c.digest or STORE.hash_rihs01(c.msgtype))
+                 for c in reader.connections}
+        for conn, stamp, data in reader.messages():
+            item = (stamp, data) if change is None else change(conn.topic, stamp, data)
+            if item is not None:
+                writer.write(conns[conn.id], *item)
+    return dst
+
+
+def final_values(bag: Path) -> dict[str, float]:
+    """Return the last recorded joint_states positions by joint name."""
+    msgs = read_bag(bag, ['/joint_states']).messages
+    last = STORE.deserialize_cdr(msgs[-1].data, msgs[-1].msgtype)
+    return dict(zip(last.name, last.position, strict=True))
+
+
+def recorded(bag: Path, topic: str) -> list:
+    """Return the deserialized messages of a topic."""
+    return [STORE.deserialize_cdr(m.data, m.msgtype) for m in read_bag(bag, [topic]).messages]
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)
+def test_committed_bag_replays_offline(bag, capsys):
+    report = replay(bag)
+    assert report.ok, report.text()
+    assert report.ticks > 150 and report.diagnostics > 50
+    assert report.max_difference() <= DEFAULT_TOLERANCE
+    assert set(report.joints) >= {'lift_arm', 'bucket', 'lift_cylinder', 'bucket_cylinder'}
+    assert replay_main([str(bag)]) == 0
+    assert 'OK: every tick within tolerance' in capsys.readouterr().out
+
+
+def test_case_bag_is_the_case_study():
+    """The recorded node run ends where the exact method does (held last point)."""
+    end = final_values(CASE_BAG)
+    assert end['lift_cylinder'] == pytest.approx(2.80263, abs=2e-5)
+    assert end['bucket_cylinder'] == pytest.approx(2.24795, abs=2e-5)
+    r8 = [m.position[3] for m in recorded(CASE_BAG, '/joint_states')]
+    assert min(r8) == pytest.approx(2.19905, abs=2e-4)  # 50 Hz ticks at 6x: 0.12 s apart
+
+
+def test_forward_bag_passes_the_dead_point():
+    flags = [kv.value for d in recorded(FORWARD_BAG, '/diagnostics') for s in d.status
+             for kv in s.values if kv.key == 'dead_point']
+    assert 'true' in flags and 'false' in flags
+    modes = {kv.value for d in recorded(FORWARD_BAG, '/diagnostics') for s in d.status
+             for kv in s.values if kv.key == 'mode'}
+    assert modes == {'cylinder'} or modes == {'initial', 'cylinder'}
+    r8 = np.array([m.position[3] for m in recorded(FORWARD_BAG, '/joint_states')])
+    i = int(np.argmin(r8))
+    assert 0 < i < len(r8) - 1 and r8[i] == pytest.approx(2.19905, abs=2e-4)
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)
+def test_a_link_one_millimetre_longer_fails(bag, tmp_path, capsys):
+    data = li2015().to_dict()
+    data['name'] = 'li2015_r13_plus_1mm'
+    data['r13'] += 1e-3
+    path = tmp_path / 'perturbed.yaml'
+    path.write_text(yaml.safe_dump(data))
+    assert replay_main([str(bag), '--mechanism', str(path)]) == 1
+    out = capsys.readouterr().out
+    assert 'FAIL' in out and 'beyond tolerance' in out
+
+
+def test_one_changed_output_value_fails(tmp_path):
+    """A recorded tick changed by 1e-6 rad is caught (a race cannot explain it away)."""
+    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
+    target = msgs[len(msgs) // 2].log_time
+
+    def change(topic, stamp, data):
+        if topic == '/joint_states' and stamp == target:
+            msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+            msg.position = msg.position.copy()
+            msg.position[0] += 1e-6
+            data = STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
+        return stamp, data
+
+    bag = rewrite(FORWARD_BAG, tmp_path / 'changed', change)
+    report = replay(bag)
+    assert report.failed_ticks == 1
+    assert report.joints['lift_arm']['position'] == pytest.approx(1e-6, rel=1e-6)
+    assert replay(rewrite(FORWARD_BAG, tmp_path / 'unchanged')).ok
+
+
+def test_a_late_recorder_is_a_race_not_a_failure(tmp_path):
+    """Inputs the recorder saw 0.3 s after the node did still replay (lead window)."""
+    def late(topic, stamp, data):
+        return (stamp + 300_000_000 if topic == '/cylinder_command' else stamp), data
+
+    bag = rewrite(FORWARD_BAG, tmp_path / 'late', late)
+    report = replay(bag)
+    assert report.ok, report.text()
+    assert report.reassigned > 10
+    narrow = replay(bag, race_window=0.01)
+    assert not narrow.ok  # without the window, the node seems to act on the future
+
+
+def test_missing_inputs_fail(tmp_path):
+    """Dropping a command from the bag makes the ticks that showed it unexplainable."""
+    msgs = read_bag(FORWARD_BAG, ['/cylinder_command']).messages
+    gone = {m.log_time for m in msgs[40:42]}
+    bag = rewrite(FORWARD_BAG, tmp_path / 'dropped',
+                  lambda topic, stamp, data: None if stamp in gone else (stamp, data))
+    assert not replay(bag).ok
+
+
+def broken_bags(tmp_path: Path) -> dict[str, Path]:
+    """Make every kind of unusable bag."""
+    truncated = tmp_path / 'truncated.mcap'
+    raw = CASE_BAG.read_bytes()
+    truncated.write_bytes(raw[:len(raw) // 2])
+    garbage = tmp_path / 'garbage.mcap'
+    garbage.write_bytes(bytes(range(256)) * 16)
+    no_topics = tmp_path / 'no_topics'
+    with Writer(no_topics, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/chatter', 'std_msgs/msg/String', typestore=STORE)
+        msg = STORE.types['std_msgs/msg/String'](data='hello')
+        writer.write(conn, 1, STORE.serialize_cdr(msg, 'std_msgs/msg/String'))
+    wrong_type = tmp_path / 'wrong_type'
+    with Writer(wrong_type, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        writer.add_connection('/cylinder_command', 'sensor_msgs/msg/JointState',
+                              typestore=STORE)
+        conn = writer.add_connection('/joint_states', 'std_msgs/msg/String', typestore=STORE)
+        writer.write(conn, 1, STORE.serialize_cdr(msg, 'std_msgs/msg/String'))
+
+    def cut(topic, stamp, data):
+        return stamp, (data[:12] if topic == '/joint_states' else data)
+
+    corrupt = rewrite(FORWARD_BAG, tmp_path / 'corrupt', cut)
+    empty_dir = tmp_path / 'empty_dir'
+    empty_dir.mkdir()
+    inputs_only = rewrite(FORWARD_BAG, tmp_path / 'inputs_only',
+                          lambda topic, stamp, data: (stamp, data)
+                          if topic == '/cylinder_command' else None)
+    return {'missing': tmp_path / 'missing.mcap', 'truncated': truncated, 'garbage': garbage,
+            'no_topics': no_topics, 'wrong_type': wrong_type, 'corrupt_message': corrupt,
+            'empty_dir': empty_dir, 'no_outputs': inputs_only}
+
+
+KINDS = ['missing', 'truncated', 'garbage', 'no_topics', 'wrong_type', 'corrupt_message',
+         'empty_dir', 'no_outputs']
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_broken_bag_exits_2_with_a_message(kind, tmp_path, capsys):
+    bag = broken_bags(tmp_path)[kind]
+    assert replay_main([str(bag)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('replay: error: ') and len(err.strip().splitlines()) == 1
+
+
+def test_broken_input_never_shows_a_traceback(tmp_path):
+    bags = broken_bags(tmp_path)
+    for kind in ('truncated', 'garbage', 'corrupt_message'):
+        result = subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.bag',
+                                 'replay', str(bags[kind])], capture_output=True, text=True,
+                                env=ros_env(DOMAIN_ID), timeout=60)
+        assert result.returncode == 2, (kind, result.stderr)
+        assert 'Traceback' not in result.stderr and 'error' in result.stderr
+    for args in (['--tolerance', 'nan'], ['--mechanism', str(tmp_path / 'none.yaml')],
+                 ['--no-such-option']):
+        assert replay_main([str(CASE_BAG), *args]) == 2
+
+
+def bag_tool(*args: str) -> list[str]:
+    """Return the command line of ``python -m wheel_loader_kinematics.bag ARGS``."""
+    return [sys.executable, '-m', 'wheel_loader_kinematics.bag', *args]
+
+
+def through_the_node(bag: Path, tmp_path: Path, tail: float) -> Path:
+    """Play a bag's inputs into a fresh kinematics_node and record it; return the new bag."""
+    out = tmp_path / 'rerun'
+    logs = tmp_path / 'logs'
+    node = NodeProcess(node_command(), DOMAIN_ID, logs,
+                       ['-p', 'rate_hz:=50', '-p', 'time_scale:=6.0',
+                        '-p', 'diagnostics_rate_hz:=25.0'], name='kinematics_node')
+    recorder = NodeProcess(bag_tool('record', '-o', str(out), '--quiet'), DOMAIN_ID, logs,
+                           name='recorder')
+    player = None
+    try:
+        time.sleep(0.5)
+        player = NodeProcess(bag_tool('play', str(bag), '--topics', 'cylinder_command',
+                                      'bucket_trajectory', '--wait-for-subscribers', '2',
+                                      '--wait-timeout', '30'),
+                             DOMAIN_ID, logs, name='player')
+        assert player.process.wait(timeout=60) == 0, player.stderr()
+        time.sleep(tail)
+        assert recorder.stop(signal.SIGINT, timeout=20) == 0, recorder.stderr()
+    finally:
+        for proc in (player, recorder, node):
+            if proc is not None:
+                proc.stop(signal.SIGINT)
+    return out
+
+
+def test_case_bag_through_the_node_over_dds(tmp_path):
+    rerun = through_the_node(CASE_BAG, tmp_path, tail=3.8)
+    report = replay(rerun)
+    assert report.ok, report.text()
+    # The held end of the trajectory does not depend on when the ticks fell.
+    new, old = final_values(rerun), final_values(CASE_BAG)
+    assert new.keys() == old.keys()
+    for name in old:
+        assert new[name] == pytest.approx(old[name], rel=DEFAULT_TOLERANCE, abs=1e-12), name
+
+
+def test_forward_bag_through_the_node_over_dds(tmp_path):
+    """Every tick of the rerun shows the recorded output of the command it shows."""
+    rerun = through_the_node(FORWARD_BAG, tmp_path, tail=0.5)
+    report = replay(rerun)
+    assert report.ok, report.text()
+    by_command = {}
+    for msg in recorded(FORWARD_BAG, '/joint_states'):
+        by_command[(msg.position[2], msg.position[3])] = msg
+    matched = 0
+    new = recorded(rerun, '/joint_states')
+    for msg in new:
+        old = by_command.get((msg.position[2], msg.position[3]))
+        if old is None:
+            continue
+        matched += 1
+        np.testing.assert_allclose(msg.position, old.position, rtol=DEFAULT_TOLERANCE,
+                                   atol=1e-12)
+        np.testing.assert_allclose(msg.velocity, old.velocity, rtol=DEFAULT_TOLERANCE,
+                                   atol=1e-12)
+    assert matched > 0.5 * len(new)
+    shutil.rmtree(rerun)
