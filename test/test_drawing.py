@@ -47,7 +47,8 @@ def test_tip_paths_and_gif(tmp_path):
 
 def test_case_study_tip_path(tmp_path):
     run = simulate_exact(li2015_linkage().mechanism, case_times(0.5))
-    linkage = li2015_linkage()
+    linkage, state = drawing.case_study_run(step=0.5)
+    np.testing.assert_allclose(state.r3, run.state.r3, atol=1e-12)
     out = drawing.plot_tip_path(linkage, run.state, tmp_path / 'case.png',
                                 title='li2015 case study (assumed placement)')
     assert _is_png(out)
@@ -62,5 +63,6 @@ def test_lift_report_plot_and_report_figures(tmp_path, capsys):
     assert _is_png(drawing.plot_lift_report(loader_5t_linkage(), tmp_path / 'r.png',
                                             samples=21))
     assert main(['loader_5t', '--figures', str(tmp_path / 'fig')]) == 0
-    for name in ('linkage.png', 'tip_path.png', 'lift_report.png'):
+    for name in ('linkage.png', 'tip_path.png', 'lift_report.png', 'lift_tip_path.png',
+                 'case_study_tip_path.png'):
         assert _is_png(tmp_path / 'fig' / name)

@@ -40,7 +40,9 @@ from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [
     'animate',
+    'case_study_run',
     'draw_linkage',
+    'lift_path',
     'plot_lift_report',
     'plot_tip_path',
     'work_cycle',
@@ -237,6 +239,29 @@ def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> Stat
     r3.append([knots[-1][0]])
     r8.append([knots[-1][1]])
     return track_forward(m, np.concatenate(r3), np.concatenate(r8))
+
+
+def case_study_run(step: float = 0.05) -> tuple[Linkage, State]:
+    """
+    Return the paper's 18 s case study (exact reverse kinematics) on Table 1, placed.
+
+    The placement is :func:`~wheel_loader_kinematics.loader.hinge.li2015_linkage`
+    (assumed: Table 1 has no pins), so its tip path shows the motion's shape,
+    not a measured machine.
+    """
+    from wheel_loader_kinematics.loader.hinge import li2015_linkage
+    from wheel_loader_kinematics.simulate import case_times, simulate_exact
+    linkage = li2015_linkage()
+    return linkage, simulate_exact(linkage.mechanism, case_times(step)).state
+
+
+def lift_path(mech_or_linkage: Mechanism | Linkage, r8: float | None = None,
+              samples: int = 81) -> State:
+    """Return the full lift with the bucket cylinder held (default: fully extended)."""
+    linkage = linkage_of(mech_or_linkage)
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, samples)
+    return track_forward(m, r3, np.full_like(r3, m.r8_max if r8 is None else r8))
 
 
 def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,

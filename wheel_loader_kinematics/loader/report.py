@@ -152,7 +152,8 @@ def _parser() -> argparse.ArgumentParser:
                         '(default: the relief pressure of the description)')
     p.add_argument('--json', action='store_true', help='print the metrics as JSON')
     p.add_argument('--figures', type=Path, default=None,
-                   help='write linkage.png, tip_path.png and lift_report.png here')
+                   help='write linkage.png, tip_path.png, lift_tip_path.png, lift_report.png '
+                        'and case_study_tip_path.png here')
     p.add_argument('--gif', type=Path, default=None, help='write a work-cycle GIF here')
     return p
 
@@ -200,7 +201,15 @@ def _run(args: argparse.Namespace) -> int:
             drawing.draw_linkage(linkage, [cycle.at(k) for k in (0, n // 4, n // 2,
                                                                  3 * n // 4)],
                                  args.figures / 'linkage.png')
-            drawing.plot_tip_path(linkage, cycle, args.figures / 'tip_path.png')
+            drawing.plot_tip_path(linkage, cycle, args.figures / 'tip_path.png',
+                                  title=f'{linkage.name}: bucket-tip path over a work cycle')
+            drawing.plot_tip_path(linkage, drawing.lift_path(linkage),
+                                  args.figures / 'lift_tip_path.png',
+                                  title=f'{linkage.name}: bucket-tip path over the lift '
+                                        '(bucket cylinder fully extended)')
+            case_linkage, case = drawing.case_study_run()
+            drawing.plot_tip_path(case_linkage, case, args.figures / 'case_study_tip_path.png',
+                                  title='li2015 case study, 18 s (assumed pin placement)')
             drawing.plot_lift_report(linkage, args.figures / 'lift_report.png',
                                      load_mass=args.load_mass)
             print(f'figures written to {args.figures}')
