@@ -134,3 +134,19 @@ def test_report_rejects_bad_input(argv, message, capsys, tmp_path):
         argv = [str(path)]
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+def test_pin_force_cases(five_t):
+    linkage, r = five_t
+    lift, bucket = linkage.cylinders()
+    st = r['statics']
+    assert st['breakout_effective'] == min(st['breakout_bucket_cylinder'],
+                                           st['breakout_lift_cylinders'])
+    # The 5-t loader's breakout is limited by the lift cylinders: at the effective force
+    # they work at exactly the relief pressure.
+    brk = r['pin_forces']['breakout']
+    assert brk['C'] == pytest.approx(linkage.relief_pressure * lift.piston_area, rel=1e-9)
+    assert brk['E'] < linkage.relief_pressure * bucket.piston_area
+    carry = r['pin_forces']['carry']
+    assert carry['G'] == pytest.approx(carry['H']) == pytest.approx(abs(carry['link']))
+    assert all(v > 0.0 for v in carry.values())

@@ -138,10 +138,9 @@ def test_breakout_force_by_energy():
     assert brk.point[0] == pytest.approx(tip[0] - BREAKOUT_OFFSET, abs=1e-12)
     h = 1e-6
     r3, r8 = brk.state.r3, brk.state.r8
-    local = (linkage.tip[0] - BREAKOUT_OFFSET * (linkage.tip[0] - linkage.heel[0])
-             / math.hypot(linkage.tip[0] - linkage.heel[0], linkage.tip[1] - linkage.heel[1]),
-             linkage.tip[1] - BREAKOUT_OFFSET * (linkage.tip[1] - linkage.heel[1])
-             / math.hypot(linkage.tip[0] - linkage.heel[0], linkage.tip[1] - linkage.heel[1]))
+    local = brk.local
+    assert math.hypot(local[0] - linkage.tip[0], local[1] - linkage.tip[1]) == \
+        pytest.approx(BREAKOUT_OFFSET)
 
     def z(b):
         return bucket_point(linkage, forward(m, r3, b), local).position[1]

@@ -56,6 +56,7 @@ from wheel_loader_kinematics.loader.statics import (
     cylinder_forces,
     lift_capacity,
     payload_force,
+    pin_forces,
 )
 from wheel_loader_kinematics.mechanism import Mechanism
 
@@ -302,6 +303,7 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
         'floor_angle_max': float(np.max(bucket_angle(linkage, grid))),
     }
     out['statics'] = _statics_summary(linkage, load_mass, samples)
+    out['pin_forces'] = _pin_force_cases(linkage, load_mass, carry_th2)
     out['capacity'] = bucket_capacity(linkage)
     out['notes'] = notes
     return out
@@ -350,6 +352,39 @@ def _statics_summary(linkage: Linkage, load_mass: float | None, samples: int
             brk = breakout_force(linkage)
             out['breakout_bucket_cylinder'] = brk.by_bucket_cylinder
             out['breakout_lift_cylinders'] = brk.by_lift_cylinders
+            out['breakout_effective'] = brk.effective
         except (ValueError, KinematicsError):
             pass
+    return out
+
+
+def _pin_force_cases(linkage: Linkage, load_mass: float | None,
+                     carry_th2: float | None) -> dict[str, Any]:
+    """
+    Return pin-force magnitudes (N) of two load cases.
+
+    ``carry``: the rated load (or ``load_mass``) at the load centre, bucket
+    pivot at the carry height, bucket cylinder fully extended.
+    ``breakout``: the effective breakout force (the smaller of bucket and
+    lift cylinders at the relief pressure), acting down on the bucket 0.1 m
+    behind the tip, in the dig pose.
+    """
+    m = linkage.mechanism
+    out: dict[str, Any] = {}
+    mass = linkage.bucket.rated_load if load_mass is None else load_mass
+    if mass > 0.0 and carry_th2 is not None:
+        r3 = float(inverse(m, carry_th2, m.initial.theta14, check_stroke=False).r3)
+        if m.r3_min <= r3 <= m.r3_max:
+            state = forward(m, r3, m.r8_max)
+            result = pin_forces(linkage, state, payload_force(linkage, mass), 'load')
+            out['carry'] = {k: float(v) for k, v in result.magnitudes().items()}
+            out['carry']['link'] = float(result.link_force)
+    if linkage.relief_pressure > 0.0 and all(c.bore > 0.0 for c in linkage.cylinders()):
+        try:
+            brk = breakout_force(linkage)
+        except (ValueError, KinematicsError):
+            return out
+        result = pin_forces(linkage, brk.state, (0.0, -brk.effective), brk.local)
+        out['breakout'] = {k: float(v) for k, v in result.magnitudes().items()}
+        out['breakout']['link'] = float(result.link_force)
     return out

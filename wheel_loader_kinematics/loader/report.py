@@ -127,7 +127,17 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
             lines += [f'  breakout force (ISO 14397-2), bucket    '
                       f'{_kn(st["breakout_bucket_cylinder"])}',
                       f'  breakout force, lift cylinders          '
-                      f'{_kn(st["breakout_lift_cylinders"])}']
+                      f'{_kn(st["breakout_lift_cylinders"])}',
+                      f'  breakout force, effective (smaller)     '
+                      f'{_kn(st["breakout_effective"])}']
+    pins = r.get('pin_forces') or {}
+    titles = {'carry': 'rated load, carry position, bucket rolled back',
+              'breakout': 'effective breakout force, dig pose'}
+    for case, forces in pins.items():
+        lines += ['', f'Pin forces, {titles.get(case, case)} (kN)']
+        names = [k for k in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5') if k in forces]
+        lines.append('  ' + '  '.join(f'{k}: {forces[k] / 1e3:.1f}' for k in names))
+        lines.append(f'  link force (+ tension): {forces["link"] / 1e3:.1f}')
     cap = r.get('capacity') or {}
     if cap.get('struck'):
         lines += ['', f'Bucket capacity from the outline (ISO 7546): struck {cap["struck"]:.2f} '

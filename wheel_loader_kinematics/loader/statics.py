@@ -42,6 +42,7 @@ __all__ = [
     'Breakout',
     'PinForces',
     'breakout_force',
+    'breakout_local',
     'cylinder_forces',
     'cylinder_jacobian',
     'lift_capacity',
@@ -249,12 +250,25 @@ def lift_capacity(mech_or_linkage: Mechanism | Linkage, state: State,
 
 @dataclass(frozen=True)
 class Breakout:
-    """Breakout force (ISO 14397-2) by the bucket and by the lift cylinders (N)."""
+    """
+    Breakout force (ISO 14397-2) by the bucket and by the lift cylinders (N).
+
+    ``by_bucket_cylinder``: rolling the bucket back with the lift arm held;
+    ``by_lift_cylinders``: lifting with the bucket held, which is also the
+    largest edge force the held lift arm can take.  The machine sustains the
+    smaller of the two (:attr:`effective`) without opening a relief valve.
+    """
 
     by_bucket_cylinder: float
     by_lift_cylinders: float
     state: State
     point: tuple[float, float]   # machine-frame position where it acts
+    local: tuple[float, float]   # the same point in the bucket frame
+
+    @property
+    def effective(self) -> float:
+        """Return the smaller breakout force, sustained with both circuits at the pressure."""
+        return min(self.by_bucket_cylinder, self.by_lift_cylinders)
 
 
 def breakout_force(mech_or_linkage: Mechanism | Linkage,
@@ -273,10 +287,7 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     lift, bucket = linkage.cylinders()
     p = linkage.relief_pressure if pressure is None else pressure
     state = pose_inverse(linkage, 0.0, 0.0, check_stroke=False)
-    tx, tz = linkage.tip
-    hx, hz = linkage.heel
-    n = math.hypot(tx - hx, tz - hz)
-    local = (tx - BREAKOUT_OFFSET * (tx - hx) / n, tz - BREAKOUT_OFFSET * (tz - hz) / n)
+    local = breakout_local(linkage)
     # The bucket pushes the material up: the material pushes the bucket down.
     f3, f8 = cylinder_forces(linkage, state, (0.0, -1.0), local)
 
@@ -287,7 +298,15 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     where = bucket_point(linkage, state, local).position
     return Breakout(by_bucket_cylinder=capacity(float(f8), bucket),
                     by_lift_cylinders=capacity(float(f3), lift), state=state,
-                    point=(float(where[0]), float(where[1])))
+                    point=(float(where[0]), float(where[1])), local=local)
+
+
+def breakout_local(linkage: Linkage) -> tuple[float, float]:
+    """Bucket-frame point ``BREAKOUT_OFFSET`` behind the tip along the floor."""
+    tx, tz = linkage.tip
+    hx, hz = linkage.heel
+    n = math.hypot(tx - hx, tz - hz)
+    return (tx - BREAKOUT_OFFSET * (tx - hx) / n, tz - BREAKOUT_OFFSET * (tz - hz) / n)
 
 
 def payload_force(linkage: Linkage, mass: float | None = None) -> Pair:
