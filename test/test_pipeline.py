@@ -55,15 +55,27 @@ def test_demo_summary_is_the_case_study(demo):
     r3 = re.search(r'lift cylinder r3: min (\S+) m at t = (\S+) s, max (\S+) m at t = (\S+) s',
                    text)
     assert r3, text
+    # Extremes of the published ticks: loose, a node starved by a loaded machine
+    # publishes fewer ticks (up to 2 s of case time apart seen); the per-tick
+    # comparison with the exact method below is the strict check.
     assert float(r3.group(1)) == pytest.approx(2.17706, abs=1e-4)
-    assert float(r3.group(3)) == pytest.approx(2.81742, abs=1e-4)
-    assert float(r3.group(4)) == pytest.approx(9.0, abs=0.3)
+    assert float(r3.group(3)) == pytest.approx(2.81742, abs=5e-3)
+    assert float(r3.group(4)) == pytest.approx(9.0, abs=2.0)
     r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
-    assert float(r8.group(1)) == pytest.approx(2.19905, abs=3e-4)
-    assert float(r8.group(2)) == pytest.approx(14.56, abs=0.3)
-    dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at t = (\d+\.\d+)',
-                  text)
-    assert 13.0 < dead < 14.56
+    assert float(r8.group(1)) == pytest.approx(2.19905, abs=5e-3)
+    assert float(r8.group(2)) == pytest.approx(14.56, abs=2.0)
+    # Trajectory sampled from 0.1 s waypoints: within 2e-6 m of the exact method here.
+    assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-5
+    assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-5
+    # The flagged stretch lasts about 1 s of case time (4 diagnostics at 25 Hz): a
+    # starved node might miss it, the transmission angle of the ticks is there anyway.
+    if 'dead point: none flagged' not in text:
+        dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at '
+                      r't = (\d+\.\d+)', text)
+        assert 12.0 < dead < 14.56
+    assert number(r'recorded ticks: smallest (\S+) deg', text) < 5.0
+    assert number(r'recorded ticks: smallest \S+ deg at t = (\S+) s', text) == \
+        pytest.approx(14.56, abs=2.0)
     assert 'offline replay through the Solver: OK' in text
 
 

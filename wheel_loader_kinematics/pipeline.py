@@ -293,8 +293,15 @@ def _dead_point_stretches(t: np.ndarray, flags: np.ndarray) -> list[tuple[float,
                                                            strict=True)]
 
 
-def summarize_run(run: BagRun, duration: float) -> list[str]:
-    """Return the summary lines: loop errors, cylinder extremes, dead points."""
+def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[str]:
+    """
+    Return the summary lines: loop errors, cylinder extremes, dead points.
+
+    With ``mechanism``, also the largest deviation of the recorded cylinder lengths
+    from the exact method at the same case-study times (the node samples the
+    trajectory from waypoints 0.1 s apart; a starved node publishes fewer ticks,
+    which the largest gap between ticks shows).
+    """
     lines = []
     during = run.t <= duration + 1e-9
     reported = {k: max((float(d[k]) for d in run.diag if k in d), default=math.nan)
@@ -311,6 +318,17 @@ def summarize_run(run: BagRun, duration: float) -> list[str]:
         lo, hi = int(np.argmin(x)), int(np.argmax(x))
         lines.append(f'{label}: min {x[lo]:.5f} m at t = {t[lo]:.2f} s, max {x[hi]:.5f} m '
                      f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, end {x[-1]:.5f} m')
+    if during.sum() > 1:
+        gap = float(np.max(np.diff(t)))
+        lines.append(f'ticks during the case study: {int(during.sum())}, largest gap '
+                     f'{gap:.3f} s of case time')
+    if mechanism is not None and during.any():
+        from wheel_loader_kinematics.simulate import simulate_exact
+        exact = simulate_exact(mechanism, t).state
+        d3 = float(np.max(np.abs(np.asarray(run.state.r3)[during] - exact.r3)))
+        d8 = float(np.max(np.abs(np.asarray(run.state.r8)[during] - exact.r8)))
+        lines.append(f'largest deviation from the exact method at the recorded ticks: '
+                     f'r3 {d3:.3e} m, r8 {d8:.3e} m')
     flags = np.array([d.get('dead_point') == 'true' for d in run.diag], dtype=bool)
     stretches = _dead_point_stretches(run.diag_t, flags) if len(flags) else []
     if stretches:
@@ -413,7 +431,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     lines = [f'demo: recorded {bag} (mcap): {len(run.stamps)} ticks at {RATE_HZ} Hz, '
              f'{len(run.diag)} diagnostics; case study {duration:g} s at time_scale '
              f'{args.time_scale:g}; mechanism {mech.name}']
-    lines += summarize_run(run, duration)
+    lines += summarize_run(run, duration, mech)
     lines.append(replay_line)
     lines.append('figures: ' + ', '.join(str(p) for p in figures))
     text = '\n'.join(lines)

@@ -85,12 +85,12 @@ def player_main(argv: Sequence[str] | None = None) -> int:
               'negative', file=sys.stderr)
         return 2
     try:
-        types = read_bag(args.bag, topics=[]).types
+        contents = read_bag(args.bag)
+        types = contents.types
         topics = select_topics(list(types), args.topics)
         for topic in topics:
             message_class(types[topic])
-        contents = read_bag(args.bag, topics=topics)
-        messages = contents.messages
+        messages = [m for m in contents.messages if m.topic in topics]
     except BagError as exc:
         print(f'bag_player: {exc}', file=sys.stderr)
         return 2

@@ -66,21 +66,6 @@ def _qos() -> Any:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-def _bag_qos() -> list[Any]:
-    """Return the offered QoS stored in the metadata (what `ros2 bag play` offers)."""
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
-    zero = QosTime(0, 0)
-    return [Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE,
-                zero, zero, QosLiveliness.AUTOMATIC, zero, False)]
-
-
 def _prepare_output(path: Path, overwrite: bool) -> None:
     """Refuse an existing path, or remove it when it is a bag and --overwrite is given."""
     if not path.exists() and not path.is_symlink():
@@ -128,8 +113,10 @@ class Recorder:
         self.pending.remove(topic)
         try:
             cls = message_class(msgtype)
-            conn = self.writer.add_connection(topic, msgtype, typestore=self.typestore,
-                                              offered_qos_profiles=_bag_qos())
+            # No offered QoS in the metadata: players then use their defaults
+            # (reliable, volatile, as recorded here); reading a bag parses every
+            # profile with a YAML parser, which would cost more than the replay.
+            conn = self.writer.add_connection(topic, msgtype, typestore=self.typestore)
         except Exception as exc:  # noqa: BLE001 - unknown type in the typestore, bad name
             print(f'bag_recorder: not recording {topic}: {exc}', file=sys.stderr)
             return

@@ -165,6 +165,7 @@ def _find_topic(types: dict[str, str], name: str, namespace: str | None) -> str 
 
 
 def _deserialize(msg: Any, cls: Any) -> Any:
+    """Deserialize an input exactly as the node's subscription does (rclpy)."""
     from rclpy.serialization import deserialize_message
     try:
         return deserialize_message(msg.data, cls)
@@ -173,13 +174,33 @@ def _deserialize(msg: Any, cls: Any) -> Any:
                        f'({exc})') from None
 
 
+def _decode_output(msg: Any, cls: Any, store: Any) -> Any:
+    """
+    Decode a recorded output for comparison.
+
+    rosbags' pure-Python CDR reader is faster than rclpy for JointState (the
+    joint_states of every tick); its number arrays become lists. Bytes it does
+    not accept go through rclpy.
+    """
+    if msg.msgtype == 'sensor_msgs/msg/JointState':
+        try:
+            js = store.deserialize_cdr(msg.data, msg.msgtype)
+        except Exception:  # noqa: BLE001 - fall back to the reference deserializer
+            return _deserialize(msg, cls)
+        js.position = js.position.tolist()
+        js.velocity = js.velocity.tolist()
+        return js
+    return _deserialize(msg, cls)
+
+
 def _stamp(header: Any) -> int:
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
 def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]:
     """Read, check and deserialize what the replay needs; raise BagError if unusable."""
-    types = read_bag(path, topics=[]).types
+    contents = read_bag(path)
+    types = contents.types
     topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
     if topics[TOPIC_JOINT_STATES] is None:
         raise BagError(f'{path}: no joint_states topic (topics: '
@@ -190,14 +211,18 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]
     for name, topic in topics.items():
         if topic is not None and types[topic] != _TYPES[name]:
             raise BagError(f'{path}: {topic} has type {types[topic]}, expected {_TYPES[name]}')
-    wanted = [t for t in topics.values() if t is not None]
-    contents = read_bag(path, topics=wanted)
+    from rosbags.typesys import get_typestore, Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
     classes = {name: message_class(msgtype) for name, msgtype in _TYPES.items()}
     by_topic = {t: n for n, t in topics.items() if t is not None}
     data: dict[str, Any] = {name: [] for name in _TYPES}
+    inputs = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
     for msg in contents.messages:
-        name = by_topic[msg.topic]
-        data[name].append((msg.log_time, _deserialize(msg, classes[name])))
+        name = by_topic.get(msg.topic)
+        if name in inputs:
+            data[name].append((msg.log_time, _deserialize(msg, classes[name])))
+        elif name is not None:
+            data[name].append((msg.log_time, _decode_output(msg, classes[name], store)))
     if not data[TOPIC_JOINT_STATES]:
         raise BagError(f'{path}: {topics[TOPIC_JOINT_STATES]} has no messages')
     return data
