@@ -153,5 +153,3 @@ def player_main(argv: Sequence[str] | None = None) -> int:
     if not args.quiet:
         print(f'bag_player: published {sent} of {len(messages)} messages', file=sys.stderr)
     return code
-
-

@@ -230,5 +230,3 @@ def recorder_main(argv: Sequence[str] | None = None) -> int:
     summary = recorder.summary() if recorder is not None else 'nothing recorded'
     print(f'bag_recorder: {output} ({args.storage}): {summary}', flush=True)
     return return_code
-
-

@@ -586,5 +586,3 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
         return 2
     print(report.text())
     return 0 if report.ok else 1
-
-
