@@ -9,6 +9,7 @@ from wheel_loader_kinematics.compound import forward, initial_state, track_forwa
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     linkage_points,
+    linkage_segments,
     pin_kinematics,
     pin_positions,
     pose_inverse,
@@ -229,6 +230,11 @@ def test_li2015_assumed_placement():
     assert all(isinstance(v[0], float) for v in points.values())
     for _, p, q in SEGMENTS:
         assert p in points and q in points
+    segments = linkage_segments(mech, state)
+    assert len(segments) == len(SEGMENTS)
+    body, start, end = segments[2]
+    assert body == 'lift_cylinder' and start == points['B'] and end == points['C']
+    assert np.hypot(end[0] - start[0], end[1] - start[1]) == pytest.approx(state.r3)
 
 
 def _bad(mutate):

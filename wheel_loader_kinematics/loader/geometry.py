@@ -35,6 +35,7 @@ __all__ = [
     'bucket_angle',
     'bucket_point',
     'linkage_points',
+    'linkage_segments',
     'pin_positions',
     'pose_inverse',
     'psi',
@@ -286,3 +287,16 @@ SEGMENTS: tuple[tuple[str, str, str], ...] = (
     ('bucket', 'H', 'O5'), ('bucket', 'O5', 'heel'), ('bucket', 'heel', 'T'),
     ('bucket', 'H', 'T'),
 )
+
+
+def linkage_segments(mech_or_linkage: Mechanism | Linkage, state: State
+                     ) -> list[tuple[str, Pair, Pair]]:
+    """
+    Return the line segments of one pose for RViz markers: ``[(body, p, q), ...]``.
+
+    The pairs of :data:`SEGMENTS` resolved with :func:`linkage_points` (p and
+    q are (x, z) points in the machine frame); body is one of frame,
+    lift_cylinder, bucket_cylinder, lift_arm, bellcrank, link, bucket.
+    """
+    points = linkage_points(mech_or_linkage, state)
+    return [(body, points[p], points[q]) for body, p, q in SEGMENTS]

@@ -28,7 +28,7 @@ frame, the tip, the ground, the cylinders' bores) is kept in a
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from pathlib import Path
 from typing import Any
@@ -358,7 +358,7 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
         source).stem)), source)
     linkage = _placement(mech, pins, lift, bucket_cyl, ground_z, front_x, carry,
                          bucket_data, scale, source)
-    linkage = Linkage(**{**linkage.__dict__, 'relief_pressure': relief})
+    linkage = replace(linkage, relief_pressure=relief)
     if check_range:
         check_working_range(linkage, source)
     _REGISTRY[mech] = linkage
@@ -540,8 +540,7 @@ def assumed_linkage(mech: Mechanism) -> Linkage:
         ))
     pins = _pins_of_initial(linkage)
     ground = min(p[1] for p in pins.values())
-    return Linkage(**{**linkage.__dict__, 'pins': pins, 'ground_z': float(ground),
-                      'front_x': float(pins['A'][0])})
+    return replace(linkage, pins=pins, ground_z=float(ground), front_x=float(pins['A'][0]))
 
 
 #: Assumed tip of a loop-only Mechanism in the bucket frame (m).
