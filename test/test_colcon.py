@@ -18,7 +18,8 @@ import pytest
 from ros_helpers import NodeProcess, Probe, REPO
 from wheel_loader_kinematics.messages import JOINT_NAMES
 
-DOMAIN_ID = 54
+# Override to run two copies of the suite at once on one machine.
+DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_COLCON', '54'))
 PACKAGE = 'wheel_loader_kinematics'
 
 

@@ -7,6 +7,7 @@ The test side is a :class:`ros_helpers.Probe` in this module's own domain.
 """
 
 import math
+import os
 import signal
 import statistics
 from types import SimpleNamespace
@@ -24,7 +25,8 @@ from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
 from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
 
-DOMAIN_ID = 53
+# Override to run two copies of the suite at once on one machine.
+DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_NODE', '53'))
 TIME_SCALE = 8.0
 MECH = li2015()
 INIT = compound.initial_state(MECH)
@@ -225,6 +227,12 @@ def test_storm_of_malformed_messages(probe, kin_node):
         assert kind in found[0].message
     assert sent >= 1000
     assert kin_node.alive()
+    # Let the node drain its queues: the rejection count stops growing.
+    counts = []
+    while len(counts) < 3 or counts[-1] != counts[-3]:
+        probe.spin(0.15)
+        counts.append(int(probe.latest_diagnostic()[1]['rejections']))
+        assert len(counts) < 100
     after = probe.now_ns()
     probe.cylinder_pub.publish(cylinder(2.55, 2.31))
     js = echo_of(probe, 2.55, 2.31)
