@@ -89,7 +89,7 @@ def cpu_and_rate(kind: str, rate: int, probe: Probe, seconds: float = 4.0) -> tu
 
 
 def latency(kind: str, rate: int, probe: Probe, samples: int = 60) -> tuple[float, float]:
-    """Return median and 95th-percentile command -> joint_states latency (ms)."""
+    """Return the median and 95th percentile of the command-to-joint_states delay (ms)."""
     proc = start(kind, rate, probe)
     values = []
     try:
