@@ -192,7 +192,7 @@ def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12)
 def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
                 tolerance: float = 1e-9) -> None:
     bad = m.absolute(cos_gamma) > 1.0 + tolerance
-    if m.any(bad):
+    if m.any_true(bad):
         _fail_where(bad, f'loop{loop}_open', f'loop {loop} cannot close: {what}')
 
 
@@ -672,9 +672,9 @@ class ForwardTracker:
         chosen.append((plus[1], minus[1]))
         state = _forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
         self.branch = Branch(lift=int(b1), bellcrank=int(b2), bucket=int(b3), link=b.link)
+        signs = (b1, b2, b3)
         self._history.append(tuple(
-            (p if sign > 0 else q, p, q) for sign, (p, q) in zip((b1, b2, b3), chosen,
-                                                                   strict=True)))
+            (p if sign > 0 else q, p, q) for sign, (p, q) in zip(signs, chosen, strict=True)))
         del self._history[:-2]
         return state
 

@@ -58,7 +58,7 @@ class _Scalar:
     absolute = staticmethod(abs)
     minimum = staticmethod(min)
     rint = staticmethod(round)
-    any = staticmethod(bool)
+    any_true = staticmethod(bool)
 
 
 class _Vector:
@@ -75,7 +75,7 @@ class _Vector:
     absolute = staticmethod(np.abs)
     minimum = staticmethod(np.minimum)
     rint = staticmethod(np.rint)
-    any = staticmethod(np.any)
+    any_true = staticmethod(np.any)
 
 
 SCALAR = _Scalar()

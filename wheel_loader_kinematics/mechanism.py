@@ -175,7 +175,15 @@ _LI2015: dict[str, Any] = {
     },
 }
 
-_BUILTINS = {'li2015': li2015}
+
+def _loader_5t() -> Mechanism:
+    """Return the built-in 5-tonne-class loader (a hinge-point description)."""
+    from wheel_loader_kinematics.loader.hinge import loader_5t
+
+    return loader_5t()
+
+
+_BUILTINS = {'li2015': li2015, 'loader_5t': _loader_5t}
 
 
 def builtin_names() -> list[str]:
