@@ -64,9 +64,11 @@ def test_demo_summary_is_the_case_study(demo):
     r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
     assert float(r8.group(1)) == pytest.approx(2.19905, abs=5e-3)
     assert float(r8.group(2)) == pytest.approx(14.56, abs=2.0)
-    # Trajectory sampled from 0.1 s waypoints: within 2e-6 m of the exact method here.
-    assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-5
-    assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-5
+    # The node samples the trajectory from waypoints 0.1 s apart (quintic Hermite): exact
+    # for the cubic pieces of the profile, ~1e-5 m off in the interval holding the kink of
+    # the lift acceleration at 9 s.
+    assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-4
+    assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-4
     # The flagged stretch lasts about 1 s of case time (4 diagnostics at 25 Hz): a
     # starved node might miss it, the transmission angle of the ticks is there anyway.
     if 'dead point: none flagged' not in text:

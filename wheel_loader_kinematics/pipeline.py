@@ -318,9 +318,10 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
         lo, hi = int(np.argmin(x)), int(np.argmax(x))
         lines.append(f'{label}: min {x[lo]:.5f} m at t = {t[lo]:.2f} s, max {x[hi]:.5f} m '
                      f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, end {x[-1]:.5f} m')
-    if during.sum() > 1:
-        gap = float(np.max(np.diff(t)))
-        lines.append(f'ticks during the case study: {int(during.sum())}, largest gap '
+    moving = (run.t > 0.0) & during
+    if moving.sum() > 1:
+        gap = float(np.max(np.diff(run.t[moving])))
+        lines.append(f'ticks during the case study: {int(moving.sum())}, largest gap '
                      f'{gap:.3f} s of case time')
     if mechanism is not None and during.any():
         from wheel_loader_kinematics.simulate import simulate_exact
