@@ -16,6 +16,7 @@ Run: ``.venv/bin/python bench/bench_node.py`` (about 2 minutes).
 
 import os
 from pathlib import Path
+import random
 import signal
 import statistics
 import sys
@@ -103,7 +104,7 @@ def latency(kind: str, rate: int, probe: Probe, samples: int = 60) -> tuple[floa
             if probe.wait_for(lambda r3=r3: any(js.position[0 if kind == 'relay' else 2] == r3
                                                 for js in probe.joint_states), 2.0):
                 values.append((time.perf_counter() - sent) * 1e3)
-            probe.spin(0.02)
+            probe.spin(0.02 + random.uniform(0.0, 1.0 / rate))  # random phase to the tick
     finally:
         proc.stop(signal.SIGINT)
     values.sort()
@@ -116,7 +117,8 @@ def main() -> int:
     probe = Probe(DOMAIN_ID)
     results: dict[str, dict] = {'kinematics': {}, 'relay': {}}
     try:
-        print(f'cores: {os.cpu_count()}, node command: {" ".join(node_command())}')
+        print(f'cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, '
+              f'node command: {" ".join(node_command())}')
         for kind in ('kinematics', 'relay'):
             for rate in RATES:
                 results[kind][rate] = cpu_and_rate(kind, rate, probe)
@@ -131,15 +133,18 @@ def main() -> int:
     finally:
         probe.close()
 
-    print('\nsummary (kinematics_node / relay)')
+    print(f'\nload average at the end {os.getloadavg()[0]:.2f}; summary (kinematics_node / relay)')
     k, r = results['kinematics'], results['relay']
     for rate in (100, 1000):
         print(f'  CPU at {rate:4d} Hz: {k[rate][0]:5.1f} % / {r[rate][0]:5.1f} % '
               f'= {k[rate][0] / max(r[rate][0], 1e-9):.2f}x')
     for name, res in (('kinematics_node', k), ('relay', r)):
         ok = [rate for rate in RATES if res[rate][1] >= 0.99 * rate]
-        print(f'  highest rate without missed ticks, {name}: '
+        print(f'  highest rate without missed ticks (>= 99 %), {name}: '
               f'{max(ok) if ok else "none"} Hz (of {", ".join(map(str, RATES))})')
+    for rate in RATES:
+        print(f'  ticks delivered at {rate:4d} Hz: {k[rate][1] / rate:6.1%} / '
+              f'{r[rate][1] / rate:6.1%} = {k[rate][1] / max(r[rate][1], 1e-9):.2f}x')
     for rate in (100, 1000):
         km, rm = k[f'lat{rate}'][0], r[f'lat{rate}'][0]
         print(f'  latency median at {rate:4d} Hz: {km:.2f} ms / {rm:.2f} ms = '
