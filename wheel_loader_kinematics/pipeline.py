@@ -314,10 +314,13 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
     for label, key in (('lift cylinder r3', 'r3'), ('bucket cylinder r8', 'r8')):
         if not during.any():
             break
-        x = np.asarray(getattr(run.state, key))[during]
+        full = np.asarray(getattr(run.state, key))
+        x = full[during]
         lo, hi = int(np.argmin(x)), int(np.argmax(x))
+        # The last tick: after the trajectory's end the node holds its last point.
         lines.append(f'{label}: min {x[lo]:.5f} m at t = {t[lo]:.2f} s, max {x[hi]:.5f} m '
-                     f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, end {x[-1]:.5f} m')
+                     f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, last {full[-1]:.5f} m '
+                     f'(t = {run.t[-1]:.2f} s)')
     moving = (run.t > 0.0) & during
     if moving.sum() > 1:
         gap = float(np.max(np.diff(run.t[moving])))
