@@ -3,11 +3,12 @@ Offline replay of recorded bags through messages.Solver, and the bags through th
 
 The committed bags (test/data, made by scripts/make_test_bags.sh) were recorded
 from the real node. Offline replay must reproduce every recorded tick: the
-same code on the same bytes gives bit-identical numbers on the recording
-machine (observed difference 0 for joints, < 1e-21 m for the loop errors,
-which the diagnostics print to 7 digits), so the default relative tolerance
-1e-9 passes here and elsewhere, while a 1 mm change of one link (a 1e-3
-relative change of the outputs) must fail it. Independent truth for the
+same code on the same bytes gives identical numbers (difference 0 for the
+joints, < 1e-21 m for the loop errors, which the diagnostics print to 7
+digits); a later core change that only moved round-off gave 1.7e-15, another
+machine's libm gives a few ulp. The default relative tolerance 1e-9 passes
+all of these, while a 1 mm change of one link (a 1e-3 relative change of the
+outputs) must fail it. Independent truth for the
 bags themselves: the case-study figures of the exact method (r3 at the end
 2.80263 m, r8 minimum 2.19905 m) and the dead-point flag.
 """
