@@ -51,16 +51,25 @@ def ros_env(domain_id: int, python_path: Sequence[str] | None = None) -> dict[st
     return env
 
 
-def node_command() -> list[str]:
-    """Return the command that starts kinematics_node (console script if installed)."""
-    for candidate in (REPO / '.venv' / 'bin' / 'kinematics_node',
-                      Path(sys.executable).parent / 'kinematics_node'):
+def script_command(script: str, module: str) -> list[str]:
+    """Return the command of a console script, or ``python -m module`` if not installed."""
+    for candidate in (REPO / '.venv' / 'bin' / script, Path(sys.executable).parent / script):
         if candidate.is_file() and os.access(candidate, os.X_OK):
             return [str(candidate)]
-    found = shutil.which('kinematics_node')
+    found = shutil.which(script)
     if found:
         return [found]
-    return [sys.executable, '-m', 'wheel_loader_kinematics.node']
+    return [sys.executable, '-m', module]
+
+
+def node_command() -> list[str]:
+    """Return the command that starts kinematics_node (console script if installed)."""
+    return script_command('kinematics_node', 'wheel_loader_kinematics.node')
+
+
+def commander_command() -> list[str]:
+    """Return the command that starts the commander (console script if installed)."""
+    return script_command('commander', 'wheel_loader_kinematics.commander')
 
 
 class NodeProcess:

@@ -10,6 +10,7 @@ import math
 import os
 import signal
 import statistics
+import subprocess
 from types import SimpleNamespace
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -17,7 +18,7 @@ import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import node_command, NodeProcess, Probe
+from ros_helpers import commander_command, node_command, NodeProcess, Probe, ros_env
 from sensor_msgs.msg import JointState
 from test_messages import BAD_CYLINDER, BAD_TRAJECTORY, case_message
 from wheel_loader_kinematics import compound
@@ -309,6 +310,50 @@ def test_parameter_changes_apply_atomically(probe, params):
     results = set_params(probe, params, rate_hz=100, frame_id='chassis')
     assert [r.successful for r in results] == [True, True]
     assert probe.wait_for(lambda: probe.joint_states[-1].header.frame_id == 'chassis', 5.0)
+
+
+def run_commander(tmp_path, *args):
+    return subprocess.run([*commander_command(), *args], env=ros_env(DOMAIN_ID), cwd=tmp_path,
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_commander_plays_the_case_study(probe, params, tmp_path):
+    (result,) = set_params(probe, params, frame_id='base_link')
+    assert result.successful
+    result = run_commander(tmp_path, '--case', 'li2015', '--time-scale', str(TIME_SCALE))
+    assert result.returncode == 0, result.stderr
+    assert 'Traceback' not in result.stderr
+    # The commander waits for the end of the motion: the node holds the last point.
+    after = probe.now_ns()
+    found = probe.latest_diagnostic(after=after, predicate=lambda s, v: v['mode'] == 'trajectory')
+    assert found is not None and float(found[1]['trajectory_time']) >= 18.0
+    js = probe.wait_for(lambda: [j for j in probe.joint_states if stamp_ns(j) > after], 5.0)
+    assert js[-1].position[2] == pytest.approx(2.80263, abs=1e-5)
+    assert js[-1].position[3] == pytest.approx(2.24795, abs=1e-5)
+
+
+def test_commander_streams_a_csv_of_cylinder_lengths(probe, kin_node, tmp_path):
+    csv = tmp_path / 'lengths.csv'
+    csv.write_text('t,r3,r8\n0,2.30,2.40\n0.5,2.40,2.35\n1.0,2.45,2.30\n')
+    result = run_commander(tmp_path, '--csv', str(csv), '--as', 'cylinder', '--rate', '40',
+                           '--time-scale', '2')
+    assert result.returncode == 0, result.stderr
+    js = echo_of(probe, 2.45, 2.30)  # the last row is sent exactly
+    assert js is not None
+    ref = compound.forward(MECH, 2.45, 2.30, branch=branch_of_joint_state(js))
+    assert js.position[0] == pytest.approx(ref.theta2, abs=1e-9)
+
+
+def test_commander_bad_input_and_no_node_exit_1(tmp_path):
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('t,r3,r8\n0,2.3,2.4\n0,2.4,nan\n')
+    result = run_commander(tmp_path, '--csv', str(bad))
+    assert result.returncode == 1
+    assert 'bad.csv' in result.stderr and 'Traceback' not in result.stderr
+    result = run_commander(tmp_path, '--case', 'li2015', '--timeout', '1', '--ros-args',
+                           '-r', '__ns:=/nobody_here')
+    assert result.returncode == 1
+    assert 'no subscriber' in result.stderr and 'Traceback' not in result.stderr
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
