@@ -384,4 +384,3 @@ def test_bad_start_up_parameters_exit_non_zero(tmp_path, args, message):
     assert proc.process.returncode not in (0, None)
     assert message in proc.stderr()
     assert 'Traceback' not in proc.stderr()
-
