@@ -226,7 +226,7 @@ def test_bad_trajectory_rejected(kind):
 def test_every_rejection_kind_is_exercised():
     kinds = set(BAD_CYLINDER) | set(BAD_TRAJECTORY)
     assert kinds <= set(REJECTION_KINDS)
-    assert set(REJECTION_KINDS) - kinds <= {'loop1_open', 'loop2_open'}
+    assert set(REJECTION_KINDS) - kinds <= {'loop1_open', 'loop2_open', 'malformed'}
 
 
 def test_case_study_trajectory_matches_inverse():
@@ -379,6 +379,7 @@ def test_malformed_message_objects_never_raise():
     solver.on_cylinder_command(None, T0)
     solver.on_bucket_trajectory(object(), T0)
     assert solver.rejections == 2
+    assert solver.rejection_counts['malformed'] == 2
     assert solver.tick(T0).diagnostics.status[0].level == DiagnosticStatus.ERROR
 
 

@@ -101,6 +101,7 @@ REJECTION_KINDS: tuple[str, ...] = (
     'loop3_open',
     'non_increasing_time',
     'empty_trajectory',
+    'malformed',
 )
 
 _OK = DiagnosticStatus.OK
@@ -424,7 +425,7 @@ class Solver:
             self._reject(exc.kind, exc.message, 'cylinder_command', now_ns)
             return
         except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
-            self._reject('not_finite', f'cannot read message: {exc}', 'cylinder_command',
+            self._reject('malformed', f'cannot read message: {exc}', 'cylinder_command',
                          now_ns)
             return
         self.state = state
@@ -451,7 +452,7 @@ class Solver:
             self._reject(exc.kind, exc.message, 'bucket_trajectory', now_ns)
             return
         except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
-            self._reject('not_finite', f'cannot read message: {exc}', 'bucket_trajectory',
+            self._reject('malformed', f'cannot read message: {exc}', 'bucket_trajectory',
                          now_ns)
             return
         self._trajectory = traj

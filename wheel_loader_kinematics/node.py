@@ -160,6 +160,13 @@ class KinematicsNode(Node):
         self._log_rejections()
 
     def _on_timer(self) -> None:
+        try:
+            self._tick()
+        except Exception as exc:  # noqa: BLE001 - keep publishing; report the fault
+            self.get_logger().error(f'tick failed: {type(exc).__name__}: {exc}',
+                                    throttle_duration_sec=1.0)
+
+    def _tick(self) -> None:
         now = self.get_clock().now().nanoseconds
         due = now >= self._next_diag_ns
         out = self.solver.tick(now, diagnostics=due)
