@@ -272,3 +272,42 @@ def test_forward_bag_through_the_node_over_dds(tmp_path):
                                    atol=1e-12)
     assert matched > 0.5 * len(new)
     shutil.rmtree(rerun)
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)
+def test_fast_output_readers_agree_with_rclpy(bag):
+    """The replay's CDR readers give what rclpy deserializes, for every recorded output."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from wheel_loader_kinematics.bag import cdr
+
+    checked = 0
+    for msg in read_bag(bag).messages:
+        if msg.topic == '/joint_states':
+            ref, got = deserialize_message(msg.data, JointState), cdr.joint_state(msg.data)
+            assert got.fields == {'name': list(ref.name), 'position': list(ref.position),
+                                  'velocity': list(ref.velocity)}
+        elif msg.topic == '/joint_accelerations':
+            ref = deserialize_message(msg.data, JointTrajectory)
+            got = cdr.joint_trajectory(msg.data)
+            assert got.fields == {'joint_names': list(ref.joint_names),
+                                  'accelerations': [list(p.accelerations) for p in ref.points]}
+        elif msg.topic == '/diagnostics':
+            ref = deserialize_message(msg.data, DiagnosticArray)
+            got = cdr.diagnostic_array(msg.data)
+            assert got.fields == {'status': [(s.name, {kv.key: kv.value for kv in s.values})
+                                             for s in ref.status]}
+        else:
+            continue
+        assert got.stamp == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
+        assert got.frame_id == ref.header.frame_id
+        checked += 1
+        for cut in (len(msg.data) // 2, 7):
+            with pytest.raises(cdr.CdrError):
+                {'/joint_states': cdr.joint_state, '/joint_accelerations': cdr.joint_trajectory,
+                 '/diagnostics': cdr.diagnostic_array}[msg.topic](msg.data[:cut])
+    assert checked > 500
+    with pytest.raises(cdr.CdrError):
+        cdr.joint_state(b'\x00\x00\x00\x00' + bytes(40))  # big-endian encapsulation

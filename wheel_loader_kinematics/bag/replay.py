@@ -44,6 +44,7 @@ import os
 import sys
 from typing import Any
 
+from wheel_loader_kinematics.bag import cdr
 from wheel_loader_kinematics.bag.common import (
     BagError,
     message_class,
@@ -174,23 +175,32 @@ def _deserialize(msg: Any, cls: Any) -> Any:
                        f'({exc})') from None
 
 
-def _decode_output(msg: Any, cls: Any, store: Any) -> Any:
-    """
-    Decode a recorded output for comparison.
+_READERS = {TOPIC_JOINT_STATES: cdr.joint_state,
+            TOPIC_JOINT_ACCELERATIONS: cdr.joint_trajectory,
+            TOPIC_DIAGNOSTICS: cdr.diagnostic_array}
 
-    rosbags' pure-Python CDR reader is faster than rclpy for JointState (the
-    joint_states of every tick); its number arrays become lists. Bytes it does
-    not accept go through rclpy.
-    """
-    if msg.msgtype == 'sensor_msgs/msg/JointState':
-        try:
-            js = store.deserialize_cdr(msg.data, msg.msgtype)
-        except Exception:  # noqa: BLE001 - fall back to the reference deserializer
-            return _deserialize(msg, cls)
-        js.position = js.position.tolist()
-        js.velocity = js.velocity.tolist()
-        return js
-    return _deserialize(msg, cls)
+
+def _as_stamped(name: str, msg: Any) -> cdr.Stamped:
+    """Turn an rclpy output message into what the fast readers return."""
+    stamp, frame_id = _stamp(msg.header), msg.header.frame_id
+    if name == TOPIC_JOINT_STATES:
+        return cdr.Stamped(stamp, frame_id, {'name': list(msg.name),
+                                             'position': list(msg.position),
+                                             'velocity': list(msg.velocity)})
+    if name == TOPIC_JOINT_ACCELERATIONS:
+        return cdr.Stamped(stamp, frame_id, {
+            'joint_names': list(msg.joint_names),
+            'accelerations': [list(p.accelerations) for p in msg.points]})
+    return cdr.Stamped(stamp, frame_id, {'status': [
+        (st.name, {kv.key: kv.value for kv in st.values}) for st in msg.status]})
+
+
+def _decode_output(msg: Any, name: str, cls: Any) -> cdr.Stamped:
+    """Read a recorded output for comparison: fast CDR reader, else rclpy."""
+    try:
+        return _READERS[name](msg.data)
+    except cdr.CdrError:
+        return _as_stamped(name, _deserialize(msg, cls))
 
 
 def _stamp(header: Any) -> int:
@@ -211,8 +221,6 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]
     for name, topic in topics.items():
         if topic is not None and types[topic] != _TYPES[name]:
             raise BagError(f'{path}: {topic} has type {types[topic]}, expected {_TYPES[name]}')
-    from rosbags.typesys import get_typestore, Stores
-    store = get_typestore(Stores.ROS2_JAZZY)
     classes = {name: message_class(msgtype) for name, msgtype in _TYPES.items()}
     by_topic = {t: n for n, t in topics.items() if t is not None}
     data: dict[str, Any] = {name: [] for name in _TYPES}
@@ -222,7 +230,7 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]
         if name in inputs:
             data[name].append((msg.log_time, _deserialize(msg, classes[name])))
         elif name is not None:
-            data[name].append((msg.log_time, _decode_output(msg, classes[name], store)))
+            data[name].append((msg.log_time, _decode_output(msg, name, classes[name])))
     if not data[TOPIC_JOINT_STATES]:
         raise BagError(f'{path}: {topics[TOPIC_JOINT_STATES]} has no messages')
     return data
@@ -234,20 +242,18 @@ def _ticks(data: dict[str, Any]) -> list[_Tick]:
 
     ticks: dict[int, _Tick] = {}
     for _, js in data[TOPIC_JOINT_STATES]:
-        stamp = _stamp(js.header)
-        ticks.setdefault(stamp, _Tick(stamp, js))
+        ticks.setdefault(js.stamp, _Tick(js.stamp, js))
     for _, jt in data[TOPIC_JOINT_ACCELERATIONS]:
-        tick = ticks.get(_stamp(jt.header))
-        if tick is not None and jt.points:
-            tick.accelerations = jt
+        tick = ticks.get(jt.stamp)
+        if tick is not None and jt.fields['accelerations']:
+            tick.accelerations = jt.fields['accelerations'][0]
     for _, diag in data[TOPIC_DIAGNOSTICS]:
-        tick = ticks.get(_stamp(diag.header))
+        tick = ticks.get(diag.stamp)
         if tick is None:
             continue
-        for status in diag.status:
-            if status.name != DIAGNOSTIC_NAME:
+        for name, values in diag.fields['status']:
+            if name != DIAGNOSTIC_NAME:
                 continue
-            values = {kv.key: kv.value for kv in status.values}
             try:
                 tick.loops = {k: float(values[k]) for k in LOOP_ERRORS}
             except (KeyError, ValueError):
@@ -286,10 +292,10 @@ def _params(ticks: list[_Tick], overrides: dict[str, Any]) -> dict[str, Any]:
 
     inferred: dict[str, Any] = {}
     first = ticks[0].joint_state
-    names = list(first.name)
+    names = first.fields['name']
     if names and names[0].endswith(JOINT_NAMES[0]):
         inferred['joint_prefix'] = names[0][:-len(JOINT_NAMES[0])]
-    inferred['frame_id'] = first.header.frame_id
+    inferred['frame_id'] = first.frame_id
     for tick in ticks:
         if tick.values is not None:
             tolerance = _float(tick.values.get('tolerance'))
@@ -314,51 +320,52 @@ class _Comparison:
         self.loops = dict.fromkeys(LOOP_ERRORS, 0.0)
 
     @staticmethod
-    def _worst(replayed: Sequence[float], recorded: Sequence[float]) -> tuple[float, float]:
-        """Largest |d| and largest |d| / max(1, |recorded|) (inf on a length mismatch)."""
-        if len(replayed) != len(recorded):
-            return math.inf, math.inf
-        worst = scaled = 0.0
-        for a, b in zip(replayed, recorded, strict=True):
-            d = abs(a - b)
-            if not d <= worst:  # also catches NaN
-                worst = d if d == d else math.inf
-            s = d / max(1.0, abs(b))
-            if not s <= scaled:
-                scaled = s if s == s else math.inf
-        return worst, scaled
+    def _columns(tick: _Tick, out: Any) -> list[tuple[str, list[float], list[float]]] | None:
+        """Replayed and recorded values side by side (None if the joints differ)."""
+        fields = tick.joint_state.fields
+        js = out.joint_state
+        if list(js.name) != fields['name']:
+            return None
+        columns = [('position', js.position.tolist(), fields['position']),
+                   ('velocity', js.velocity.tolist(), fields['velocity'])]
+        if tick.accelerations is not None:
+            columns.append(('acceleration', out.accelerations.points[0].accelerations.tolist(),
+                            tick.accelerations))
+        return columns
 
     def score(self, tick: _Tick, out: Any, state: Any) -> float:
-        """Largest scaled difference of a candidate output for a recorded tick."""
-        js = tick.joint_state
-        if list(out.joint_state.name) != list(js.name):
+        """Largest scaled difference |d| / max(1, |recorded|) of a candidate tick output."""
+        columns = self._columns(tick, out)
+        if columns is None:
             return math.inf
-        score = max(self._worst(out.joint_state.position, js.position)[1],
-                    self._worst(out.joint_state.velocity, js.velocity)[1])
-        if tick.accelerations is not None:
-            score = max(score, self._worst(out.accelerations.points[0].accelerations,
-                                           tick.accelerations.points[0].accelerations)[1])
         if tick.loops is not None:
-            score = max(score, self._worst([getattr(state, k) for k in LOOP_ERRORS],
-                                           [tick.loops[k] for k in LOOP_ERRORS])[1])
-        return score
+            columns.append(('loops', [getattr(state, k) for k in LOOP_ERRORS],
+                            [tick.loops[k] for k in LOOP_ERRORS]))
+        worst = 0.0
+        for _, replayed, recorded in columns:
+            if replayed == recorded:  # the usual case: bit-identical
+                continue
+            if len(replayed) != len(recorded):
+                return math.inf
+            for a, b in zip(replayed, recorded, strict=True):
+                d = abs(a - b) / max(1.0, abs(b))
+                if not d <= worst:
+                    worst = d if d == d else math.inf  # NaN counts as infinite
+        return worst
 
     def record(self, tick: _Tick, out: Any, state: Any) -> str:
         """Fold a chosen candidate into the maxima; return a failure note or ''."""
-        js = tick.joint_state
-        names = list(js.name)
-        if list(out.joint_state.name) != names:
+        columns = self._columns(tick, out)
+        names = tick.joint_state.fields['name']
+        if columns is None:
             return f'joint names differ: recorded {names}, replayed {list(out.joint_state.name)}'
-        columns = [('position', out.joint_state.position, js.position),
-                   ('velocity', out.joint_state.velocity, js.velocity)]
-        if tick.accelerations is not None:
-            columns.append(('acceleration', out.accelerations.points[0].accelerations,
-                            tick.accelerations.points[0].accelerations))
         note = ''
         for what, replayed, recorded in columns:
+            if replayed == recorded:
+                continue
             if len(replayed) != len(recorded):
                 return f'{what}: {len(recorded)} values recorded, {len(replayed)} replayed'
-            for name, a, b in zip(names, replayed, recorded, strict=True):
+            for name, a, b in zip(names, replayed, recorded, strict=False):
                 d = abs(a - b)
                 entry = self.joints.setdefault(
                     name, {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0})
