@@ -229,6 +229,23 @@ def test_player_gives_up_without_subscribers():
     assert 'timed out' in result.stderr and 'Traceback' not in result.stderr
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_player_stops_cleanly_on_a_signal(tmp_path, sig):
+    player = NodeProcess(bag_tool('play', str(FORWARD_BAG)), DOMAIN_ID, tmp_path / 'logs',
+                         name='player')
+    try:
+        deadline = time.monotonic() + 30.0
+        while 'playing' not in player.stderr() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert player.alive(), player.stderr()  # the bag lasts several seconds at rate 1
+        code = player.stop(sig, timeout=10.0)
+    finally:
+        player.stop(signal.SIGKILL)
+    assert code == 130
+    assert 'Traceback' not in player.stderr()
+    assert 'published' in player.stderr()
+
+
 @pytest.mark.parametrize('args', [
     ('missing.mcap',),
     ('garbage.mcap',),

@@ -110,9 +110,26 @@ def player_main(argv: Sequence[str] | None = None) -> int:
     ensure_local_ros_env()
     import rclpy
     from rclpy.duration import Duration
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=None)
+    stop = {'signal': None}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop['signal'] = signum
+
+    def pause(seconds: float) -> bool:
+        """Sleep in short steps; False as soon as SIGINT or SIGTERM arrived."""
+        end = time.monotonic() + seconds
+        while stop['signal'] is None:
+            left = end - time.monotonic()
+            if left <= 0:
+                return True
+            time.sleep(min(left, 0.05))
+        return False
+
+    # Own handlers: a signal stops the playback between two messages, never mid-publish.
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     node = rclpy.create_node('bag_player')
     code = 0
     sent = 0
@@ -129,7 +146,8 @@ def player_main(argv: Sequence[str] | None = None) -> int:
                     print(f'bag_player: timed out waiting for {args.wait_for_subscribers} '
                           f'subscriber(s) on {", ".join(missing)}', file=sys.stderr)
                     return 1
-                time.sleep(0.02)
+                if not pause(0.02):
+                    return 130
         if not args.quiet:
             print(f'bag_player: playing {len(messages)} messages on {", ".join(played)}',
                   file=sys.stderr)
@@ -137,19 +155,21 @@ def player_main(argv: Sequence[str] | None = None) -> int:
         for msg in messages:
             if rate > 0:
                 delay = start_wall + (msg.log_time - begin) * 1e-9 / rate - time.monotonic()
-                if delay > 0:
-                    time.sleep(delay)
+                if delay > 0 and not pause(delay):
+                    break
+            if stop['signal'] is not None:
+                break
             publishers[msg.topic].publish(msg.data)
             sent += 1
         for publisher in publishers.values():
             publisher.wait_for_all_acked(Duration(seconds=2))
-    except (KeyboardInterrupt, ExternalShutdownException):
-        code = 130
+        if stop['signal'] is not None:
+            code = 130
     finally:
         node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     if not args.quiet:
         print(f'bag_player: published {sent} of {len(messages)} messages', file=sys.stderr)
     return code
