@@ -156,6 +156,28 @@ def test_max_messages_ends_the_recording(side, tmp_path):
     assert_complete(out, 30)
 
 
+def test_a_topic_of_unknown_type_is_recorded_once_its_type_shows(side, tmp_path):
+    from std_msgs.msg import String
+
+    out = tmp_path / 'bag'
+    recorder = NodeProcess(bag_tool('record', '-o', str(out), 'chatter'), DOMAIN_ID,
+                           tmp_path / 'logs', name='recorder')
+    try:
+        pub = side.node.create_publisher(String, '/chatter', QoSProfile(depth=100))
+        assert side.wait_for(lambda: pub.get_subscription_count() > 0), recorder.stderr()
+        for i in range(20):
+            pub.publish(String(data=f'hello {i}'))
+        assert pub.wait_for_all_acked(Duration(seconds=10))
+        code = recorder.stop(signal.SIGINT, timeout=20.0)
+    finally:
+        recorder.stop(signal.SIGKILL)
+    assert code == 0, recorder.stderr()
+    contents = read_bag(out)
+    assert contents.types == {'/chatter': 'std_msgs/msg/String'}
+    assert [STORE.deserialize_cdr(m.data, m.msgtype).data for m in contents.messages] == \
+        [f'hello {i}' for i in range(20)]
+
+
 def test_duration_ends_an_empty_recording(tmp_path):
     out = tmp_path / 'bag'
     result = run_tool('record', '-o', str(out), '--duration', '0.5', '--namespace', 'quiet_ns')
