@@ -111,6 +111,18 @@ def latency(kind: str, rate: int, probe: Probe, samples: int = 60) -> tuple[floa
     return statistics.median(values), values[int(0.95 * (len(values) - 1))]
 
 
+def sleep_jitter(period: float = 0.01, seconds: float = 4.0) -> tuple[float, int, float]:
+    """Return the machine's baseline: a plain time.sleep loop's rate, gaps > 1.5 periods, max."""
+    stamps = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        time.sleep(period)
+        stamps.append(time.monotonic())
+    gaps = [stamps[i + 1] - stamps[i] for i in range(len(stamps) - 1)]
+    return (len(gaps) / (stamps[-1] - stamps[0]), sum(g > 1.5 * period for g in gaps),
+            max(gaps) * 1e3)
+
+
 def main() -> int:
     """Run the benchmarks and print a table."""
     os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
@@ -119,6 +131,9 @@ def main() -> int:
     try:
         print(f'cores: {os.cpu_count()}, load average {os.getloadavg()[0]:.2f}, '
               f'node command: {" ".join(node_command())}')
+        rate, gaps, worst = sleep_jitter()
+        print(f'machine baseline: a time.sleep(0.01) loop runs at {rate:.1f} Hz, {gaps} gaps '
+              f'> 15 ms in 4 s (longest {worst:.1f} ms)', flush=True)
         for kind in ('kinematics', 'relay'):
             for rate in RATES:
                 results[kind][rate] = cpu_and_rate(kind, rate, probe)
