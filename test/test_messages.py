@@ -398,3 +398,28 @@ def test_piecewise_polynomial_matches_trajectory_sampler(given):
             np.testing.assert_allclose(ours[k], theirs[k], rtol=1e-11, atol=1e-11)
     with pytest.raises(ValueError):
         PiecewisePolynomial(t[::-1], q)
+
+
+def test_cylinder_stream_follows_the_bucket_through_its_dead_point():
+    """
+    The case study as a cylinder stream: forward mode recovers the bucket angle.
+
+    The bucket passes a dead point at 14.56 s (link and bucket crank in
+    line); a solver that kept the starting branch would fold the bucket back.
+    """
+    t = np.arange(0.0, 18.0 + 1e-9, 0.01)
+    m = li2015_case(t, INIT.theta2, INIT.theta14)
+    exact = compound.inverse(MECH, m.q1, m.q2, m.q1_dot, m.q2_dot)
+    solver = Solver(MECH)
+    worst = 0.0
+    for k in range(t.size):
+        now = T0 + k * 10 * MS
+        solver.on_cylinder_command(cylinder(float(exact.r3[k]), float(exact.r8[k]),
+                                            float(exact.r3_dot[k]), float(exact.r8_dot[k])),
+                                   now)
+        out = solver.tick(now, diagnostics=False)
+        worst = max(worst, abs(joint(out, 'bucket')[0] - exact.theta14[k]),
+                    abs(joint(out, 'lift_arm')[0] - exact.theta2[k]))
+    assert solver.rejections == 0
+    assert exact.transmission_bucket.min() < math.radians(1.0)  # it does pass one
+    assert worst < 1e-6
