@@ -102,7 +102,7 @@ class ReplayReport:
 
     @property
     def ok(self) -> bool:
-        """True when every compared value is within the tolerance."""
+        """Tell whether every compared value is within the tolerance."""
         return self.failed_ticks == 0
 
     def max_difference(self) -> float:
