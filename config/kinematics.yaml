@@ -18,3 +18,5 @@ wheel_loader_kinematics:
     diagnostics_rate_hz: 10.0
     # The trajectory clock runs this many times faster than the node's clock.
     time_scale: 1.0
+    # Publish rate of linkage_markers (RViz MarkerArray, Hz; at most rate_hz; 0 disables).
+    markers_rate_hz: 10.0

@@ -4,8 +4,11 @@ The ``kinematics_node``: a thin rclpy adapter over :class:`messages.Solver`.
 Subscribes ``cylinder_command`` (sensor_msgs/JointState) and
 ``bucket_trajectory`` (trajectory_msgs/JointTrajectory); a timer at
 ``rate_hz`` calls :meth:`Solver.tick` and publishes ``joint_states``,
-``joint_accelerations`` and, at ``diagnostics_rate_hz``, ``/diagnostics``.
-All topics are relative (remap or push a namespace as usual).
+``joint_accelerations``, ``bucket_tip`` (the cutting-edge tip in the machine
+frame) and, at ``diagnostics_rate_hz``, ``/diagnostics`` and, at
+``markers_rate_hz``, ``linkage_markers`` (RViz; built by
+:mod:`wheel_loader_kinematics.markers`).  All topics but ``/diagnostics``
+are relative (remap or push a namespace as usual).
 
 Time: the node's clock (ROS time, so ``use_sim_time`` with ``/clock`` works
 as for any node).  The trajectory clock runs ``time_scale`` times faster
@@ -19,10 +22,12 @@ Run: ``ros2 run wheel_loader_kinematics kinematics_node --ros-args
 from __future__ import annotations
 
 from dataclasses import replace
+import math
 import sys
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -36,6 +41,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+from visualization_msgs.msg import MarkerArray
+from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
 from wheel_loader_kinematics.messages import Solver, SolverParams
 
@@ -58,6 +65,8 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
                             False),
     'time_scale': (1.0, 'the trajectory clock runs this many times faster than the '
                    "node's clock (1.0: real time)", (1e-3, 1000.0), False),
+    'markers_rate_hz': (10.0, 'publish rate of linkage_markers (Hz; at most rate_hz; '
+                        '0 disables)', (0.0, 1000.0), False),
 }
 
 _SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale')
@@ -76,6 +85,19 @@ def _descriptor(name: str) -> ParameterDescriptor:
     return descriptor
 
 
+def _check_markers_rate(rate_hz: Any) -> None:
+    """Raise ValueError unless ``rate_hz`` is a finite number in [0, 1000]."""
+    if not (isinstance(rate_hz, float) and math.isfinite(rate_hz)
+            and 0.0 <= rate_hz <= 1000.0):
+        raise ValueError(f'markers_rate_hz must be a number in [0, 1000] (0 disables), '
+                         f'got {rate_hz!r}')
+
+
+def _period_ns(rate_hz: float) -> int | None:
+    """Return the publish period (ns) of a rate in Hz, None for 0 (disabled)."""
+    return None if rate_hz == 0.0 else round(1e9 / rate_hz)
+
+
 class KinematicsNode(Node):
     """Forward/reverse kinematics of the wheel-loader front end as a ROS 2 node."""
 
@@ -91,10 +113,16 @@ class KinematicsNode(Node):
         self._rejections = 0
         self._diag_period_ns = round(1e9 / values['diagnostics_rate_hz'])
         self._next_diag_ns = 0
+        _check_markers_rate(values['markers_rate_hz'])
+        self.linkage_messages = LinkageMessages(self.mechanism)
+        self._marker_period_ns = _period_ns(values['markers_rate_hz'])
+        self._next_marker_ns = 0
 
         self.joint_state_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.tip_pub = self.create_publisher(PointStamped, 'bucket_tip', 10)
+        self.marker_pub = self.create_publisher(MarkerArray, 'linkage_markers', 10)
         self.create_subscription(JointState, 'cylinder_command', self._on_cylinder_command, 10)
         self.create_subscription(JointTrajectory, 'bucket_trajectory',
                                  self._on_bucket_trajectory, 10)
@@ -124,6 +152,9 @@ class KinematicsNode(Node):
             diag = changes.get('diagnostics_rate_hz')
             if diag is not None and not diag > 0.0:
                 raise ValueError(f'diagnostics_rate_hz must be > 0, got {diag!r}')
+            markers = changes.get('markers_rate_hz')
+            if markers is not None:
+                _check_markers_rate(markers)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -136,6 +167,14 @@ class KinematicsNode(Node):
         if 'diagnostics_rate_hz' in changes:
             self._diag_period_ns = round(1e9 / changes['diagnostics_rate_hz'])
             self._next_diag_ns = 0
+        if 'markers_rate_hz' in changes:
+            period = _period_ns(changes['markers_rate_hz'])
+            if period is None and self._marker_period_ns is not None:
+                # Clear RViz once: the last markers would otherwise stay.
+                self.marker_pub.publish(delete_all_markers(
+                    self.get_clock().now().to_msg(), self.solver.params.frame_id))
+            self._marker_period_ns = period
+            self._next_marker_ns = 0
         if 'rate_hz' in changes and hasattr(self, 'timer'):
             self.destroy_timer(self.timer)
             self.timer = self.create_timer(1.0 / changes['rate_hz'], self._on_timer)
@@ -176,6 +215,15 @@ class KinematicsNode(Node):
             self.diag_pub.publish(out.diagnostics)
             following = self._next_diag_ns + self._diag_period_ns
             self._next_diag_ns = following if following > now else now + self._diag_period_ns
+        stamp = out.joint_state.header.stamp
+        frame = out.joint_state.header.frame_id
+        state = self.solver.state
+        self.tip_pub.publish(self.linkage_messages.tip(state, stamp, frame))
+        period = self._marker_period_ns
+        if period is not None and now >= self._next_marker_ns:
+            self.marker_pub.publish(self.linkage_messages.markers(state, stamp, frame))
+            following = self._next_marker_ns + period
+            self._next_marker_ns = following if following > now else now + period
         self._log_rejections()
 
 

@@ -25,7 +25,7 @@ TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: What `bag_recorder` records when no topics are given (relative to --namespace).
 DEFAULT_TOPICS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY, TOPIC_JOINT_STATES,
-                  TOPIC_JOINT_ACCELERATIONS, TOPIC_DIAGNOSTICS)
+                  TOPIC_JOINT_ACCELERATIONS, TOPIC_DIAGNOSTICS, 'bucket_tip', 'linkage_markers')
 
 #: Message types of the package's topics, by the topic's last name segment.
 KNOWN_TYPES = {
