@@ -9,11 +9,10 @@
 #                          t = 12..17 s, through the bucket's dead point at 14.56 s; played
 #                          2.5 times faster than real time (2 s of bag).
 #
-# Each bag is made in two stages so the node and the recorder both see every input:
-#   1. `commander` plays into `bag_recorder` alone -> inputs bag (commander waits for one
-#      subscriber only, so with the node also present one of the two could miss the start);
-#   2. `kinematics_node` + `bag_recorder` (all default topics) + `bag_player INPUTS
-#      --wait-for-subscribers 2` (node and recorder matched before the first message).
+# Each bag: `bag_recorder` (all default topics) and `kinematics_node`; after a start-up and
+# discovery pause (Fast DDS participants announce themselves every 3 s), `commander
+# --wait-for-subscribers 2` sends once the node and the recorder are both matched, reliably
+# (it waits for both to acknowledge).
 # Then the bag is checked: offline replay must match (exit 0), and the node must have
 # followed the inputs (diagnostics mode).  Uses the venv python (PYTHON, default
 # /tmp/venv/bin/python or .venv/bin/python); DDS stays on this host.
@@ -56,27 +55,18 @@ stop_node() {
     wait "$1" || echo "make_test_bags.sh: warning: kinematics_node exited with $?" >&2
 }
 
-# record_inputs NAME COMMANDER-ARGS...: stage 1.
-record_inputs() {
-    local name=$1; shift
-    "${bag[@]}" record -o "$work/$name.inputs" --quiet cylinder_command bucket_trajectory &
-    local rec=$!; pids+=("$rec")
-    "$PYTHON" -m wheel_loader_kinematics.commander --timeout 20 "$@"
-    sleep 0.3
-    stop "$rec"
-}
-
-# record_run NAME NODE-PARAMS...: stage 2, then copy the .mcap and check it.
+# record_run NAME NODE-PARAMS... -- COMMANDER-ARGS...: record one bag, copy the .mcap, check it.
 record_run() {
     local name=$1; shift
     local params=()
-    for p in "$@"; do params+=(-p "$p"); done
-    "$PYTHON" -m wheel_loader_kinematics.node --ros-args "${params[@]}" &
-    local node=$!; pids+=("$node")
+    while [[ $1 != -- ]]; do params+=(-p "$1"); shift; done
+    shift
     "${bag[@]}" record -o "$work/$name" --quiet &
     local rec=$!; pids+=("$rec")
-    sleep 0.5  # a few ticks of the initial configuration before the first input
-    "${bag[@]}" play "$work/$name.inputs" --wait-for-subscribers 2 --wait-timeout 30
+    "$PYTHON" -m wheel_loader_kinematics.node --ros-args "${params[@]}" &
+    local node=$!; pids+=("$node")
+    sleep 5  # start-up and discovery (see above), then ticks of the initial configuration
+    "$PYTHON" -m wheel_loader_kinematics.commander --wait-for-subscribers 2 --timeout 30 "$@"
     sleep "$TAIL"
     stop "$rec"
     stop_node "$node"
@@ -93,14 +83,16 @@ for m in read_bag(sys.argv[1], ['/diagnostics']).messages:
     modes |= {kv.value for s in diag.status for kv in s.values if kv.key == 'mode'}
 if modes <= {'initial'}:
     sys.exit(f'{sys.argv[1]}: the node never followed an input (modes {modes})')
+if 'initial' not in modes:
+    sys.exit(f'{sys.argv[1]}: the recorder missed the start (modes {modes})')
 print(f'{sys.argv[1]}: node modes {sorted(modes)}')
 EOF
     ls -l "$out/$name.mcap"
 }
 
 # 1. The case study as a bucket trajectory, 18 s in 3 s of node time.
-record_inputs li2015_case --case li2015 --time-scale 6 --no-wait
-TAIL=3.5 record_run li2015_case rate_hz:=50 time_scale:=6.0 diagnostics_rate_hz:=25.0
+TAIL=3.5 record_run li2015_case rate_hz:=50 time_scale:=6.0 diagnostics_rate_hz:=25.0 -- \
+    --case li2015 --time-scale 6 --no-wait
 
 # 2. Forward kinematics through the dead point, cylinder lengths from the exact solution.
 "$PYTHON" - "$work/dead_point.csv" <<'EOF'
@@ -115,6 +107,5 @@ with open(sys.argv[1], 'w') as f:
     for row in zip(t, s.r3, s.r8, s.r3_dot, s.r8_dot):
         f.write(','.join(repr(float(v)) for v in row) + '\n')
 EOF
-record_inputs dead_point_forward --csv "$work/dead_point.csv" --as cylinder --rate 50 \
-    --time-scale 2.5
-TAIL=0.5 record_run dead_point_forward rate_hz:=50 diagnostics_rate_hz:=25.0
+TAIL=0.5 record_run dead_point_forward rate_hz:=50 diagnostics_rate_hz:=25.0 -- \
+    --csv "$work/dead_point.csv" --as cylinder --rate 50 --time-scale 2.5

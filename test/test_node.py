@@ -21,6 +21,7 @@ from rclpy.parameter_client import AsyncParameterClient
 from ros_helpers import commander_command, node_command, NodeProcess, Probe, ros_env
 from sensor_msgs.msg import JointState
 from test_messages import BAD_CYLINDER, BAD_TRAJECTORY, case_message
+from trajectory_msgs.msg import JointTrajectory
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
@@ -332,6 +333,41 @@ def test_commander_plays_the_case_study(probe, params, tmp_path):
     assert js[-1].position[3] == pytest.approx(2.24795, abs=1e-5)
 
 
+def test_commander_waits_for_every_subscriber(probe, kin_node, tmp_path):
+    # Only the node listens: two subscribers are never matched, nothing is sent.
+    result = run_commander(tmp_path, '--case', 'li2015', '--wait-for-subscribers', '2',
+                           '--timeout', '1', '--no-wait')
+    assert result.returncode == 1
+    assert '1 of 2 subscriber(s) matched on /bucket_trajectory' in result.stderr
+    assert 'Traceback' not in result.stderr
+    # A second listener (as a bag_recorder would be): both get the one trajectory.
+    received = []
+    sub = probe.node.create_subscription(JointTrajectory, 'bucket_trajectory',
+                                         received.append, 10)
+    try:
+        after = probe.now_ns()
+        proc = subprocess.Popen([*commander_command(), '--case', 'li2015', '--no-wait',
+                                 '--wait-for-subscribers', '2', '--timeout', '20'],
+                                env=ros_env(DOMAIN_ID), cwd=tmp_path,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert probe.wait_for(lambda: proc.poll() is not None, 60.0)
+            _, err = proc.communicate()
+        finally:
+            proc.kill()
+            proc.wait()
+        assert proc.returncode == 0, err
+        assert probe.wait_for(lambda: received, 5.0)
+        probe.spin(0.2)
+        assert len(received) == 1 and len(received[0].points) == 181
+        found = probe.latest_diagnostic(
+            after=after, predicate=lambda s, v: v['mode'] == 'trajectory'
+            and v['trajectory_time'] != 'none' and float(v['trajectory_time']) < 18.0)
+        assert found is not None
+    finally:
+        probe.node.destroy_subscription(sub)
+
+
 def test_commander_streams_a_csv_of_cylinder_lengths(probe, kin_node, tmp_path):
     csv = tmp_path / 'lengths.csv'
     csv.write_text('t,r3,r8\n0,2.30,2.40\n0.5,2.40,2.35\n1.0,2.45,2.30\n')
@@ -353,7 +389,11 @@ def test_commander_bad_input_and_no_node_exit_1(tmp_path):
     result = run_commander(tmp_path, '--case', 'li2015', '--timeout', '1', '--ros-args',
                            '-r', '__ns:=/nobody_here')
     assert result.returncode == 1
-    assert 'no subscriber' in result.stderr and 'Traceback' not in result.stderr
+    assert '0 of 1 subscriber(s) matched' in result.stderr
+    assert 'Traceback' not in result.stderr
+    result = run_commander(tmp_path, '--case', 'li2015', '--wait-for-subscribers', '0')
+    assert result.returncode == 1
+    assert '--wait-for-subscribers >= 1' in result.stderr and 'Traceback' not in result.stderr
 
 
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])

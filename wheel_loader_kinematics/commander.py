@@ -16,9 +16,11 @@ the columns ``t, r3, r8[, r3_dot, r8_dot]`` (m, m/s) as
 alpha14]`` (rad, rad/s, rad/s^2) as one ``bucket_trajectory``.
 ``--time-scale`` must match the node's ``time_scale`` parameter: streamed
 commands are played that many times faster, and the commander waits for a
-trajectory to finish in scaled time.  Waits up to ``--timeout`` s for the
-node's subscription before sending; exits 0 when done, 1 on bad input or
-no node.
+trajectory to finish in scaled time.  Waits up to ``--timeout`` s until
+``--wait-for-subscribers`` subscriptions (default 1, the node; 2 for the
+node and a ``bag_recorder``) are matched before sending, sends reliably and
+waits until every subscriber has acknowledged the data; exits 0 when done,
+1 on bad input, too few subscribers or unacknowledged data.
 """
 
 from __future__ import annotations
@@ -30,9 +32,11 @@ import time
 from builtin_interfaces.msg import Duration
 import numpy as np
 import rclpy
+from rclpy.duration import Duration as RclpyDuration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -96,19 +100,41 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--time-scale', type=float, default=1.0,
                         help="the node's time_scale (default 1)")
     parser.add_argument('--timeout', type=float, default=10.0,
-                        help="seconds to wait for the node's subscription (default 10)")
+                        help='seconds to wait for the subscribers and for their '
+                             'acknowledgements (default 10)')
+    parser.add_argument('--wait-for-subscribers', type=int, default=1, metavar='N',
+                        help='send once N subscriptions are matched (default 1; 2 with '
+                             'a bag_recorder)')
     parser.add_argument('--no-wait', action='store_true',
                         help='exit once a trajectory is delivered, without waiting for its end')
     return parser
 
 
-def _wait_for_subscriber(node: Node, publisher: Publisher, timeout: float) -> bool:
+#: Reliable, the last 10 messages kept for retransmission, volatile (the ROS default).
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class DeliveryError(RuntimeError):
+    """Too few subscribers matched, or the data was not acknowledged in time."""
+
+
+def _wait_for_subscribers(node: Node, publisher: Publisher, count: int,
+                          timeout: float) -> None:
+    """Spin until ``count`` subscriptions are matched; raise DeliveryError on timeout."""
     deadline = time.monotonic() + timeout
-    while publisher.get_subscription_count() == 0:
+    while publisher.get_subscription_count() < count:
         if time.monotonic() > deadline:
-            return False
+            raise DeliveryError(
+                f'{publisher.get_subscription_count()} of {count} subscriber(s) matched on '
+                f'{publisher.topic_name} after {timeout:g} s (is kinematics_node running?)')
         rclpy.spin_once(node, timeout_sec=0.05)
-    return True
+
+
+def _wait_for_acks(publisher: Publisher, timeout: float) -> None:
+    """Block until every matched subscriber has acknowledged the data (raise if not)."""
+    if not publisher.wait_for_all_acked(RclpyDuration(seconds=timeout)):
+        raise DeliveryError(f'{publisher.topic_name}: not acknowledged by every '
+                            f'subscriber within {timeout:g} s')
 
 
 def _sleep(node: Node, seconds: float) -> None:
@@ -118,10 +144,9 @@ def _sleep(node: Node, seconds: float) -> None:
 
 
 def _stream_cylinders(node: Node, columns: dict[str, np.ndarray], rate: float,
-                      time_scale: float, timeout: float) -> int:
-    publisher = node.create_publisher(JointState, 'cylinder_command', 10)
-    if not _wait_for_subscriber(node, publisher, timeout):
-        return -1
+                      time_scale: float, subscribers: int, timeout: float) -> int:
+    publisher = node.create_publisher(JointState, 'cylinder_command', QOS)
+    _wait_for_subscribers(node, publisher, subscribers, timeout)
     t = columns['t']
     rates = 'r3_dot' in columns and 'r8_dot' in columns
     start = time.monotonic()
@@ -139,19 +164,20 @@ def _stream_cylinders(node: Node, columns: dict[str, np.ndarray], rate: float,
         publisher.publish(msg)
         sent += 1
         if now >= t[-1]:
+            _wait_for_acks(publisher, timeout)
             return sent
         _sleep(node, 1.0 / rate)
 
 
 def _send_trajectory(node: Node, msg: JointTrajectory, time_scale: float, wait: bool,
-                     timeout: float) -> int:
-    publisher = node.create_publisher(JointTrajectory, 'bucket_trajectory', 10)
-    if not _wait_for_subscriber(node, publisher, timeout):
-        return -1
+                     subscribers: int, timeout: float) -> int:
+    publisher = node.create_publisher(JointTrajectory, 'bucket_trajectory', QOS)
+    _wait_for_subscribers(node, publisher, subscribers, timeout)
     publisher.publish(msg)
-    end = msg.points[-1].time_from_start
-    total = (end.sec + end.nanosec * 1e-9) / time_scale
-    _sleep(node, total + 0.2 if wait else 0.5)
+    _wait_for_acks(publisher, timeout)
+    if wait:
+        end = msg.points[-1].time_from_start
+        _sleep(node, (end.sec + end.nanosec * 1e-9) / time_scale + 0.2)
     return 1
 
 
@@ -160,8 +186,9 @@ def main(args: list[str] | None = None) -> int:
     argv = remove_ros_args(sys.argv if args is None else ['commander', *args])[1:]
     options = _parser().parse_args(argv)
     if not (options.rate > 0 and options.step > 0 and options.time_scale > 0
-            and options.timeout >= 0):
-        print('commander: --rate, --step and --time-scale must be > 0', file=sys.stderr)
+            and options.timeout >= 0 and options.wait_for_subscribers >= 1):
+        print('commander: --rate, --step and --time-scale must be > 0, --timeout >= 0, '
+              '--wait-for-subscribers >= 1', file=sys.stderr)
         return 1
     try:
         if options.case:
@@ -189,17 +216,16 @@ def main(args: list[str] | None = None) -> int:
     try:
         if trajectory is not None:
             sent = _send_trajectory(node, trajectory, options.time_scale,
-                                    not options.no_wait, options.timeout)
+                                    not options.no_wait, options.wait_for_subscribers,
+                                    options.timeout)
         else:
             sent = _stream_cylinders(node, columns, options.rate, options.time_scale,
-                                     options.timeout)
-        if sent < 0:
-            print(f'commander: no subscriber (is kinematics_node running?) after '
-                  f'{options.timeout:g} s', file=sys.stderr)
-            code = 1
-        else:
-            what = 'bucket_trajectory' if trajectory is not None else 'cylinder_command'
-            node.get_logger().info(f'sent {sent} {what} message(s)')
+                                     options.wait_for_subscribers, options.timeout)
+        what = 'bucket_trajectory' if trajectory is not None else 'cylinder_command'
+        node.get_logger().info(f'sent {sent} {what} message(s)')
+    except DeliveryError as exc:
+        print(f'commander: {exc}', file=sys.stderr)
+        code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:

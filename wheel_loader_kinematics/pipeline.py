@@ -17,12 +17,12 @@ finalised), then everything is taken from the bag:
   any dead point the node flagged (diagnostics ``dead_point``), and the verdict
   of the offline replay of the bag through the node's Solver.
 
-``commander`` sends as soon as one subscriber is matched, so with both the
-node and the recorder listening one of them can miss the only message. The
-demo therefore remaps the commander's topic to a relay in this process that
-forwards the exact bytes once node and recorder are both matched. A run in
-which the node or the bag still lacks the trajectory is detected from the bag
-and repeated (up to three attempts).
+The recorder starts first, then the node; ``commander --wait-for-subscribers
+2`` starts :data:`DISCOVERY_S` later (so the recorder has found the node's
+outputs), sends only once the node and the recorder are both matched, reliably,
+and waits until both have acknowledged it. The bag is then checked: it must
+hold the trajectory and the node's ticks from before its start, and the node
+must have followed it; otherwise the demo fails saying which (no re-runs).
 
 Exit status: 0 done, 1 the run failed (a process failed, the node never
 followed the trajectory, the bag does not replay), 2 bad arguments.
@@ -49,7 +49,9 @@ __all__ = ['BagRun', 'main', 'Processes', 'read_run', 'summarize_run']
 #: Node settings of the demo run: output rate, diagnostics rate.
 RATE_HZ = 100
 DIAGNOSTICS_RATE_HZ = 25.0
-ATTEMPTS = 3
+#: Wait between the node's start and the commander's: Fast DDS participants announce
+#: themselves every 3 s, two started together may only find each other then.
+DISCOVERY_S = 3.5
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -97,6 +99,16 @@ class Processes:
         self.running.append((name, proc))
         return proc
 
+    def wait_for_log(self, name: str, text: str, timeout: float) -> bool:
+        """Wait until LOGS/NAME.log contains ``text``; False on timeout or if NAME exited."""
+        proc = dict(self.running)[name]
+        deadline = time.monotonic() + timeout
+        while text.encode() not in (self.logs / f'{name}.log').read_bytes():
+            if proc.poll() is not None or time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        return True
+
     def stop(self, proc: subprocess.Popen[bytes], timeout: float = 15.0) -> int:
         """SIGINT, then SIGTERM, then SIGKILL; return the exit code."""
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
@@ -116,102 +128,38 @@ class Processes:
             self.stop(proc)
 
 
-#: Where the demo's commander publishes; the relay forwards it to bucket_trajectory.
-RELAY_TOPIC = '/wheel_loader_demo/bucket_trajectory'
-
-
-class _Relay:
-    """
-    Forward the commander's trajectory (exact bytes) once node and recorder are matched.
-
-    ``commander`` sends as soon as one subscriber is matched; with the node and the
-    recorder both listening, either could still be unmatched and miss the only
-    message. The commander's topic is remapped to RELAY_TOPIC, where only this
-    relay listens, and the relay's publisher on ``/bucket_trajectory`` is matched
-    with both before the commander starts.
-    """
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from trajectory_msgs.msg import JointTrajectory
-
-        self.context = Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('wheel_loader_demo_relay', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.forwarded = 0
-        self.publisher = self.node.create_publisher(JointTrajectory, '/bucket_trajectory', qos)
-        self.node.create_subscription(JointTrajectory, RELAY_TOPIC, self._forward, qos,
-                                      raw=True)
-
-    def _forward(self, data: bytes) -> None:
-        self.publisher.publish(data)
-        self.forwarded += 1
-
-    def wait_ready(self, timeout: float) -> bool:
-        """Wait until node and recorder subscribe and the node publishes joint_states."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if (self.publisher.get_subscription_count() >= 2
-                    and self.node.count_publishers('/joint_states') >= 1
-                    and self.node.count_subscribers('/joint_states') >= 1):
-                return True
-            self.executor.spin_once(timeout_sec=0.05)
-        return False
-
-    def spin_while(self, proc: subprocess.Popen[bytes], timeout: float) -> int | None:
-        """Forward messages until ``proc`` exits; return its exit code (None on timeout)."""
-        from rclpy.duration import Duration
-
-        deadline = time.monotonic() + timeout
-        while proc.poll() is None and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
-        self.executor.spin_once(timeout_sec=0.05)
-        self.publisher.wait_for_all_acked(Duration(seconds=5))
-        return proc.poll()
-
-    def close(self) -> None:
-        """Destroy the node and shut its Context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.context.try_shutdown()
-
-
 def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -> str:
     """Run node, recorder and commander once; return '' or what went wrong."""
     logs = out / 'logs'
     logs.mkdir(parents=True, exist_ok=True)
     procs = Processes(env, logs)
-    relay = _Relay()
     try:
+        recorder = procs.start('bag_recorder', [
+            '-m', 'wheel_loader_kinematics.bag', 'record', '-o', str(out / 'run'),
+            '--overwrite'])
+        if not procs.wait_for_log('bag_recorder', 'recording /joint_states', 30.0):
+            return f'bag_recorder did not start (see {logs / "bag_recorder.log"})'
         node = procs.start('kinematics_node', [
             '-m', 'wheel_loader_kinematics.node', '--ros-args',
             '-p', f'mechanism:={mechanism}', '-p', f'rate_hz:={RATE_HZ}',
             '-p', f'time_scale:={time_scale!r}',
             '-p', f'diagnostics_rate_hz:={DIAGNOSTICS_RATE_HZ!r}'])
-        recorder = procs.start('bag_recorder', [
-            '-m', 'wheel_loader_kinematics.bag', 'record', '-o', str(out / 'run'),
-            '--overwrite'])
-        if not relay.wait_ready(30.0):
-            return 'kinematics_node or bag_recorder did not come up within 30 s'
-        time.sleep(0.2)  # a few ticks of the initial configuration
+        if not procs.wait_for_log('kinematics_node', "mechanism '", 30.0):
+            return f'kinematics_node did not start (see {logs / "kinematics_node.log"})'
+        # The recorder must have found the node's outputs before the trajectory starts:
+        # give discovery one participant announcement period.
+        time.sleep(DISCOVERY_S)
+        # Sends once node and recorder are matched; returns after the trajectory's end.
         commander = procs.start('commander', [
             '-m', 'wheel_loader_kinematics.commander', '--case', 'li2015',
-            '--mechanism', mechanism, '--time-scale', repr(time_scale), '--timeout', '30',
-            '--ros-args', '-r', f'bucket_trajectory:={RELAY_TOPIC}'])
-        code = relay.spin_while(commander, 18.0 / time_scale + 60.0)
-        if code is None:
+            '--mechanism', mechanism, '--time-scale', repr(time_scale),
+            '--wait-for-subscribers', '2', '--timeout', '30'])
+        try:
+            code = commander.wait(18.0 / time_scale + 60.0)
+        except subprocess.TimeoutExpired:
             return 'commander did not finish'
-        procs.running = [(n, p) for n, p in procs.running if p is not commander]
         if code != 0:
             return f'commander exited with {code} (see {logs / "commander.log"})'
-        if relay.forwarded != 1:
-            return f'expected one trajectory from commander, got {relay.forwarded}'
         time.sleep(0.3)
         if procs.stop(recorder) != 0:
             return f'bag_recorder failed (see {logs / "bag_recorder.log"})'
@@ -219,7 +167,6 @@ def _record(out: Path, mechanism: str, time_scale: float, env: dict[str, str]) -
         return ''
     finally:
         procs.stop_all()
-        relay.close()
 
 
 @dataclass
@@ -284,6 +231,18 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
     t = np.maximum((stamps - origin) * 1e-9 * time_scale, 0.0)
     diag_t = np.array([max((s - origin) * 1e-9 * time_scale, 0.0) for s, _ in diagnostics])
     return BagRun(stamps, t, state, diag_t, [d for _, d in diagnostics], inputs)
+
+
+def _check_run(run: BagRun) -> str:
+    """Return '' if the bag holds the trajectory and the node followed it from its start."""
+    if run.inputs != 1:
+        return f'the bag holds {run.inputs} bucket_trajectory messages, expected 1'
+    if not any(d.get('mode') == 'trajectory' for d in run.diag):
+        return 'the node never followed the trajectory (no diagnostics in mode trajectory)'
+    if run.t[0] > 0.0:
+        return (f'the bag starts {run.t[0]:.2f} s (case time) into the trajectory: '
+                'the recorder missed the start')
+    return ''
 
 
 def _dead_point_stretches(t: np.ndarray, flags: np.ndarray) -> list[tuple[float, float]]:
@@ -407,28 +366,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     env = _env(out)
     bag = out / 'run'
     duration = LI2015_CASE.duration
-    run = None
-    for attempt in range(1, ATTEMPTS + 1):
-        print(f'demo: attempt {attempt}: kinematics_node + bag_recorder + commander --case '
-              f'li2015 (time_scale {args.time_scale:g}: {duration / args.time_scale:.1f} s)',
-              file=sys.stderr, flush=True)
-        problem = _record(out, mechanism, args.time_scale, env)
-        if problem:
-            print(f'demo: error: {problem}', file=sys.stderr)
-            return 1
+    print(f'demo: kinematics_node + bag_recorder + commander --case li2015 (time_scale '
+          f'{args.time_scale:g}: {duration / args.time_scale:.1f} s)', file=sys.stderr,
+          flush=True)
+    problem = _record(out, mechanism, args.time_scale, env)
+    if not problem:
         try:
             run = read_run(bag, mech, args.time_scale)
         except BagError as exc:
-            print(f'demo: error: {exc}', file=sys.stderr)
-            return 1
-        if run.inputs >= 1 and any(d.get('mode') == 'trajectory' for d in run.diag):
-            break
-        print('demo: the node or the recorder missed the trajectory; running again',
-              file=sys.stderr)
-        run = None
-    if run is None:
-        print(f'demo: error: the node did not follow the trajectory in {ATTEMPTS} attempts',
-              file=sys.stderr)
+            problem = str(exc)
+        else:
+            problem = _check_run(run)
+    if problem:
+        print(f'demo: error: {problem} (logs in {out / "logs"})', file=sys.stderr)
         return 1
     figures = _figures(run, mech, out, duration)
     ok, replay_line = _replay_line(bag, mechanism)
