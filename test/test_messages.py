@@ -15,7 +15,6 @@ from wheel_loader_kinematics.messages import (
     JOINT_FIELDS,
     JOINT_NAMES,
     ns_to_stamp,
-    PiecewisePolynomial,
     REJECTION_KINDS,
     Solver,
     SolverParams,
@@ -381,23 +380,6 @@ def test_malformed_message_objects_never_raise():
     assert solver.rejections == 2
     assert solver.rejection_counts['malformed'] == 2
     assert solver.tick(T0).diagnostics.status[0].level == DiagnosticStatus.ERROR
-
-
-@pytest.mark.parametrize('given', ['positions', 'velocities', 'accelerations'])
-def test_piecewise_polynomial_matches_trajectory_sampler(given):
-    rng = np.random.default_rng(7)
-    t = np.cumsum(rng.uniform(0.05, 0.5, 9))
-    q = rng.normal(size=(9, 2))
-    v = rng.normal(size=(9, 2)) if given != 'positions' else None
-    a = rng.normal(size=(9, 2)) if given == 'accelerations' else None
-    compiled = PiecewisePolynomial(t, q, v, a)
-    sampler = TrajectorySampler(t, q, v, a)
-    for x in np.concatenate((np.linspace(t[0] - 0.1, t[-1] + 0.1, 777), t)):
-        ours, theirs = compiled.sample(float(x)), sampler.sample(float(x))
-        for k in range(3):
-            np.testing.assert_allclose(ours[k], theirs[k], rtol=1e-11, atol=1e-11)
-    with pytest.raises(ValueError):
-        PiecewisePolynomial(t[::-1], q)
 
 
 def test_cylinder_stream_follows_the_bucket_through_its_dead_point():

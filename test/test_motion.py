@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy.integrate import cumulative_trapezoid
+from scipy.interpolate import BPoly, CubicHermiteSpline, CubicSpline
 from wheel_loader_kinematics.motion import LI2015_CASE, li2015_case, TrajectorySampler
 
 EPS = 1e-9
@@ -170,3 +171,31 @@ def test_sampler_rejects_shape_mismatch():
         TrajectorySampler([], np.zeros((0, 2)))
     with pytest.raises(ValueError):
         TrajectorySampler(TIMES, POS, None, ACC)
+
+
+@pytest.mark.parametrize('given', ['positions', 'velocities', 'accelerations'])
+def test_sampler_matches_scipy_piecewise_polynomials(given):
+    # Independent constructions of the same curves: scipy's clamped cubic spline,
+    # cubic Hermite spline and quintic Hermite (BPoly.from_derivatives).
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.05, 0.5, 9))
+    q = rng.normal(size=(9, 2))
+    v = rng.normal(size=(9, 2)) if given != 'positions' else None
+    a = rng.normal(size=(9, 2)) if given == 'accelerations' else None
+    if given == 'positions':
+        reference = CubicSpline(t, q, axis=0, bc_type='clamped')
+    elif given == 'velocities':
+        reference = CubicHermiteSpline(t, q, v, axis=0)
+    else:
+        joints = [BPoly.from_derivatives(t, np.stack([q[:, j], v[:, j], a[:, j]], axis=1))
+                  for j in range(2)]
+
+        def reference(x, nu=0):
+            return np.array([joint(x, nu) for joint in joints])
+    sampler = TrajectorySampler(t, q, v, a)
+    inside = np.linspace(t[0], t[-1], 777)[1:-1]
+    for x in inside:
+        pos, vel, acc = sampler.sample(float(x))
+        np.testing.assert_allclose(pos, reference(x), rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(vel, reference(x, 1), rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(acc, reference(x, 2), rtol=1e-7, atol=1e-7)

@@ -352,8 +352,10 @@ def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
 
 def _as_input(value: Any) -> Real:
     """Floats stay floats (fast path); sequences become float arrays."""
-    if isinstance(value, float):
+    if type(value) is float:
         return value
+    if isinstance(value, float):  # numpy float64: plain floats are faster in the scalar path
+        return float(value)
     if isinstance(value, int) and not isinstance(value, bool):
         return float(value)
     array = np.asarray(value, dtype=float)

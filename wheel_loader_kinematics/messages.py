@@ -25,7 +25,6 @@ than the tick clock: ``trajectory_time = (now - start) * time_scale``
 
 from __future__ import annotations
 
-from bisect import bisect_right
 from dataclasses import dataclass, field, fields, replace
 import math
 from typing import Any
@@ -33,7 +32,6 @@ from typing import Any
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from scipy.interpolate import CubicSpline
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -53,7 +51,6 @@ __all__ = [
     'DIAGNOSTIC_NAME',
     'JOINT_NAMES',
     'JOINT_FIELDS',
-    'PiecewisePolynomial',
     'REJECTION_KINDS',
     'Rejection',
     'Solver',
@@ -189,81 +186,11 @@ def _duration_s(duration: Duration) -> float:
     return duration.sec + duration.nanosec * 1e-9
 
 
-class PiecewisePolynomial:
-    """
-    The segments of a :class:`TrajectorySampler`, compiled for one fast sample per tick.
-
-    The same curves as the sampler (quintic segments where accelerations
-    are given, cubic Hermite where velocities are given, the clamped C2
-    cubic spline otherwise; the first/last waypoint held at rest outside),
-    as per-segment coefficients of powers of the time since the segment
-    start, evaluated with plain floats (a few microseconds per sample
-    instead of the sampler's numpy work).
-    """
-
-    def __init__(self, times: np.ndarray, positions: np.ndarray,
-                 velocities: np.ndarray | None = None,
-                 accelerations: np.ndarray | None = None) -> None:
-        """Validate with TrajectorySampler, then compile the segments."""
-        TrajectorySampler(times, positions, velocities, accelerations)
-        t = np.asarray(times, dtype=float)
-        q = np.asarray(positions, dtype=float)
-        self.times: list[float] = t.tolist()
-        self.first: list[float] = q[0].tolist()
-        self.last: list[float] = q[-1].tolist()
-        # coefficients[i][j] = [c0, c1, ...]: joint j on segment i, powers of (t - t_i).
-        self.coefficients: list[list[list[float]]] = []
-        if t.size < 2:
-            return
-        h = np.diff(t)[:, None]
-        if velocities is None:
-            spline = CubicSpline(t, q, axis=0, bc_type='clamped')
-            c = spline.c[::-1]  # (4, n-1, k), ascending powers
-        else:
-            v = np.asarray(velocities, dtype=float)
-            p0, p1, v0, v1 = q[:-1], q[1:], v[:-1] * h, v[1:] * h
-            if accelerations is None:
-                c = [p0, v0, 3.0 * (p1 - p0) - 2.0 * v0 - v1, 2.0 * (p0 - p1) + v0 + v1]
-            else:
-                a = np.asarray(accelerations, dtype=float)
-                c0, c1, c2 = p0, v0, a[:-1] * h * h / 2.0
-                d = p1 - (c0 + c1 + c2)
-                e = v1 - (c1 + 2.0 * c2)
-                f = a[1:] * h * h - 2.0 * c2
-                c = [c0, c1, c2, 10.0 * d - 4.0 * e + f / 2.0, -15.0 * d + 7.0 * e - f,
-                     6.0 * d - 3.0 * e + f / 2.0]
-            # From powers of s = (t - t_i) / h to powers of (t - t_i).
-            c = [cn / h ** n for n, cn in enumerate(c)]
-        stacked = np.stack(list(c), axis=-1)  # (n-1, k, order)
-        self.coefficients = stacked.tolist()
-
-    def sample(self, t: float) -> tuple[list[float], list[float], list[float]]:
-        """Position, velocity and acceleration of every joint at time ``t`` (lists)."""
-        times = self.times
-        if t <= times[0] or not self.coefficients:
-            return list(self.first), [0.0] * len(self.first), [0.0] * len(self.first)
-        if t >= times[-1]:
-            return list(self.last), [0.0] * len(self.last), [0.0] * len(self.last)
-        i = bisect_right(times, t) - 1
-        x = t - times[i]
-        pos, vel, acc = [], [], []
-        for c in self.coefficients[i]:
-            p = v = a = 0.0
-            for n in range(len(c) - 1, -1, -1):  # Horner for the value and 2 derivatives
-                a = a * x + 2.0 * v
-                v = v * x + p
-                p = p * x + c[n]
-            pos.append(p)
-            vel.append(v)
-            acc.append(a)
-        return pos, vel, acc
-
-
 @dataclass
 class _Trajectory:
     """An accepted trajectory: its curves, start time, end time (trajectory clock)."""
 
-    sampler: PiecewisePolynomial
+    sampler: TrajectorySampler
     start_ns: int
     end_s: float
     finished: State | None = None
@@ -513,7 +440,7 @@ class Solver:
             if accelerations is not None:
                 accelerations = np.vstack(([s.alpha2, s.alpha14], accelerations))
         try:
-            sampler = PiecewisePolynomial(times, positions, velocities, accelerations)
+            sampler = TrajectorySampler(times, positions, velocities, accelerations)
         except ValueError as exc:
             raise _Rejected('not_finite', str(exc)) from None
         start = stamp_to_ns(msg.header.stamp)

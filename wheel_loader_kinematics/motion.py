@@ -16,6 +16,7 @@ velocities are given, and a C2 cubic spline through the positions otherwise.
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Any
 
@@ -98,11 +99,15 @@ class TrajectorySampler:
     optional ``velocities`` and ``accelerations`` (n, k).  Before the first
     waypoint the first is held, after the last the last, at rest (the caller
     prepends the current state as a first waypoint to start from it).
+
+    The segments are compiled once into coefficients of powers of the time
+    since each segment's start, so one sample costs a few microseconds with
+    plain floats (what a node needs every tick).
     """
 
     def __init__(self, times: Any, positions: Any, velocities: Any = None,
                  accelerations: Any = None) -> None:
-        """Validate the waypoints and prepare the segments."""
+        """Validate the waypoints and compile the segments."""
         t = np.asarray(times, dtype=float)
         q = np.asarray(positions, dtype=float)
         if t.ndim != 1 or t.size == 0:
@@ -123,68 +128,64 @@ class TrajectorySampler:
                     raise ValueError(f'trajectory {name} must be finite')
         if a is not None and v is None:
             raise ValueError('accelerations need velocities')
-        self.times, self.positions = t, q
-        self._velocities, self._accelerations = v, a
-        self._spline = None
-        if v is None and t.size >= 2:
-            self._spline = CubicSpline(t, q, axis=0, bc_type='clamped')
+        self.times: list[float] = t.tolist()
+        self._first: list[float] = q[0].tolist()
+        self._last: list[float] = q[-1].tolist()
+        # _coefficients[i][j] = [c0, c1, ...]: joint j on segment i, powers of (t - t_i).
+        self._coefficients: list[list[list[float]]] = []
+        if t.size >= 2:
+            self._coefficients = np.stack(_segments(t, q, v, a), axis=-1).tolist()
 
     @property
     def duration(self) -> float:
         """Time of the last waypoint relative to the first (s)."""
-        return float(self.times[-1] - self.times[0])
+        return self.times[-1] - self.times[0]
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and acceleration of every joint at time ``t``."""
-        times, q = self.times, self.positions
-        k = q.shape[1]
-        if t <= times[0]:
-            return q[0].copy(), np.zeros(k), np.zeros(k)
+        """Return position, velocity and acceleration of every joint at time ``t``."""
+        times = self.times
+        if t <= times[0] or not self._coefficients:
+            return np.array(self._first), np.zeros(len(self._first)), np.zeros(len(self._first))
         if t >= times[-1]:
-            return q[-1].copy(), np.zeros(k), np.zeros(k)
-        if self._spline is not None:
-            return self._spline(t), self._spline(t, 1), self._spline(t, 2)
-        i = int(np.searchsorted(times, t, side='right')) - 1
-        h = times[i + 1] - times[i]
-        s = (t - times[i]) / h
-        v = self._velocities
-        a = self._accelerations
-        a0 = np.zeros(k) if a is None else a[i] * h * h
-        a1 = np.zeros(k) if a is None else a[i + 1] * h * h
-        return _quintic(s, h, q[i], v[i] * h, a0, q[i + 1], v[i + 1] * h, a1,
-                        cubic=a is None)
+            return np.array(self._last), np.zeros(len(self._last)), np.zeros(len(self._last))
+        i = bisect_right(times, t) - 1
+        x = t - times[i]
+        pos, vel, acc = [], [], []
+        for c in self._coefficients[i]:
+            p = v = a = 0.0
+            for n in range(len(c) - 1, -1, -1):  # Horner: the value and two derivatives
+                a = a * x + 2.0 * v
+                v = v * x + p
+                p = p * x + c[n]
+            pos.append(p)
+            vel.append(v)
+            acc.append(a)
+        return np.array(pos), np.array(vel), np.array(acc)
 
 
-def _quintic(s: float, h: float, p0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
-             p1: np.ndarray, v1: np.ndarray, a1: np.ndarray,
-             cubic: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _segments(t: np.ndarray, q: np.ndarray, v: np.ndarray | None,
+              a: np.ndarray | None) -> list[np.ndarray]:
     """
-    Hermite segment on s in [0, 1] with scaled end velocities/accelerations.
+    Return the coefficients of every segment, ascending powers of (t - t_i).
 
-    Cubic (position and velocity matched) or quintic (also acceleration).
-    Returns position, and velocity and acceleration in real time.
+    Quintic Hermite where accelerations are given (position, velocity and
+    acceleration matched at both ends), cubic Hermite where velocities are
+    given, and the clamped C2 cubic spline (zero end velocities) through
+    positions only.  Each entry has shape (segments, joints).
     """
-    if cubic:
-        c0, c1 = p0, v0
-        c2 = 3.0 * (p1 - p0) - 2.0 * v0 - v1
-        c3 = 2.0 * (p0 - p1) + v0 + v1
-        coeffs = [c0, c1, c2, c3]
+    if v is None:
+        spline = CubicSpline(t, q, axis=0, bc_type='clamped')
+        return list(spline.c[::-1])
+    h = np.diff(t)[:, None]
+    p0, p1, v0, v1 = q[:-1], q[1:], v[:-1] * h, v[1:] * h
+    if a is None:
+        c = [p0, v0, 3.0 * (p1 - p0) - 2.0 * v0 - v1, 2.0 * (p0 - p1) + v0 + v1]
     else:
-        c0, c1, c2 = p0, v0, a0 / 2.0
+        c0, c1, c2 = p0, v0, a[:-1] * h * h / 2.0
         d = p1 - (c0 + c1 + c2)
         e = v1 - (c1 + 2.0 * c2)
-        f = a1 - 2.0 * c2
-        c3 = 10.0 * d - 4.0 * e + f / 2.0
-        c4 = -15.0 * d + 7.0 * e - f
-        c5 = 6.0 * d - 3.0 * e + f / 2.0
-        coeffs = [c0, c1, c2, c3, c4, c5]
-    pos = np.zeros_like(p0)
-    vel = np.zeros_like(p0)
-    acc = np.zeros_like(p0)
-    for n, c in enumerate(coeffs):
-        pos = pos + c * s ** n
-        if n >= 1:
-            vel = vel + n * c * s ** (n - 1)
-        if n >= 2:
-            acc = acc + n * (n - 1) * c * s ** (n - 2)
-    return pos, vel / h, acc / (h * h)
+        f = a[1:] * h * h - 2.0 * c2
+        c = [c0, c1, c2, 10.0 * d - 4.0 * e + f / 2.0, -15.0 * d + 7.0 * e - f,
+             6.0 * d - 3.0 * e + f / 2.0]
+    # From powers of s = (t - t_i) / h to powers of (t - t_i).
+    return [cn / h ** n for n, cn in enumerate(c)]
