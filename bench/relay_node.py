@@ -46,6 +46,9 @@ def main() -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise  # not the RCLError of a signal-time shutdown
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -228,6 +228,10 @@ def main(args: list[str] | None = None) -> int:
         code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        code = 130  # a signal shut the context down between two waits (RCLError)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -243,6 +243,11 @@ def main(args: list[str] | None = None) -> int:
     except (ParameterException, ValueError, TypeError) as exc:
         print(f'kinematics_node: invalid parameters: {exc}', file=sys.stderr)
         code = 2
+    except RuntimeError:
+        if rclpy.ok():
+            raise
+        # A signal shut the context down while the executor was between two
+        # waits: rclpy then raises RCLError, not ExternalShutdownException.
     finally:
         if node is not None:
             node.destroy_node()
