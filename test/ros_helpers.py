@@ -25,6 +25,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -224,3 +226,17 @@ class Probe:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def parameter_client(probe: Probe, node_name: str = 'wheel_loader_kinematics') -> Any:
+    """Return a parameter client of the node under test, its services available."""
+    client = AsyncParameterClient(probe.node, node_name)
+    assert client.wait_for_services(10.0)
+    return client
+
+
+def set_params(probe: Probe, client: Any, **values: Any) -> Any:
+    """Set parameters one by one through the node's service; return the results."""
+    response = probe.wait_future(client.set_parameters(
+        [Parameter(name, value=value) for name, value in values.items()]))
+    return response.results

@@ -17,8 +17,15 @@ from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import commander_command, node_command, NodeProcess, Probe, ros_env
+from ros_helpers import (
+    commander_command,
+    node_command,
+    NodeProcess,
+    parameter_client,
+    Probe,
+    ros_env,
+    set_params,
+)
 from sensor_msgs.msg import JointState
 from test_messages import BAD_CYLINDER, BAD_TRAJECTORY, case_message
 from trajectory_msgs.msg import JointTrajectory
@@ -256,15 +263,7 @@ def test_storm_of_malformed_messages(probe, kin_node):
 
 @pytest.fixture(scope='module')
 def params(probe, kin_node):
-    client = AsyncParameterClient(probe.node, 'wheel_loader_kinematics')
-    assert client.wait_for_services(10.0)
-    return client
-
-
-def set_params(probe, client, **values):
-    response = probe.wait_future(client.set_parameters(
-        [Parameter(name, value=value) for name, value in values.items()]))
-    return response.results
+    return parameter_client(probe)
 
 
 @pytest.mark.parametrize('name, value', [
@@ -334,9 +333,10 @@ def test_commander_plays_the_case_study(probe, params, tmp_path):
 
 
 def test_commander_waits_for_every_subscriber(probe, kin_node, tmp_path):
-    # Only the node listens: two subscribers are never matched, nothing is sent.
+    # Only the node listens: two subscribers are never matched, nothing is sent.  The
+    # timeout leaves room for discovery (which takes up to ~3 s on a loaded machine).
     result = run_commander(tmp_path, '--case', 'li2015', '--wait-for-subscribers', '2',
-                           '--timeout', '1', '--no-wait')
+                           '--timeout', '6', '--no-wait')
     assert result.returncode == 1
     assert '1 of 2 subscriber(s) matched on /bucket_trajectory' in result.stderr
     assert 'Traceback' not in result.stderr

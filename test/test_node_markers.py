@@ -16,10 +16,8 @@ import statistics
 from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
-from ros_helpers import node_command, NodeProcess, Probe
+from ros_helpers import node_command, NodeProcess, parameter_client, Probe, set_params
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 from wheel_loader_kinematics import compound
@@ -90,15 +88,7 @@ def kin_node(probe, out, tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def params(probe, kin_node):
-    client = AsyncParameterClient(probe.node, 'wheel_loader_kinematics')
-    assert client.wait_for_services(10.0)
-    return client
-
-
-def set_params(probe, client, **values):
-    response = probe.wait_future(client.set_parameters(
-        [Parameter(name, value=value) for name, value in values.items()]))
-    return response.results
+    return parameter_client(probe)
 
 
 def cylinder(r3, r8, v3=0.0, v8=0.0):
