@@ -463,3 +463,12 @@ def test_scalar_and_vector_paths_agree(mech):
 
 def test_branch_argument_type(mech):
     assert isinstance(mech.branch, Branch)
+
+
+def test_solved_field_order_is_the_state_field_order():
+    # The solvers build States positionally from these tuples.
+    from wheel_loader_kinematics import compound
+
+    names = [f.name for f in dataclasses.fields(State)]
+    solved = compound._POSITIONS + compound._RATES + compound._ACCELERATIONS
+    assert list(solved) == names[:len(solved)]

@@ -171,15 +171,23 @@ def _fail_where(bad: Any, reason: str, message: str) -> None:
         raise KinematicsError(reason, message)
 
 
-def _check_finite(values: dict[str, Real]) -> None:
-    for name, value in values.items():
+def _check_finite(names: tuple[str, ...], values: tuple[Real, ...]) -> None:
+    for name, value in zip(names, values, strict=True):
         if isinstance(value, np.ndarray):
             _fail_where(~np.isfinite(value), 'not_finite', f'{name} is not finite')
         elif not math.isfinite(value):
             raise KinematicsError('not_finite', f'{name} is not finite: {value!r}')
 
 
+_FORWARD_INPUTS = ('r3', 'r8', 'r3_dot', 'r8_dot', 'r3_ddot', 'r8_ddot')
+_INVERSE_INPUTS = ('theta2', 'theta14', 'omega2', 'omega14', 'alpha2', 'alpha14')
+
+
 def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12) -> None:
+    if (type(r3) is float and type(r8) is float
+            and mech.r3_min - tolerance <= r3 <= mech.r3_max + tolerance
+            and mech.r8_min - tolerance <= r8 <= mech.r8_max + tolerance):
+        return  # the common case of one pose within both strokes
     for name, what, value, low, high in (
             ('lift', 'lift cylinder length r3', r3, mech.r3_min, mech.r3_max),
             ('bucket', 'bucket cylinder length r8', r8, mech.r8_min, mech.r8_max)):
@@ -296,37 +304,48 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
 
     th2 = _near(m, th2, init.theta2)
     th9 = _near(m, th9, init.theta9)
-    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(m, th3, init.theta3),
-                          theta8=_near(m, th8, init.theta8), theta9=th9,
-                          theta10=_near(m, th2 + mech.lift_arm_offset, init.theta10),
-                          theta12=_near(m, th9 - th2 - mech.bellcrank_offset, init.theta12),
-                          theta13=_near(m, th13, init.theta13),
-                          theta14=_near(m, th14, init.theta14),
-                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8,
-                          omega9=w9, omega10=w2, omega12=w12, omega13=w13, omega14=w14,
-                          r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
-                          alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+    positions = (r3, r8, th2, _near(m, th3, init.theta3), _near(m, th8, init.theta8), th9,
+                 _near(m, th2 + mech.lift_arm_offset, init.theta10),
+                 _near(m, th9 - th2 - mech.bellcrank_offset, init.theta12),
+                 _near(m, th13, init.theta13), _near(m, th14, init.theta14))
+    rates = (r3_dot, r8_dot, w2, w3, w8, w9, w2, w12, w13, w14)
+    accelerations = (r3_ddot, r8_ddot, a2, a3, a8, a9, a2, a12, a13, a14)
+    return _assemble(mech, m, positions, rates, accelerations)
+
+
+#: The solved fields of a State, in order: positions, rates, accelerations.
+_POSITIONS = ('r3', 'r8', 'theta2', 'theta3', 'theta8', 'theta9', 'theta10', 'theta12',
+              'theta13', 'theta14')
+_RATES = ('r3_dot', 'r8_dot', 'omega2', 'omega3', 'omega8', 'omega9', 'omega10', 'omega12',
+          'omega13', 'omega14')
+_ACCELERATIONS = ('r3_ddot', 'r8_ddot', 'alpha2', 'alpha3', 'alpha8', 'alpha9', 'alpha10',
+                  'alpha12', 'alpha13', 'alpha14')
 
 
 def assemble_state(mech: Mechanism, m: Any = None, **values: Real) -> State:
     """Make a State from solved values: adds loop errors (Eqs. 17-23) and transmission angles."""
     if m is None:
         m = xp(*values.values())
-    e1, e2, e3, total = loop_errors(mech, values['r3'], values['r8'], values['theta2'],
-                                    values['theta3'], values['theta8'], values['theta9'],
-                                    values['theta10'], values['theta12'], values['theta13'],
-                                    values['theta14'], m=m)
-    mu_lift = _transmission(m, values['theta2'], values['theta3'])
-    mu_bellcrank = _transmission(m, values['theta8'], values['theta9'])
-    mu_bucket = _transmission(m, values['theta13'], values['theta14'])
-    mu_link = _transmission(m, values['theta12'], values['theta13'])
-    smallest = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket)
-    dead = smallest < DEAD_POINT_ANGLE
+    return _assemble(mech, m, tuple(values[name] for name in _POSITIONS),
+                     tuple(values[name] for name in _RATES),
+                     tuple(values[name] for name in _ACCELERATIONS))
+
+
+def _assemble(mech: Mechanism, m: Any, positions: tuple[Real, ...], rates: tuple[Real, ...],
+              accelerations: tuple[Real, ...]) -> State:
+    """Build a State from tuples ordered as ``_POSITIONS``, ``_RATES``, ``_ACCELERATIONS``."""
+    _, _, th2, th3, th8, th9, _, th12, th13, th14 = positions
+    e1, e2, e3, total = loop_errors(mech, *positions, m=m)
+    mu_lift = _transmission(m, th2, th3)
+    mu_bellcrank = _transmission(m, th8, th9)
+    mu_bucket = _transmission(m, th13, th14)
+    mu_link = _transmission(m, th12, th13)
+    dead = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket) < DEAD_POINT_ANGLE
     if not isinstance(dead, np.ndarray):
         dead = bool(dead)
-    return State(**values, e_loop1=e1, e_loop2=e2, e_loop3=e3, e_total=total,
-                 transmission_lift=mu_lift, transmission_bellcrank=mu_bellcrank,
-                 transmission_bucket=mu_bucket, transmission_link=mu_link, dead_point=dead)
+    # Positional: a frozen dataclass builds about twice as fast without keywords.
+    return State(*positions, *rates, *accelerations, e1, e2, e3, total,
+                 mu_lift, mu_bellcrank, mu_bucket, mu_link, dead)
 
 
 def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
@@ -362,6 +381,14 @@ def _as_input(value: Any) -> Real:
     return float(array) if array.ndim == 0 else array
 
 
+def _all_floats(values: tuple[Any, ...]) -> bool:
+    """Tell whether every value is a plain float (the fast single-pose path)."""
+    for value in values:
+        if type(value) is not float:
+            return False
+    return True
+
+
 def _broadcast(*values: Any) -> list[Real]:
     converted = [_as_input(v) for v in values]
     for value in converted:
@@ -382,14 +409,17 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     follow a motion through dead points.  Raises :class:`KinematicsError` for
     non-finite input, lengths outside the stroke, or a loop that cannot close.
     """
-    r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot = _broadcast(r3, r8, r3_dot, r8_dot,
-                                                          r3_ddot, r8_ddot)
-    _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
-                   'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
-    _check_stroke(mech, r3, r8)
+    args = (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot)
+    floats = _all_floats(args)
+    if not floats:
+        args = tuple(_broadcast(*args))
+    _check_finite(_FORWARD_INPUTS, args)
+    _check_stroke(mech, args[0], args[1])
     b = mech.branch if branch is None else branch
-    return _chunked(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot,
-                    float(b.lift), float(b.bellcrank), float(b.bucket))
+    signs = (float(b.lift), float(b.bellcrank), float(b.bucket))
+    if floats:
+        return _forward(mech, SCALAR, *args, *signs)
+    return _chunked(_forward, mech, *args, *signs)
 
 
 #: Arrays longer than this are solved block by block: the temporaries of a
@@ -433,11 +463,12 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     :class:`KinematicsError` for non-finite input, a pose loop 3 cannot
     assemble, or (``check_stroke``) cylinder lengths outside the stroke.
     """
-    th2, th14, w2, w14, a2, a14 = _broadcast(
-        theta2, theta14, omega2, omega14, alpha2, alpha14)
-    _check_finite({'theta2': th2, 'theta14': th14, 'omega2': w2, 'omega14': w14,
-                   'alpha2': a2, 'alpha14': a14})
-    state = _chunked(_inverse, mech, th2, th14, w2, w14, a2, a14)
+    args = (theta2, theta14, omega2, omega14, alpha2, alpha14)
+    floats = _all_floats(args)
+    if not floats:
+        args = tuple(_broadcast(*args))
+    _check_finite(_INVERSE_INPUTS, args)
+    state = _inverse(mech, SCALAR, *args) if floats else _chunked(_inverse, mech, *args)
     if check_stroke:
         _check_stroke(mech, state.r3, state.r8)
     return state
@@ -500,15 +531,12 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
                        acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
     r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
-    return assemble_state(mech, m, r3=r3, r8=r8, theta2=th2, theta3=_near(m, th3, init.theta3),
-                          theta8=_near(m, th8, init.theta8), theta9=_near(m, th9, init.theta9),
-                          theta10=_near(m, th10, init.theta10),
-                          theta12=_near(m, th12, init.theta12),
-                          theta13=_near(m, th13, init.theta13), theta14=th14,
-                          r3_dot=r3_dot, r8_dot=r8_dot, omega2=w2, omega3=w3, omega8=w8, omega9=w9,
-                          omega10=w2, omega12=w12, omega13=w13, omega14=w14,
-                          r3_ddot=r3_ddot, r8_ddot=r8_ddot, alpha2=a2, alpha3=a3, alpha8=a8,
-                          alpha9=a9, alpha10=a2, alpha12=a12, alpha13=a13, alpha14=a14)
+    positions = (r3, r8, th2, _near(m, th3, init.theta3), _near(m, th8, init.theta8),
+                 _near(m, th9, init.theta9), _near(m, th10, init.theta10),
+                 _near(m, th12, init.theta12), _near(m, th13, init.theta13), th14)
+    rates = (r3_dot, r8_dot, w2, w3, w8, w9, w2, w12, w13, w14)
+    accelerations = (r3_ddot, r8_ddot, a2, a3, a8, a9, a2, a12, a13, a14)
+    return _assemble(mech, m, positions, rates, accelerations)
 
 
 def initial_state(mech: Mechanism) -> State:
@@ -606,8 +634,7 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
     """
     r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot = (
         np.atleast_1d(v) for v in _broadcast(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
-    _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
-                   'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
+    _check_finite(_FORWARD_INPUTS, (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
     _check_stroke(mech, r3, r8)
     b = mech.branch if start is None else start
     m = VECTOR
@@ -653,8 +680,7 @@ class ForwardTracker:
     def step(self, r3: float, r8: float, r3_dot: float = 0.0, r8_dot: float = 0.0,
              r3_ddot: float = 0.0, r8_ddot: float = 0.0) -> State:
         """Solve the next sample; raises :class:`KinematicsError` like forward()."""
-        _check_finite({'r3': r3, 'r8': r8, 'r3_dot': r3_dot, 'r8_dot': r8_dot,
-                       'r3_ddot': r3_ddot, 'r8_ddot': r8_ddot})
+        _check_finite(_FORWARD_INPUTS, (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
         _check_stroke(self.mech, r3, r8)
         mech, b, m = self.mech, self.branch, SCALAR
         plus, minus = _lift_positions(mech, m, r3, 1.0), _lift_positions(mech, m, r3, -1.0)
