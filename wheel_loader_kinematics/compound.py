@@ -583,11 +583,10 @@ def _choose(plus: float, minus: float, step: float, previous: float,
     one before (across a dead point the candidates swap roles, so each one's
     own change is small just where the motion is fastest; the sample before
     still shows the pace).  Where the two candidates are far apart compared
-    with ``step``,
-    the branch stays; near a dead point, where they meet, the candidate
-    closest to the linear extrapolation of the last two chosen values wins:
-    a motion that reaches the dead point and goes on passes to the other
-    branch.
+    with ``step``, the branch stays; near a dead point, where they meet, the
+    candidate closest to the linear extrapolation of the last two chosen
+    values wins: a motion that reaches the dead point and goes on passes to
+    the other branch.
     """
     if abs(_wrap(plus - minus)) >= _AMBIGUOUS * step:
         return sign
