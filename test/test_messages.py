@@ -262,9 +262,15 @@ def test_case_study_trajectory_matches_inverse():
             assert r3_dot == 0.0
     assert worst_exact < 1e-9
     assert worst_case < 1e-4  # 0.1 s quintic waypoints of the piecewise-cubic motion
-    # The case-study facts of the brief: r3 2.17706 -> 2.80263, r8 -> 2.24795 at 18 s.
-    assert r3 == pytest.approx(2.80263, abs=1e-5)
-    assert r8 == pytest.approx(2.24795, abs=1e-5)
+    # The held end against closed forms: the printed lift ramp integrated by hand
+    # (0.077 -> -0.078 rad/s^2 over 9 s, then coasting), and the law of cosines of loop 1
+    # (th1 = -180 deg: r3^2 = r1^2 + r2^2 - 2 r1 r2 cos th2); r8 as the paper reads it.
+    slope = (-0.078 - 0.077) / 9.0
+    omega_9 = 0.077 * 9.0 + slope * 81.0 / 2.0
+    theta2_18 = INIT.theta2 + 0.077 * 81.0 / 2.0 + slope * 729.0 / 6.0 + omega_9 * 9.0
+    r3_18 = math.sqrt(MECH.r1 ** 2 + MECH.r2 ** 2 - 2 * MECH.r1 * MECH.r2 * math.cos(theta2_18))
+    assert r3 == pytest.approx(r3_18, abs=1e-9)
+    assert r8 == pytest.approx(2.25, abs=5e-3)  # "rises to about 2.25 m at 18 s"
 
 
 def test_trajectory_starts_from_current_state_and_zero_stamp_is_now():

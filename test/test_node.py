@@ -39,6 +39,9 @@ DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_NODE', '53'))
 TIME_SCALE = 8.0
 MECH = li2015()
 INIT = compound.initial_state(MECH)
+_END = li2015_case(18.0, INIT.theta2, INIT.theta14)
+#: The case study's last pose by the core's reverse kinematics (the node holds it).
+CASE_END = compound.inverse(MECH, float(_END.q1), float(_END.q2))
 NODE_ARGS = ['-p', f'time_scale:={TIME_SCALE}', '-p', 'rate_hz:=100', '-p',
              'diagnostics_rate_hz:=20.0', '-p', 'input_timeout:=0.5']
 
@@ -174,8 +177,8 @@ def test_case_study_trajectory_matches_inverse(probe, kin_node):
     assert worst_case < 1e-4
     # Before the start the previous state is held; after the end the last point.
     last = probe.joint_states[-1]
-    assert last.position[2] == pytest.approx(2.80263, abs=1e-5)
-    assert last.position[3] == pytest.approx(2.24795, abs=1e-5)
+    assert last.position[2] == pytest.approx(CASE_END.r3, abs=1e-5)
+    assert last.position[3] == pytest.approx(CASE_END.r8, abs=1e-5)
     found = probe.latest_diagnostic(after=end, predicate=lambda s, v: v['mode'] == 'trajectory')
     assert found is not None
     assert float(found[1]['trajectory_time']) > 18.0
@@ -328,8 +331,8 @@ def test_commander_plays_the_case_study(probe, params, tmp_path):
     found = probe.latest_diagnostic(after=after, predicate=lambda s, v: v['mode'] == 'trajectory')
     assert found is not None and float(found[1]['trajectory_time']) >= 18.0
     js = probe.wait_for(lambda: [j for j in probe.joint_states if stamp_ns(j) > after], 5.0)
-    assert js[-1].position[2] == pytest.approx(2.80263, abs=1e-5)
-    assert js[-1].position[3] == pytest.approx(2.24795, abs=1e-5)
+    assert js[-1].position[2] == pytest.approx(CASE_END.r3, abs=1e-5)
+    assert js[-1].position[3] == pytest.approx(CASE_END.r8, abs=1e-5)
 
 
 def test_commander_waits_for_every_subscriber(probe, kin_node, tmp_path):

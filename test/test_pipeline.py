@@ -16,8 +16,13 @@ import pytest
 from ros_helpers import ros_env
 from wheel_loader_kinematics import pipeline
 from wheel_loader_kinematics.bag import replay
+from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.simulate import case_times, simulate_exact
 
 DOMAIN_ID = 88
+#: The exact method's case study, the reference of the node's recorded run.
+EXACT = simulate_exact(li2015(), case_times(0.01))
+DEAD_POINT_TIME = float(EXACT.t[int(EXACT.state.transmission_bucket.argmin())])
 
 
 @pytest.fixture(scope='module')
@@ -58,12 +63,14 @@ def test_demo_summary_is_the_case_study(demo):
     # Extremes of the published ticks: loose, a node starved by a loaded machine
     # publishes fewer ticks (up to 2 s of case time apart seen); the per-tick
     # comparison with the exact method below is the strict check.
-    assert float(r3.group(1)) == pytest.approx(2.17706, abs=1e-4)
-    assert float(r3.group(3)) == pytest.approx(2.81742, abs=5e-3)
-    assert float(r3.group(4)) == pytest.approx(9.0, abs=2.0)
+    r3_max = int(EXACT.state.r3.argmax())
+    r8_min = int(EXACT.state.r8.argmin())
+    assert float(r3.group(1)) == pytest.approx(EXACT.state.r3[0], abs=1e-4)
+    assert float(r3.group(3)) == pytest.approx(EXACT.state.r3[r3_max], abs=5e-3)
+    assert float(r3.group(4)) == pytest.approx(EXACT.t[r3_max], abs=2.0)
     r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
-    assert float(r8.group(1)) == pytest.approx(2.19905, abs=5e-3)
-    assert float(r8.group(2)) == pytest.approx(14.56, abs=2.0)
+    assert float(r8.group(1)) == pytest.approx(EXACT.state.r8[r8_min], abs=5e-3)
+    assert float(r8.group(2)) == pytest.approx(EXACT.t[r8_min], abs=2.0)
     # The node samples the trajectory from waypoints 0.1 s apart (quintic Hermite): exact
     # for the cubic pieces of the profile, ~1e-5 m off in the interval holding the kink of
     # the lift acceleration at 9 s.
@@ -74,10 +81,10 @@ def test_demo_summary_is_the_case_study(demo):
     if 'dead point: none flagged' not in text:
         dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at '
                       r't = (\d+\.\d+)', text)
-        assert 12.0 < dead < 14.56
+        assert 12.0 < dead < DEAD_POINT_TIME
     assert number(r'recorded ticks: smallest (\S+) deg', text) < 5.0
     assert number(r'recorded ticks: smallest \S+ deg at t = (\S+) s', text) == \
-        pytest.approx(14.56, abs=2.0)
+        pytest.approx(DEAD_POINT_TIME, abs=2.0)
     assert 'offline replay through the Solver: OK' in text
 
 

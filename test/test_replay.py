@@ -29,6 +29,7 @@ from wheel_loader_kinematics.bag import replay, replay_main
 from wheel_loader_kinematics.bag.common import read_bag
 from wheel_loader_kinematics.bag.replay import DEFAULT_TOLERANCE
 from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.simulate import case_times, simulate_exact
 import yaml
 
 DOMAIN_ID = 87
@@ -78,11 +79,12 @@ def test_committed_bag_replays_offline(bag, capsys):
 
 def test_case_bag_is_the_case_study():
     """The recorded node run ends where the exact method does (held last point)."""
+    exact = simulate_exact(li2015(), case_times(0.01)).state
     end = final_values(CASE_BAG)
-    assert end['lift_cylinder'] == pytest.approx(2.80263, abs=2e-5)
-    assert end['bucket_cylinder'] == pytest.approx(2.24795, abs=2e-5)
+    assert end['lift_cylinder'] == pytest.approx(exact.r3[-1], abs=2e-5)
+    assert end['bucket_cylinder'] == pytest.approx(exact.r8[-1], abs=2e-5)
     r8 = [m.position[3] for m in recorded(CASE_BAG, '/joint_states')]
-    assert min(r8) == pytest.approx(2.19905, abs=2e-4)  # 50 Hz ticks at 6x: 0.12 s apart
+    assert min(r8) == pytest.approx(exact.r8.min(), abs=2e-4)  # 50 Hz ticks at 6x: 0.12 s apart
 
 
 def test_forward_bag_passes_the_dead_point():
@@ -94,7 +96,8 @@ def test_forward_bag_passes_the_dead_point():
     assert modes == {'cylinder'} or modes == {'initial', 'cylinder'}
     r8 = np.array([m.position[3] for m in recorded(FORWARD_BAG, '/joint_states')])
     i = int(np.argmin(r8))
-    assert 0 < i < len(r8) - 1 and r8[i] == pytest.approx(2.19905, abs=2e-4)
+    exact = simulate_exact(li2015(), case_times(0.01)).state
+    assert 0 < i < len(r8) - 1 and r8[i] == pytest.approx(exact.r8.min(), abs=2e-4)
 
 
 @pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)

@@ -1,5 +1,5 @@
 # Built-in 5-tonne-class wheel loader front end (Z-bar linkage), hinge-point description.
-# Rationale: /work/main README, section "The built-in 5-t loader"; every number below is a
+# Rationale: the package README, section "The built-in 5-t loader"; every number below is a
 # design choice of the 5-t (ZL50) class, verified by `wheel-loader-kinematics report loader_5t`.
 #
 # Machine frame (REP 103): x forward, z up, linkage in the x-z plane, metres.
