@@ -330,30 +330,8 @@ class Solver:
         command; rejects the message (keeping the last valid state) if it
         is malformed, out of stroke or cannot be assembled.  Never raises.
         """
-        try:
-            names = msg.name
-            n = len(names)
-            order = self._order(names, CYLINDER_JOINTS)
-            position = self._values(msg.position, n, 'position', optional=False)
-            velocity = self._values(msg.velocity, n, 'velocity', optional=True)
-            self._values(msg.effort, n, 'effort', optional=True)
-            r3, r8 = float(position[order[0]]), float(position[order[1]])
-            if velocity is None:
-                r3_dot = r8_dot = 0.0
-            else:
-                r3_dot, r8_dot = float(velocity[order[0]]), float(velocity[order[1]])
-            if self.mode != 'cylinder':
-                self._tracker.reset(branch_of(self.state))
-            try:
-                state = self._tracker.step(r3, r8, r3_dot, r8_dot)
-            except KinematicsError as exc:
-                raise _Rejected(exc.reason, str(exc)) from None
-        except _Rejected as exc:
-            self._reject(exc.kind, exc.message, 'cylinder_command', now_ns)
-            return
-        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
-            self._reject('malformed', f'cannot read message: {exc}', 'cylinder_command',
-                         now_ns)
+        state = self._read(self._read_cylinder_command, msg, 'cylinder_command', now_ns)
+        if state is None:
             return
         self.state = state
         self.mode = 'cylinder'
@@ -373,18 +351,41 @@ class Solver:
         not strictly increasing, empty, or a waypoint cannot be assembled
         or is out of stroke.  Never raises.
         """
-        try:
-            traj = self._read_trajectory(msg, now_ns)
-        except _Rejected as exc:
-            self._reject(exc.kind, exc.message, 'bucket_trajectory', now_ns)
-            return
-        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
-            self._reject('malformed', f'cannot read message: {exc}', 'bucket_trajectory',
-                         now_ns)
+        traj = self._read(self._read_trajectory, msg, 'bucket_trajectory', now_ns)
+        if traj is None:
             return
         self._trajectory = traj
         self.mode = 'trajectory'
         self._accept(now_ns)
+
+    def _read(self, read: Any, msg: Any, topic: str, now_ns: int) -> Any:
+        """Return ``read(msg, now_ns)``, or None with the rejection recorded: never raises."""
+        try:
+            return read(msg, now_ns)
+        except _Rejected as exc:
+            self._reject(exc.kind, exc.message, topic, now_ns)
+        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
+            self._reject('malformed', f'cannot read message: {exc}', topic, now_ns)
+        return None
+
+    def _read_cylinder_command(self, msg: JointState, now_ns: int) -> State:
+        names = msg.name
+        n = len(names)
+        order = self._order(names, CYLINDER_JOINTS)
+        position = self._values(msg.position, n, 'position', optional=False)
+        velocity = self._values(msg.velocity, n, 'velocity', optional=True)
+        self._values(msg.effort, n, 'effort', optional=True)
+        r3, r8 = float(position[order[0]]), float(position[order[1]])
+        if velocity is None:
+            r3_dot = r8_dot = 0.0
+        else:
+            r3_dot, r8_dot = float(velocity[order[0]]), float(velocity[order[1]])
+        if self.mode != 'cylinder':
+            self._tracker.reset(branch_of(self.state))
+        try:
+            return self._tracker.step(r3, r8, r3_dot, r8_dot)
+        except KinematicsError as exc:
+            raise _Rejected(exc.reason, str(exc)) from None
 
     def _read_trajectory(self, msg: JointTrajectory, now_ns: int) -> _Trajectory:
         names = msg.joint_names
