@@ -34,6 +34,19 @@ from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
 
 REPO = Path(__file__).resolve().parents[1]
 
+#: Every test module that talks DDS takes its own domain, ``WLK_TEST_DOMAIN_BASE``
+#: (default 50) plus a fixed offset, so that two copies of the suite on one
+#: machine (two checkouts, CI beside a developer) stay apart: give each copy its
+#: own base (0-90).
+DOMAIN_OFFSETS = {'node': 0, 'colcon': 1, 'markers': 2, 'bag': 3, 'replay': 4,
+                  'pipeline': 5}
+
+
+def domain_for(module: str) -> int:
+    """Return the ROS_DOMAIN_ID of a test module (see DOMAIN_OFFSETS)."""
+    base = int(os.environ.get('WLK_TEST_DOMAIN_BASE', '50'))
+    return base + DOMAIN_OFFSETS[module]
+
 
 def ros_env(domain_id: int, python_path: Sequence[str] | None = None) -> dict[str, str]:
     """

@@ -18,14 +18,14 @@ from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import NodeProcess, ros_env
+from ros_helpers import domain_for, NodeProcess, ros_env
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
 from wheel_loader_kinematics.bag.common import read_bag, resolve_topic
 from wheel_loader_kinematics.bag.player import select_topics
 
-DOMAIN_ID = 86
+DOMAIN_ID = domain_for('bag')
 DATA = Path(__file__).resolve().parent / 'data'
 FORWARD_BAG = DATA / 'dead_point_forward.mcap'
 STORE = get_typestore(Stores.ROS2_JAZZY)

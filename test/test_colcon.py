@@ -15,11 +15,11 @@ import subprocess
 import sys
 
 import pytest
-from ros_helpers import NodeProcess, Probe, REPO
+from ros_helpers import domain_for, NodeProcess, Probe, REPO
 from wheel_loader_kinematics.messages import JOINT_NAMES
 
 # Override to run two copies of the suite at once on one machine.
-DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_COLCON', '54'))
+DOMAIN_ID = domain_for('colcon')
 PACKAGE = 'wheel_loader_kinematics'
 
 

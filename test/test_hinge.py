@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from wheel_loader_kinematics.compound import forward, initial_state, track_forward
+from wheel_loader_kinematics.descriptions import load_linkage, load_mechanism
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     linkage_points,
@@ -21,12 +22,11 @@ from wheel_loader_kinematics.loader.hinge import (
     li2015_linkage,
     linkage_from_hinge_dict,
     linkage_of,
-    load_linkage,
     loader_5t,
     loader_5t_linkage,
     mechanism_from_hinge_dict,
 )
-from wheel_loader_kinematics.mechanism import li2015, load_mechanism, MechanismError
+from wheel_loader_kinematics.mechanism import li2015, MechanismError
 import yaml
 
 

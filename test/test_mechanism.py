@@ -4,11 +4,11 @@ import copy
 import math
 
 import pytest
+from wheel_loader_kinematics.descriptions import builtin_names, load_mechanism
 from wheel_loader_kinematics.mechanism import (
     Branch,
-    builtin_names,
+    close_initial,
     li2015,
-    load_mechanism,
     Mechanism,
     mechanism_from_dict,
     MechanismError,
@@ -46,11 +46,35 @@ def test_li2015_initial_configuration_equals_table1():
         assert getattr(initial, name) == pytest.approx(_in_si(name, printed), abs=1e-15), name
 
 
-def test_li2015_rigid_body_offsets_from_the_printed_angles():
+def _loop3_theta12(theta14_deg):
+    """th12 closing loop 3 for a bucket-crank angle, by the law of cosines (lift-arm frame)."""
+    f = TABLE1_FIXED
+    # G = F + r12 e^(i th12) must lie r13 from H = O5 - r14 e^(i th14), O5 = F + r15 (X4 axis).
+    hx = f['r15'] - f['r14'] * math.cos(theta14_deg * DEG)
+    hy = -f['r14'] * math.sin(theta14_deg * DEG)
+    d = math.hypot(hx, hy)
+    gamma = math.acos((f['r12'] ** 2 + d * d - f['r13'] ** 2) / (2 * f['r12'] * d))
+    # Of the two intersections, the one nearer the printed th12.
+    candidates = [math.atan2(hy, hx) + s * gamma for s in (1.0, -1.0)]
+    return min(candidates, key=lambda c: abs(c - TABLE1_INITIAL['theta12'] * DEG))
+
+
+def test_li2015_rigid_body_offsets_from_the_closed_configuration():
     mech = li2015()
-    # Lift arm: th10 - th2 = -67.38 - 88.57 deg; bellcrank: th9 - th12 - th2.
-    assert mech.lift_arm_offset == pytest.approx((-67.38 - 88.57) * DEG, abs=1e-14)
-    assert mech.bellcrank_offset == pytest.approx((180.0 - 38.318 - 88.57) * DEG, abs=1e-14)
+    # Loop 2 as printed is a 1 : 2.4 : 2.6 right triangle: keeping r8 = 2.4 and th9 = 180 deg
+    # gives th8 = 90 deg and th10 = -atan(2.4) exactly.
+    assert mech.lift_arm_offset == pytest.approx(-math.atan(2.4) - 88.57 * DEG, abs=1e-14)
+    # The bellcrank offset comes from th12 closed with the printed th14 (38.306 deg), not
+    # from the printed th12 = 38.318 deg, which loop 3 rejects.
+    theta12 = _loop3_theta12(TABLE1_INITIAL['theta14'])
+    assert math.degrees(theta12) == pytest.approx(38.306, abs=5e-4)
+    assert mech.bellcrank_offset == pytest.approx(math.pi - theta12 - 88.57 * DEG, abs=1e-14)
+
+
+def test_li2015_closure_keeps_the_printed_inputs_and_the_right_triangle():
+    closure = close_initial(li2015())
+    assert closure.kept == ('theta2', 'theta14', 'r8', 'theta9')
+    assert closure.departure < 1e-5  # th10 -67.38 -> -67.380135 deg: 6.1e-6 m of arc
 
 
 def test_li2015_strokes_cover_the_printed_start():

@@ -7,7 +7,6 @@ The test side is a :class:`ros_helpers.Probe` in this module's own domain.
 """
 
 import math
-import os
 import signal
 import statistics
 import subprocess
@@ -19,6 +18,7 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_helpers import (
     commander_command,
+    domain_for,
     node_command,
     NodeProcess,
     parameter_client,
@@ -35,7 +35,7 @@ from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
 from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
 
 # Override to run two copies of the suite at once on one machine.
-DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_NODE', '53'))
+DOMAIN_ID = domain_for('node')
 TIME_SCALE = 8.0
 MECH = li2015()
 INIT = compound.initial_state(MECH)

@@ -9,7 +9,6 @@ long) and the pins a hinge-point YAML gives.
 """
 
 import math
-import os
 import signal
 import statistics
 
@@ -17,22 +16,22 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile
-from ros_helpers import node_command, NodeProcess, parameter_client, Probe, set_params
+from ros_helpers import domain_for, node_command, NodeProcess, parameter_client, Probe, set_params
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.descriptions import load_linkage, load_mechanism
 from wheel_loader_kinematics.loader import geometry
 from wheel_loader_kinematics.loader.hinge import (
     assumed_linkage,
     builtin_loader_path,
-    load_linkage,
 )
 from wheel_loader_kinematics.markers import BODIES, NAMESPACE, PINS_ID
-from wheel_loader_kinematics.mechanism import li2015, load_mechanism
+from wheel_loader_kinematics.mechanism import li2015
 import yaml
 
 # Override to run two copies of the suite at once on one machine.
-DOMAIN_ID = int(os.environ.get('WLK_TEST_DOMAIN_MARKERS', '56'))
+DOMAIN_ID = domain_for('markers')
 MECH = li2015()
 MARKERS_HZ = 20.0
 NODE_ARGS = ['-p', 'rate_hz:=100', '-p', f'markers_rate_hz:={MARKERS_HZ}']

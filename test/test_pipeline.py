@@ -13,13 +13,13 @@ import subprocess
 import sys
 
 import pytest
-from ros_helpers import ros_env
+from ros_helpers import domain_for, ros_env
 from wheel_loader_kinematics import pipeline
 from wheel_loader_kinematics.bag import replay
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.simulate import case_times, simulate_exact
 
-DOMAIN_ID = 88
+DOMAIN_ID = domain_for('pipeline')
 #: The exact method's case study, the reference of the node's recorded run.
 EXACT = simulate_exact(li2015(), case_times(0.01))
 DEAD_POINT_TIME = float(EXACT.t[int(EXACT.state.transmission_bucket.argmin())])

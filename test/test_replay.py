@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 import pytest
-from ros_helpers import node_command, NodeProcess, ros_env
+from ros_helpers import domain_for, node_command, NodeProcess, ros_env
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 from wheel_loader_kinematics.bag import replay, replay_main
@@ -32,7 +32,7 @@ from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.simulate import case_times, simulate_exact
 import yaml
 
-DOMAIN_ID = 87
+DOMAIN_ID = domain_for('replay')
 DATA = Path(__file__).resolve().parent / 'data'
 CASE_BAG = DATA / 'li2015_case.mcap'
 FORWARD_BAG = DATA / 'dead_point_forward.mcap'

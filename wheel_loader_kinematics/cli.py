@@ -37,7 +37,8 @@ from typing import Any
 import numpy as np
 from wheel_loader_kinematics import csvio
 from wheel_loader_kinematics.compound import KinematicsError, State
-from wheel_loader_kinematics.mechanism import builtin_names, li2015, load_mechanism, MechanismError
+from wheel_loader_kinematics.descriptions import builtin_names, load_mechanism
+from wheel_loader_kinematics.mechanism import li2015, MechanismError
 
 __all__ = ['build_parser', 'main', 'PROG']
 

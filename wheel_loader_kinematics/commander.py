@@ -47,7 +47,8 @@ from wheel_loader_kinematics.csvio import (
     INVERSE_REQUIRED,
     read_inputs,
 )
-from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
+from wheel_loader_kinematics.descriptions import load_mechanism
+from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import CYLINDER_JOINTS, TRAJECTORY_JOINTS
 from wheel_loader_kinematics.motion import LI2015_CASE, li2015_case
 

@@ -5,8 +5,9 @@ A :class:`Mechanism` holds the link lengths and fixed angles of the three
 vector loops of Li, Liu & Frimpong (2015), the rigid-body offsets that couple
 them, the stroke limits of both cylinders and the assembly branch of each
 loop.  The paper's Table 1 is the built-in :func:`li2015`; any other
-description loads from YAML with :func:`load_mechanism`, validated field by
-field.
+description loads from plain data with :func:`mechanism_from_dict`, validated
+field by field (files and built-in names:
+:mod:`wheel_loader_kinematics.descriptions`).
 
 Loop notation (Eq. 3, every angle counter-clockwise from +x, drawn to the
 tail of its vector):
@@ -29,11 +30,12 @@ configuration.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 import math
 from pathlib import Path
 from typing import Any
 
+from wheel_loader_kinematics.loops import dyad, residual, SCALAR
 import yaml
 
 __all__ = [
@@ -41,10 +43,13 @@ __all__ = [
     'Mechanism',
     'MechanismError',
     'PrintedConfiguration',
-    'builtin_names',
+    'InitialClosure',
+    'PRINTED_CLOSURE_TOLERANCE',
+    'close_initial',
     'li2015',
-    'load_mechanism',
     'mechanism_from_dict',
+    'printed_residuals',
+    'read_yaml',
 ]
 
 
@@ -176,44 +181,12 @@ _LI2015: dict[str, Any] = {
 }
 
 
-def _loader_5t() -> Mechanism:
-    """Return the built-in 5-tonne-class loader (a hinge-point description)."""
-    from wheel_loader_kinematics.loader.hinge import loader_5t
-
-    return loader_5t()
-
-
-_BUILTINS = {'li2015': li2015, 'loader_5t': _loader_5t}
-
-
-def builtin_names() -> list[str]:
-    """Names accepted by :func:`load_mechanism` besides YAML paths."""
-    return sorted(_BUILTINS)
-
-
-def register_builtin(name: str, factory: Any) -> None:
-    """Register another built-in description (used by the hinge-point module)."""
-    _BUILTINS[name] = factory
-
-
-def load_mechanism(name_or_path: str | Path) -> Mechanism:
-    """Return a built-in mechanism by name, or load and validate a YAML file."""
-    key = str(name_or_path)
-    if key in _BUILTINS:
-        return _BUILTINS[key]()
-    path = Path(key)
-    if not path.is_file():
-        raise MechanismError(
-            f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
-            'nor a readable YAML file')
+def read_yaml(path: Path) -> Any:
+    """Return the data of a YAML file; MechanismError if it cannot be read."""
     try:
-        data = yaml.safe_load(path.read_text(encoding='utf-8'))
+        return yaml.safe_load(path.read_text(encoding='utf-8'))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
         raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
-    if isinstance(data, dict) and 'hinge_points' in data:
-        from wheel_loader_kinematics.loader.hinge import mechanism_from_hinge_dict
-        return mechanism_from_hinge_dict(data, source=str(path))
-    return mechanism_from_dict(data, source=str(path))
 
 
 def _number(data: dict[str, Any], key: str, where: str) -> float:
@@ -289,16 +262,20 @@ def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
             raise MechanismError(
                 f'{source}: stroke {low} = {values[low]} must be below {high} = {values[high]}')
 
-    offsets = {}
-    for key, default in (
-            ('lift_arm_offset', initial.theta10 - initial.theta2),
-            ('bellcrank_offset', initial.theta9 - initial.theta12 - initial.theta2)):
-        offsets[key] = _number(data, key, source) * scale if key in data else default
-
+    given = {key: _number(data, key, source) * scale
+             for key in ('lift_arm_offset', 'bellcrank_offset') if key in data}
     mechanism = Mechanism(
-        name=str(data.get('name', Path(source).stem)), initial=initial,
-        branch=branch, **values, **offsets)
-    _check_assembles(mechanism, source)
+        name=str(data.get('name', Path(source).stem)), initial=initial, branch=branch,
+        lift_arm_offset=0.0, bellcrank_offset=0.0, **values)
+    _check_printed_closure(mechanism, source)
+    try:
+        closure = close_initial(mechanism)
+    except ValueError as exc:
+        raise MechanismError(f'{source}: the initial configuration cannot close: {exc}') from None
+    mechanism = replace(mechanism, **{
+        'lift_arm_offset': closure.lift_arm_offset,
+        'bellcrank_offset': closure.bellcrank_offset, **given})
+    _check_initial_strokes(mechanism, source)
     return mechanism
 
 
@@ -317,27 +294,226 @@ def _branch_of_printed(initial: PrintedConfiguration) -> Branch:
 PRINTED_CLOSURE_TOLERANCE = 1e-2
 
 
-def _check_assembles(mechanism: Mechanism, source: str) -> None:
-    """Reject a description whose initial configuration cannot be assembled."""
-    from wheel_loader_kinematics.compound import initial_state, KinematicsError, loop_errors
-
-    p = mechanism.initial
-    errors = loop_errors(mechanism, p.r3, p.r8, p.theta2, p.theta3, p.theta8, p.theta9,
-                         p.theta10, p.theta12, p.theta13, p.theta14)[:3]
-    for loop, error in enumerate(errors, start=1):
+def _check_printed_closure(mechanism: Mechanism, source: str) -> None:
+    """Reject a description whose printed configuration is far from closing (a typo)."""
+    for loop, error in enumerate(printed_residuals(mechanism), start=1):
         if error > PRINTED_CLOSURE_TOLERANCE:
             raise MechanismError(
                 f'{source}: loop {loop} of the initial configuration does not close: '
                 f'residual {error:.4g} m > {PRINTED_CLOSURE_TOLERANCE:g} m '
                 '(check its lengths and angles)')
-    try:
-        state = initial_state(mechanism)
-    except KinematicsError as exc:
-        raise MechanismError(f'{source}: the initial configuration cannot close: {exc}') from None
+
+
+def printed_residuals(mechanism: Mechanism) -> tuple[float, float, float]:
+    """Norm of each loop's closure error (m, Eqs. 17-22) with the values as printed."""
+    m, p = mechanism, mechanism.initial
+    loops = (
+        ((m.r1, m.theta1), (m.r2, p.theta2), (p.r3, p.theta3)),
+        ((p.r8, p.theta8), (m.r9, p.theta9), (m.r10, p.theta10), (m.r11, m.theta11)),
+        ((m.r12, p.theta12), (m.r13, p.theta13), (m.r14, p.theta14), (m.r15, m.theta15)),
+    )
+    errors = []
+    for terms in loops:
+        ex, ey = residual(list(terms), SCALAR)
+        errors.append(math.hypot(ex, ey))
+    return errors[0], errors[1], errors[2]
+
+
+def _check_initial_strokes(mechanism: Mechanism, source: str) -> None:
+    """Reject a description whose closed initial lengths lie outside the strokes."""
+    r3, r8 = _closed_lengths(mechanism)
     for name, value, low, high in (
-            ('r3', state.r3, mechanism.r3_min, mechanism.r3_max),
-            ('r8', state.r8, mechanism.r8_min, mechanism.r8_max)):
+            ('r3', r3, mechanism.r3_min, mechanism.r3_max),
+            ('r8', r8, mechanism.r8_min, mechanism.r8_max)):
         if not low <= value <= high:
             raise MechanismError(
                 f'{source}: initial {name} = {value:.6g} m lies outside its stroke '
                 f'[{low:g}, {high:g}] m')
+
+
+# --------------------------------------------------------------------------
+# Closing the printed initial configuration.
+
+
+@dataclass(frozen=True)
+class InitialClosure:
+    """
+    How the printed initial configuration is closed to round-off.
+
+    ``kept`` names the printed values used unchanged: th2 (loop 1) and th14
+    (loop 3), the inputs of the reverse problem, and the two values of loop 2
+    whose closure departs least from the rest of the printed loop.  Every
+    other value of the initial state follows from the loops.  The rigid-body
+    offsets come from the closed values: ``lift_arm_offset = th10 - th2``,
+    ``bellcrank_offset = th9 - th12 - th2``.
+    """
+
+    kept: tuple[str, ...]
+    lift_arm_offset: float
+    bellcrank_offset: float
+    departure: float
+
+
+def _unit(angle: float) -> tuple[float, float]:
+    return math.cos(angle), math.sin(angle)
+
+
+def _wrap(angle: float) -> float:
+    return math.remainder(angle, 2.0 * math.pi)
+
+
+def _side(a: float, b: float) -> float:
+    """Sign of the cross product e^(i a) x e^(i b): the assembly side of a dyad."""
+    return 1.0 if math.sin(b - a) >= 0.0 else -1.0
+
+
+def _closed_dyad(cx: float, cy: float, ra: float, rb: float, sign: float,
+                 what: str) -> tuple[float, float]:
+    th_a, th_b, cos_gamma, *_ = dyad(cx, cy, ra, rb, sign, SCALAR)
+    if abs(cos_gamma) > 1.0 + 1e-9:
+        raise ValueError(what)
+    return th_a, th_b
+
+
+def _along(cx: float, cy: float, direction: float, r_other: float,
+           near: float) -> tuple[float, float] | None:
+    """Solve r u + r_other e^(i th) = c for r > 0 (u = e^(i direction)) nearest ``near``."""
+    ux, uy = _unit(direction)
+    dot = cx * ux + cy * uy
+    disc = dot * dot - (cx * cx + cy * cy) + r_other * r_other
+    if disc < 0.0:
+        return None
+    roots = [r for r in (dot - math.sqrt(disc), dot + math.sqrt(disc)) if r > 0.0]
+    if not roots:
+        return None
+    r = min(roots, key=lambda root: abs(root - near))
+    return r, math.atan2(cy - r * uy, cx - r * ux)
+
+
+def _loop2_candidates(m: Mechanism) -> list[tuple[tuple[str, str], dict[str, float]]]:
+    """Every pair of printed loop-2 values kept, with the closed values of the other two."""
+    p = m.initial
+    c11x, c11y = m.r11 * math.cos(m.theta11), m.r11 * math.sin(m.theta11)
+    e8, e9, e10 = _unit(p.theta8), _unit(p.theta9), _unit(p.theta10)
+    out: list[tuple[tuple[str, str], dict[str, float]]] = []
+
+    def add(kept: tuple[str, str], solve: Any) -> None:
+        try:
+            solved = solve()
+        except ValueError:
+            return
+        if solved is not None:
+            out.append((kept, solved))
+
+    def r8_th9() -> dict[str, float]:
+        th8, th10 = _closed_dyad(-(m.r9 * e9[0] + c11x), -(m.r9 * e9[1] + c11y), p.r8, m.r10,
+                                 _side(p.theta8, p.theta10), 'loop 2')
+        return {'theta8': th8, 'theta10': th10}
+
+    def r8_th8() -> dict[str, float]:
+        th9, th10 = _closed_dyad(-(p.r8 * e8[0] + c11x), -(p.r8 * e8[1] + c11y), m.r9, m.r10,
+                                 _side(p.theta9, p.theta10), 'loop 2')
+        return {'theta9': th9, 'theta10': th10}
+
+    def r8_th10() -> dict[str, float]:
+        th8, th9 = _closed_dyad(-(m.r10 * e10[0] + c11x), -(m.r10 * e10[1] + c11y), p.r8,
+                                m.r9, _side(p.theta8, p.theta9), 'loop 2')
+        return {'theta8': th8, 'theta9': th9}
+
+    def th9_th10() -> dict[str, float]:
+        px = -(m.r9 * e9[0] + m.r10 * e10[0] + c11x)
+        py = -(m.r9 * e9[1] + m.r10 * e10[1] + c11y)
+        return {'r8': math.hypot(px, py), 'theta8': math.atan2(py, px)}
+
+    def th8_th9() -> dict[str, float] | None:
+        solved = _along(-(m.r9 * e9[0] + c11x), -(m.r9 * e9[1] + c11y), p.theta8, m.r10, p.r8)
+        return None if solved is None else {'r8': solved[0], 'theta10': solved[1]}
+
+    def th8_th10() -> dict[str, float] | None:
+        solved = _along(-(m.r10 * e10[0] + c11x), -(m.r10 * e10[1] + c11y), p.theta8, m.r9,
+                        p.r8)
+        return None if solved is None else {'r8': solved[0], 'theta9': solved[1]}
+
+    # In order of preference where two closures depart equally.
+    add(('r8', 'theta9'), r8_th9)
+    add(('r8', 'theta8'), r8_th8)
+    add(('r8', 'theta10'), r8_th10)
+    add(('theta8', 'theta9'), th8_th9)
+    add(('theta9', 'theta10'), th9_th10)
+    add(('theta8', 'theta10'), th8_th10)
+    return out
+
+
+def _departure(m: Mechanism, solved: dict[str, float]) -> float:
+    """How far solved values move from the printed ones (m: lengths, arc for angles)."""
+    p = m.initial
+    radius = {'theta8': p.r8, 'theta9': m.r9, 'theta10': m.r10}
+    total = 0.0
+    for name, value in solved.items():
+        printed = getattr(p, name)
+        if name == 'r8':
+            total += abs(value - printed)
+        else:
+            total += radius[name] * abs(_wrap(value - printed))
+    return total
+
+
+#: Closures of loop 2 departing from the printed values by less than this (m)
+#: more than the best are equal: the first in order of preference is taken.
+_CLOSURE_TIE = 1e-9
+
+
+def _closed_theta12(m: Mechanism) -> float:
+    """Loop 3 closed with the printed th14 (Eqs. 12-13): the bellcrank lower-arm angle."""
+    p = m.initial
+    c14x, c14y = _unit(p.theta14)
+    cx = -(m.r14 * c14x + m.r15 * math.cos(m.theta15))
+    cy = -(m.r14 * c14y + m.r15 * math.sin(m.theta15))
+    th12, _ = _closed_dyad(cx, cy, m.r12, m.r13, float(m.branch.link),
+                           'loop 3: the bellcrank cannot reach the link for the printed '
+                           'bucket angle')
+    return th12
+
+
+def close_initial(m: Mechanism) -> InitialClosure:
+    """
+    Close the printed initial configuration with the fewest departures from it.
+
+    The printed values (Table 1) are rounded, so the loops close only to about
+    1e-4 m.  th2 and th14 are kept (the inputs of the reverse problem and of
+    the case study); loop 3 then gives th12 and loop 1 gives r3, th3.  Loop 2
+    has two values free once the offsets are derived: of its four printed
+    values (r8, th8, th9, th10) the pair whose closure moves the other two
+    least (lengths in m, angles as arcs of their links) is kept.  For Table 1
+    that keeps r8 = 2.4 m and th9 = 180 deg, and th8 = 90 deg follows
+    exactly: loop 2 as printed is a 1 : 2.4 : 2.6 right triangle.  Raises
+    ValueError if a loop cannot close.
+    """
+    p = m.initial
+    th12 = _closed_theta12(m)
+    candidates = _loop2_candidates(m)
+    if not candidates:
+        raise ValueError('loop 2: the bucket cylinder cannot reach the bellcrank')
+    scored = [(_departure(m, solved), kept, solved) for kept, solved in candidates]
+    best = min(score for score, _, _ in scored)
+    departure, kept, solved = next(c for c in scored if c[0] <= best + _CLOSURE_TIE)
+    th9 = solved.get('theta9', p.theta9)
+    th10 = solved.get('theta10', p.theta10)
+    return InitialClosure(
+        kept=('theta2', 'theta14', *kept),
+        lift_arm_offset=_wrap(th10 - p.theta2),
+        bellcrank_offset=_wrap(th9 - th12 - p.theta2),
+        departure=departure)
+
+
+def _closed_lengths(m: Mechanism) -> tuple[float, float]:
+    """Cylinder lengths r3, r8 of the closed initial configuration (loops 1 and 2)."""
+    p = m.initial
+    c2x, c2y = _unit(p.theta2)
+    r3 = math.hypot(m.r1 * math.cos(m.theta1) + m.r2 * c2x,
+                    m.r1 * math.sin(m.theta1) + m.r2 * c2y)
+    th9 = _closed_theta12(m) + p.theta2 + m.bellcrank_offset
+    th10 = p.theta2 + m.lift_arm_offset
+    r8 = math.hypot(m.r9 * math.cos(th9) + m.r10 * math.cos(th10) + m.r11 * math.cos(m.theta11),
+                    m.r9 * math.sin(th9) + m.r10 * math.sin(th10) + m.r11 * math.sin(m.theta11))
+    return r3, r8

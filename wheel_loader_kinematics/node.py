@@ -42,8 +42,9 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
+from wheel_loader_kinematics.descriptions import load_mechanism
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
-from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
+from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Solver, SolverParams
 
 NODE_NAME = 'wheel_loader_kinematics'

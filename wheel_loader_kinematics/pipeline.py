@@ -339,7 +339,8 @@ def _replay_line(bag: Path, mechanism: str) -> tuple[bool, str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the demo; return 0 done, 1 failed run, 2 bad arguments."""
     from wheel_loader_kinematics.bag import BagError
-    from wheel_loader_kinematics.mechanism import load_mechanism, MechanismError
+    from wheel_loader_kinematics.descriptions import load_mechanism
+    from wheel_loader_kinematics.mechanism import MechanismError
     from wheel_loader_kinematics.motion import LI2015_CASE
 
     try:

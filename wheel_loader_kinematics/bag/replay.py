@@ -500,7 +500,8 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     solver settings. Raises BagError for a bag that cannot be replayed (and
     MechanismError for a bad mechanism).
     """
-    from wheel_loader_kinematics.mechanism import load_mechanism, Mechanism
+    from wheel_loader_kinematics.descriptions import load_mechanism
+    from wheel_loader_kinematics.mechanism import Mechanism
     from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
 
     mech = mechanism if isinstance(mechanism, Mechanism) else load_mechanism(mechanism)

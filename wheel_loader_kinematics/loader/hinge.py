@@ -40,8 +40,8 @@ from wheel_loader_kinematics.mechanism import (
     Mechanism,
     mechanism_from_dict,
     MechanismError,
+    read_yaml,
 )
-import yaml
 
 __all__ = [
     'BucketData',
@@ -54,7 +54,6 @@ __all__ = [
     'li2015_linkage',
     'linkage_from_hinge_dict',
     'linkage_of',
-    'load_linkage',
     'loader_5t',
     'loader_5t_linkage',
     'mechanism_from_hinge_dict',
@@ -369,7 +368,7 @@ def mechanism_from_hinge_dict(data: Any, source: str = '<dict>') -> Mechanism:
     """
     Convert a hinge-point description to a validated Mechanism.
 
-    The hook :func:`wheel_loader_kinematics.mechanism.load_mechanism` calls
+    What :func:`wheel_loader_kinematics.descriptions.load_mechanism` calls
     for YAML files with a top-level ``hinge_points`` key.  The placement
     (pins, tip, cylinders) stays available through :func:`linkage_of`.
     """
@@ -513,14 +512,15 @@ def assumed_linkage(mech: Mechanism) -> Linkage:
     Place a loop-only Mechanism (e.g. Table 1) in the machine frame by assumption.
 
     Assumptions (documented in the README): A at the origin; the loop 1 and
-    2 angles as printed, in the machine frame; the bucket pivot O5 on the
+    2 angles of the closed initial configuration, in the machine frame; the
+    bucket pivot O5 on the
     line A -> F extended (a straight lift arm, X4 along -r10); the tip at
     (1.0, 0.45) m in the bucket frame (origin O5, x along H -> O5); the
     floor horizontal at the initial configuration; the ground through the
     lowest pin; the facing (+x or -x) from where the tip lies.
     """
     init = mech.initial
-    x4 = init.theta10 + math.pi
+    x4 = init.theta2 + mech.lift_arm_offset + math.pi  # along -r10 of the closed layout
     psi0 = init.theta14 + x4
     tip = np.array(_ASSUMED_TIP)
     tip_abs = _rotate(tip, psi0)
@@ -533,7 +533,8 @@ def assumed_linkage(mech: Mechanism) -> Linkage:
         tip=(float(tip[0]), float(tip[1])), heel=(float(heel[0]), float(heel[1])),
         psi_flat=psi_flat, facing=facing, ground_z=0.0, front_x=0.0,
         assumptions=(
-            'A at the origin; loop 1 and 2 angles as printed, in the machine frame',
+            'A at the origin; loop 1 and 2 angles of the closed initial configuration, '
+            'in the machine frame',
             'bucket pivot O5 on the line A -> F extended (straight lift arm)',
             f'cutting-edge tip at {_ASSUMED_TIP} m in the bucket frame (x along H -> O5); '
             'floor horizontal at the initial configuration; ground through the lowest pin',
@@ -575,45 +576,15 @@ def builtin_loader_path() -> Path:
     return _DATA_DIR / 'loader_5t.yaml'
 
 
-def _read_yaml(path: Path) -> Any:
-    try:
-        return yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
-
-
 def loader_5t_linkage() -> Linkage:
     """Return the built-in 5-tonne-class wheel loader (``data/loader_5t.yaml``)."""
     path = builtin_loader_path()
-    return linkage_from_hinge_dict(_read_yaml(path), source='loader_5t')
+    return linkage_from_hinge_dict(read_yaml(path), source='loader_5t')
 
 
 def loader_5t() -> Mechanism:
-    """Built-in factory for ``mechanism.register_builtin('loader_5t', ...)``."""
+    """Return the built-in 5-tonne-class wheel loader as a Mechanism."""
     return loader_5t_linkage().mechanism
-
-
-def load_linkage(name_or_path: str | Path) -> Linkage:
-    """
-    Return a Linkage by built-in name (``loader_5t``, ``li2015``) or YAML path.
-
-    A YAML file with ``hinge_points`` gives its own placement; a loop-only
-    description is placed by :func:`assumed_linkage`.
-    """
-    key = str(name_or_path)
-    if key == 'loader_5t':
-        return loader_5t_linkage()
-    if key == 'li2015':
-        return li2015_linkage()
-    path = Path(key)
-    if not path.is_file():
-        raise MechanismError(
-            f'{key!r} is neither a built-in description (li2015, loader_5t) '
-            'nor a readable YAML file')
-    data = _read_yaml(path)
-    if isinstance(data, dict) and 'hinge_points' in data:
-        return linkage_from_hinge_dict(data, source=str(path))
-    return linkage_of(mechanism_from_dict(data, source=str(path)))
 
 
 def gravity() -> float:

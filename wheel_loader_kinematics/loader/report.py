@@ -22,7 +22,7 @@ import sys
 from typing import Any
 
 from wheel_loader_kinematics.compound import KinematicsError
-from wheel_loader_kinematics.loader.hinge import load_linkage
+from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.mechanism import MechanismError
 
 __all__ = ['format_report', 'main']

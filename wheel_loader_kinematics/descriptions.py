@@ -1,0 +1,90 @@
+"""
+The description loader: built-in machines by name, and YAML files.
+
+One entry point for every caller (command line, node, replay, loader
+report): :func:`load_mechanism` returns the three-loop
+:class:`~wheel_loader_kinematics.mechanism.Mechanism`, :func:`load_linkage`
+the same machine with its placement in the machine frame
+(:class:`~wheel_loader_kinematics.loader.hinge.Linkage`).  A name is a
+built-in description (:func:`builtin_names`); anything else is the path of
+a YAML file, either a loop description (the schema of
+``Mechanism.to_dict()``) or a hinge-point description (a top-level
+``hinge_points`` key).
+
+This module sits above :mod:`~wheel_loader_kinematics.mechanism` and
+:mod:`~wheel_loader_kinematics.loader.hinge`, so that neither imports the
+other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from wheel_loader_kinematics.loader.hinge import (
+    Linkage,
+    linkage_from_hinge_dict,
+    linkage_of,
+    loader_5t_linkage,
+)
+from wheel_loader_kinematics.mechanism import (
+    li2015,
+    Mechanism,
+    mechanism_from_dict,
+    MechanismError,
+)
+import yaml
+
+__all__ = ['builtin_names', 'load_linkage', 'load_mechanism']
+
+#: Built-in descriptions: name -> factory of a Mechanism or a Linkage.
+_BUILTINS: dict[str, Callable[[], Mechanism | Linkage]] = {
+    'li2015': li2015,
+    'loader_5t': loader_5t_linkage,
+}
+
+
+def builtin_names() -> list[str]:
+    """Names accepted by :func:`load_mechanism` and :func:`load_linkage` besides paths."""
+    return sorted(_BUILTINS)
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text(encoding='utf-8'))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
+
+
+def _load(name_or_path: str | Path) -> Mechanism | Linkage:
+    key = str(name_or_path)
+    factory = _BUILTINS.get(key)
+    if factory is not None:
+        return factory()
+    path = Path(key)
+    if not path.is_file():
+        raise MechanismError(
+            f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
+            'nor a readable YAML file')
+    data = _read_yaml(path)
+    if isinstance(data, dict) and 'hinge_points' in data:
+        return linkage_from_hinge_dict(data, source=str(path))
+    return mechanism_from_dict(data, source=str(path))
+
+
+def load_mechanism(name_or_path: str | Path) -> Mechanism:
+    """Return a built-in mechanism by name, or load and validate a YAML file."""
+    loaded = _load(name_or_path)
+    return loaded.mechanism if isinstance(loaded, Linkage) else loaded
+
+
+def load_linkage(name_or_path: str | Path) -> Linkage:
+    """
+    Return a Linkage by built-in name or YAML path.
+
+    A hinge-point description gives its own placement; a loop-only
+    description (li2015) is placed by
+    :func:`~wheel_loader_kinematics.loader.hinge.assumed_linkage`.
+    """
+    return linkage_of(_load(name_or_path))
