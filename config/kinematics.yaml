@@ -20,3 +20,15 @@ wheel_loader_kinematics:
     time_scale: 1.0
     # Publish rate of linkage_markers (RViz MarkerArray, Hz; at most rate_hz; 0 disables).
     markers_rate_hz: 10.0
+    # Largest cylinder speed (m/s) an input may command or a solved motion may need.
+    max_cylinder_speed: 2.0
+    # Largest angular speed (rad/s) of any joint, commanded or solved.
+    max_joint_speed: 10.0
+    # Largest cylinder acceleration (m/s^2) of a trajectory.
+    max_cylinder_acceleration: 20.0
+    # Largest angular acceleration (rad/s^2) of a trajectory.
+    max_joint_acceleration: 100.0
+    # Largest bucket_trajectory taken (points).
+    max_trajectory_points: 10000
+    # Messages kept per input topic while the node is busy (read-only).
+    input_queue_depth: 1000

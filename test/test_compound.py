@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.compound import (
     DEAD_POINT_ANGLE,
     forward,
@@ -86,10 +87,24 @@ def test_printed_table1_closes_only_to_rounding(mech):
     assert 1e-6 < errors[3] < 1e-2
 
 
-def test_eq23_error_along_the_case_study(case):
+def test_eq23_error_along_the_case_study(case, mech):
     assert np.max(case.state.e_total) < 1e-10
-    np.testing.assert_allclose(case.state.e_total,
-                               case.state.e_loop1 + case.state.e_loop2 + case.state.e_loop3)
+    # Eq. 23 against the pins: each loop's residual recomputed from its vectors here.
+    s = case.state
+    loop1 = (mech.r1 * np.exp(1j * mech.theta1) + mech.r2 * np.exp(1j * s.theta2)
+             + s.r3 * np.exp(1j * s.theta3))
+    loop2 = (s.r8 * np.exp(1j * s.theta8) + mech.r9 * np.exp(1j * s.theta9)
+             + mech.r10 * np.exp(1j * s.theta10) + mech.r11 * np.exp(1j * mech.theta11))
+    loop3 = (mech.r12 * np.exp(1j * s.theta12) + mech.r13 * np.exp(1j * s.theta13)
+             + mech.r14 * np.exp(1j * s.theta14) + mech.r15 * np.exp(1j * mech.theta15))
+    total = np.abs(loop1) + np.abs(loop2) + np.abs(loop3)
+    np.testing.assert_allclose(s.e_total, total, atol=1e-14)
+    # A perturbed configuration shows its perturbation: r3 longer by 1 mm opens loop 1 by 1 mm.
+    errors = compound.loop_errors(mech, s.r3[0] + 1e-3, s.r8[0], s.theta2[0], s.theta3[0],
+                                  s.theta8[0], s.theta9[0], s.theta10[0], s.theta12[0],
+                                  s.theta13[0], s.theta14[0])
+    assert errors[0] == pytest.approx(1e-3, rel=1e-9) and errors[3] == pytest.approx(
+        1e-3 + errors[1] + errors[2], rel=1e-9)
 
 
 # --------------------------------------------------------------------------
@@ -192,7 +207,7 @@ def _dead_index(case):
     return int(np.argmin(case.state.transmission_bucket))
 
 
-def test_dead_point_flagged_at_the_r8_minimum(case):
+def test_dead_point_flagged_at_the_r8_minimum(case, mech):
     s = case.state
     k = _dead_index(case)
     assert abs(k - int(np.argmin(s.r8))) <= 2
@@ -201,8 +216,20 @@ def test_dead_point_flagged_at_the_r8_minimum(case):
     assert not s.dead_point[0]
     # Dead point: link r13 and bucket crank r14 in line.
     assert abs(math.sin(s.theta14[k] - s.theta13[k])) < math.sin(1.0 * DEG)
-    # The flag is exactly "some transmission angle below DEAD_POINT_ANGLE".
-    np.testing.assert_array_equal(s.dead_point, s.min_transmission < DEAD_POINT_ANGLE)
+    # The flagged span against the geometry: the angle between link r13 and bucket crank
+    # r14 from the law of cosines in triangle G-H-O5 (|G - O5| from the lift-arm frame).
+    g = mech.r12 * np.exp(1j * s.theta12)                 # bellcrank pivot F at the origin
+    o5 = -mech.r15 * np.exp(1j * mech.theta15)
+    d = np.abs(g - o5)
+    cos_h = (mech.r13 ** 2 + mech.r14 ** 2 - d ** 2) / (2 * mech.r13 * mech.r14)
+    angle = np.arccos(np.clip(cos_h, -1.0, 1.0))          # interior angle at H
+    mu = np.minimum(angle, math.pi - angle)               # 0 with the two in line
+    mu = np.minimum(mu, math.pi / 2)
+    flagged = np.flatnonzero(s.dead_point)
+    expected = np.flatnonzero(mu < DEAD_POINT_ANGLE)
+    np.testing.assert_array_equal(flagged, expected)
+    assert case.t[flagged[0]] == pytest.approx(13.98, abs=0.01)
+    assert case.t[flagged[-1]] == pytest.approx(15.17, abs=0.01)
 
 
 def test_track_forward_follows_the_case_through_the_dead_point(mech, case):
@@ -461,8 +488,22 @@ def test_scalar_and_vector_paths_agree(mech):
             assert value == pytest.approx(vec.columns()[name][i], abs=1e-13), name
 
 
-def test_branch_argument_type(mech):
-    assert isinstance(mech.branch, Branch)
+def test_forward_on_an_explicit_branch_is_the_mirror_pose(mech):
+    # Branch bucket -1 at the same cylinder lengths: the bucket crank mirrored about the line
+    # from the bellcrank's link pin G to the bucket pivot O5, link and crank lengths kept.
+    here = forward(mech, 2.5, 2.3)
+    b = mech.branch
+    other = forward(mech, 2.5, 2.3, branch=Branch(lift=b.lift, bellcrank=b.bellcrank,
+                                                   bucket=-b.bucket, link=b.link))
+    assert other.theta12 == pytest.approx(here.theta12, abs=1e-12)
+    g = mech.r12 * np.exp(1j * here.theta12)
+    o5 = -mech.r15 * np.exp(1j * mech.theta15)
+    axis = (o5 - g) / abs(o5 - g)
+    h = g + mech.r13 * np.exp(1j * here.theta13)
+    mirrored = g + axis * np.conj((h - g) / axis)
+    h_other = g + mech.r13 * np.exp(1j * other.theta13)
+    assert abs(h_other - mirrored) < 1e-12
+    assert abs(h_other - h) > 1e-2
 
 
 def test_solved_field_order_is_the_state_field_order():
@@ -472,3 +513,70 @@ def test_solved_field_order_is_the_state_field_order():
     names = [f.name for f in dataclasses.fields(State)]
     solved = compound._POSITIONS + compound._RATES + compound._ACCELERATIONS
     assert list(solved) == names[:len(solved)]
+
+
+# --------------------------------------------------------------------------
+# The branch rule: jumps, grids, offsets
+
+
+def test_jumping_cylinder_commands_stay_on_the_branch(mech):
+    # The reproduction: (2.0, 2.23) then (2.79, 2.27) must be forward() on the initial branch
+    # (no dead point between them: the bucket transmission angle stays above 14 deg on the
+    # straight path), and (2.01, 2.39), (2.82, 2.36) are reachable.
+    path = np.linspace(0.0, 1.0, 201)
+    on_path = forward(mech, 2.0 + 0.79 * path, 2.23 + 0.04 * path)
+    assert np.min(on_path.transmission_bucket) > 14.0 * DEG
+    tracker = ForwardTracker(mech)
+    for r3, r8 in ((2.0, 2.23), (2.79, 2.27), (2.01, 2.39), (2.82, 2.36)):
+        state = tracker.step(r3, r8)
+        plain = forward(mech, r3, r8)
+        for name in POSITIONS:
+            assert getattr(state, name) == pytest.approx(getattr(plain, name), abs=1e-12), name
+        assert tracker.branch == mech.branch
+
+
+def test_loops_without_a_dead_point_in_the_strokes_never_change_branch(mech):
+    # Loops 1 and 2 of li2015: the smallest transmission angles over the stroke rectangle,
+    # from the law of cosines, stay far above the band.
+    r3 = np.linspace(mech.r3_min, mech.r3_max, 401)
+    lift = np.arccos((mech.r2 ** 2 + r3 ** 2 - mech.r1 ** 2) / (2 * mech.r2 * r3))
+    assert np.min(np.minimum(lift, math.pi - lift)) > compound.BRANCH_BAND
+    rng = np.random.default_rng(8)
+    tracker = ForwardTracker(mech)
+    for _ in range(2000):
+        r3_k = rng.uniform(mech.r3_min, mech.r3_max)
+        r8_k = rng.uniform(mech.r8_min, mech.r8_max)
+        try:
+            tracker.step(r3_k, r8_k, rng.normal(0, 0.2), rng.normal(0, 0.2))
+        except compound.KinematicsError:
+            continue
+        assert (tracker.branch.lift, tracker.branch.bellcrank) == (
+            mech.branch.lift, mech.branch.bellcrank)
+
+
+@pytest.mark.parametrize('step', [0.01, 0.05, 0.1, 0.2, 0.4])
+@pytest.mark.parametrize('offset', [0.0, 0.005, 1 / 3, 1 / 2, 0.9])
+def test_case_study_followed_through_the_dead_point_at_other_grids(mech, step, offset):
+    """The README's claim: every step up to 0.4 s, any offset of the grid."""
+    t = np.arange(offset * step, 18.0, step)
+    exact = simulate_exact(mech, t).state
+    assert np.min(exact.transmission_bucket) < DEAD_POINT_ANGLE  # the grid passes one
+    tracked = track_forward(mech, exact.r3, exact.r8)
+    tracker = ForwardTracker(mech)
+    streamed = np.array([tracker.step(float(a), float(b)).theta14
+                         for a, b in zip(exact.r3, exact.r8, strict=True)])
+    # Round-off near the fold moves theta14 by sqrt(delta / kappa) (see above): 1e-5 rad.
+    assert np.max(_diff('theta14', tracked.theta14, exact.theta14)) < 1e-5
+    assert np.max(_diff('theta14', streamed, exact.theta14)) < 1e-5
+    assert tracker.branch.bucket == -mech.branch.bucket
+
+
+def test_a_motion_that_turns_back_before_the_dead_point_keeps_its_branch(mech, case):
+    # Up to 0.5 deg short of the dead point and back: the same branch all along.
+    s = case.state
+    k = int(np.argmin(s.transmission_bucket))
+    stop = int(np.flatnonzero(s.transmission_bucket[:k] < 0.5 * DEG)[0])
+    r3 = np.concatenate((s.r3[k - 200:stop], s.r3[stop - 1:k - 200:-1]))
+    r8 = np.concatenate((s.r8[k - 200:stop], s.r8[stop - 1:k - 200:-1]))
+    tracked = track_forward(mech, r3, r8)
+    np.testing.assert_allclose(tracked.theta14, forward(mech, r3, r8).theta14, atol=1e-9)

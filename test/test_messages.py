@@ -138,7 +138,12 @@ def test_forward_velocity_by_finite_differences():
 
 BAD_CYLINDER = {
     'not_finite': [cylinder(math.nan, 2.3), cylinder(2.4, math.inf),
-                   cylinder(2.4, 2.3, 0.0, -math.inf)],
+                   cylinder(2.4, 2.3, 0.0, -math.inf),
+                   JointState(name=['lift_cylinder', 'bucket_cylinder'], position=[2.4, 2.3],
+                              effort=[0.0, math.nan])],
+    # Absurd rates: 1e308 would make the outputs inf, 1e160 the accelerations NaN.
+    'speed_limit': [cylinder(2.5, 2.3, 1e308, -1e308), cylinder(2.5, 2.3, 1e160, 1e160),
+                    cylinder(2.5, 2.3, 2.5, 0.0)],
     'unknown_joint': [cylinder(2.4, 2.3, names=('lift_cylinder', 'boom'))],
     'missing_joint': [JointState(name=['lift_cylinder'], position=[2.4])],
     'duplicate_joint': [cylinder(2.4, 2.3, names=('lift_cylinder', 'lift_cylinder'))],
@@ -195,13 +200,28 @@ BAD_TRAJECTORY = {
     'non_increasing_time': [_traj([_point(Q, 1.0), _point(Q, 1.0)]),
                             _traj([_point(Q, 2.0), _point(Q, 1.0)])],
     'not_finite': [_traj([_point((math.nan, Q[1]), 1.0)]),
-                   _traj([_point(Q, 1.0, (0.0, math.inf))])],
+                   _traj([_point(Q, 1.0, (0.0, math.inf))]),
+                   _traj([_point(Q, 1.0, (0.0, 0.0), (math.nan, 0.0))]),
+                   _traj([JointTrajectoryPoint(positions=list(Q), effort=[0.0, math.inf],
+                                               time_from_start=dur(1.0))]),
+                   # Finite, but the path to it overflows.
+                   _traj([_point((1e308, Q[1]), 1.0)])],
+    'speed_limit': [_traj([_point(Q, 1.0, (1e160, 0.0))]),
+                    _traj([_point(Q, 1.0, (0.0, 11.0))]),
+                    # A 0.02 s turn of the bucket by 0.2 rad: 15 rad/s on the way.
+                    _traj([_point((Q[0], Q[1] - 0.2), 0.02)])],
+    'acceleration_limit': [_traj([_point(Q, 1.0, (0.0, 0.0), (0.0, 1e308))])],
+    # Half a turn of the lift arm from rest at t = 0: in the stroke, on the other lift branch.
+    'wrong_branch': [_traj([_point((Q[0] + 2.0, Q[1]), 0.0)])],
+    'too_large': [_traj([_point(Q, 0.001 * (k + 1)) for k in range(10001)])],
     'unknown_joint': [_traj([_point(Q, 1.0)], names=('lift_arm', 'stick'))],
     'missing_joint': [_traj([_point(Q[:1], 1.0)], names=('bucket',))],
     'length_mismatch': [_traj([_point(Q[:1], 1.0)]),
                         _traj([_point(Q, 1.0, (0.0, 0.0)), _point(Q, 2.0)]),
                         _traj([_point(Q, 1.0, (0.0,))])],
-    'lift_out_of_stroke': [_traj([_point((Q[0] - 0.5, Q[1]), 1.0)])],
+    'lift_out_of_stroke': [_traj([_point((Q[0] - 0.5, Q[1]), 1.0)]),
+                           # The other lift branch through r3 = r1 + r2, beyond the stroke.
+                           _traj([_point((Q[0] + 2.0, Q[1]), 2.0)])],
     'bucket_out_of_stroke': [_traj([_point((Q[0], 0.0), 1.0)])],
 }
 
@@ -226,6 +246,23 @@ def test_every_rejection_kind_is_exercised():
     kinds = set(BAD_CYLINDER) | set(BAD_TRAJECTORY)
     assert kinds <= set(REJECTION_KINDS)
     assert set(REJECTION_KINDS) - kinds <= {'loop1_open', 'loop2_open', 'malformed'}
+
+
+def test_trajectory_waypoint_in_stroke_on_the_other_lift_branch():
+    # th2(0) + 2 rad: r3 = 2.8676 m is inside the stroke, but on the lift branch the machine
+    # reaches only through r3 = r1 + r2 = 2.919 m.  Independent check by the law of cosines.
+    theta2 = Q[0] + 2.0
+    r3 = math.sqrt(MECH.r1 ** 2 + MECH.r2 ** 2 - 2 * MECH.r1 * MECH.r2 * math.cos(theta2))
+    assert MECH.r3_min < r3 < MECH.r3_max
+    assert MECH.r1 + MECH.r2 > MECH.r3_max
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(_traj([_point((theta2, Q[1]), 0.0)]), T0)
+    assert solver.mode == 'initial' and solver.rejection_counts['wrong_branch'] == 1
+    # The next cylinder command is solved on the machine's own branch.
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0 + MS)
+    out = solver.tick(T0 + MS)
+    assert joint(out, 'lift_arm')[0] == pytest.approx(compound.forward(MECH, 2.5, 2.3).theta2,
+                                                      abs=1e-12)
 
 
 def test_case_study_trajectory_matches_inverse():
@@ -307,25 +344,59 @@ def test_cylinder_after_trajectory_switches_mode():
         compound.forward(MECH, 2.5, 2.3).theta2, abs=1e-12)
 
 
-def test_trajectory_leaving_the_stroke_between_waypoints_is_aborted():
-    # Two waypoints near the end of the lift stroke; the cubic between them
-    # overshoots past it.
+def _overshooting_trajectory():
+    """Two waypoints near the end of the lift stroke; the cubic between them overshoots it."""
     near = compound.forward(MECH, MECH.r3_max - 0.01, 2.3)
     sign = math.copysign(1.0, compound.inverse(MECH, near.theta2, near.theta14, 1.0).r3_dot)
-    msg = _traj([_point((near.theta2, near.theta14), 0.0, (2.0 * sign, 0.0)),
-                 _point((near.theta2, near.theta14), 1.0, (-2.0 * sign, 0.0))])
+    return _traj([_point((near.theta2, near.theta14), 0.0, (2.0 * sign, 0.0)),
+                  _point((near.theta2, near.theta14), 1.0, (-2.0 * sign, 0.0))])
+
+
+def test_trajectory_leaving_the_stroke_between_waypoints_is_refused_whole():
     solver = Solver(MECH)
-    solver.on_bucket_trajectory(msg, T0)
-    assert solver.mode == 'trajectory' and solver.rejections == 0
-    held = None
-    for k in range(100):
-        out = solver.tick(T0 + k * 10 * MS)
-        if solver.rejections:
-            held = held or list(out.joint_state.position)
-            assert list(out.joint_state.position) == held
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    before = solver.tick(T0 + 10**9)
+    solver.on_bucket_trajectory(_overshooting_trajectory(), T0 + 10**9)
     assert solver.rejection_counts['lift_out_of_stroke'] == 1
-    assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
-    assert joint(out, 'lift_cylinder')[0] <= MECH.r3_max
+    # The node keeps doing what it was doing: the case study goes on.
+    after = solver.tick(T0 + 2 * 10**9)
+    assert values(after.diagnostics)['mode'] == 'trajectory'
+    t, m, _ = case_message()
+    i = int(np.argmin(np.abs(t - 2.0)))
+    assert joint(after, 'lift_arm')[0] == pytest.approx(m.q1[i], abs=1e-4)
+    assert joint(after, 'lift_arm')[0] != joint(before, 'lift_arm')[0]
+
+
+def test_trajectory_at_two_seconds_beyond_the_stroke_is_refused_on_arrival():
+    # The issue's reproduction: th2 = 3.5 rad, th14 = th14(0) + 0.1 at 2 s.
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(_traj([_point((3.5, Q[1] + 0.1), 2.0)]), T0)
+    assert solver.rejection_counts['lift_out_of_stroke'] == 1
+    for k in range(0, 400, 7):
+        out = solver.tick(T0 + k * 10 * MS)
+        assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+
+
+def test_aborted_trajectory_holds_at_rest():
+    # A bound lowered while a trajectory runs stops it where it is: held, every rate zero.
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    moving = solver.tick(T0 + 3 * 10**9)
+    assert abs(joint(moving, 'lift_arm')[1]) > 0.1
+    solver.set_params(SolverParams(max_joint_speed=0.01), T0 + 3 * 10**9)
+    held = solver.tick(T0 + 3 * 10**9 + 10 * MS)
+    assert solver.rejection_counts['speed_limit'] == 1
+    assert held.diagnostics.status[0].level == DiagnosticStatus.ERROR
+    for later in (20, 500, 5000):
+        out = solver.tick(T0 + 3 * 10**9 + later * MS)
+        assert list(out.joint_state.position) == list(held.joint_state.position)
+        assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+    # The held pose is the last valid one (one tick of motion before the bound).
+    assert joint(held, 'lift_arm')[0] == pytest.approx(joint(moving, 'lift_arm')[0], abs=1e-12)
 
 
 def test_stale_cylinder_input_warns():

@@ -255,17 +255,24 @@ def test_case_bag_through_the_node_over_dds(tmp_path):
 
 
 def test_forward_bag_through_the_node_over_dds(tmp_path):
-    """Every tick of the rerun shows the recorded output of the command it shows."""
+    """
+    Every tick of the rerun shows the recorded output of the command it shows.
+
+    A command is shown moving while it is fresh and held at rest once the stream is
+    stale, so the key is the commanded lengths and whether the pose is held.
+    """
     rerun = through_the_node(FORWARD_BAG, tmp_path, tail=0.5)
     report = replay(rerun)
     assert report.ok, report.text()
-    by_command = {}
-    for msg in recorded(FORWARD_BAG, '/joint_states'):
-        by_command[(msg.position[2], msg.position[3])] = msg
+
+    def key(msg):
+        return msg.position[2], msg.position[3], not any(msg.velocity)
+
+    by_command = {key(msg): msg for msg in recorded(FORWARD_BAG, '/joint_states')}
     matched = 0
     new = recorded(rerun, '/joint_states')
     for msg in new:
-        old = by_command.get((msg.position[2], msg.position[3]))
+        old = by_command.get(key(msg))
         if old is None:
             continue
         matched += 1

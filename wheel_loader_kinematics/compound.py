@@ -45,14 +45,19 @@ __all__ = [
     'DEAD_POINT_ANGLE',
     'ForwardTracker',
     'KinematicsError',
+    'BRANCH_BAND',
+    'CLOSURE_LIMIT',
     'assemble_state',
+    'at_rest',
     'State',
     'branch_of',
+    'branch_signs',
     'forward',
     'initial_state',
     'inverse',
     'loop_errors',
     'track_forward',
+    'verify_state',
 ]
 
 #: Transmission angle (rad) below which a configuration is reported as a
@@ -452,14 +457,17 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
 
 def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
             omega14: Any = 0.0, alpha2: Any = 0.0, alpha14: Any = 0.0, *,
-            check_stroke: bool = True) -> State:
+            check_stroke: bool = True, branch: Branch | None = None) -> State:
     """
     Reverse kinematics: lift-arm and bucket angles (and rates) -> cylinders.
 
     ``theta2`` is the lift-arm crank angle of loop 1 and ``theta14`` the
     bucket-crank angle relative to the lift arm (loop 3 frame).  Loop 3
     (Eqs. 12-15) gives th12, th13; the bellcrank gives th9; loop 2 (Eqs.
-    8-11) gives r8, th8; loop 1 (Eqs. 4-7) gives r3, th3.  Raises
+    8-11) gives r8, th8; loop 1 (Eqs. 4-7) gives r3, th3.  Loop 3 is
+    solved on the ``link`` branch of ``branch`` (default: the initial
+    configuration's); the other loops have one solution for given angles,
+    whose branch (:func:`branch_signs`) the caller may check.  Raises
     :class:`KinematicsError` for non-finite input, a pose loop 3 cannot
     assemble, or (``check_stroke``) cylinder lengths outside the stroke.
     """
@@ -468,14 +476,16 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     if not floats:
         args = tuple(_broadcast(*args))
     _check_finite(_INVERSE_INPUTS, args)
-    state = _inverse(mech, SCALAR, *args) if floats else _chunked(_inverse, mech, *args)
+    link = float((mech.branch if branch is None else branch).link)
+    state = (_inverse(mech, SCALAR, *args, link) if floats
+             else _chunked(_inverse, mech, *args, link))
     if check_stroke:
         _check_stroke(mech, state.r3, state.r8)
     return state
 
 
 def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real,
-             a2: Real, a14: Real) -> State:
+             a2: Real, a14: Real, link: float) -> State:
     """Solve loops 3, 2, 1 in turn for the lift-arm and bucket motion."""
     init = mech.initial
 
@@ -483,8 +493,7 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     c14, s14 = m.cos(th14), m.sin(th14)
     cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
     cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
-    th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, mech.r12, mech.r13,
-                                                float(mech.branch.link), m)
+    th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, mech.r12, mech.r13, link, m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
     w12, w13, _, (ax, ay, bx, by) = _angular_pair(
         mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
@@ -549,9 +558,21 @@ def initial_state(mech: Mechanism) -> State:
     return inverse(mech, mech.initial.theta2, mech.initial.theta14, check_stroke=False)
 
 
+def branch_signs(state: State) -> tuple[Any, Any, Any, Any]:
+    """Branch signs (lift, bellcrank, bucket, link) of a State: floats or arrays of +-1."""
+    m = xp(state.theta2)
+
+    def sign(a: Real, b: Real) -> Any:
+        cross = m.sin(b - a)
+        return np.where(cross >= 0.0, 1, -1) if m is VECTOR else (1 if cross >= 0.0 else -1)
+
+    return (sign(state.theta2, state.theta3), sign(state.theta8, state.theta9),
+            sign(state.theta13, state.theta14), sign(state.theta12, state.theta13))
+
+
 def branch_of(state: State) -> Branch:
-    """Return the assembly branch a (single-pose) State is on."""
-    def sign(a: float, b: float) -> int:
+    """Return the assembly branch a single-pose State (or any object with its angles) is on."""
+    def sign(a: Real, b: Real) -> int:
         return 1 if math.sin(float(b) - float(a)) >= 0.0 else -1
 
     return Branch(lift=sign(state.theta2, state.theta3),
@@ -560,60 +581,101 @@ def branch_of(state: State) -> Branch:
                   link=sign(state.theta12, state.theta13))
 
 
+def at_rest(mech: Mechanism, state: State) -> State:
+    """Return the pose of a single-pose ``state`` held still: every rate and acceleration 0."""
+    positions = tuple(float(getattr(state, name)) for name in _POSITIONS)
+    zeros = (0.0,) * len(_RATES)
+    return _assemble(mech, SCALAR, positions, zeros, zeros)
+
+
+#: Largest Eq. 23 loop-closure error (m) of a State that may be published:
+#: far above round-off (~1e-15 m), far below anything a machine could show.
+CLOSURE_LIMIT = 1e-9
+
+
+def verify_state(mech: Mechanism, state: State) -> None:
+    """
+    Check that a single-pose State is one the machine can take.
+
+    Every field finite, the loops closed to :data:`CLOSURE_LIMIT` (Eq. 23) and
+    both cylinders within their strokes; raises :class:`KinematicsError`
+    (``not_finite``, ``loop1_open``... , ``lift_out_of_stroke``...) otherwise.
+    """
+    for name in _STATE_FIELDS[:-1]:
+        value = getattr(state, name)
+        if not math.isfinite(value):
+            raise KinematicsError('not_finite', f'{name} is not finite: {value!r}')
+    for loop, error in enumerate((state.e_loop1, state.e_loop2, state.e_loop3), start=1):
+        if error > CLOSURE_LIMIT:
+            raise KinematicsError(f'loop{loop}_open',
+                                  f'loop {loop} closure error {error:.3e} m')
+    _check_stroke(mech, state.r3, state.r8)
+
+
 # --------------------------------------------------------------------------
-# Following a motion through dead points.
+# Following a motion through dead points: the branch rule.
+#
+# Each dyad of the forward problem (loop 1: r2, r3; loop 2: r8, r9; loop 3:
+# r13, r14) has two solutions, mirror images about the known side c of the
+# dyad.  The signed sine sigma = branch * sin(gamma), gamma the angle between
+# the dyad's first link and c, is a smooth function of the motion: it passes
+# through zero exactly where the motion passes the dead point (the two links
+# in line, transmission angle 0) and the solution continues on the other
+# branch.  The rule, one function for arrays and for a stream of poses:
+#
+# * a loop keeps its branch unless the previous pose and the new one both lie
+#   within BRANCH_BAND of that loop's dead point (transmission angle below
+#   it): a jump, or any motion away from a dead point, is solved on the
+#   current branch;
+# * within the band the branch changes when the linear extrapolation of sigma
+#   from the last two poses crosses zero: the motion was heading through the
+#   dead point and goes on.  A pose after rest extrapolates to itself, so it
+#   keeps the branch.
+#
+# A loop whose dead point lies outside the strokes (loops 1 and 2 of li2015)
+# never enters the band, so its branch never changes.
+
+#: Transmission angle (rad) below which a loop may pass its dead point: the
+#: dead-point flag's threshold (5 degrees).  A motion is followed through a
+#: dead point when consecutive poses lie within it on both sides, i.e. when
+#: the transmission angle moves less than about this much per sample there.
+BRANCH_BAND = DEAD_POINT_ANGLE
 
 
-def _wrap(angle: Real) -> Real:
-    return (angle + math.pi) % _TWO_PI - math.pi
-
-
-def _own_step(plus: Real, minus: Real, prev_plus: Real, prev_minus: Real) -> Real:
-    """Larger of the two candidates' changes between consecutive samples."""
-    return np.maximum(np.abs(_wrap(plus - prev_plus)), np.abs(_wrap(minus - prev_minus)))
-
-
-def _choose(plus: float, minus: float, step: float, previous: float,
-            before: float | None, sign: float) -> float:
+def _next_branch(sign: float, before: float | None, previous: float, band_previous: bool,
+                 band_new: bool) -> float:
     """
-    Pick the branch that continues a motion at one sample.
+    Branch (+1/-1) of one loop at a new pose, from the last two chosen poses.
 
-    ``plus``/``minus`` are the driven angle on branch +1/-1 at this sample,
-    ``step`` the larger change of either candidate over this sample and the
-    one before (across a dead point the candidates swap roles, so each one's
-    own change is small just where the motion is fastest; the sample before
-    still shows the pace).  Where the two candidates are far apart compared
-    with ``step``, the branch stays; near a dead point, where they meet, the
-    candidate closest to the linear extrapolation of the last two chosen
-    values wins: a motion that reaches the dead point and goes on passes to
-    the other branch.
+    ``previous`` and ``before`` are sigma (the signed sine of the dyad angle)
+    at the last and the second-last pose (``before`` None without one);
+    ``band_previous``/``band_new`` tell whether those poses lie within
+    :data:`BRANCH_BAND` of the loop's dead point.
     """
-    if abs(_wrap(plus - minus)) >= _AMBIGUOUS * step:
+    if not (band_previous and band_new):
         return sign
     predicted = previous if before is None else 2.0 * previous - before
-    return 1.0 if abs(_wrap(plus - predicted)) <= abs(_wrap(minus - predicted)) else -1.0
+    return -sign if predicted * sign < 0.0 else sign
 
 
-#: Candidates closer than this many steps are decided by extrapolation.
-_AMBIGUOUS = 3.0
+def _dyad_measures(solution: tuple[Real, ...]) -> tuple[Real, Real]:
+    """Return |sin(gamma)| and the transmission angle of a dyad solution (see loops.dyad)."""
+    _, _, cos_gamma, ca, sa, cb, sb = solution
+    m = xp(cos_gamma)
+    cg = m.clip(cos_gamma, -1.0, 1.0)
+    return m.sqrt(1.0 - cg * cg), m.asin(m.clip(m.absolute(ca * sb - sa * cb), 0.0, 1.0))
 
 
-def _track_signs(plus: np.ndarray, minus: np.ndarray, sign0: float) -> np.ndarray:
-    """Branch sign at every sample of a trajectory, starting on ``sign0``."""
-    n = plus.size
+def _track_signs(solution: tuple[Real, ...], sign0: float) -> np.ndarray:
+    """Branch sign at every sample of a motion (arrays of one loop's dyad), from ``sign0``."""
+    sine, mu = _dyad_measures(solution)
+    n = sine.size
     signs = np.full(n, sign0)
-    if n < 2:
-        return signs
-    gap = np.abs(_wrap(plus - minus))
-    own = np.concatenate(([0.0], _own_step(plus[1:], minus[1:], plus[:-1], minus[:-1])))
-    steps = np.maximum(own, np.concatenate(([0.0], own[:-1])))[1:]
-    for k in np.flatnonzero(gap[1:] < _AMBIGUOUS * steps) + 1:
-        chosen_1 = plus[k - 1] if signs[k - 1] > 0 else minus[k - 1]
-        before = None
-        if k >= 2:
-            before = float(plus[k - 2] if signs[k - 2] > 0 else minus[k - 2])
-        sign = _choose(float(plus[k]), float(minus[k]), float(steps[k - 1]),
-                       float(chosen_1), before, float(signs[k]))
+    band = mu < BRANCH_BAND
+    for k in np.flatnonzero(band[1:] & band[:-1]) + 1:
+        before = None if k < 2 else float(signs[k - 2] * sine[k - 2])
+        sign = _next_branch(float(signs[k - 1]), before, float(signs[k - 1] * sine[k - 1]),
+                            True, True)
         if sign != signs[k]:
             signs[k:] = sign
     return signs
@@ -626,10 +688,10 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
     Forward kinematics along a motion (1-D arrays in time order).
 
     Like :func:`forward`, but the assembly branch of each loop is followed
-    continuously from ``start`` (default: the initial configuration's) and
-    changes where the motion passes a dead point, so that the bucket keeps
-    moving the way it was going.  The samples must be close enough that
-    the motion is resolved (a few samples across each dead point).
+    from ``start`` (default: the initial configuration's) by the branch rule
+    above: it changes only where the motion passes a dead point, so that the
+    bucket keeps moving the way it was going.  Across a dead point the
+    samples must lie within :data:`BRANCH_BAND` of it on both sides.
     """
     r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot = (
         np.atleast_1d(v) for v in _broadcast(r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
@@ -638,20 +700,14 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
     b = mech.branch if start is None else start
     m = VECTOR
 
-    # Each loop's driven angle on both branches, then the branch sequence,
-    # loop by loop (loop 2 depends on loop 1's choice, loop 3 on loop 2's).
-    plus, minus = _lift_positions(mech, m, r3, 1.0), _lift_positions(mech, m, r3, -1.0)
-    b1 = _track_signs(plus[0], minus[0], float(b.lift))
-    c2, s2 = np.where(b1 > 0, plus[3], minus[3]), np.where(b1 > 0, plus[4], minus[4])
+    # Loop by loop: loop 2 depends on loop 1's branch, loop 3 on loop 2's.
+    b1 = _track_signs(_lift_positions(mech, m, r3, 1.0), float(b.lift))
+    _, _, _, c2, s2, _, _ = _lift_positions(mech, m, r3, b1)
     c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
-    plus = _bellcrank_positions(mech, m, r8, c10, s10, 1.0)
-    minus = _bellcrank_positions(mech, m, r8, c10, s10, -1.0)
-    b2 = _track_signs(plus[1], minus[1], float(b.bellcrank))
-    c9, s9 = np.where(b2 > 0, plus[5], minus[5]), np.where(b2 > 0, plus[6], minus[6])
+    b2 = _track_signs(_bellcrank_positions(mech, m, r8, c10, s10, 1.0), float(b.bellcrank))
+    _, _, _, _, _, c9, s9 = _bellcrank_positions(mech, m, r8, c10, s10, b2)
     c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-    plus = _bucket_positions(mech, m, c12, s12, 1.0)
-    minus = _bucket_positions(mech, m, c12, s12, -1.0)
-    b3 = _track_signs(plus[1], minus[1], float(b.bucket))
+    b3 = _track_signs(_bucket_positions(mech, m, c12, s12, 1.0), float(b.bucket))
     return _chunked(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
 
 
@@ -660,59 +716,94 @@ class ForwardTracker:
     Forward kinematics one sample at a time, following the branch.
 
     The streaming twin of :func:`track_forward` for a node that solves one
-    pose per tick: it remembers the last two poses and applies the same
-    rule at each new one.
+    pose per tick: it remembers sigma and the dead-point band of each loop
+    at the last two poses and applies the same rule at each new one.
     """
 
     def __init__(self, mech: Mechanism, start: Branch | None = None) -> None:
         """Start on ``start`` (default: the initial configuration's branch)."""
         self.mech = mech
         self.branch = mech.branch if start is None else start
-        # Per sample, per loop: (chosen, plus, minus) of the driven angle.
-        self._history: list[tuple[tuple[float, float, float], ...]] = []
+        # Per pose, per loop: (sigma, within the band).
+        self._history: list[tuple[tuple[float, bool], ...]] = []
 
     def reset(self, start: Branch | None = None) -> None:
-        """Forget the motion so far (e.g. after a jump in the input)."""
+        """Forget the motion so far (e.g. when forward mode starts from another mode)."""
         self.branch = self.mech.branch if start is None else start
         self._history.clear()
 
     def step(self, r3: float, r8: float, r3_dot: float = 0.0, r8_dot: float = 0.0,
-             r3_ddot: float = 0.0, r8_ddot: float = 0.0) -> State:
-        """Solve the next sample; raises :class:`KinematicsError` like forward()."""
+             r3_ddot: float = 0.0, r8_ddot: float = 0.0, *, commit: bool = True) -> State:
+        """
+        Solve the next sample; raises :class:`KinematicsError` like forward().
+
+        With ``commit`` False the pose is solved but not remembered (the
+        tracker stays where it was): the caller checks it and then calls
+        :meth:`commit` with the returned State.
+        """
         _check_finite(_FORWARD_INPUTS, (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
         _check_stroke(self.mech, r3, r8)
         mech, b, m = self.mech, self.branch, SCALAR
-        plus, minus = _lift_positions(mech, m, r3, 1.0), _lift_positions(mech, m, r3, -1.0)
-        b1 = self._decide(0, plus[0], minus[0], b.lift)
-        chosen = [(plus[0], minus[0])]
-        _, _, _, c2, s2, _, _ = plus if b1 > 0 else minus
+        signs = []
+        solution = _lift_positions(mech, m, r3, float(b.lift))
+        b1 = self._decide(0, solution, b.lift)
+        solution = _lift_positions(mech, m, r3, b1)
+        c2, s2 = solution[3], solution[4]
         c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
-        plus = _bellcrank_positions(mech, m, r8, c10, s10, 1.0)
-        minus = _bellcrank_positions(mech, m, r8, c10, s10, -1.0)
-        b2 = self._decide(1, plus[1], minus[1], b.bellcrank)
-        chosen.append((plus[1], minus[1]))
-        _, _, _, _, _, c9, s9 = plus if b2 > 0 else minus
+        signs.append(b1)
+        solution = _bellcrank_positions(mech, m, r8, c10, s10, float(b.bellcrank))
+        b2 = self._decide(1, solution, b.bellcrank)
+        solution = _bellcrank_positions(mech, m, r8, c10, s10, b2)
+        c9, s9 = solution[5], solution[6]
         c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-        plus = _bucket_positions(mech, m, c12, s12, 1.0)
-        minus = _bucket_positions(mech, m, c12, s12, -1.0)
-        b3 = self._decide(2, plus[1], minus[1], b.bucket)
-        chosen.append((plus[1], minus[1]))
+        signs.append(b2)
+        b3 = self._decide(2, _bucket_positions(mech, m, c12, s12, float(b.bucket)), b.bucket)
+        signs.append(b3)
         state = _forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
-        self.branch = Branch(lift=int(b1), bellcrank=int(b2), bucket=int(b3), link=b.link)
-        signs = (b1, b2, b3)
-        self._history.append(tuple(
-            (p if sign > 0 else q, p, q) for sign, (p, q) in zip(signs, chosen, strict=True)))
-        del self._history[:-2]
+        if commit:
+            self.commit(state)
         return state
 
-    def _decide(self, loop: int, plus: float, minus: float, sign: int) -> float:
+    def commit(self, state: State) -> None:
+        """Remember ``state`` (one pose, solved by :meth:`step`) as the latest pose."""
+        b = branch_of(state)
+        self.branch = Branch(lift=b.lift, bellcrank=b.bellcrank, bucket=b.bucket,
+                             link=self.branch.link)
+        self._history.append(_sigmas(self.mech, state))
+        del self._history[:-2]
+
+    def _decide(self, loop: int, solution: tuple[Real, ...], sign: int) -> float:
         history = self._history
         if not history:
             return float(sign)
-        previous, prev_plus, prev_minus = history[-1][loop]
-        step = float(_own_step(plus, minus, prev_plus, prev_minus))
-        before = None
-        if len(history) == 2:
-            before, before_plus, before_minus = history[-2][loop]
-            step = max(step, float(_own_step(prev_plus, prev_minus, before_plus, before_minus)))
-        return _choose(plus, minus, step, previous, before, float(sign))
+        _, mu = _dyad_measures(solution)
+        previous, band_previous = history[-1][loop]
+        before = history[-2][loop][0] if len(history) == 2 else None
+        return _next_branch(float(sign), before, previous, band_previous, mu < BRANCH_BAND)
+
+
+def _dyad_sigma(ra: float, th_a: float, rb: float, th_b: float) -> float:
+    """
+    Sigma of a solved dyad: sin(phi - th_a), phi the direction of c = a + b.
+
+    Equal to ``branch * sin(gamma)`` of :func:`~wheel_loader_kinematics.loops.dyad`
+    (the sign of a x b is the branch).
+    """
+    cx = ra * math.cos(th_a) + rb * math.cos(th_b)
+    cy = ra * math.sin(th_a) + rb * math.sin(th_b)
+    d = math.hypot(cx, cy)
+    if d == 0.0:
+        return 0.0
+    return (math.cos(th_a) * cy - math.sin(th_a) * cx) / d
+
+
+def _sigmas(mech: Mechanism, state: State) -> tuple[tuple[float, bool], ...]:
+    """Sigma and band membership of the three forward dyads of one pose."""
+    return (
+        (_dyad_sigma(mech.r2, float(state.theta2), float(state.r3), float(state.theta3)),
+         float(state.transmission_lift) < BRANCH_BAND),
+        (_dyad_sigma(float(state.r8), float(state.theta8), mech.r9, float(state.theta9)),
+         float(state.transmission_bellcrank) < BRANCH_BAND),
+        (_dyad_sigma(mech.r13, float(state.theta13), mech.r14, float(state.theta14)),
+         float(state.transmission_bucket) < BRANCH_BAND),
+    )

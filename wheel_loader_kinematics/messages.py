@@ -21,6 +21,17 @@ Trajectory clock: a trajectory starts at its header stamp (zero stamp: when
 it is received) and its time runs ``SolverParams.time_scale`` times faster
 than the tick clock: ``trajectory_time = (now - start) * time_scale``
 (reported in the diagnostics as ``trajectory_time``).
+
+The input guard: every number of every input message must be finite, every
+rate within the bounds of :class:`SolverParams`; a trajectory is checked
+whole on arrival (every waypoint and its sampled path at the tick
+resolution: strokes, loop closure, the assembly branch the mechanism is on,
+rate bounds) and refused whole if any part fails, so the solver keeps doing
+what it was doing.  Before anything is published the state is checked again
+(:func:`~wheel_loader_kinematics.compound.verify_state` and the rate
+bounds); a tick whose result fails is refused and counted, and the last
+valid pose is held.  A held pose (at rest, after an error, after a
+trajectory ends, a stale cylinder stream) has every rate zero.
 """
 
 from __future__ import annotations
@@ -36,12 +47,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wheel_loader_kinematics.compound import (
+    at_rest,
+    Branch,
     branch_of,
+    branch_signs,
     ForwardTracker,
     initial_state,
     inverse,
     KinematicsError,
     State,
+    verify_state,
 )
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import TrajectorySampler
@@ -99,11 +114,22 @@ REJECTION_KINDS: tuple[str, ...] = (
     'non_increasing_time',
     'empty_trajectory',
     'malformed',
+    'speed_limit',
+    'acceleration_limit',
+    'wrong_branch',
+    'too_large',
 )
 
 _OK = DiagnosticStatus.OK
 _WARN = DiagnosticStatus.WARN
 _ERROR = DiagnosticStatus.ERROR
+
+#: Where a trajectory's path check looks inside every segment, besides the ticks.
+_SEGMENT_FRACTIONS = np.linspace(0.0, 1.0, 9)[1:-1]
+
+#: Most samples a trajectory's path check may take (a trajectory longer than
+#: this many ticks is refused as ``too_large``).
+MAX_CHECK_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -114,8 +140,14 @@ class SolverParams:
     ``tolerance`` (m): Eq. 23 loop-closure error above which diagnostics
     report ERROR.  ``frame_id`` and ``joint_prefix`` go into the output
     messages.  ``input_timeout`` (s): a ``cylinder_command`` stream older
-    than this is stale (WARN).  ``time_scale``: the trajectory clock runs
-    this many times faster than the tick clock (1.0: real time).
+    than this is stale (WARN, the pose held at rest).  ``time_scale``: the
+    trajectory clock runs this many times faster than the tick clock (1.0:
+    real time).  ``rate_hz``: the tick rate, the resolution of a
+    trajectory's path check.  ``max_cylinder_speed`` (m/s),
+    ``max_joint_speed`` (rad/s), ``max_cylinder_acceleration`` (m/s^2) and
+    ``max_joint_acceleration`` (rad/s^2): bounds of every input and output
+    rate, far above what a loader does.  ``max_trajectory_points``: largest
+    trajectory taken.
     """
 
     tolerance: float = 1e-2
@@ -123,16 +155,29 @@ class SolverParams:
     joint_prefix: str = ''
     input_timeout: float = 0.5
     time_scale: float = 1.0
+    rate_hz: int = 100
+    max_cylinder_speed: float = 2.0
+    max_joint_speed: float = 10.0
+    max_cylinder_acceleration: float = 20.0
+    max_joint_acceleration: float = 100.0
+    max_trajectory_points: int = 10000
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting."""
-        if not (math.isfinite(self.tolerance) and self.tolerance >= 0.0):
-            raise ValueError(f'tolerance must be finite and >= 0, got {self.tolerance!r}')
-        if not (math.isfinite(self.input_timeout) and self.input_timeout > 0.0):
-            raise ValueError(
-                f'input_timeout must be finite and > 0, got {self.input_timeout!r}')
-        if not (math.isfinite(self.time_scale) and self.time_scale > 0.0):
-            raise ValueError(f'time_scale must be finite and > 0, got {self.time_scale!r}')
+        for name, low in (('tolerance', 0.0), ('input_timeout', None), ('time_scale', None),
+                          ('max_cylinder_speed', None), ('max_joint_speed', None),
+                          ('max_cylinder_acceleration', None),
+                          ('max_joint_acceleration', None)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f'{name} must be a number, got {value!r}')
+            if not math.isfinite(value) or (value < low if low is not None else value <= 0.0):
+                bound = f'>= {low:g}' if low is not None else '> 0'
+                raise ValueError(f'{name} must be finite and {bound}, got {value!r}')
+        for name in ('rate_hz', 'max_trajectory_points'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f'{name} must be an integer >= 1, got {value!r}')
         for name in ('frame_id', 'joint_prefix'):
             value = getattr(self, name)
             if not isinstance(value, str) or any(c.isspace() for c in value):
@@ -187,12 +232,32 @@ def _duration_s(duration: Duration) -> float:
 
 
 @dataclass
-class _Trajectory:
-    """An accepted trajectory: its curves, start time, end time (trajectory clock)."""
+class _Waypoints:
+    """The waypoints of a read trajectory (times from its start, s; rad, rad/s, rad/s^2)."""
 
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray | None
+    accelerations: np.ndarray | None
+    stamp_ns: int
+
+
+@dataclass
+class PreparedTrajectory:
+    """
+    A checked trajectory, ready to replace the current one (see :meth:`Solver.prepare`).
+
+    ``start_ns`` is its start on the tick clock; ``prepared_ns`` when it was
+    built from the state of that moment (prepended if its first point is
+    later than 0 s).
+    """
+
+    waypoints: _Waypoints
     sampler: TrajectorySampler
     start_ns: int
     end_s: float
+    branch: Branch
+    prepared_ns: int
     finished: State | None = None
 
 
@@ -205,6 +270,36 @@ class _Counts:
         return sum(self.per_kind.values())
 
 
+def _check_bounds(params: SolverParams, state: State, what: str, *,
+                  accelerations: bool = True) -> None:
+    """
+    Raise _Rejected if a rate (or, with ``accelerations``, an acceleration) exceeds its bound.
+
+    Forward mode checks rates only: a ``cylinder_command`` carries no
+    accelerations, so its accelerations are those of constant cylinder
+    speeds, which grow without bound near a dead point.
+    """
+    checks = (
+            (('r3_dot', 'r8_dot'), params.max_cylinder_speed, 'speed_limit', 'm/s'),
+            (_ANGULAR_RATES, params.max_joint_speed, 'speed_limit', 'rad/s'),
+            (('r3_ddot', 'r8_ddot'), params.max_cylinder_acceleration, 'acceleration_limit',
+             'm/s^2'),
+            (_ANGULAR_ACCELERATIONS, params.max_joint_acceleration, 'acceleration_limit',
+             'rad/s^2'))
+    for names, bound, kind, unit in checks if accelerations else checks[:2]:
+        for name in names:
+            value = np.abs(getattr(state, name))
+            if np.any(value > bound):
+                worst = float(np.max(value))
+                raise _Rejected(kind, f'{what}: |{name}| = {worst:.6g} {unit} exceeds the '
+                                f'bound {bound:g} {unit}')
+
+
+_ANGULAR_RATES = ('omega2', 'omega3', 'omega8', 'omega9', 'omega10', 'omega12', 'omega13',
+                  'omega14')
+_ANGULAR_ACCELERATIONS = tuple('alpha' + name[5:] for name in _ANGULAR_RATES)
+
+
 class Solver:
     """
     Per-tick kinematics of one mechanism: validate inputs, solve, build messages.
@@ -214,6 +309,10 @@ class Solver:
     time in integer nanoseconds.  Bad input never raises: it is rejected,
     the last valid state is kept, and the reason is counted and reported in
     the diagnostics (:attr:`last_rejection`, :attr:`rejection_counts`).
+
+    A node that prepares trajectories off its timer's thread calls
+    :meth:`advance`, :meth:`prepare` (no change to the solver, the slow part)
+    and :meth:`apply` instead of :meth:`on_bucket_trajectory`.
     """
 
     def __init__(self, mech: Mechanism, params: SolverParams | None = None) -> None:
@@ -226,9 +325,14 @@ class Solver:
         self.trajectory_time: float | None = None
         self.last_rejection: Rejection | None = None
         self.rejected_since_valid = False
+        self.refused_ticks = 0
+        self.last_refusal = ''
+        self.messages_lost: dict[str, int] = {
+            'cylinder_command': 0, 'bucket_trajectory': 0}
         self._counts = _Counts()
         self._tracker = ForwardTracker(mech)
-        self._trajectory: _Trajectory | None = None
+        self._trajectory: PreparedTrajectory | None = None
+        self._command: State | None = None
         self._last_input_ns: int | None = None
         self._names: list[str] = []
         self._index: dict[tuple[str, str], dict[str, int]] = {}
@@ -275,6 +379,10 @@ class Solver:
         """Total number of rejected inputs since start."""
         return self._counts.total
 
+    def count_lost(self, topic: str, count: int) -> None:
+        """Add ``count`` input messages the middleware reports lost on ``topic``."""
+        self.messages_lost[topic] = self.messages_lost.get(topic, 0) + int(count)
+
     def _reject(self, kind: str, message: str, topic: str, now_ns: int) -> None:
         self._counts.per_kind[kind] = self._counts.per_kind.get(kind, 0) + 1
         self.last_rejection = Rejection(kind, message, topic, now_ns)
@@ -318,6 +426,11 @@ class Solver:
                 raise _Rejected('not_finite', f'{what} is not finite: {v!r}')
         return array
 
+    def _limit(self, values: Any, bound: float, kind: str, what: str, unit: str) -> None:
+        for v in values:
+            if abs(v) > bound:
+                raise _Rejected(kind, f'{what} {v:.6g} {unit} exceeds the bound {bound:g} {unit}')
+
     # ------------------------------------------------------------------
     # Inputs.
 
@@ -328,12 +441,14 @@ class Solver:
         Solves forward kinematics for the commanded lengths (velocities
         optional, default 0) on the branch followed from the previous
         command; rejects the message (keeping the last valid state) if it
-        is malformed, out of stroke or cannot be assembled.  Never raises.
+        is malformed, out of stroke, beyond a rate bound or cannot be
+        assembled.  Never raises.
         """
         state = self._read(self._read_cylinder_command, msg, 'cylinder_command', now_ns)
         if state is None:
             return
-        self.state = state
+        self._tracker.commit(state)
+        self.state = self._command = state
         self.mode = 'cylinder'
         self._trajectory = None
         self.trajectory_time = None
@@ -345,30 +460,69 @@ class Solver:
 
         Like ``joint_trajectory_controller``: the trajectory replaces any
         previous one from its header stamp (zero stamp: now); if its first
-        point is later than 0 s, the current state is prepended so that the
-        motion starts from where the mechanism is; after the last point the
-        last point is held.  Rejected (nothing changes) if malformed, times
-        not strictly increasing, empty, or a waypoint cannot be assembled
-        or is out of stroke.  Never raises.
+        point is later than 0 s, the state at its start is prepended (the
+        current motion, or at rest for a future stamp) so that the motion
+        starts from where the mechanism is; after the last point the last
+        point is held at rest.  Refused whole (nothing changes) if malformed,
+        too large, times not strictly increasing, empty, or if a waypoint or
+        the sampled path between waypoints leaves the strokes, cannot be
+        assembled, lies on another assembly branch or exceeds a rate bound.
+        Never raises.
         """
-        traj = self._read(self._read_trajectory, msg, 'bucket_trajectory', now_ns)
-        if traj is None:
+        self.advance(now_ns)
+        self.apply(self.prepare(msg, now_ns), now_ns)
+
+    def prepare(self, msg: JointTrajectory, now_ns: int) -> PreparedTrajectory | Rejection:
+        """
+        Check a ``bucket_trajectory`` against the current state; change nothing.
+
+        Returns the trajectory ready for :meth:`apply`, or the Rejection.
+        Reads only the current state and settings, so a node may run it
+        beside its timer.
+        """
+        try:
+            waypoints = self._read_waypoints(msg, self.params)
+            return self._build(waypoints, now_ns, self.state, self.params)
+        except _Rejected as exc:
+            return Rejection(exc.kind, exc.message, 'bucket_trajectory', now_ns)
+        except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
+            return Rejection('malformed', f'cannot read message: {exc}', 'bucket_trajectory',
+                             now_ns)
+
+    def apply(self, prepared: PreparedTrajectory | Rejection, now_ns: int) -> None:
+        """
+        Replace the current trajectory by a prepared one, or record its rejection.
+
+        A zero-stamped trajectory starts now; if it was prepared earlier (beside
+        the ticks) it is rebuilt from the state reached now, and its first
+        segment checked again, so that it continues the motion the ticks showed.
+        """
+        if (isinstance(prepared, PreparedTrajectory) and prepared.prepared_ns != now_ns
+                and prepared.waypoints.stamp_ns <= 0):
+            try:
+                prepared = self._build(prepared.waypoints, now_ns, self.state, self.params,
+                                       first_segment_only=True)
+            except _Rejected as exc:
+                prepared = Rejection(exc.kind, exc.message, 'bucket_trajectory', now_ns)
+        if isinstance(prepared, Rejection):
+            self._reject(prepared.kind, prepared.message, prepared.topic, now_ns)
             return
-        self._trajectory = traj
+        self._trajectory = prepared
+        self._command = None
         self.mode = 'trajectory'
         self._accept(now_ns)
 
     def _read(self, read: Any, msg: Any, topic: str, now_ns: int) -> Any:
-        """Return ``read(msg, now_ns)``, or None with the rejection recorded: never raises."""
+        """Return ``read(msg)``, or None with the rejection recorded: never raises."""
         try:
-            return read(msg, now_ns)
+            return read(msg)
         except _Rejected as exc:
             self._reject(exc.kind, exc.message, topic, now_ns)
         except Exception as exc:  # noqa: BLE001 - bad input never crashes the node
             self._reject('malformed', f'cannot read message: {exc}', topic, now_ns)
         return None
 
-    def _read_cylinder_command(self, msg: JointState, now_ns: int) -> State:
+    def _read_cylinder_command(self, msg: JointState) -> State:
         names = msg.name
         n = len(names)
         order = self._order(names, CYLINDER_JOINTS)
@@ -380,20 +534,29 @@ class Solver:
             r3_dot = r8_dot = 0.0
         else:
             r3_dot, r8_dot = float(velocity[order[0]]), float(velocity[order[1]])
+        self._limit((r3_dot, r8_dot), self.params.max_cylinder_speed, 'speed_limit',
+                    'cylinder velocity', 'm/s')
         if self.mode != 'cylinder':
             self._tracker.reset(branch_of(self.state))
         try:
-            return self._tracker.step(r3, r8, r3_dot, r8_dot)
+            state = self._tracker.step(r3, r8, r3_dot, r8_dot, commit=False)
+            verify_state(self.mech, state)
         except KinematicsError as exc:
             raise _Rejected(exc.reason, str(exc)) from None
+        _check_bounds(self.params, state, 'solved motion', accelerations=False)
+        return state
 
-    def _read_trajectory(self, msg: JointTrajectory, now_ns: int) -> _Trajectory:
+    def _read_waypoints(self, msg: JointTrajectory, params: SolverParams) -> _Waypoints:
+        """Read and check every field of a trajectory message (the input guard)."""
         names = msg.joint_names
         n = len(names)
         order = self._order(names, TRAJECTORY_JOINTS)
         points = msg.points
         if len(points) == 0:
             raise _Rejected('empty_trajectory', 'trajectory has no points')
+        if len(points) > params.max_trajectory_points:
+            raise _Rejected('too_large', f'trajectory has {len(points)} points, more than '
+                            f'max_trajectory_points = {params.max_trajectory_points}')
         times = np.empty(len(points))
         positions = np.empty((len(points), 2))
         velocities: np.ndarray | None = None
@@ -413,14 +576,19 @@ class Solver:
             v = self._values(point.velocities, n, f'point {k} velocities', optional=True)
             a = self._values(point.accelerations, n, f'point {k} accelerations',
                              optional=True)
+            self._values(point.effort, n, f'point {k} effort', optional=True)
             if (v is not None) != has_v or (a is not None) != has_a:
                 raise _Rejected('length_mismatch',
                                 f'point {k}: velocities/accelerations given for some '
                                 'points only')
             if velocities is not None:
                 velocities[k] = (v[order[0]], v[order[1]])
+                self._limit(v, params.max_joint_speed, 'speed_limit',
+                            f'point {k} velocity', 'rad/s')
             if accelerations is not None:
                 accelerations[k] = (a[order[0]], a[order[1]])
+                self._limit(a, params.max_joint_acceleration, 'acceleration_limit',
+                            f'point {k} acceleration', 'rad/s^2')
         if times[0] < 0.0:
             raise _Rejected('non_increasing_time', 'first point has a negative time_from_start')
         if len(times) > 1 and np.any(np.diff(times) <= 0.0):
@@ -428,47 +596,105 @@ class Solver:
             raise _Rejected('non_increasing_time',
                             f'time_from_start of point {k} ({times[k]:g} s) is not after '
                             f'point {k - 1} ({times[k - 1]:g} s)')
-        try:
-            inverse(self.mech, positions[:, 0], positions[:, 1])
-        except KinematicsError as exc:
-            raise _Rejected(exc.reason, f'waypoint: {exc}') from None
+        return _Waypoints(times, positions, velocities, accelerations,
+                          stamp_to_ns(msg.header.stamp))
+
+    def _build(self, waypoints: _Waypoints, now_ns: int, current: State,
+               params: SolverParams, first_segment_only: bool = False) -> PreparedTrajectory:
+        """Start the waypoints from ``current`` at ``now_ns`` and check the path."""
+        times, positions = waypoints.times, waypoints.positions
+        velocities, accelerations = waypoints.velocities, waypoints.accelerations
+        stamp = waypoints.stamp_ns
+        start_ns = stamp if stamp > 0 else now_ns
         if times[0] > 0.0:
-            s = self.state
+            # Start from where the mechanism is: moving on now, at rest from a future stamp.
+            s = current if start_ns <= now_ns else at_rest(self.mech, current)
             times = np.concatenate(([0.0], times))
             positions = np.vstack(([s.theta2, s.theta14], positions))
             if velocities is not None:
                 velocities = np.vstack(([s.omega2, s.omega14], velocities))
             if accelerations is not None:
                 accelerations = np.vstack(([s.alpha2, s.alpha14], accelerations))
-        try:
+        branch = branch_of(current)
+        with np.errstate(over='ignore', invalid='ignore'):  # caught as not_finite in the check
             sampler = TrajectorySampler(times, positions, velocities, accelerations)
-        except ValueError as exc:
-            raise _Rejected('not_finite', str(exc)) from None
-        start = stamp_to_ns(msg.header.stamp)
-        return _Trajectory(sampler, start if start > 0 else now_ns, float(times[-1]))
+            self._check_path(sampler, times[:2] if first_segment_only else times, branch,
+                             params)
+        return PreparedTrajectory(waypoints, sampler, start_ns, float(times[-1]), branch,
+                                  now_ns)
+
+    def _check_path(self, sampler: TrajectorySampler, times: np.ndarray, branch: Branch,
+                    params: SolverParams) -> None:
+        """Refuse a trajectory whose waypoints or sampled path the machine cannot follow."""
+        step = params.time_scale / params.rate_hz  # trajectory time between ticks
+        if times[-1] / step > MAX_CHECK_SAMPLES:
+            raise _Rejected('too_large', f'trajectory lasts {times[-1]:g} s: more than '
+                            f'{MAX_CHECK_SAMPLES} ticks to check')
+        # The ticks' grid, every waypoint and interior points of every segment (a
+        # segment shorter than a tick is still looked inside).
+        inner = (times[:-1, None] + np.diff(times)[:, None] * _SEGMENT_FRACTIONS).ravel()
+        grid = np.union1d(np.union1d(np.arange(0.0, times[-1], step), times), inner)
+        pos, vel, acc = sampler.sample_many(grid)
+        try:
+            path = inverse(self.mech, pos[:, 0], pos[:, 1], vel[:, 0], vel[:, 1],
+                           acc[:, 0], acc[:, 1], branch=branch)
+        except KinematicsError as exc:
+            at = '' if exc.index is None else f' at t = {grid[exc.index]:.3f} s'
+            raise _Rejected(exc.reason, f'trajectory{at}: {exc.detail}') from None
+        lift, bellcrank, _, _ = branch_signs(path)
+        for name, signs, expected in (('lift', lift, branch.lift),
+                                      ('bellcrank', bellcrank, branch.bellcrank)):
+            wrong = np.flatnonzero(signs != expected)
+            if wrong.size:
+                raise _Rejected('wrong_branch', f'trajectory at t = {grid[wrong[0]]:.3f} s: '
+                                f'the {name} loop would be on branch {-expected:+d}, the '
+                                f'mechanism is on {expected:+d} and cannot get there '
+                                'within the strokes')
+        _check_bounds(params, path, 'trajectory')
 
     # ------------------------------------------------------------------
     # The tick.
 
+    def advance(self, now_ns: int) -> None:
+        """Bring the state to time ``now_ns`` (sample the trajectory; hold a stale stream)."""
+        if self.mode == 'trajectory':
+            self._solve_trajectory(now_ns)
+        elif self.mode == 'cylinder' and self._command is not None:
+            age = (now_ns - self._last_input_ns) * 1e-9 if self._last_input_ns else 0.0
+            stale = age > self.params.input_timeout
+            self.state = at_rest(self.mech, self._command) if stale else self._command
+
+    def _hold(self, reason: str, message: str, now_ns: int) -> None:
+        """Stop the trajectory and hold the last valid pose at rest."""
+        self._reject(reason, message, 'bucket_trajectory', now_ns)
+        self._trajectory = None
+        self.state = at_rest(self.mech, self.state)
+
     def _solve_trajectory(self, now_ns: int) -> None:
         traj = self._trajectory
         if traj is None:
+            if self.mode == 'trajectory':
+                self.state = at_rest(self.mech, self.state)
             return
         t = (now_ns - traj.start_ns) * 1e-9 * self.params.time_scale
         self.trajectory_time = t
         if t < 0.0:
-            return  # not started yet: hold the current state
+            self.state = at_rest(self.mech, self.state)  # not started yet: hold
+            return
         if t >= traj.end_s and traj.finished is not None:
             self.state = traj.finished
             return
         pos, vel, acc = traj.sampler.sample(t)
         try:
-            state = inverse(self.mech, pos[0], pos[1], vel[0], vel[1], acc[0], acc[1])
+            state = inverse(self.mech, pos[0], pos[1], vel[0], vel[1], acc[0], acc[1],
+                            branch=traj.branch)
+            verify_state(self.mech, state)
+            _check_bounds(self.params, state, f'trajectory at t = {t:.3f} s')
         except KinematicsError as exc:
-            # Between waypoints the motion left the workspace: abort, hold.
-            self._reject(exc.reason, f'trajectory at t = {t:.3f} s: {exc}',
-                         'bucket_trajectory', now_ns)
-            self._trajectory = None
+            self._hold(exc.reason, f'trajectory at t = {t:.3f} s: {exc}', now_ns)
+            return
+        except _Rejected as exc:
+            self._hold(exc.kind, exc.message, now_ns)
             return
         self.state = state
         if t >= traj.end_s:
@@ -481,10 +707,22 @@ class Solver:
         ``joint_state`` (stamp = ``now_ns``; position, velocity of every joint
         of JOINT_NAMES), ``accelerations`` (one point: positions, velocities,
         accelerations of the same joints) and, if ``diagnostics``, the
-        DiagnosticArray.  Never raises.
+        DiagnosticArray.  The state is checked before it is published: a
+        result that fails is refused (counted in ``refused_ticks``) and the
+        last valid pose is held.  Never raises.
         """
-        if self.mode == 'trajectory':
-            self._solve_trajectory(now_ns)
+        held = self.state
+        self.advance(now_ns)
+        try:
+            verify_state(self.mech, self.state)
+            _check_bounds(self.params, self.state, 'output',
+                          accelerations=self.mode != 'cylinder')
+        except (KinematicsError, _Rejected) as exc:
+            self.refused_ticks += 1
+            self.last_refusal = f'{exc}'
+            self._trajectory = None
+            self._command = None
+            self.state = at_rest(self.mech, held)
         s = self.state
         pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
         vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
@@ -512,10 +750,15 @@ class Solver:
                           f'{p.tolerance:.3e} m')
         if self.rejected_since_valid and self.last_rejection is not None:
             errors.append(f'input rejected: {self.last_rejection}')
+        if self.last_refusal:
+            errors.append(f'tick refused: {self.last_refusal}')
         age = None if self._last_input_ns is None else (now_ns - self._last_input_ns) * 1e-9
         if self.mode == 'cylinder' and age is not None and age > p.input_timeout:
             warnings.append(f'stale input: no cylinder_command for {age:.2f} s '
-                            f'(input_timeout {p.input_timeout:g} s)')
+                            f'(input_timeout {p.input_timeout:g} s), holding')
+        lost = sum(self.messages_lost.values())
+        if lost:
+            warnings.append(f'{lost} input message(s) lost')
         min_mu = min(s.transmission_lift, s.transmission_bellcrank, s.transmission_bucket)
         if s.dead_point:
             warnings.append(f'near a dead point: transmission angle '
@@ -531,6 +774,12 @@ class Solver:
                        'trajectory': 'ok: following bucket_trajectory'}[self.mode]
         last = self.last_rejection
         b = branch_of(s)
+        traj = self._trajectory
+        clock = None  # the trajectory clock at ``now_ns``
+        if self.mode == 'trajectory' and traj is not None:
+            clock = (now_ns - traj.start_ns) * 1e-9 * p.time_scale
+        elif self.mode == 'trajectory':
+            clock = self.trajectory_time
         values = {
             'e_loop1': f'{s.e_loop1:.6e}',
             'e_loop2': f'{s.e_loop2:.6e}',
@@ -539,8 +788,7 @@ class Solver:
             'tolerance': f'{p.tolerance:.6e}',
             'mode': self.mode,
             'input_age': 'none' if age is None else f'{age:.6f}',
-            'trajectory_time': ('none' if self.trajectory_time is None
-                                else f'{self.trajectory_time:.9f}'),
+            'trajectory_time': 'none' if clock is None else f'{clock:.9f}',
             'r3_stroke_margin': f'{min(s.r3 - mech.r3_min, mech.r3_max - s.r3):.6f}',
             'r8_stroke_margin': f'{min(s.r8 - mech.r8_min, mech.r8_max - s.r8):.6f}',
             'min_transmission_angle': f'{min_mu:.6f}',
@@ -549,9 +797,12 @@ class Solver:
             'last_rejection': '' if last is None else str(last),
             'last_rejection_kind': '' if last is None else last.kind,
             'rejections': str(self._counts.total),
+            'refused_ticks': str(self.refused_ticks),
         }
         for kind, count in self._counts.per_kind.items():
             values[f'rejections.{kind}'] = str(count)
+        for topic, count in self.messages_lost.items():
+            values[f'messages_lost.{topic}'] = str(count)
         return level, message, values
 
     def diagnostics(self, now_ns: int) -> DiagnosticArray:

@@ -98,7 +98,10 @@ class TrajectorySampler:
     ``times`` (s, strictly increasing, shape (n,)), ``positions`` (n, k),
     optional ``velocities`` and ``accelerations`` (n, k).  Before the first
     waypoint the first is held, after the last the last, at rest (the caller
-    prepends the current state as a first waypoint to start from it).
+    prepends the current state as a first waypoint to start from it); at the
+    first waypoint's own time the motion already has that waypoint's velocity
+    and acceleration, so a trajectory that replaces a moving one continues
+    it without a glitch.
 
     The segments are compiled once into coefficients of powers of the time
     since each segment's start, so one sample costs a few microseconds with
@@ -142,9 +145,15 @@ class TrajectorySampler:
         return self.times[-1] - self.times[0]
 
     def sample(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return position, velocity and acceleration of every joint at time ``t``."""
+        """
+        Return position, velocity and acceleration of every joint at time ``t``.
+
+        Before the first waypoint the first position is held at rest, after
+        the last the last one; at a waypoint's own time (the first included)
+        the segment that starts there gives its velocity and acceleration.
+        """
         times = self.times
-        if t <= times[0] or not self._coefficients:
+        if t < times[0] or not self._coefficients:
             return np.array(self._first), np.zeros(len(self._first)), np.zeros(len(self._first))
         if t >= times[-1]:
             return np.array(self._last), np.zeros(len(self._last)), np.zeros(len(self._last))
@@ -161,6 +170,36 @@ class TrajectorySampler:
             vel.append(v)
             acc.append(a)
         return np.array(pos), np.array(vel), np.array(acc)
+
+    def sample_many(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """
+        Vectorised :meth:`sample`: times of shape (m,) -> arrays of shape (m, joints).
+
+        The same segments and the same rules at the ends, evaluated for a
+        whole grid at once (checking a trajectory before it is accepted).
+        """
+        t = np.asarray(t, dtype=float)
+        joints = len(self._first)
+        pos = np.tile(np.array(self._first), (t.size, 1))
+        vel = np.zeros((t.size, joints))
+        acc = np.zeros((t.size, joints))
+        pos[t >= self.times[-1]] = self._last
+        if not self._coefficients:
+            return pos, vel, acc
+        inside = (t >= self.times[0]) & (t < self.times[-1])
+        times = np.asarray(self.times)
+        i = np.searchsorted(times, t[inside], side='right') - 1
+        x = (t[inside] - times[i])[:, None]
+        coefficients = np.asarray(self._coefficients)[i]  # (m, joints, order)
+        p = np.zeros_like(x * coefficients[:, :, 0])
+        v = np.zeros_like(p)
+        a = np.zeros_like(p)
+        for n in range(coefficients.shape[-1] - 1, -1, -1):
+            a = a * x + 2.0 * v
+            v = v * x + p
+            p = p * x + coefficients[:, :, n]
+        pos[inside], vel[inside], acc[inside] = p, v, a
+        return pos, vel, acc
 
 
 def _segments(t: np.ndarray, q: np.ndarray, v: np.ndarray | None,

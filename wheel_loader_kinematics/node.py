@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import replace
 import math
 import sys
+import threading
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -35,10 +36,14 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
@@ -53,24 +58,39 @@ NODE_NAME = 'wheel_loader_kinematics'
 PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
     'mechanism': ('li2015', "built-in mechanism name ('li2015') or path of a mechanism "
                   'YAML file; read at start-up only', None, True),
-    'rate_hz': (100, 'output rate of joint_states and joint_accelerations (Hz)',
-                (1, 1000), False),
+    'rate_hz': (100, 'output rate of joint_states and joint_accelerations (Hz); also the '
+                "resolution of a trajectory's path check", (1, 1000), False),
     'tolerance': (1e-2, 'Eq. 23 loop-closure error (m) above which diagnostics report '
                   'ERROR', (0.0, 1.0), False),
     'frame_id': ('base_link', 'header.frame_id of the output messages', None, False),
     'joint_prefix': ('', 'prefix of every output joint name (inputs accept names with '
                      'or without it)', None, False),
     'input_timeout': (0.5, 'a cylinder_command stream older than this (s) is stale: '
-                      'diagnostics WARN', (1e-3, 3600.0), False),
-    'diagnostics_rate_hz': (10.0, 'publish rate of /diagnostics (Hz)', (0.1, 1000.0),
-                            False),
+                      'diagnostics WARN, the pose held at rest', (1e-3, 3600.0), False),
+    'diagnostics_rate_hz': (10.0, 'publish rate of /diagnostics (Hz), its own timer',
+                            (0.1, 1000.0), False),
     'time_scale': (1.0, 'the trajectory clock runs this many times faster than the '
                    "node's clock (1.0: real time)", (1e-3, 1000.0), False),
     'markers_rate_hz': (10.0, 'publish rate of linkage_markers (Hz; at most rate_hz; '
                         '0 disables)', (0.0, 1000.0), False),
+    'max_cylinder_speed': (2.0, 'largest cylinder speed (m/s) an input may command or a '
+                           'solved motion may need', (1e-3, 100.0), False),
+    'max_joint_speed': (10.0, 'largest angular speed (rad/s) of any joint, commanded or '
+                        'solved', (1e-3, 1000.0), False),
+    'max_cylinder_acceleration': (20.0, 'largest cylinder acceleration (m/s^2) of a '
+                                  'trajectory', (1e-3, 1e4), False),
+    'max_joint_acceleration': (100.0, 'largest angular acceleration (rad/s^2) of a '
+                               'trajectory', (1e-3, 1e5), False),
+    'max_trajectory_points': (10000, 'largest bucket_trajectory taken (points)',
+                              (1, 1000000), False),
+    'input_queue_depth': (1000, 'messages kept per input topic (QoS depth) while the '
+                          'node is busy: 1 s of commands at 1000 Hz; read at start-up '
+                          'only', (1, 100000), True),
 }
 
-_SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale')
+_SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',
+                'rate_hz', 'max_cylinder_speed', 'max_joint_speed',
+                'max_cylinder_acceleration', 'max_joint_acceleration', 'max_trajectory_points')
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -86,12 +106,14 @@ def _descriptor(name: str) -> ParameterDescriptor:
     return descriptor
 
 
-def _check_markers_rate(rate_hz: Any) -> None:
-    """Raise ValueError unless ``rate_hz`` is a finite number in [0, 1000]."""
-    if not (isinstance(rate_hz, float) and math.isfinite(rate_hz)
-            and 0.0 <= rate_hz <= 1000.0):
-        raise ValueError(f'markers_rate_hz must be a number in [0, 1000] (0 disables), '
-                         f'got {rate_hz!r}')
+def _check_range(name: str, value: Any) -> None:
+    """Raise ValueError unless ``value`` has the type and range of parameter ``name``."""
+    default, _, bounds, _ = PARAMETERS[name]
+    kind = int if isinstance(default, int) else float if isinstance(default, float) else str
+    if isinstance(value, bool) or not isinstance(value, kind):
+        raise ValueError(f'{name} must be of type {kind.__name__}, got {value!r}')
+    if bounds is not None and not (math.isfinite(value) and bounds[0] <= value <= bounds[1]):
+        raise ValueError(f'{name} must be in [{bounds[0]:g}, {bounds[1]:g}], got {value!r}')
 
 
 def _period_ns(rate_hz: float) -> int | None:
@@ -100,34 +122,55 @@ def _period_ns(rate_hz: float) -> int | None:
 
 
 class KinematicsNode(Node):
-    """Forward/reverse kinematics of the wheel-loader front end as a ROS 2 node."""
+    """
+    Forward/reverse kinematics of the wheel-loader front end as a ROS 2 node.
+
+    Threads: the inputs run in one callback group, the output timers (ticks
+    and diagnostics) in another, so that checking a large trajectory never
+    stalls the ticks (spin with a :class:`MultiThreadedExecutor`, as
+    :func:`main` does).  The solver is shared under a lock; a trajectory is
+    checked outside it (:meth:`Solver.prepare`) and swapped in under it.
+    """
 
     def __init__(self, **kwargs: Any) -> None:
-        """Declare parameters, load the mechanism, create the topics and the timer."""
+        """Declare parameters, load the mechanism, create the topics and the timers."""
         super().__init__(NODE_NAME, **kwargs)
         for name, (default, _, _, _) in PARAMETERS.items():
             self.declare_parameter(name, default, _descriptor(name))
         values = {name: self.get_parameter(name).value for name in PARAMETERS}
+        for name, value in values.items():
+            _check_range(name, value)
         self.mechanism = load_mechanism(values['mechanism'])
-        params = SolverParams(**{k: values[k] for k in _SOLVER_KEYS})
-        self.solver = Solver(self.mechanism, params)
+        self.solver = Solver(self.mechanism,
+                             SolverParams(**{k: values[k] for k in _SOLVER_KEYS}))
+        self._lock = threading.Lock()
         self._rejections = 0
-        self._diag_period_ns = round(1e9 / values['diagnostics_rate_hz'])
-        self._next_diag_ns = 0
-        _check_markers_rate(values['markers_rate_hz'])
+        self._last_sequence: dict[str, int | None] = {}
         self.linkage_messages = LinkageMessages(self.mechanism)
         self._marker_period_ns = _period_ns(values['markers_rate_hz'])
         self._next_marker_ns = 0
 
+        self._input_group = MutuallyExclusiveCallbackGroup()
+        self._output_group = MutuallyExclusiveCallbackGroup()
         self.joint_state_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.tip_pub = self.create_publisher(PointStamped, 'bucket_tip', 10)
         self.marker_pub = self.create_publisher(MarkerArray, 'linkage_markers', 10)
-        self.create_subscription(JointState, 'cylinder_command', self._on_cylinder_command, 10)
-        self.create_subscription(JointTrajectory, 'bucket_trajectory',
-                                 self._on_bucket_trajectory, 10)
-        self.timer = self.create_timer(1.0 / values['rate_hz'], self._on_timer)
+        depth = QoSProfile(depth=values['input_queue_depth'])
+        self._subscriptions_by_topic: dict[str, Subscription] = {}
+        for topic, kind, callback in (
+                ('cylinder_command', JointState, self._on_cylinder_command),
+                ('bucket_trajectory', JointTrajectory, self._on_bucket_trajectory)):
+            self._subscriptions_by_topic[topic] = self.create_subscription(
+                kind, topic, callback, depth, callback_group=self._input_group,
+                event_callbacks=SubscriptionEventCallbacks(
+                    message_lost=self._lost_counter(topic)))
+        self.timer = self.create_timer(1.0 / values['rate_hz'], self._on_timer,
+                                       callback_group=self._output_group)
+        self.diagnostics_timer = self.create_timer(
+            1.0 / values['diagnostics_rate_hz'], self._on_diagnostics_timer,
+            callback_group=self._output_group)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
@@ -135,7 +178,9 @@ class KinematicsNode(Node):
             f"time_scale {values['time_scale']:g}")
 
     # ------------------------------------------------------------------
-    # Parameters: validated as a whole before anything is applied.
+    # Parameters.  rclpy calls the validation once per parameter for
+    # set_parameters and once for the whole list for
+    # set_parameters_atomically, so each follows ROS semantics.
 
     def _candidate(self, parameters: list[Parameter]) -> tuple[SolverParams, dict[str, Any]]:
         changes = {p.name: p.value for p in parameters if p.name in PARAMETERS}
@@ -143,46 +188,68 @@ class KinematicsNode(Node):
         return replace(self.solver.params, **solver_changes), changes
 
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Reject the whole change if any value is invalid (nothing half-applied)."""
+        """Reject the change (the whole list given) if any value or name is invalid."""
         try:
-            candidate, changes = self._candidate(parameters)
+            for parameter in parameters:
+                if parameter.name not in PARAMETERS and not self.has_parameter(parameter.name):
+                    raise ValueError(f'no parameter named {parameter.name!r}')
+                if parameter.name in PARAMETERS:
+                    _check_range(parameter.name, parameter.value)
+            candidate, _ = self._candidate(parameters)
             candidate.validate()
-            rate = changes.get('rate_hz')
-            if rate is not None and not 1 <= rate <= 1000:
-                raise ValueError(f'rate_hz must be in [1, 1000], got {rate!r}')
-            diag = changes.get('diagnostics_rate_hz')
-            if diag is not None and not diag > 0.0:
-                raise ValueError(f'diagnostics_rate_hz must be > 0, got {diag!r}')
-            markers = changes.get('markers_rate_hz')
-            if markers is not None:
-                _check_markers_rate(markers)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters: list[Parameter]) -> None:
         """Apply a validated change (post-set callback)."""
-        candidate, changes = self._candidate(parameters)
-        now = self.get_clock().now().nanoseconds
-        self.solver.set_params(candidate, now)
-        if 'diagnostics_rate_hz' in changes:
-            self._diag_period_ns = round(1e9 / changes['diagnostics_rate_hz'])
-            self._next_diag_ns = 0
-        if 'markers_rate_hz' in changes:
-            period = _period_ns(changes['markers_rate_hz'])
-            if period is None and self._marker_period_ns is not None:
-                # Clear RViz once: the last markers would otherwise stay.
-                self.marker_pub.publish(delete_all_markers(
-                    self.get_clock().now().to_msg(), self.solver.params.frame_id))
-            self._marker_period_ns = period
-            self._next_marker_ns = 0
-        if 'rate_hz' in changes and hasattr(self, 'timer'):
-            self.destroy_timer(self.timer)
-            self.timer = self.create_timer(1.0 / changes['rate_hz'], self._on_timer)
+        with self._lock:
+            candidate, changes = self._candidate(parameters)
+            now = self.get_clock().now().nanoseconds
+            self.solver.set_params(candidate, now)
+            if 'markers_rate_hz' in changes:
+                period = _period_ns(changes['markers_rate_hz'])
+                if period is None and self._marker_period_ns is not None:
+                    # Clear RViz once: the last markers would otherwise stay.
+                    self.marker_pub.publish(delete_all_markers(
+                        self.get_clock().now().to_msg(), self.solver.params.frame_id))
+                self._marker_period_ns = period
+                self._next_marker_ns = 0
+        for name, attribute, callback in (
+                ('rate_hz', 'timer', self._on_timer),
+                ('diagnostics_rate_hz', 'diagnostics_timer', self._on_diagnostics_timer)):
+            if name in changes and hasattr(self, attribute):
+                self.destroy_timer(getattr(self, attribute))
+                setattr(self, attribute, self.create_timer(
+                    1.0 / changes[name], callback, callback_group=self._output_group))
         self.get_logger().info(f'parameters set: {changes}')
 
     # ------------------------------------------------------------------
-    # Inputs and the tick.
+    # Inputs.
+
+    def _lost_counter(self, topic: str) -> Any:
+        def on_lost(info: QoSMessageLostInfo) -> None:
+            with self._lock:
+                self.solver.count_lost(topic, info.total_count_change)
+        return on_lost
+
+    def _count_gaps(self, topic: str, info: dict[str, Any]) -> None:
+        """
+        Count messages lost in the queue from the publisher's sequence numbers.
+
+        The middleware's message-lost event does not see a full queue (KEEP_LAST
+        drops the oldest message silently), so gaps in the publication sequence
+        number are counted too, while exactly one publisher is matched (with
+        several, their numbers interleave and cannot be told apart).
+        """
+        sequence = info.get('publication_sequence_number') if isinstance(info, dict) else None
+        if sequence is None or self._subscriptions_by_topic[topic].get_publisher_count() != 1:
+            self._last_sequence[topic] = None
+            return
+        last = self._last_sequence.get(topic)
+        if last is not None and sequence > last + 1:
+            self.solver.count_lost(topic, sequence - last - 1)
+        self._last_sequence[topic] = sequence
 
     def _log_rejections(self) -> None:
         solver = self.solver
@@ -191,13 +258,27 @@ class KinematicsNode(Node):
             self.get_logger().warn(f'input rejected: {solver.last_rejection}',
                                    throttle_duration_sec=1.0)
 
-    def _on_cylinder_command(self, msg: JointState) -> None:
-        self.solver.on_cylinder_command(msg, self.get_clock().now().nanoseconds)
-        self._log_rejections()
+    def _on_cylinder_command(self, msg: JointState, info: dict[str, Any]) -> None:
+        with self._lock:
+            self._count_gaps('cylinder_command', info)
+            self.solver.on_cylinder_command(msg, self.get_clock().now().nanoseconds)
+            self._log_rejections()
 
-    def _on_bucket_trajectory(self, msg: JointTrajectory) -> None:
-        self.solver.on_bucket_trajectory(msg, self.get_clock().now().nanoseconds)
-        self._log_rejections()
+    def _on_bucket_trajectory(self, msg: JointTrajectory, info: dict[str, Any]) -> None:
+        now = self.get_clock().now().nanoseconds
+        with self._lock:
+            self._count_gaps('bucket_trajectory', info)
+            self.solver.advance(now)
+        prepared = self.solver.prepare(msg, now)  # the slow part, beside the ticks
+        with self._lock:
+            # Starts now, from the state reached now (rebuilt if the ticks moved on).
+            now = self.get_clock().now().nanoseconds
+            self.solver.advance(now)
+            self.solver.apply(prepared, now)
+            self._log_rejections()
+
+    # ------------------------------------------------------------------
+    # Outputs.
 
     def _on_timer(self) -> None:
         try:
@@ -207,25 +288,36 @@ class KinematicsNode(Node):
                                     throttle_duration_sec=1.0)
 
     def _tick(self) -> None:
-        now = self.get_clock().now().nanoseconds
-        due = now >= self._next_diag_ns
-        out = self.solver.tick(now, diagnostics=due)
+        with self._lock:
+            now = self.get_clock().now().nanoseconds
+            refused = self.solver.refused_ticks
+            out = self.solver.tick(now, diagnostics=False)
+            state = self.solver.state
+            if self.solver.refused_ticks != refused:
+                self.get_logger().error(f'tick refused: {self.solver.last_refusal}',
+                                        throttle_duration_sec=1.0)
+            markers_due = (self._marker_period_ns is not None
+                           and now >= self._next_marker_ns)
+            if markers_due:
+                following = self._next_marker_ns + self._marker_period_ns
+                self._next_marker_ns = (following if following > now
+                                        else now + self._marker_period_ns)
         self.joint_state_pub.publish(out.joint_state)
         self.accel_pub.publish(out.accelerations)
-        if out.diagnostics is not None:
-            self.diag_pub.publish(out.diagnostics)
-            following = self._next_diag_ns + self._diag_period_ns
-            self._next_diag_ns = following if following > now else now + self._diag_period_ns
         stamp = out.joint_state.header.stamp
         frame = out.joint_state.header.frame_id
-        state = self.solver.state
         self.tip_pub.publish(self.linkage_messages.tip(state, stamp, frame))
-        period = self._marker_period_ns
-        if period is not None and now >= self._next_marker_ns:
+        if markers_due:
             self.marker_pub.publish(self.linkage_messages.markers(state, stamp, frame))
-            following = self._next_marker_ns + period
-            self._next_marker_ns = following if following > now else now + period
-        self._log_rejections()
+
+    def _on_diagnostics_timer(self) -> None:
+        try:
+            with self._lock:
+                diagnostics = self.solver.diagnostics(self.get_clock().now().nanoseconds)
+            self.diag_pub.publish(diagnostics)
+        except Exception as exc:  # noqa: BLE001 - keep publishing; report the fault
+            self.get_logger().error(f'diagnostics failed: {type(exc).__name__}: {exc}',
+                                    throttle_duration_sec=1.0)
 
 
 def main(args: list[str] | None = None) -> int:
@@ -235,7 +327,9 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = KinematicsNode()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (MechanismError, OSError) as exc:

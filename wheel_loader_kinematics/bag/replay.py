@@ -35,7 +35,7 @@ exactly from the ``trajectory_time`` the node reported.
 from __future__ import annotations
 
 import argparse
-from bisect import bisect_left
+from bisect import bisect_left, bisect_right
 from collections.abc import Sequence
 import copy
 from dataclasses import dataclass, field
@@ -141,7 +141,8 @@ class ReplayReport:
 class _Tick:
     """One recorded tick: time, joint_states, and the matching outputs if recorded."""
 
-    __slots__ = ('time', 'joint_state', 'accelerations', 'loops', 'values')
+    __slots__ = ('time', 'joint_state', 'accelerations', 'loops', 'values',
+                 'diagnostics_time')
 
     def __init__(self, time: int, joint_state: Any) -> None:
         self.time = time
@@ -149,6 +150,7 @@ class _Tick:
         self.accelerations: Any = None
         self.loops: dict[str, float] | None = None
         self.values: dict[str, str] | None = None
+        self.diagnostics_time = 0  # stamp of the diagnostics that describe this tick
 
 
 def _find_topic(types: dict[str, str], name: str, namespace: str | None) -> str | None:
@@ -247,10 +249,13 @@ def _ticks(data: dict[str, Any]) -> list[_Tick]:
         tick = ticks.get(jt.stamp)
         if tick is not None and jt.fields['accelerations']:
             tick.accelerations = jt.fields['accelerations'][0]
+    # Diagnostics run on their own timer: each describes the latest tick before it.
+    stamps = sorted(ticks)
     for _, diag in data[TOPIC_DIAGNOSTICS]:
-        tick = ticks.get(diag.stamp)
-        if tick is None:
+        index = bisect_right(stamps, diag.stamp) - 1
+        if index < 0 or ticks[stamps[index]].loops is not None:
             continue
+        tick = ticks[stamps[index]]
         for name, values in diag.fields['status']:
             if name != DIAGNOSTIC_NAME:
                 continue
@@ -260,6 +265,7 @@ def _ticks(data: dict[str, Any]) -> list[_Tick]:
                 raise BagError(f'diagnostics at stamp {tick.time} ns lack the loop errors '
                                f'{", ".join(LOOP_ERRORS)}') from None
             tick.values = values
+            tick.diagnostics_time = diag.stamp
     return [ticks[k] for k in sorted(ticks)]
 
 
@@ -273,7 +279,7 @@ def _float(text: str | None) -> float | None:
 
 def _infer_time_scale(ticks: list[_Tick]) -> float | None:
     """Infer the trajectory clock rate from the reported trajectory_time (6 digits)."""
-    points = [(t.time, _float(t.values.get('trajectory_time'))) for t in ticks
+    points = [(t.diagnostics_time, _float(t.values.get('trajectory_time'))) for t in ticks
               if t.values is not None and t.values.get('mode') == 'trajectory']
     points = [(time, v) for time, v in points if v is not None]
     best = None
@@ -403,7 +409,29 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
             continue
         elapsed = _float(tick.values.get('trajectory_time'))
         if elapsed is not None:
-            return tick.time - round(elapsed / time_scale * 1e9)
+            return tick.diagnostics_time - round(elapsed / time_scale * 1e9)
+    return log_time
+
+
+def _cylinder_receive_ns(log_time: int, until: int, ticks: list[_Tick],
+                         times: list[int]) -> int:
+    """
+    When the node received a cylinder_command, from its diagnostics.
+
+    The first diagnostics in cylinder mode after the recorder's receive time
+    (before the next input) reports ``input_age``, the time since the node
+    received it (to 1 us); the stream's staleness depends on it. Falls back to
+    the recorded receive time.
+    """
+    for i in range(bisect_left(times, log_time), len(ticks)):
+        tick = ticks[i]
+        if tick.time >= until:
+            break
+        if tick.values is None or tick.values.get('mode') != 'cylinder':
+            continue
+        age = _float(tick.values.get('input_age'))
+        if age is not None:
+            return tick.diagnostics_time - round(age * 1e9)
     return log_time
 
 
@@ -429,11 +457,12 @@ class _Feeder:
         """Apply the inputs up to index ``count`` (exclusive)."""
         while self.applied < count:
             log_time, kind, msg = self.inputs[self.applied]
+            nxt = self.applied + 1
+            until = self.inputs[nxt][0] if nxt < len(self.inputs) else 2**63
             if kind == 0:
-                self.solver.on_cylinder_command(msg, log_time)
+                self.solver.on_cylinder_command(msg, _cylinder_receive_ns(
+                    log_time, until, self.ticks, self.times))
             else:
-                nxt = self.applied + 1
-                until = self.inputs[nxt][0] if nxt < len(self.inputs) else 2**63
                 self.solver.on_bucket_trajectory(msg, _trajectory_receive_ns(
                     msg, log_time, until, self.ticks, self.times, self.time_scale))
             self.applied += 1
