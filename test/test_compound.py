@@ -493,8 +493,8 @@ def test_forward_on_an_explicit_branch_is_the_mirror_pose(mech):
     # from the bellcrank's link pin G to the bucket pivot O5, link and crank lengths kept.
     here = forward(mech, 2.5, 2.3)
     b = mech.branch
-    other = forward(mech, 2.5, 2.3, branch=Branch(lift=b.lift, bellcrank=b.bellcrank,
-                                                   bucket=-b.bucket, link=b.link))
+    mirror = Branch(lift=b.lift, bellcrank=b.bellcrank, bucket=-b.bucket, link=b.link)
+    other = forward(mech, 2.5, 2.3, branch=mirror)
     assert other.theta12 == pytest.approx(here.theta12, abs=1e-12)
     g = mech.r12 * np.exp(1j * here.theta12)
     o5 = -mech.r15 * np.exp(1j * mech.theta15)
