@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 from wheel_loader_kinematics.compound import forward
-from wheel_loader_kinematics.loader.geometry import bucket_angle, pin_positions, tip_kinematics
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_angle,
+    pin_positions,
+    pose_inverse,
+    tip_kinematics,
+)
 from wheel_loader_kinematics.loader.hinge import (
     builtin_loader_path,
     linkage_from_hinge_dict,
@@ -17,9 +22,11 @@ from wheel_loader_kinematics.loader.metrics import (
     bucket_capacity,
     design_metrics,
     levelling,
+    rollback_at_ground,
     transmission_survey,
 )
 from wheel_loader_kinematics.loader.report import main
+from wheel_loader_kinematics.loader.statics import cylinder_forces, lift_capacity, payload_force
 import yaml
 
 
@@ -61,7 +68,8 @@ def test_design_requirements_of_the_builtin(five_t):
         assert r['strokes'][cyl]['used'] <= r['strokes'][cyl]['available'] + 1e-12
     assert 4.0 < r['lift_arm']['hinge_pin_height_max'] < 4.4
     assert 2.9 < r['capacity']['heaped'] < 3.3
-    assert r['notes'] == []
+    # The one note: the rolled-back bucket does not reach the ground (rollback at ground).
+    assert len(r['notes']) == 1 and r['notes'][0].startswith('rollback at ground')
 
 
 def test_rollback_and_discharge_by_scan(five_t):
@@ -145,8 +153,135 @@ def test_pin_force_cases(five_t):
     # The 5-t loader's breakout is limited by the lift cylinders: at the effective force
     # they work at exactly the relief pressure.
     brk = r['pin_forces']['breakout']
-    assert brk['C'] == pytest.approx(linkage.relief_pressure * lift.piston_area, rel=1e-9)
-    assert brk['E'] < linkage.relief_pressure * bucket.piston_area
+    assert brk['total']['C'] == pytest.approx(linkage.relief_pressure * lift.piston_area,
+                                              rel=1e-9)
+    assert brk['total']['E'] < linkage.relief_pressure * bucket.piston_area
+    # One rod pin of the two lift cylinders: one cylinder's piston area at the relief pressure.
+    one_piston = math.pi * 0.160 ** 2 / 4.0
+    assert brk['per_pin']['C'] == pytest.approx(linkage.relief_pressure * one_piston, rel=1e-9)
+    assert brk['per_pin']['B'] == pytest.approx(brk['per_pin']['C'], rel=1e-12)
     carry = r['pin_forces']['carry']
-    assert carry['G'] == pytest.approx(carry['H']) == pytest.approx(abs(carry['link']))
-    assert all(v > 0.0 for v in carry.values())
+    assert carry['total']['G'] == pytest.approx(carry['total']['H']) == \
+        pytest.approx(abs(carry['link_total']))
+    assert all(v > 0.0 for v in carry['total'].values())
+
+
+def _scan_rollback(linkage, r3, n=4001):
+    """Largest floor angle over the bucket-cylinder stroke at r3, by a dense scan."""
+    m = linkage.mechanism
+    r8 = np.linspace(m.r8_min, m.r8_max, n)
+    state = forward(m, np.full_like(r8, r3), r8)
+    beta = bucket_angle(linkage, state)
+    k = int(np.argmax(beta))
+    return float(beta[k]), float(r8[k])
+
+
+def _lowest_point(linkage, state):
+    """Lowest bucket point: outline, tip and heel rotated about O5 by the O5 - H direction."""
+    pins = pin_positions(linkage, state)
+    o5 = np.array([float(pins['O5'][0]), float(pins['O5'][1])])
+    h = np.array([float(pins['H'][0]), float(pins['H'][1])])
+    psi = math.atan2(*(o5 - h)[::-1])
+    rot = np.array([[math.cos(psi), -math.sin(psi)], [math.sin(psi), math.cos(psi)]])
+    local = np.array([*linkage.outline, linkage.tip, linkage.heel])
+    return float(np.min((o5 + local @ rot.T)[:, 1]))
+
+
+def test_rollback_at_ground_lowers_the_arm(five_t):
+    # ISO 7131: the tilt-back with the bucket at ground level.  loader_5t's rolled-back
+    # bucket stays above the ground over the whole lift, so the arm is fully lowered.
+    linkage, r = five_t
+    m = linkage.mechanism
+    pose = r['rollback']['ground_pose']
+    assert pose['r3'] == pytest.approx(m.r3_min, abs=1e-12) and not pose['on_ground']
+    angle, r8 = _scan_rollback(linkage, m.r3_min)
+    assert r['rollback']['ground'] == pytest.approx(angle, abs=1e-6)
+    assert math.degrees(r['rollback']['ground']) == pytest.approx(44.93, abs=0.01)
+    assert pose['clearance'] == pytest.approx(
+        _lowest_point(linkage, forward(m, m.r3_min, r8)) - linkage.ground_z, abs=1e-5)
+    for r3 in np.linspace(m.r3_min, m.r3_max, 9):
+        _, r8 = _scan_rollback(linkage, r3, 401)
+        assert _lowest_point(linkage, forward(m, r3, r8)) > linkage.ground_z
+
+
+def test_rollback_at_ground_rests_the_bucket_on_the_ground():
+    # Ground 0.2 m higher: lowering the rolled-back bucket now reaches it within the stroke.
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = 0.2
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    pose = rollback_at_ground(linkage)
+    assert pose['on_ground'] and m.r3_min < pose['r3'] < m.r3_max
+    angle, r8 = _scan_rollback(linkage, pose['r3'])
+    assert pose['angle'] == pytest.approx(angle, abs=1e-6)
+    assert _lowest_point(linkage, forward(m, pose['r3'], pose['r8'])) == \
+        pytest.approx(0.2, abs=1e-9)
+    # Coming down from full lift this is the first contact: 1 mm of cylinder higher, clear.
+    _, r8_up = _scan_rollback(linkage, pose['r3'] + 1e-3)
+    assert _lowest_point(linkage, forward(m, pose['r3'] + 1e-3, r8_up)) > 0.2
+
+
+def test_levelling_reports_change_and_range(five_t, capsys):
+    linkage, r = five_t
+    m = linkage.mechanism
+    lev = r['levelling']['held_at_full_rollback']
+    ends = [float(bucket_angle(linkage, forward(m, v, m.r8_max)))
+            for v in (m.r3_min, m.r3_max)]
+    assert lev['change'] == pytest.approx(ends[1] - ends[0], abs=1e-12)
+    r3 = np.linspace(m.r3_min, m.r3_max, 20001)
+    beta = bucket_angle(linkage, forward(m, r3, np.full_like(r3, m.r8_max)))
+    dense = float(beta.max() - beta.min())
+    # The continuous range is at least any sampled one and within the dense grid's error.
+    assert dense <= lev['range'] + 1e-12 and lev['range'] - dense < 1e-8
+    assert math.degrees(lev['change']) == pytest.approx(-2.87, abs=0.01)
+    assert math.degrees(lev['range']) == pytest.approx(3.92, abs=0.01)
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert 'change -2.9 deg, range 3.9 deg' in out
+
+
+def test_extrema_refined_beyond_the_grid(five_t):
+    linkage, r = five_t
+    m = linkage.mechanism
+    st = r['statics']
+    r3 = np.linspace(m.r3_min, m.r3_max, 20001)
+    state = forward(m, r3, np.full_like(r3, m.r8_max))
+    f3, _ = cylinder_forces(linkage, state, payload_force(linkage, 5000.0), 'load')
+    dense = float(np.max(np.abs(f3)))
+    assert dense <= st['hold_lift_force_max'] * (1 + 1e-12)
+    assert st['hold_lift_force_max'] - dense < 1e-6 * dense
+    cap = float(np.min(lift_capacity(linkage, state)))
+    assert st['lift_capacity_min'] <= cap * (1 + 1e-12)
+    assert cap - st['lift_capacity_min'] < 1e-6 * cap
+    # Transmission angles: the refined minimum is below every sample of a dense 2-D grid.
+    g3, g8 = np.meshgrid(np.linspace(m.r3_min, m.r3_max, 801),
+                         np.linspace(m.r8_min, m.r8_max, 801), indexing='ij')
+    grid = forward(m, g3.ravel(), g8.ravel())
+    for name in ('lift', 'bellcrank', 'bucket', 'link'):
+        dense = float(np.min(getattr(grid, f'transmission_{name}')))
+        found = r['transmission'][name]
+        assert found['min'] <= dense + 1e-12 and dense - found['min'] < 1e-5, name
+        at = forward(m, found['r3'], found['r8'])
+        assert getattr(at, f'transmission_{name}') == pytest.approx(found['min'], abs=1e-12)
+
+
+def test_unreachable_duty_pose_is_not_stroke(capsys, tmp_path):
+    # A shorter bucket-cylinder stroke (1.52 m instead of 1.45 m): the 45 deg dump at
+    # maximum height needs 1.512 m and cannot be reached.
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['bucket_cylinder']['min_length'] = 1.52
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    r = design_metrics(linkage)
+    strokes = r['strokes']
+    assert strokes['unreachable'] == ['dump_45_max_height']
+    assert strokes['duty_poses']['dump_45_max_height'] is None
+    dig = pose_inverse(linkage, 0.0, 0.0)
+    # Used: from the dig pose to full rollback (the bucket cylinder's longest length).
+    assert strokes['bucket']['used'] == pytest.approx(m.r8_max - float(dig.r8), abs=1e-12)
+    assert strokes['bucket']['used'] <= strokes['bucket']['available']
+    assert any('unreachable' in note for note in r['notes'])
+    path = tmp_path / 'short.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    assert main([str(path)]) == 0
+    assert 'unreachable duty poses (not counted): dump_45_max_height' in capsys.readouterr().out

@@ -13,6 +13,8 @@ ground_z: 0.0
 front_x: 0.80          # front tyre face (1.6 m tyres on the front axle), reference of dump reach
 carry_height: 0.75     # bucket pivot O5 height in the carry position
 relief_pressure: 18.0e+6  # main relief valve, Pa
+lift_arms: 2           # two lift arms in parallel: pins A and O5 are pairs
+bellcranks: 1          # one bellcrank and link between the arms (Z-bar)
 hinge_points:
   A: [-0.600, 2.000]   # lift-arm pivot on the front frame
   B: [-1.100, 0.550]   # lift-cylinder base on the front frame

@@ -9,6 +9,9 @@ velocity and acceleration follow from a
 * A fixed; B = A - r1 e^(i th1); D = A + r11 e^(i th11); C = A + r2 e^(i th2);
 * F = A - r10 e^(i th10); X4 direction phi4 = th2 + x4_offset;
   O5 = F - r15 e^(i (th15 + phi4));
+* with the bucket cylinder based on the lift arm (loop 2 r10 = D - F,
+  r11 = 0): F = A + |F - A| e^(i (th2 + const)) from the layout, and
+  D = F + r10 e^(i th10);
 * E = F - r9 e^(i th9) (= D + r8 e^(i th8)); G = F + r12 e^(i (th12 + phi4));
   H = G + r13 e^(i (th13 + phi4));
 * bucket absolute angle psi = th14 + phi4 (direction of r14 = O5 - H);
@@ -76,13 +79,14 @@ def _terms(linkage: Linkage, state: State, which: str,
     m = linkage.mechanism
     x4 = state.theta2 + linkage.x4_offset
     w2, a2 = state.omega2, state.alpha2
-    arm = [(-m.r10, state.theta10, state.omega10, state.alpha10),
-           (-m.r15, m.theta15 + x4, w2, a2)]
+    arm = [_pivot_term(linkage, state), (-m.r15, m.theta15 + x4, w2, a2)]
     if which == 'A':
         return []
     if which == 'B':
         return [(-m.r1, m.theta1, 0.0, 0.0)]
     if which == 'D':
+        if linkage.arm_pivot is not None:
+            return arm[:1] + [(m.r10, state.theta10, state.omega10, state.alpha10)]
         return [(m.r11, m.theta11, 0.0, 0.0)]
     if which == 'C':
         return [(m.r2, state.theta2, w2, a2)]
@@ -103,6 +107,15 @@ def _terms(linkage: Linkage, state: State, which: str,
         return arm + [(math.hypot(u, w), psi_ + math.atan2(w, u), state.omega14 + w2,
                        state.alpha14 + a2)]
     raise KeyError(which)
+
+
+def _pivot_term(linkage: Linkage, state: State) -> tuple[Any, Any, Any, Any]:
+    """Rotating vector A -> F (the bellcrank pivot on the lift arm)."""
+    if linkage.arm_pivot is not None:
+        length, offset = linkage.arm_pivot
+        return (length, state.theta2 + offset, state.omega2, state.alpha2)
+    m = linkage.mechanism
+    return (-m.r10, state.theta10, state.omega10, state.alpha10)
 
 
 def _sum_terms(linkage: Linkage, terms: list[tuple[Any, Any, Any, Any]],
@@ -198,8 +211,12 @@ def _arm_geometry(linkage: Linkage) -> tuple[float, float]:
     """Length and angle offset of A -> O5: O5 = A + rho e^(i (th2 + gamma))."""
     m = linkage.mechanism
     x4 = linkage.x4_offset + m.theta15 + m.initial.theta2
-    vx = -m.r10 * math.cos(m.initial.theta10) - m.r15 * math.cos(x4)
-    vz = -m.r10 * math.sin(m.initial.theta10) - m.r15 * math.sin(x4)
+    if linkage.arm_pivot is not None:
+        length, angle = linkage.arm_pivot[0], linkage.arm_pivot[1] + m.initial.theta2
+    else:
+        length, angle = -m.r10, m.initial.theta10
+    vx = length * math.cos(angle) - m.r15 * math.cos(x4)
+    vz = length * math.sin(angle) - m.r15 * math.sin(x4)
     return math.hypot(vx, vz), math.atan2(vz, vx) - m.initial.theta2
 
 
@@ -296,7 +313,14 @@ def linkage_segments(mech_or_linkage: Mechanism | Linkage, state: State
 
     The pairs of :data:`SEGMENTS` resolved with :func:`linkage_points` (p and
     q are (x, z) points in the machine frame); body is one of frame,
-    lift_cylinder, bucket_cylinder, lift_arm, bellcrank, link, bucket.
+    lift_cylinder, bucket_cylinder, lift_arm, bellcrank, link, bucket.  With
+    the bucket cylinder based on the lift arm, the frame's A - D segment is
+    the lift arm's F - D.
     """
-    points = linkage_points(mech_or_linkage, state)
-    return [(body, points[p], points[q]) for body, p, q in SEGMENTS]
+    linkage = linkage_of(mech_or_linkage)
+    points = linkage_points(linkage, state)
+    segments = SEGMENTS
+    if linkage.arm_pivot is not None:
+        segments = tuple(('lift_arm', 'F', 'D') if seg == ('frame', 'A', 'D') else seg
+                         for seg in SEGMENTS)
+    return [(body, points[p], points[q]) for body, p, q in segments]

@@ -6,7 +6,8 @@ plane (y to the left, out of the drawing).  A description gives the pin
 centres at one assembled pose, the *layout*, and the cylinders' strokes:
 
 * front frame: ``A`` lift-arm pivot, ``B`` lift-cylinder base, ``D``
-  bucket-cylinder base;
+  bucket-cylinder base (on the lift arm instead with
+  ``bucket_cylinder: {base: lift_arm}``);
 * lift arm: ``C`` lift-cylinder rod pin, ``F`` bellcrank pivot (the paper's
   O4), ``O5`` bucket pivot;
 * bellcrank: ``E`` bucket-cylinder rod pin, ``G`` link pin;
@@ -17,7 +18,10 @@ The three vector loops of Li, Liu & Frimpong (2015), Eq. 3, follow from the
 pins: loop 1 r1 = A - B, r2 = C - A, r3 = B - C; loop 2 r8 = E - D,
 r9 = F - E, r10 = A - F, r11 = D - A; loop 3 in the lift-arm frame O4 (X4
 along F -> O5) r12 = G - F, r13 = H - G, r14 = O5 - H, r15 = F - O5 (so
-theta15 = 180 deg).  Every printed value of the resulting
+theta15 = 180 deg).  With the bucket cylinder's base D on the lift arm,
+loop 2 closes as r8 + r9 + (D - F) = 0 with D - F turning with the lift arm:
+the same equations with r10 = D - F (theta10 = theta2 + const) and r11 = 0.
+Every printed value of the resulting
 :class:`~wheel_loader_kinematics.mechanism.Mechanism` is the exact value of
 the layout, so its initial configuration closes to machine precision.
 
@@ -66,7 +70,7 @@ FRAME_PINS: tuple[str, ...] = ('A', 'B', 'D')
 #: Which body each pin belongs to (the second body of a joint in brackets).
 PIN_BODIES: dict[str, str] = {
     'A': 'front frame / lift arm', 'B': 'front frame / lift cylinder',
-    'D': 'front frame / bucket cylinder', 'C': 'lift cylinder / lift arm',
+    'D': 'front frame (or lift arm) / bucket cylinder', 'C': 'lift cylinder / lift arm',
     'F': 'lift arm / bellcrank', 'O5': 'lift arm / bucket',
     'E': 'bucket cylinder / bellcrank', 'G': 'bellcrank / link', 'H': 'link / bucket',
     'T': 'bucket (cutting-edge tip)', 'heel': 'bucket (floor heel)',
@@ -106,7 +110,9 @@ class Cylinder:
 
     Lengths are pin-to-pin (m), ``bore`` and ``rod`` diameters (m), ``count``
     the number of cylinders in parallel (two lift cylinders act as one
-    vector r3 of the planar model).
+    vector r3 of the planar model); ``base`` the body that carries the
+    base pin (``frame``; ``lift_arm`` for a bucket cylinder based on the
+    lift arm).
     """
 
     min_length: float
@@ -114,6 +120,7 @@ class Cylinder:
     bore: float = 0.0
     rod: float = 0.0
     count: int = 1
+    base: str = 'frame'          # body of the base pin: 'frame' or 'lift_arm'
 
     @property
     def piston_area(self) -> float:
@@ -170,7 +177,12 @@ class Linkage:
     * ``carry_height``: bucket-pivot height of the carry position (m);
     * ``relief_pressure``: main relief pressure (Pa, 0 if not given);
     * ``pins``: the layout's pin positions as given (machine frame);
-    * ``assumptions``: notes on placements the description did not give.
+    * ``assumptions``: notes on placements the description did not give;
+    * ``lift_arms``, ``bellcranks``: how many of each act in parallel (the
+      pins A and O5 are shared by the lift arms, F, G and H by the
+      bellcranks and links);
+    * ``arm_pivot``: (length, angle from theta2) of F - A, given when loop
+      2's r10 is not A - F (the bucket cylinder based on the lift arm).
     """
 
     mechanism: Mechanism
@@ -190,6 +202,9 @@ class Linkage:
     assumptions: tuple[str, ...] = ()
     carry_height: float = 0.5
     relief_pressure: float = 0.0
+    lift_arms: int = 1
+    bellcranks: int = 1
+    arm_pivot: tuple[float, float] | None = None
 
     def __hash__(self) -> int:
         """Hash by the mechanism (pins are a dict)."""
@@ -199,6 +214,11 @@ class Linkage:
     def name(self) -> str:
         """Return the mechanism's name."""
         return self.mechanism.name
+
+    @property
+    def bucket_cylinder_base(self) -> str:
+        """Body carrying the bucket cylinder's base pin D: ``frame`` or ``lift_arm``."""
+        return self.bucket_cylinder.base if self.bucket_cylinder else 'frame'
 
     def cylinders(self) -> tuple[Cylinder, Cylinder]:
         """Return (lift, bucket) cylinders; strokes from the Mechanism if no data."""
@@ -266,10 +286,21 @@ def _check_keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
         raise MechanismError(f'{where}: unknown field(s) {", ".join(unknown)}')
 
 
+#: Bodies a cylinder's base pin may belong to.
+CYLINDER_BASES: dict[str, tuple[str, ...]] = {
+    'lift_cylinder': ('frame',), 'bucket_cylinder': ('frame', 'lift_arm')}
+
+
 def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
     spec = _mapping(data, key, where, required=True)
     here = f'{where}: {key}'
-    _check_keys(spec, {'min_length', 'max_length', 'bore', 'rod', 'count'}, here)
+    _check_keys(spec, {'min_length', 'max_length', 'bore', 'rod', 'count', 'base'}, here)
+    base = spec.get('base', 'frame')
+    allowed = CYLINDER_BASES[key]
+    if not isinstance(base, str) or base not in allowed:
+        raise MechanismError(
+            f'{here}: base must be {" or ".join(repr(b) for b in allowed)} (the body that '
+            f'carries the base pin), got {base!r}')
     low = _positive(spec, 'min_length', here)
     high = _positive(spec, 'max_length', here)
     if low >= high:
@@ -282,12 +313,12 @@ def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
     count = spec.get('count', 1)
     if isinstance(count, bool) or not isinstance(count, int) or count < 1:
         raise MechanismError(f'{here}: count must be a positive integer, got {count!r}')
-    return Cylinder(low, high, bore, rod, count)
+    return Cylinder(low, high, bore, rod, count, base)
 
 
 _TOP_KEYS = {'name', 'length_unit', 'hinge_points', 'lift_cylinder', 'bucket_cylinder',
              'ground_z', 'front_x', 'bucket', 'carry_height', 'description',
-             'relief_pressure'}
+             'relief_pressure', 'lift_arms', 'bellcranks'}
 _BUCKET_KEYS = {'capacity', 'width', 'rated_load', 'mass', 'load_point', 'mass_point',
                 'outline'}
 
@@ -332,8 +363,9 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
     bucket_cyl = _cylinder(data, 'bucket_cylinder', source)
     for key, cyl in (('lift_cylinder', lift), ('bucket_cylinder', bucket_cyl)):
         if unit == 'mm':
-            cyl = Cylinder(cyl.min_length * scale, cyl.max_length * scale,
-                           cyl.bore * scale, cyl.rod * scale, cyl.count)
+            cyl = replace(cyl, min_length=cyl.min_length * scale,
+                          max_length=cyl.max_length * scale, bore=cyl.bore * scale,
+                          rod=cyl.rod * scale)
         if key == 'lift_cylinder':
             lift = cyl
         else:
@@ -352,12 +384,17 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
     front_x = _number(data, 'front_x', source, float(pins['A'][0]) / scale) * scale
     carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
     relief = _positive(data, 'relief_pressure', source, 0.0, True)
+    counts = {key: data.get(key, default)
+              for key, default in (('lift_arms', 2), ('bellcranks', 1))}
+    for key, value in counts.items():
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise MechanismError(f'{source}: {key} must be a positive integer, got {value!r}')
 
     mech = _mechanism_from_pins(pins, lift, bucket_cyl, str(data.get('name', Path(
         source).stem)), source)
     linkage = _placement(mech, pins, lift, bucket_cyl, ground_z, front_x, carry,
                          bucket_data, scale, source)
-    linkage = replace(linkage, relief_pressure=relief)
+    linkage = replace(linkage, relief_pressure=relief, **counts)
     if check_range:
         check_working_range(linkage, source)
     _REGISTRY[mech] = linkage
@@ -380,9 +417,11 @@ def _mechanism_from_pins(pins: dict[str, np.ndarray], lift: Cylinder, bucket: Cy
     """Return the loop description of a layout; every initial value exact."""
     a, b, c, d = pins['A'], pins['B'], pins['C'], pins['D']
     e, f, g, h, o5 = pins['E'], pins['F'], pins['G'], pins['H'], pins['O5']
-    r1, r2, r3, r8, r9, r10 = b - a, c - a, b - c, e - d, f - e, a - f
-    r1 = a - b
+    r1, r2, r3, r8, r9, r10 = a - b, c - a, b - c, e - d, f - e, a - f
     r11 = d - a
+    if bucket.base == 'lift_arm':
+        # D on the lift arm: r8 + r9 + (D - F) = 0, D - F turning with the arm.
+        r10, r11 = d - f, np.zeros(2)
     x4 = _angle(o5 - f)
     rel = {'theta12': _wrap(_angle(g - f) - x4), 'theta13': _wrap(_angle(h - g) - x4),
            'theta14': _wrap(_angle(o5 - h) - x4)}
@@ -462,8 +501,13 @@ def _placement(mech: Mechanism, pins: dict[str, np.ndarray], lift: Cylinder,
         rated_load=_positive(bucket_data, 'rated_load', f'{source}: bucket', 0.0, True),
         mass=_positive(bucket_data, 'mass', f'{source}: bucket', 0.0, True),
         load_point=local('load_point'), mass_point=local('mass_point'))
+    arm_pivot = None
+    if bucket_cyl.base == 'lift_arm':
+        f_a = pins['F'] - pins['A']
+        arm_pivot = (_norm(f_a), _wrap(_angle(f_a) - mech.initial.theta2))
     return Linkage(
         mechanism=mech, origin=(float(pins['A'][0]), float(pins['A'][1])),
+        arm_pivot=arm_pivot,
         x4_offset=_wrap(x4 - mech.initial.theta2), tip=(float(tip[0]), float(tip[1])),
         heel=(float(heel[0]), float(heel[1])), psi_flat=psi_flat, facing=facing,
         ground_z=ground_z, front_x=front_x, lift_cylinder=lift, bucket_cylinder=bucket_cyl,

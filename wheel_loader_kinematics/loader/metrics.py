@@ -14,28 +14,42 @@ returned in radians, lengths in metres, forces in newtons.  The definitions
   of the machine's foremost point (``front_x``);
 * *discharge angle at maximum height*: the largest angle of the floor below
   horizontal the bucket cylinder's stroke gives at full lift;
-* *rollback angle* at ground level, in the carry position and at maximum
-  height: floor angle above horizontal with the bucket cylinder fully
-  extended (fully retracted if that rolls back further);
+* *rollback (tilt-back) angle* at ground level, in the carry position and
+  at maximum height: the largest floor angle above horizontal the bucket
+  cylinder's stroke gives; at ground level (ISO 7131) with the lift arm
+  lowered until the rolled-back bucket rests on the ground (its lowest
+  point at ground level), or fully lowered if it cannot reach the ground
+  within the lift stroke;
 * *digging depth* (ISO 7131): tip below the ground at the lowest lift-arm
   position with the floor horizontal;
-* *levelling*: change of the floor angle over the full lift with the bucket
-  cylinder held (the parallel-lift property of the linkage);
+* *levelling*: with the bucket cylinder held over the full lift (the
+  parallel-lift property of the linkage), the *change* of the floor angle
+  (end minus start) and its *range* (largest minus smallest on the way);
 * *transmission angle* of each loop: angle between the two links of its
   dyad folded into [0, 90 deg]; 0 is a dead point;
 * *stroke used*: span of cylinder lengths the working cycle needs (dig pose
   with the floor on the ground, full rollback = bucket cylinder fully
   extended, full lift, 45 deg dump at maximum height), against the
-  available stroke.
+  available stroke; a duty pose the strokes cannot reach is listed as
+  unreachable and adds nothing to the stroke used.
+
+Extrema over the lift or the stroke rectangle are found on a sample grid
+and then refined to the continuous extremum by a bounded search
+(``scipy.optimize.minimize_scalar``, bounded, between the grid neighbours
+of the best sample; for the transmission angles a bounded 2-D search,
+``scipy.optimize.minimize`` L-BFGS-B, over the stroke rectangle).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 from typing import Any
 
 import numpy as np
+from scipy.optimize import brentq, minimize, minimize_scalar
 from wheel_loader_kinematics.compound import (
+    branch_of,
     DEAD_POINT_ANGLE,
     forward,
     inverse,
@@ -45,6 +59,7 @@ from wheel_loader_kinematics.compound import (
 )
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
+    bucket_point,
     lift_arm_angle,
     pin_positions,
     pose_inverse,
@@ -57,6 +72,7 @@ from wheel_loader_kinematics.loader.statics import (
     lift_capacity,
     payload_force,
     pin_forces,
+    pins_per_joint,
 )
 from wheel_loader_kinematics.mechanism import Mechanism
 
@@ -67,6 +83,8 @@ __all__ = [
     'levelling',
     'lift_sweep',
     'pose_at',
+    'refine_extremum',
+    'rollback_at_ground',
     'transmission_survey',
 ]
 
@@ -101,12 +119,67 @@ def lift_sweep(linkage: Linkage, r8: float, samples: int = 81) -> State:
     return track_forward(m, r3, np.full_like(r3, r8))
 
 
+def refine_extremum(f: Callable[[float, int], float], x: Any, values: Any,
+                    kind: str = 'min') -> tuple[float, float]:
+    """
+    Refine the extremum of samples ``values`` at grid points ``x`` to the continuous one.
+
+    ``kind`` is ``'min'`` or ``'max'``.  ``f(v, k)`` evaluates the quantity
+    at ``v`` near grid sample ``k`` (on that sample's assembly branch); the
+    bounded search (``minimize_scalar``, method ``bounded``) runs between
+    the grid neighbours of the best sample, and the better of the grid
+    value and the search's is returned as ``(x, value)``.  A point where
+    ``f`` raises or is not finite counts as no improvement.
+    """
+    x = np.asarray(x, dtype=float)
+    sign = 1.0 if kind == 'min' else -1.0
+    signed = sign * np.asarray(values, dtype=float)
+    signed = np.where(np.isfinite(signed), signed, np.inf)
+    k = int(np.argmin(signed))
+    best_x, best = float(x[k]), float(signed[k])
+    lo, hi = float(x[max(k - 1, 0)]), float(x[min(k + 1, x.size - 1)])
+    if hi > lo and math.isfinite(best):
+        def objective(v: float) -> float:
+            try:
+                value = sign * float(f(v, k))
+            except (KinematicsError, ValueError, ZeroDivisionError):
+                return math.inf
+            return value if math.isfinite(value) else math.inf
+
+        res = minimize_scalar(objective, bounds=(lo, hi), method='bounded',
+                              options={'xatol': 1e-12 * max(1.0, abs(lo), abs(hi))})
+        if res.success and res.fun < best:
+            best_x, best = float(res.x), float(res.fun)
+    return best_x, sign * best
+
+
+def _near(value: float, reference: float) -> float:
+    """Return an angle shifted by whole turns next to ``reference``."""
+    return value + 2.0 * math.pi * round((reference - value) / (2.0 * math.pi))
+
+
 def levelling(linkage: Linkage, r8: float, samples: int = 81) -> dict[str, float]:
-    """Floor-angle change over the full lift with the bucket cylinder held at ``r8``."""
+    """
+    Floor-angle change and range over the full lift with the bucket cylinder held at ``r8``.
+
+    ``change`` = floor angle at full lift minus at the lowest position;
+    ``range`` = largest minus smallest floor angle on the way (each extremum
+    refined by :func:`refine_extremum` after the ``samples`` grid).
+    """
+    m = linkage.mechanism
     state = lift_sweep(linkage, r8, samples)
     beta = np.unwrap(bucket_angle(linkage, state))
+    r3 = np.asarray(state.r3)
+
+    def floor(v: float, k: int) -> float:
+        value = float(bucket_angle(linkage, forward(m, v, r8, branch=branch_of(state.at(k)))))
+        return _near(value, float(beta[k]))
+
+    r3_high, high = refine_extremum(floor, r3, beta, 'max')
+    r3_low, low = refine_extremum(floor, r3, beta, 'min')
     return {'r8': float(r8), 'start': float(beta[0]), 'end': float(beta[-1]),
-            'change': float(beta[-1] - beta[0]), 'range': float(beta.max() - beta.min())}
+            'change': float(beta[-1] - beta[0]), 'range': high - low,
+            'max': high, 'r3_at_max': r3_high, 'min': low, 'r3_at_min': r3_low}
 
 
 def transmission_survey(linkage: Linkage, samples: int = 61) -> dict[str, dict[str, float]]:
@@ -127,11 +200,31 @@ def transmission_survey(linkage: Linkage, samples: int = 61) -> dict[str, dict[s
     if state is None:
         return out
     r3, r8 = r3.ravel()[mask], r8.ravel()[mask]
+    step3 = (m.r3_max - m.r3_min) / (samples - 1)
+    step8 = (m.r8_max - m.r8_min) / (samples - 1)
     for name in ('lift', 'bellcrank', 'bucket', 'link'):
         mu = np.asarray(getattr(state, f'transmission_{name}'))
         k = int(np.argmin(mu))
-        out[name] = {'min': float(mu[k]), 'r3': float(r3[k]), 'r8': float(r8[k]),
-                     'dead_point': bool(mu[k] < DEAD_POINT_ANGLE)}
+        branch = branch_of(state.at(k))
+        field = f'transmission_{name}'
+
+        def angle(v: np.ndarray, field: str = field, branch: Any = branch) -> float:
+            try:
+                return float(getattr(forward(m, float(v[0]), float(v[1]), branch=branch),
+                                     field))
+            except (KinematicsError, ZeroDivisionError):
+                return math.inf
+
+        # Bounded 2-D refinement in the grid cells around the best sample.
+        bounds = [(max(m.r3_min, r3[k] - step3), min(m.r3_max, r3[k] + step3)),
+                  (max(m.r8_min, r8[k] - step8), min(m.r8_max, r8[k] + step8))]
+        res = minimize(angle, np.array([r3[k], r8[k]]), method='Nelder-Mead', bounds=bounds,
+                       options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 2000})
+        best = (float(mu[k]), float(r3[k]), float(r8[k]))
+        if np.isfinite(res.fun) and float(res.fun) < best[0]:
+            best = (float(res.fun), float(res.x[0]), float(res.x[1]))
+        out[name] = {'min': best[0], 'r3': best[1], 'r8': best[2],
+                     'dead_point': bool(best[0] < DEAD_POINT_ANGLE)}
     return out
 
 
@@ -177,16 +270,103 @@ def forward_where_closed(mech: Mechanism, r3: np.ndarray, r8: np.ndarray
     return forward(mech, r3[mask], r8[mask]), mask
 
 
+def _r3_of_theta2(linkage: Linkage, theta2: float) -> float:
+    """Lift-cylinder length at a lift-arm angle (loop 1 only)."""
+    m = linkage.mechanism
+    return float(inverse(m, theta2, m.initial.theta14, check_stroke=False).r3)
+
+
+def _floor_extremes(linkage: Linkage, r3: float) -> tuple[tuple[float, float],
+                                                          tuple[float, float]]:
+    """
+    Extreme floor angles over the bucket-cylinder stroke at a lift-cylinder length.
+
+    Returns ((r8, smallest angle), (r8, largest angle)), each refined by
+    :func:`refine_extremum` after a 201-sample grid; NaN where no pose closes.
+    """
+    m = linkage.mechanism
+    r8 = np.linspace(m.r8_min, m.r8_max, 201)
+    state, mask = forward_where_closed(m, np.full_like(r8, r3), r8)
+    if state is None:
+        return (math.nan, math.nan), (math.nan, math.nan)
+    r8 = r8[mask]
+    beta = np.asarray(bucket_angle(linkage, state))
+
+    def floor(v: float, k: int) -> float:
+        value = float(bucket_angle(linkage, forward(m, r3, v, branch=branch_of(state.at(k)))))
+        return _near(value, float(beta[k]))
+
+    return refine_extremum(floor, r8, beta, 'min'), refine_extremum(floor, r8, beta, 'max')
+
+
 def _at_r8_extremes(linkage: Linkage, theta2: float) -> tuple[float, float]:
     """Extreme floor angles over the bucket-cylinder stroke at a lift-arm angle."""
+    low, high = _floor_extremes(linkage, _r3_of_theta2(linkage, theta2))
+    return low[1], high[1]
+
+
+def _bucket_points(linkage: Linkage) -> list[tuple[float, float]]:
+    """Bucket-frame points whose lowest one rests on the ground: outline, tip, heel."""
+    return [*linkage.outline, linkage.tip, linkage.heel]
+
+
+def lowest_bucket_point(linkage: Linkage, state: State) -> float:
+    """Height (machine frame) of the lowest bucket point (outline, tip, heel) of one pose."""
+    return min(float(bucket_point(linkage, state, p).position[1])
+               for p in _bucket_points(linkage))
+
+
+def rollback_at_ground(mech_or_linkage: Mechanism | Linkage, samples: int = 41
+                       ) -> dict[str, Any]:
+    """
+    Rollback (tilt-back) angle at ground level in the sense of ISO 7131.
+
+    The bucket is rolled back as far as the bucket-cylinder stroke allows
+    (largest floor angle, :func:`_floor_extremes`) and the lift arm lowered
+    until that bucket rests on the ground: its lowest point (outline, tip,
+    heel) at ground level.  The lift-cylinder length of that pose is the
+    first root, coming down from full lift, of lowest point - ground
+    (``brentq`` after a ``samples`` grid); if the rolled-back bucket stays
+    above the ground with the arm fully lowered, the arm is fully lowered
+    (``on_ground`` False, ``clearance`` > 0).  Returns ``angle`` (rad),
+    ``r3``, ``r8``, ``theta2``, ``clearance`` (lowest point above the
+    ground, m) and ``on_ground``.
+    """
+    linkage = linkage_of(mech_or_linkage)
     m = linkage.mechanism
-    r3 = float(inverse(m, theta2, m.initial.theta14, check_stroke=False).r3)
-    r8 = np.linspace(m.r8_min, m.r8_max, 201)
-    state, _ = forward_where_closed(m, np.full_like(r8, r3), r8)
-    if state is None:
-        return math.nan, math.nan
-    beta = np.asarray(bucket_angle(linkage, state))
-    return float(beta.min()), float(beta.max())
+
+    def rolled_back(r3: float) -> tuple[float, float, State]:
+        _, (r8, angle) = _floor_extremes(linkage, r3)
+        if not math.isfinite(angle):
+            raise KinematicsError('loop3_open', f'no bucket pose closes at r3 = {r3:.4f} m')
+        return r8, angle, forward(m, r3, r8)
+
+    def clearance(r3: float) -> float:
+        return lowest_bucket_point(linkage, rolled_back(r3)[2]) - linkage.ground_z
+
+    # Lowering the arm: from the stroke end with the higher bucket pivot to the lower one.
+    ends = (m.r3_min, m.r3_max)
+    pivot = [float(pin_positions(linkage, forward(m, v, m.initial.r8 if m.r8_min <= m.initial.r8
+                                                  <= m.r8_max else m.r8_max))['O5'][1])
+             for v in ends]
+    top, bottom = (ends[1], ends[0]) if pivot[1] >= pivot[0] else ends
+    grid = np.linspace(top, bottom, samples)
+    heights = [clearance(float(v)) for v in grid]
+    r3 = None
+    for k in range(1, samples):
+        if heights[k - 1] > 0.0 >= heights[k]:
+            r3 = float(grid[k]) if heights[k] == 0.0 else brentq(
+                clearance, float(grid[k - 1]), float(grid[k]), xtol=1e-13)
+            break
+    if r3 is None:
+        if min(heights) <= 0.0:
+            raise KinematicsError('loop3_open', 'the rolled-back bucket is below the ground '
+                                  'over the whole lift (check ground_z)')
+        r3 = float(bottom)
+    r8, angle, state = rolled_back(r3)
+    height = lowest_bucket_point(linkage, state) - linkage.ground_z
+    return {'angle': angle, 'r3': r3, 'r8': r8, 'theta2': float(state.theta2),
+            'clearance': height, 'on_ground': bool(abs(height) < 1e-9)}
 
 
 def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
@@ -241,10 +421,21 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
         dig = None
         notes.append(f'dig pose: {exc}')
     carry_th2 = _theta2_at_pin_height(linkage, linkage.carry_height + ground)
-    rollback = {}
-    for key, th2 in (('ground', None if dig is None else float(dig.theta2)),
-                     ('carry', carry_th2), ('max_height', th2_hi)):
+    rollback: dict[str, Any] = {}
+    try:
+        at_ground = rollback_at_ground(linkage)
+    except KinematicsError as exc:
+        at_ground = None
+        notes.append(f'rollback at ground: {exc}')
+    rollback['ground'] = None if at_ground is None else at_ground['angle']
+    for key, th2 in (('carry', carry_th2), ('max_height', th2_hi),
+                     ('dig_pose', None if dig is None else float(dig.theta2))):
         rollback[key] = None if th2 is None else _at_r8_extremes(linkage, th2)[1]
+    rollback['ground_pose'] = at_ground
+    if at_ground is not None and not at_ground['on_ground']:
+        notes.append('rollback at ground: with the lift arm fully lowered the rolled-back '
+                     f"bucket's lowest point stays {at_ground['clearance']:.3f} m above the "
+                     'ground; the angle is taken there')
     out['rollback'] = rollback
 
     depth_state = pose_at(linkage, th2_lo, 0.0)
@@ -271,28 +462,38 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
     out['levelling'] = lev
     out['transmission'] = transmission_survey(linkage)
 
-    # Strokes: duty poses.
-    duty = {}
-    if dig is not None:
-        duty['dig'] = (float(dig.r3), float(dig.r8))
-    duty['dump_45_max_height'] = (float(state45.r3), float(state45.r8))
+    # Strokes: duty poses; a pose outside the strokes is unreachable, not stroke.
+    duty: dict[str, tuple[float, float] | None] = {}
+    candidates = {} if dig is None else {'dig': (float(dig.r3), float(dig.r8))}
+    candidates['dump_45_max_height'] = (float(state45.r3), float(state45.r8))
+    unreachable: list[str] = []
+    for key, (r3, r8) in candidates.items():
+        if m.r8_min - 1e-9 <= r8 <= m.r8_max + 1e-9 and m.r3_min - 1e-9 <= r3 \
+                <= m.r3_max + 1e-9:
+            duty[key] = (r3, r8)
+        else:
+            duty[key] = None
+            unreachable.append(key)
+            notes.append(f'duty pose {key} needs r3 = {r3:.3f} m, r8 = {r8:.3f} m: outside '
+                         'the strokes, unreachable')
     lift, bucket = linkage.cylinders()
     # Full rollback and full lift use the stroke ends by definition.
-    r3_need = [v[0] for v in duty.values()] + [m.r3_max]
-    r8_need = [v[1] for v in duty.values()] + [m.r8_max]
+    reached = [v for v in duty.values() if v is not None]
+    r3_need = [v[0] for v in reached] + [m.r3_max]
+    r8_need = [v[1] for v in reached] + [m.r8_max]
+    # With no duty pose reachable the span is unknown, not zero.
     out['strokes'] = {
         'duty_poses': duty,
-        'lift': {'available': lift.stroke, 'used': max(r3_need) - min(r3_need),
+        'unreachable': unreachable,
+        'lift': {'available': lift.stroke,
+                 'used': max(r3_need) - min(r3_need) if reached else None,
                  'min_length': lift.min_length, 'max_length': lift.max_length},
-        'bucket': {'available': bucket.stroke, 'used': max(r8_need) - min(r8_need),
+        'bucket': {'available': bucket.stroke,
+                   'used': max(r8_need) - min(r8_need) if reached else None,
                    'min_length': bucket.min_length, 'max_length': bucket.max_length,
-                   'needed_min': min(r8_need), 'needed_max': max(r8_need)},
+                   'needed_min': min(r8_need) if reached else None,
+                   'needed_max': max(r8_need) if reached else None},
     }
-    for key, (r3, r8) in duty.items():
-        if not (m.r8_min - 1e-9 <= r8 <= m.r8_max + 1e-9 and m.r3_min - 1e-9 <= r3
-                <= m.r3_max + 1e-9):
-            notes.append(f'duty pose {key} needs r3 = {r3:.3f} m, r8 = {r8:.3f} m: outside '
-                         'the strokes')
 
     r3g, r8g = np.meshgrid(np.linspace(m.r3_min, m.r3_max, 41),
                            np.linspace(m.r8_min, m.r8_max, 41), indexing='ij')
@@ -337,14 +538,30 @@ def _statics_summary(linkage: Linkage, load_mass: float | None, samples: int
     except KinematicsError:
         return out
     f3, f8 = cylinder_forces(linkage, sweep, force, 'load')
-    out['hold_lift_force_max'] = float(np.max(np.abs(f3)))
-    out['hold_bucket_force_max'] = float(np.max(np.abs(f8)))
-    out['hold_lift_pressure_max'] = float(np.max(lift.pressure(f3))) if lift.bore else None
-    out['hold_bucket_pressure_max'] = float(np.max(bucket.pressure(f8))) \
+    r3 = np.asarray(sweep.r3)
+
+    def refined(quantity: Callable[[State], Any], values: Any, kind: str) -> float:
+        def at(v: float, k: int) -> float:
+            return float(quantity(forward(m, v, m.r8_max, branch=branch_of(sweep.at(k)))))
+        return refine_extremum(at, r3, values, kind)[1]
+
+    def lift_force(s: State) -> Any:
+        return cylinder_forces(linkage, s, force, 'load')[0]
+
+    def bucket_force(s: State) -> Any:
+        return cylinder_forces(linkage, s, force, 'load')[1]
+
+    out['hold_lift_force_max'] = refined(lambda s: np.abs(lift_force(s)), np.abs(f3), 'max')
+    out['hold_bucket_force_max'] = refined(lambda s: np.abs(bucket_force(s)), np.abs(f8),
+                                           'max')
+    out['hold_lift_pressure_max'] = refined(
+        lambda s: lift.pressure(lift_force(s)), lift.pressure(f3), 'max') if lift.bore else None
+    out['hold_bucket_pressure_max'] = refined(
+        lambda s: bucket.pressure(bucket_force(s)), bucket.pressure(f8), 'max') \
         if bucket.bore else None
     if linkage.relief_pressure > 0.0 and lift.bore > 0.0:
         cap = lift_capacity(linkage, sweep)
-        out['lift_capacity_min'] = float(np.min(cap))
+        out['lift_capacity_min'] = refined(lambda s: lift_capacity(linkage, s), cap, 'min')
         out['lift_capacity_at_ground'] = float(cap[0])
         out['lift_capacity_at_max'] = float(cap[-1])
     if linkage.relief_pressure > 0.0 and bucket.bore > 0.0 and lift.bore > 0.0:
@@ -361,30 +578,40 @@ def _statics_summary(linkage: Linkage, load_mass: float | None, samples: int
 def _pin_force_cases(linkage: Linkage, load_mass: float | None,
                      carry_th2: float | None) -> dict[str, Any]:
     """
-    Return pin-force magnitudes (N) of two load cases.
+    Return pin-force magnitudes (N) of two load cases, in total and per pin.
 
     ``carry``: the rated load (or ``load_mass``) at the load centre, bucket
     pivot at the carry height, bucket cylinder fully extended.
     ``breakout``: the effective breakout force (the smaller of bucket and
     lift cylinders at the relief pressure), acting down on the bucket 0.1 m
-    behind the tip, in the dig pose.
+    behind the tip, in the dig pose.  Each case has ``total`` (the planar
+    model's force at the joint: the sum over the parallel lift arms,
+    cylinders, bellcranks and links), ``per_pin`` (``total`` divided by the
+    pins that share it, :func:`~wheel_loader_kinematics.loader.statics.pins_per_joint`:
+    what one pin is sized for) and the link force (+ tension), total and per
+    link; ``pins_per_joint`` gives the divisors.
     """
     m = linkage.mechanism
-    out: dict[str, Any] = {}
+    counts = pins_per_joint(linkage)
+    out: dict[str, Any] = {'pins_per_joint': counts}
+
+    def case(result: Any) -> dict[str, Any]:
+        total = {k: float(v) for k, v in result.magnitudes().items()}
+        return {'total': total, 'per_pin': {k: v / counts[k] for k, v in total.items()},
+                'link_total': float(result.link_force),
+                'link_per_link': float(result.link_force) / counts['G']}
+
     mass = linkage.bucket.rated_load if load_mass is None else load_mass
     if mass > 0.0 and carry_th2 is not None:
-        r3 = float(inverse(m, carry_th2, m.initial.theta14, check_stroke=False).r3)
+        r3 = _r3_of_theta2(linkage, carry_th2)
         if m.r3_min <= r3 <= m.r3_max:
             state = forward(m, r3, m.r8_max)
-            result = pin_forces(linkage, state, payload_force(linkage, mass), 'load')
-            out['carry'] = {k: float(v) for k, v in result.magnitudes().items()}
-            out['carry']['link'] = float(result.link_force)
+            out['carry'] = case(pin_forces(linkage, state, payload_force(linkage, mass), 'load'))
     if linkage.relief_pressure > 0.0 and all(c.bore > 0.0 for c in linkage.cylinders()):
         try:
             brk = breakout_force(linkage)
         except (ValueError, KinematicsError):
             return out
-        result = pin_forces(linkage, brk.state, (0.0, -brk.effective), brk.local)
-        out['breakout'] = {k: float(v) for k, v in result.magnitudes().items()}
-        out['breakout']['link'] = float(result.link_force)
+        out['breakout'] = case(pin_forces(linkage, brk.state, (0.0, -brk.effective),
+                                          brk.local))
     return out

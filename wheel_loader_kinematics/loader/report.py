@@ -44,6 +44,16 @@ def _mpa(value: Any) -> str:
     return '-' if value is None else f'{value / 1e6:.1f} MPa'
 
 
+def _ground(rollback: dict[str, Any]) -> str:
+    pose = rollback.get('ground_pose')
+    if not pose:
+        return ''
+    if pose['on_ground']:
+        return f' (bucket resting on the ground, r3 = {pose["r3"]:.3f} m)'
+    return (f' (lift arm fully lowered: the bucket stays {pose["clearance"]:.3f} m above '
+            'the ground)')
+
+
 def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> str:
     """Render :func:`~wheel_loader_kinematics.loader.metrics.design_metrics` as text."""
     r = metrics
@@ -61,8 +71,8 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
         f'  dump reach at 45 deg discharge          {_m(dump["reach_45"])}',
         f'  discharge angle at maximum height       {_deg(dump["discharge_angle_max_height"])}',
         '',
-        'Rollback (bucket cylinder at full stroke)',
-        f'  at ground level                         {_deg(rb["ground"])}',
+        'Rollback (tilt-back, largest within the bucket-cylinder stroke)',
+        f'  at ground level (ISO 7131)              {_deg(rb["ground"])}{_ground(rb)}',
         f'  in the carry position                   {_deg(rb["carry"])}',
         f'  at maximum height                       {_deg(rb["max_height"])}',
         '',
@@ -78,8 +88,9 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
         if lev is None:
             lines.append(f'  {label:38s}  -')
         else:
-            lines.append(f'  {label:38s}  floor {_deg(lev["start"])} -> {_deg(lev["end"])}, '
-                         f'range {_deg(lev["range"])} (r8 = {lev["r8"]:.3f} m)')
+            lines.append(f'  {label:38s}  floor {_deg(lev["start"])} -> {_deg(lev["end"])}: '
+                         f'change {_deg(lev["change"])}, range {_deg(lev["range"])} '
+                         f'(r8 = {lev["r8"]:.3f} m)')
     lines += ['', 'Smallest transmission angle over the stroke rectangle']
     for key, label in (('lift', 'loop 1 lift arm / lift cylinder'),
                        ('bellcrank', 'loop 2 bucket cylinder / bellcrank'),
@@ -99,8 +110,11 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
     lines += ['', 'Cylinder strokes (used by the working cycle / available)']
     for key, label in (('lift', 'lift cylinders'), ('bucket', 'bucket cylinder')):
         c = s[key]
-        lines.append(f'  {label:38s}  {c["used"]:.3f} / {c["available"]:.3f} m '
+        used = '-' if c['used'] is None else f'{c["used"]:.3f}'
+        lines.append(f'  {label:38s}  {used} / {c["available"]:.3f} m '
                      f'(lengths {c["min_length"]:.3f} .. {c["max_length"]:.3f} m)')
+    if s.get('unreachable'):
+        lines.append('  unreachable duty poses (not counted): ' + ', '.join(s['unreachable']))
     br = r.get('bucket_range') or {}
     if br:
         lines += ['', 'Bucket range over the strokes',
@@ -133,11 +147,22 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
     pins = r.get('pin_forces') or {}
     titles = {'carry': 'rated load, carry position, bucket rolled back',
               'breakout': 'effective breakout force, dig pose'}
-    for case, forces in pins.items():
-        lines += ['', f'Pin forces, {titles.get(case, case)} (kN)']
-        names = [k for k in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5') if k in forces]
-        lines.append('  ' + '  '.join(f'{k}: {forces[k] / 1e3:.1f}' for k in names))
-        lines.append(f'  link force (+ tension): {forces["link"] / 1e3:.1f}')
+    counts = pins.get('pins_per_joint', {})
+    for case in ('carry', 'breakout'):
+        forces = pins.get(case)
+        if forces is None:
+            continue
+        lines += ['', f'Pin forces, {titles[case]} (kN)']
+        names = [k for k in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')
+                 if k in forces['total']]
+        lines.append('  total at the joint  ' + '  '.join(
+            f'{k}: {forces["total"][k] / 1e3:.1f}' for k in names))
+        lines.append('  on one pin          ' + '  '.join(
+            f'{k}: {forces["per_pin"][k] / 1e3:.1f}' for k in names))
+        lines.append('  pins per joint      ' + '  '.join(
+            f'{k}: {counts[k]}' for k in names if k in counts))
+        lines.append(f'  link force (+ tension): {forces["link_total"] / 1e3:.1f} total, '
+                     f'{forces["link_per_link"] / 1e3:.1f} per link')
     cap = r.get('capacity') or {}
     if cap.get('struck'):
         lines += ['', f'Bucket capacity from the outline (ISO 7546): struck {cap["struck"]:.2f} '

@@ -48,6 +48,7 @@ __all__ = [
     'lift_capacity',
     'load_local',
     'pin_forces',
+    'pins_per_joint',
     'virtual_power',
 ]
 
@@ -152,9 +153,13 @@ class PinForces:
     ``pins[name]`` is (fx, fz) acting on the first body named:
 
     A: front frame on lift arm; B: front frame on lift cylinder; C: lift
-    cylinder on lift arm; D: front frame on bucket cylinder; E: bucket
-    cylinder on bellcrank; F: lift arm on bellcrank; G: link on bellcrank;
-    H: link on bucket; O5: lift arm on bucket.
+    cylinder on lift arm; D: front frame (the lift arm, if the bucket
+    cylinder is based on it) on bucket cylinder; E: bucket cylinder on
+    bellcrank; F: lift arm on bellcrank; G: link on bellcrank; H: link on
+    bucket; O5: lift arm on bucket.  Every force is the planar model's
+    total over the parallel members (two lift arms share A and O5, the
+    lift cylinders B and C); :meth:`per_pin` divides by
+    :func:`pins_per_joint`.
 
     ``lift_force``/``bucket_force`` are the cylinders' total forces (+ push),
     ``link_force`` the link's (+ tension).  ``residuals[body]`` is
@@ -169,8 +174,28 @@ class PinForces:
     residuals: dict[str, tuple[Any, Any]]
 
     def magnitudes(self) -> dict[str, Any]:
-        """Return each pin force's magnitude (N)."""
+        """Return each pin force's magnitude (N), the total over parallel members."""
         return {k: np.hypot(v[0], v[1]) for k, v in self.pins.items()}
+
+    def per_pin(self, counts: dict[str, int]) -> dict[str, Any]:
+        """Return the force magnitude on one pin (N): the total / the pins sharing it."""
+        return {k: v / counts[k] for k, v in self.magnitudes().items()}
+
+
+def pins_per_joint(mech_or_linkage: Mechanism | Linkage) -> dict[str, int]:
+    """
+    How many pins share each joint's total force in the planar model.
+
+    A and O5: one per lift arm (``Linkage.lift_arms``); B and C: one per
+    lift cylinder; D and E: one per bucket cylinder; F, G and H: one per
+    bellcrank and link (``Linkage.bellcranks``).  Equal sharing assumes the
+    parallel members are alike and loaded symmetrically.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    lift, bucket = linkage.cylinders()
+    return {'A': linkage.lift_arms, 'O5': linkage.lift_arms, 'B': lift.count, 'C': lift.count,
+            'D': bucket.count, 'E': bucket.count, 'F': linkage.bellcranks,
+            'G': linkage.bellcranks, 'H': linkage.bellcranks}
 
 
 def pin_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
@@ -204,7 +229,10 @@ def pin_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
     r_f = (-(f_e[0] + f_g[0]), -(f_e[1] + f_g[1]))
     # Lift arm: lift cylinder at C, bellcrank at F, bucket at O5, frame at A.
     f_c = (f3 * u_bc[0], f3 * u_bc[1])
-    r_a = (-(f_c[0] - r_f[0] - r_o5[0]), -(f_c[1] - r_f[1] - r_o5[1]))
+    # With the bucket cylinder based on the lift arm, the arm carries D's reaction.
+    on_arm = linkage.bucket_cylinder_base == 'lift_arm'
+    f_d = (-f_e[0], -f_e[1]) if on_arm else (0.0, 0.0)
+    r_a = (-(f_c[0] - r_f[0] - r_o5[0] + f_d[0]), -(f_c[1] - r_f[1] - r_o5[1] + f_d[1]))
 
     def residual(forces: list[tuple[Pair, Pair]], pivot: Pair) -> tuple[Any, Any]:
         fx = sum(fv[0] for _, fv in forces)
@@ -218,8 +246,10 @@ def pin_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
     residuals = {
         'bucket': residual([(p, w), (h, f_h), (o5, r_o5)], o5),
         'bellcrank': residual([(e, f_e), (g, f_g), (f, r_f)], f),
-        'lift_arm': residual([(c, f_c), (f, neg(r_f)), (o5, neg(r_o5)), (a, r_a)], a),
-        'front_end': residual([(p, w), (a, r_a), (b, f_c), (d, f_e)], a),
+        'lift_arm': residual([(c, f_c), (f, neg(r_f)), (o5, neg(r_o5)), (a, r_a)]
+                             + ([(d, f_d)] if on_arm else []), a),
+        'front_end': residual([(p, w), (a, r_a), (b, f_c)]
+                              + ([] if on_arm else [(d, f_e)]), a),
     }
     return PinForces(
         pins={'A': r_a, 'B': f_c, 'C': f_c, 'D': f_e, 'E': f_e, 'F': r_f, 'G': f_g, 'H': f_h,
