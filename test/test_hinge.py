@@ -292,3 +292,183 @@ def test_millimetre_descriptions_match_metres():
     b = linkage_from_hinge_dict(mm).mechanism
     assert b.r13 == pytest.approx(a.r13, abs=1e-12)
     assert b.r8_max == pytest.approx(a.r8_max, abs=1e-12)
+
+
+# --------------------------------------------------------------------------
+# Bucket cylinder based on the lift arm (loop 2 in the lift-arm frame).
+
+
+def arm_based_description() -> dict:
+    """Return loader_5t with the bucket cylinder's base D moved onto the lift arm."""
+    data = _five_t()
+    data['name'] = 'arm_based'
+    data['hinge_points']['D'] = [0.100, 1.750]
+    data['bucket_cylinder'].update(min_length=1.0, max_length=1.45, base='lift_arm')
+    return data
+
+
+def _rot(v, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _circles(p, rp, q, rq, side):
+    """Intersection of |X - p| = rp and |X - q| = rq on the side sign(cross(q - p, X - p))."""
+    d = q - p
+    dist = float(np.hypot(*d))
+    along = (rp ** 2 - rq ** 2 + dist ** 2) / (2 * dist)
+    height = math.sqrt(rp ** 2 - along ** 2)
+    u = d / dist
+    return p + along * u + side * height * np.array([-u[1], u[0]])
+
+
+def _side(p, q, x):
+    return math.copysign(1.0, (q - p)[0] * (x - p)[1] - (q - p)[1] * (x - p)[0])
+
+
+def rigid_body_pins(data, r3, r8):
+    """
+    Pins from the layout by rigid-body geometry alone, no loops: the lift arm turns
+    about A until |C - B| = r3 (bisection), carrying C, F, O5 (and D if the bucket
+    cylinder is based on it); E closes the
+    bucket-cylinder / bellcrank triangle, the bellcrank carries G; H closes the link /
+    bucket triangle, the bucket carries T.  Each triangle on its layout side.
+    """
+    p0 = {k: np.array(v, dtype=float) for k, v in data['hinge_points'].items()}
+    a = p0['A']
+
+    def arm(phi, k):
+        return a + _rot(p0[k] - a, phi)
+
+    lo, hi = -1.0, 2.0
+    f_lo = np.hypot(*(arm(lo, 'C') - p0['B'])) - r3
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        f_mid = np.hypot(*(arm(mid, 'C') - p0['B'])) - r3
+        if (f_mid > 0) == (f_lo > 0):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    phi = 0.5 * (lo + hi)
+    pins = {'A': a, 'B': p0['B'], 'C': arm(phi, 'C'), 'F': arm(phi, 'F'),
+            'O5': arm(phi, 'O5'),
+            'D': arm(phi, 'D') if data['bucket_cylinder'].get('base') == 'lift_arm' else p0['D']}
+    d, f = pins['D'], pins['F']
+    e = _circles(d, r8, f, np.hypot(*(p0['E'] - p0['F'])), _side(p0['D'], p0['F'], p0['E']))
+    turn = math.atan2(*(e - f)[::-1]) - math.atan2(*(p0['E'] - p0['F'])[::-1])
+    g = f + _rot(p0['G'] - p0['F'], turn)
+    o5 = pins['O5']
+    h = _circles(g, np.hypot(*(p0['H'] - p0['G'])), o5, np.hypot(*(p0['H'] - p0['O5'])),
+                 _side(p0['G'], p0['O5'], p0['H']))
+    turn_b = math.atan2(*(o5 - h)[::-1]) - math.atan2(*(p0['O5'] - p0['H'])[::-1])
+    pins.update(E=e, G=g, H=h, T=o5 + _rot(p0['T'] - p0['O5'], turn_b))
+    return pins
+
+
+@pytest.mark.parametrize('make', [arm_based_description, _five_t])
+def test_pins_follow_rigid_bodies(make):
+    data = make()
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    for r3 in np.linspace(m.r3_min, m.r3_max, 5):
+        for r8 in np.linspace(m.r8_min, m.r8_max, 5):
+            pins = pin_positions(linkage, forward(m, r3, r8))
+            truth = rigid_body_pins(data, r3, r8)
+            for name, where in truth.items():
+                assert np.hypot(pins[name][0] - where[0], pins[name][1] - where[1]) < 1e-9, \
+                    (name, r3, r8)
+
+
+def test_arm_based_loops_and_layout():
+    data = arm_based_description()
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    pins = {k: np.array(v) for k, v in data['hinge_points'].items()}
+    # Loop 2 in the lift-arm frame: r10 = D - F, r11 = 0; the layout closes exactly.
+    assert m.r11 == 0.0 and m.r10 == pytest.approx(np.hypot(*(pins['D'] - pins['F'])))
+    state = initial_state(m)
+    assert state.r8 == pytest.approx(np.hypot(*(pins['E'] - pins['D'])), abs=1e-12)
+    rebuilt = pin_positions(linkage, state)
+    for name, where in pins.items():
+        assert np.hypot(rebuilt[name][0] - where[0], rebuilt[name][1] - where[1]) < 1e-12
+    # The arm lifting with the cylinder held does not turn the bucket relative to the arm.
+    lift = forward(m, np.array([m.r3_min, m.r3_max]), np.full(2, m.r8_max))
+    assert np.ptp(lift.theta14) < 1e-12
+    # The same pins read with the base on the frame are another machine.
+    frame = copy.deepcopy(data)
+    frame['bucket_cylinder']['base'] = 'frame'
+    other = linkage_from_hinge_dict(frame, check_range=False)
+    up = forward(other.mechanism, m.r3_max, float(state.r8))
+    assert abs(float(up.theta14) - float(lift.theta14[1])) > 1e-3
+    # Markers: the A - D segment of the frame is the lift arm's F - D.
+    bodies = {(body, p) for body, p, _ in linkage_segments(linkage, state)}
+    assert ('lift_arm', rebuilt['F']) in bodies and ('frame', rebuilt['A']) in bodies
+
+
+def test_arm_based_velocities_by_finite_differences():
+    linkage = linkage_from_hinge_dict(arm_based_description())
+    m = linkage.mechanism
+    r3, r8, v3, v8, h = 1.8, 1.2, 0.07, -0.05, 1e-6
+    state = forward(m, r3, r8, v3, v8)
+    for name in ('D', 'E', 'F', 'G', 'H', 'O5'):
+        ahead = pin_positions(linkage, forward(m, r3 + v3 * h, r8 + v8 * h))[name]
+        back = pin_positions(linkage, forward(m, r3 - v3 * h, r8 - v8 * h))[name]
+        velocity = pin_kinematics(linkage, state, name).velocity
+        for k in range(2):
+            assert velocity[k] == pytest.approx((ahead[k] - back[k]) / (2 * h), abs=1e-8), name
+
+
+def test_arm_based_statics_balance():
+    from wheel_loader_kinematics.loader.statics import (
+        cylinder_forces,
+        pin_forces,
+        virtual_power,
+    )
+    data = arm_based_description()
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    rng = np.random.default_rng(11)
+    r3, r8 = rng.uniform(m.r3_min, m.r3_max, 30), rng.uniform(m.r8_min, m.r8_max, 30)
+    state = forward(m, r3, r8, rng.normal(0, 0.1, 30), rng.normal(0, 0.1, 30))
+    load = (4000.0, -50000.0)
+    power = virtual_power(linkage, state, load, 'tip')
+    assert np.max(np.abs(power)) < 1e-9 * 50000.0
+    result = pin_forces(linkage, state, load, 'tip')
+    for body, (force_res, moment_res) in result.residuals.items():
+        assert np.max(force_res) < 1e-9 and np.max(moment_res) < 1e-9, body
+    # Energy: F8 = -W . dT/dr8 at fixed r3, from the rigid-body pins alone.
+    for k in range(3):
+        dt = (rigid_body_pins(data, r3[k], r8[k] + 1e-6)['T']
+              - rigid_body_pins(data, r3[k], r8[k] - 1e-6)['T']) / 2e-6
+        f3, f8 = cylinder_forces(linkage, forward(m, r3[k], r8[k]), load, 'tip')
+        assert f8 == pytest.approx(-(load[0] * dt[0] + load[1] * dt[1]), rel=1e-6)
+
+
+@pytest.mark.parametrize('cylinder, base, message', [
+    ('bucket_cylinder', 'bellcrank', "base must be 'frame' or 'lift_arm'"),
+    ('bucket_cylinder', 1, "base must be 'frame' or 'lift_arm'"),
+    ('lift_cylinder', 'lift_arm', "base must be 'frame'"),
+])
+def test_cylinder_base_the_schema_cannot_honour_is_refused(cylinder, base, message):
+    data = arm_based_description()
+    data[cylinder]['base'] = base
+    with pytest.raises(MechanismError, match=message):
+        linkage_from_hinge_dict(data)
+
+
+def test_cylinder_field_misspelt_is_refused():
+    data = arm_based_description()
+    data['bucket_cylinder']['anchor'] = data['bucket_cylinder'].pop('base')
+    with pytest.raises(MechanismError, match='unknown field.*anchor'):
+        linkage_from_hinge_dict(data)
+
+
+def test_arm_based_report_and_figures(tmp_path, capsys):
+    from wheel_loader_kinematics.loader.report import main
+    path = tmp_path / 'arm_based.yaml'
+    path.write_text(yaml.safe_dump(arm_based_description()), encoding='utf-8')
+    assert load_mechanism(str(path)).r11 == 0.0
+    assert main([str(path), '--figures', str(tmp_path / 'fig')]) == 0
+    out = capsys.readouterr().out
+    assert 'Front-end design report: arm_based' in out
+    assert (tmp_path / 'fig' / 'linkage.png').read_bytes().startswith(b'\x89PNG')

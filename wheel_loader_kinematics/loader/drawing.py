@@ -92,10 +92,15 @@ def _draw_pose(ax: Any, linkage: Linkage, state: State, alpha: float = 1.0,
     pins = {k: np.array([float(v[0]), float(v[1])]) for k, v in
             pin_positions(linkage, state).items()}
     lift, bucket = linkage.cylinders()
-    ax.fill(*np.column_stack([pins['A'], pins['B'], pins['D']]), color=_COLOURS['frame'],
-            alpha=0.25 * alpha)
+    on_arm = linkage.bucket_cylinder_base == 'lift_arm'
+    frame = [pins['A'], pins['B']] + ([] if on_arm else [pins['D']])
+    ax.fill(*np.column_stack(frame), color=_COLOURS['frame'], alpha=0.25 * alpha,
+            ec=_COLOURS['frame'])
     ax.fill(*np.column_stack([pins['A'], pins['C'], pins['O5'], pins['F']]),
             color=_COLOURS['lift_arm'], alpha=0.55 * alpha, ec=_COLOURS['lift_arm'])
+    if on_arm:  # the bucket cylinder's base D on the lift arm
+        ax.fill(*np.column_stack([pins['A'], pins['D'], pins['F']]),
+                color=_COLOURS['lift_arm'], alpha=0.55 * alpha, ec=_COLOURS['lift_arm'])
     outline = _bucket_outline(linkage, state)
     ax.fill(outline[:, 0], outline[:, 1], color=_COLOURS['bucket'], alpha=0.25 * alpha,
             ec=_COLOURS['bucket'], lw=1.5)
