@@ -328,11 +328,12 @@ def _side(p, q, x):
 
 def rigid_body_pins(data, r3, r8):
     """
-    Pins from the layout by rigid-body geometry alone, no loops: the lift arm turns
-    about A until |C - B| = r3 (bisection), carrying C, F, O5 (and D if the bucket
-    cylinder is based on it); E closes the
-    bucket-cylinder / bellcrank triangle, the bellcrank carries G; H closes the link /
-    bucket triangle, the bucket carries T.  Each triangle on its layout side.
+    Return the pins from the layout by rigid-body geometry alone, no loops.
+
+    The lift arm turns about A until |C - B| = r3 (bisection), carrying C, F, O5
+    (and D if the bucket cylinder is based on it); E closes the bucket-cylinder /
+    bellcrank triangle, the bellcrank carries G; H closes the link / bucket triangle,
+    the bucket carries T.  Each triangle on its layout side.
     """
     p0 = {k: np.array(v, dtype=float) for k, v in data['hinge_points'].items()}
     a = p0['A']
