@@ -76,13 +76,43 @@ def trajectory_message(t: np.ndarray, q1: np.ndarray, q2: np.ndarray,
     return msg
 
 
+#: After a jump of the printed accelerations a second point follows this much later (s).
+JUMP_S = 1e-3
+
+
 def case_trajectory(mechanism: str = 'li2015', step: float = 0.1) -> JointTrajectory:
-    """Return the paper's case study (Fig. 8) as one bucket_trajectory, a point per ``step`` s."""
+    """
+    Return the paper's case study (Fig. 8) as one bucket_trajectory, a point per ``step`` s.
+
+    Each point carries the positions, velocities and accelerations of the
+    printed profile (:func:`~wheel_loader_kinematics.motion.li2015_case`).
+    Where a printed acceleration jumps (9 s: the lift ramp ends at
+    -0.078 rad/s^2, the bucket ramp starts at 0.13 rad/s^2) one point holds
+    the values just before the jump and a second one :data:`JUMP_S` later
+    those after it, so the quintic segments reproduce the profile everywhere
+    but in that millisecond; the last point holds the end values of the
+    ramps (the bucket's -0.13 rad/s^2 at 18 s).
+    """
     start = initial_state(load_mechanism(mechanism))
-    n = round(LI2015_CASE.duration / step)
+    profile = LI2015_CASE
+    n = round(profile.duration / step)
     t = np.linspace(0.0, n * step, n + 1)
+    ramps = ((0.0, profile.lift_duration, profile.lift_start, profile.lift_end),
+             (profile.bucket_start_time, profile.bucket_end_time, profile.bucket_start,
+              profile.bucket_end))
+    jumps = sorted({e for ramp in ramps for e in ramp[:2] if 0.0 < e < t[-1]})
+    extra = [v for j in jumps for v in (j, j + JUMP_S)]
+    t = np.unique(np.concatenate([t, extra]))
+    t = t[np.concatenate([[True], np.diff(t) > 1e-9])]
     m = li2015_case(t, start.theta2, start.theta14)
-    return trajectory_message(t, m.q1, m.q2, m.q1_dot, m.q2_dot, m.q1_ddot, m.q2_ddot)
+
+    def before(t0: float, t1: float, a0: float, a1: float) -> np.ndarray:
+        """Acceleration of a ramp at each point, the value just before the time (after at 0)."""
+        inside = (t > t0) & (t <= t1) | (t == t0) & (t == 0.0)
+        return np.where(inside, a0 + (a1 - a0) * (t - t0) / (t1 - t0), 0.0)
+
+    return trajectory_message(t, m.q1, m.q2, m.q1_dot, m.q2_dot, before(*ramps[0]),
+                              before(*ramps[1]))
 
 
 def _parser() -> argparse.ArgumentParser:
