@@ -12,17 +12,38 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from ros_helpers import domain_for, ros_env
-from wheel_loader_kinematics import pipeline
+from wheel_loader_kinematics import pipeline, plots
 from wheel_loader_kinematics.bag import replay
+from wheel_loader_kinematics.commander import case_trajectory, JUMP_S
+from wheel_loader_kinematics.compound import initial_state
 from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.motion import LI2015_CASE, li2015_case, TrajectorySampler
 from wheel_loader_kinematics.simulate import case_times, simulate_exact
 
 DOMAIN_ID = domain_for('pipeline')
 #: The exact method's case study, the reference of the node's recorded run.
 EXACT = simulate_exact(li2015(), case_times(0.01))
 DEAD_POINT_TIME = float(EXACT.t[int(EXACT.state.transmission_bucket.argmin())])
+#: The committed case-study bag: node at 50 Hz, time_scale 6.
+CASE_BAG = Path(__file__).resolve().parent / 'data' / 'li2015_case.mcap'
+#: Slope of the printed lift-arm acceleration ramp, 0.077 -> -0.078 rad/s^2 over 9 s.
+LIFT_SLOPE = (LI2015_CASE.lift_end - LI2015_CASE.lift_start) / LI2015_CASE.lift_duration
+
+
+def printed(t):
+    """Return the printed Fig. 8 accelerations (alpha2, alpha14) at case times t."""
+    start = initial_state(li2015())
+    motion = li2015_case(np.asarray(t, dtype=float), start.theta2, start.theta14)
+    return motion.q1_ddot, motion.q2_ddot
+
+
+def away_from_the_jump(t):
+    """Mask of case times inside (0, 18) s and outside the millisecond after the 9 s jump."""
+    t = np.asarray(t)
+    return (t > 0.0) & (t < LI2015_CASE.duration) & ~((t >= 9.0) & (t <= 9.0 + JUMP_S))
 
 
 @pytest.fixture(scope='module')
@@ -71,11 +92,11 @@ def test_demo_summary_is_the_case_study(demo):
     r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
     assert float(r8.group(1)) == pytest.approx(EXACT.state.r8[r8_min], abs=5e-3)
     assert float(r8.group(2)) == pytest.approx(EXACT.t[r8_min], abs=2.0)
-    # The node samples the trajectory from waypoints 0.1 s apart (quintic Hermite): exact
-    # for the cubic pieces of the profile, ~1e-5 m off in the interval holding the kink of
-    # the lift acceleration at 9 s.
-    assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-4
-    assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-4
+    # The node samples the trajectory from waypoints 0.1 s apart (quintic Hermite) carrying
+    # the printed accelerations: exact for the cubic pieces of the profile; only a tick in
+    # the millisecond after the jump at 9 s departs (~1e-8 m).
+    assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-7
+    assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-7
     # The flagged stretch lasts about 1 s of case time (4 diagnostics at 25 Hz): a
     # starved node might miss it, the transmission angle of the ticks is there anyway.
     if 'dead point: none flagged' not in text:
@@ -101,3 +122,66 @@ def test_demo_rejects_bad_arguments(tmp_path, capsys):
     assert pipeline.main(['--bogus']) == 2
     assert 'Traceback' not in capsys.readouterr().err
     assert not list(Path(tmp_path).iterdir())
+
+
+def test_case_trajectory_samples_the_printed_inputs():
+    # The commander's points sampled as the node samples them (TrajectorySampler) give the
+    # printed accelerations everywhere but in the millisecond after the jump at 9 s.
+    msg = case_trajectory()
+    t = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in msg.points])
+    sampler = TrajectorySampler(t, [p.positions for p in msg.points],
+                                [p.velocities for p in msg.points],
+                                [p.accelerations for p in msg.points])
+    times = np.linspace(0.0, LI2015_CASE.duration, 36001)
+    sampled = np.array([sampler.sample(float(x))[2] for x in times])
+    alpha2, alpha14 = printed(times)
+    keep = away_from_the_jump(times)
+    assert np.max(np.abs(sampled[keep, 0] - alpha2[keep])) < 1e-9
+    assert np.max(np.abs(sampled[keep, 1] - alpha14[keep])) < 1e-9
+    # The ramps' end values are sent: -0.078 (lift, 9 s) and -0.13 rad/s^2 (bucket, 18 s).
+    ends = {round(float(x), 6): p.accelerations for x, p in zip(t, msg.points, strict=True)}
+    assert ends[9.0][0] == pytest.approx(-0.078, abs=1e-12)
+    assert ends[18.0][1] == pytest.approx(-0.13, abs=1e-12)
+
+
+def test_figure_data_of_the_committed_bag():
+    run = pipeline.read_run(CASE_BAG, li2015(), 6.0)
+    recorded, exact = pipeline.figure_runs(run, li2015(), LI2015_CASE.duration)
+    assert np.all((recorded.t >= 0.0) & (recorded.t <= LI2015_CASE.duration))
+    # The first figure sample is the first tick of the trajectory: one tick (50 Hz at
+    # time_scale 6) is at most 0.12 s of case time, over which the printed alpha2 falls by
+    # 0.0172 rad/s^2 per s: alpha2 is 0.077 within 0.0021 rad/s^2, and the printed value at
+    # its own time to the sampler's round-off.
+    assert 0.0 < recorded.t[0] <= 6.0 / 50 + 1e-6
+    assert recorded.state.alpha2[0] == pytest.approx(0.077, abs=abs(LIFT_SLOPE) * 0.12)
+    assert recorded.state.alpha2[0] == pytest.approx(printed(recorded.t[:1])[0][0], abs=1e-9)
+    legends = [text.get_text() for ax in plots.fig8_figure(recorded, exact).axes
+               for text in ax.get_legend().get_texts()]
+    assert any('alpha_2$, sampled by kinematics_node (joint_accelerations, bag)' in text
+               for text in legends)
+    assert any('alpha_{14}$, input as printed (Fig. 8)' in text for text in legends)
+    assert any('omega_2$, sampled by kinematics_node (joint_states, bag)' in text
+               for text in legends)
+
+
+def test_demo_figure_data_is_the_printed_profile(demo):
+    out, result = demo
+    assert result.returncode == 0, result.stdout + result.stderr
+    run = pipeline.read_run(out / 'run', li2015(), 9.0)
+    recorded, _ = pipeline.figure_runs(run, li2015(), LI2015_CASE.duration)
+    # Case times are recovered to the nanosecond (x time_scale 9: 1e-8 s, 3e-10 rad/s^2 of
+    # the ramps); the sampled accelerations are the printed ones to round-off.
+    keep = away_from_the_jump(recorded.t)
+    alpha2, alpha14 = printed(recorded.t)
+    assert keep.sum() > 100
+    assert np.max(np.abs(recorded.state.alpha2 - alpha2)[keep]) < 1e-6
+    assert np.max(np.abs(recorded.state.alpha14 - alpha14)[keep]) < 1e-6
+    assert recorded.state.alpha2[0] == pytest.approx(0.077, abs=abs(LIFT_SLOPE) * 0.5)
+
+
+def test_demo_summary_times_are_case_times(demo):
+    _, result = demo
+    times = [float(v) for v in re.findall(r't = (-?\d+\.\d+)', result.stdout)]
+    assert times and all(0.0 <= v <= LI2015_CASE.duration for v in times), times
+    assert re.search(r'lift cylinder r3: .* end \S+ m \(t = 18.00 s, held by \d+ later '
+                     r'ticks\)', result.stdout), result.stdout

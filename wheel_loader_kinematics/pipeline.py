@@ -44,7 +44,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['BagRun', 'main', 'Processes', 'read_run', 'summarize_run']
+__all__ = ['BagRun', 'case_ticks', 'figure_runs', 'main', 'Processes', 'read_run',
+           'summarize_run']
 
 #: Node settings of the demo run: output rate, diagnostics rate.
 RATE_HZ = 100
@@ -174,7 +175,7 @@ class BagRun:
     """The node's recorded run: tick times, case time, State, and the diagnostics."""
 
     stamps: np.ndarray        # tick stamps, ns
-    t: np.ndarray             # case-study time of each tick (s; 0 before the start)
+    t: np.ndarray             # case-study time of each tick (s from the start; < 0 before)
     state: Any                # State of arrays, one sample per tick
     diag_t: np.ndarray        # case-study time of each diagnostics message
     diag: list[dict[str, str]]
@@ -227,9 +228,10 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
             start = stamp - round(float(d['trajectory_time']) / time_scale * 1e9)
             break
     origin = start if start is not None else int(stamps[0])
-    # Ticks before the trajectory started hold its first point: they count as t = 0.
-    t = np.maximum((stamps - origin) * 1e-9 * time_scale, 0.0)
-    diag_t = np.array([max((s - origin) * 1e-9 * time_scale, 0.0) for s, _ in diagnostics])
+    # Case-study time from the start of the trajectory: negative before it (the node
+    # holds its initial state), above the duration after its end (it holds the last point).
+    t = (stamps - origin) * 1e-9 * time_scale
+    diag_t = np.array([(s - origin) * 1e-9 * time_scale for s, _ in diagnostics])
     return BagRun(stamps, t, state, diag_t, [d for _, d in diagnostics], inputs)
 
 
@@ -239,7 +241,7 @@ def _check_run(run: BagRun) -> str:
         return f'the bag holds {run.inputs} bucket_trajectory messages, expected 1'
     if not any(d.get('mode') == 'trajectory' for d in run.diag):
         return 'the node never followed the trajectory (no diagnostics in mode trajectory)'
-    if run.t[0] > 0.0:
+    if run.t[0] >= 0.0:
         return (f'the bag starts {run.t[0]:.2f} s (case time) into the trajectory: '
                 'the recorder missed the start')
     return ''
@@ -262,7 +264,7 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
     which the largest gap between ticks shows).
     """
     lines = []
-    during = run.t <= duration + 1e-9
+    during = case_ticks(run, duration)
     reported = {k: max((float(d[k]) for d in run.diag if k in d), default=math.nan)
                 for k in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')}
     lines.append('max loop errors reported by the node (m): ' + ', '.join(
@@ -270,16 +272,22 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
     recomputed = float(np.max(run.state.e_total[during])) if during.any() else math.nan
     lines.append(f'max Eq. 23 error of the recorded joint values (m): {recomputed:.3e}')
     t = run.t[during]
+    after = run.t > duration + 1e-9
+    before = run.t < 0.0
     for label, key in (('lift cylinder r3', 'r3'), ('bucket cylinder r8', 'r8')):
         if not during.any():
             break
         full = np.asarray(getattr(run.state, key))
         x = full[during]
         lo, hi = int(np.argmin(x)), int(np.argmax(x))
-        # The last tick: after the trajectory's end the node holds its last point.
+        # After the trajectory's end the node holds its last point: the end value.
+        end = (f'end {full[after][-1]:.5f} m (t = {duration:.2f} s, held by '
+               f'{int(after.sum())} later ticks)') if after.any() else \
+            f'last {x[-1]:.5f} m at t = {t[-1]:.2f} s'
+        # Before its start the node holds the initial state: the value at t = 0.
+        start = full[before][-1] if before.any() else x[0]
         lines.append(f'{label}: min {x[lo]:.5f} m at t = {t[lo]:.2f} s, max {x[hi]:.5f} m '
-                     f'at t = {t[hi]:.2f} s, start {x[0]:.5f} m, last {full[-1]:.5f} m '
-                     f'(t = {run.t[-1]:.2f} s)')
+                     f'at t = {t[hi]:.2f} s, start {start:.5f} m, {end}')
     moving = (run.t > 0.0) & during
     if moving.sum() > 1:
         gap = float(np.max(np.diff(run.t[moving])))
@@ -292,7 +300,8 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
         d8 = float(np.max(np.abs(np.asarray(run.state.r8)[during] - exact.r8)))
         lines.append(f'largest deviation from the exact method at the recorded ticks: '
                      f'r3 {d3:.3e} m, r8 {d8:.3e} m')
-    flags = np.array([d.get('dead_point') == 'true' for d in run.diag], dtype=bool)
+    flags = np.array([d.get('dead_point') == 'true' and 0.0 <= when <= duration + 1e-9
+                      for d, when in zip(run.diag, run.diag_t, strict=True)], dtype=bool)
     stretches = _dead_point_stretches(run.diag_t, flags) if len(flags) else []
     if stretches:
         mu = [(float(d['min_transmission_angle']), run.diag_t[i])
@@ -313,17 +322,40 @@ def summarize_run(run: BagRun, duration: float, mechanism: Any = None) -> list[s
     return lines
 
 
-def _figures(run: BagRun, mech: Any, out: Path, duration: float) -> list[Path]:
-    """Write Figs. 8-10 of the recorded run, with the exact offline solution to compare."""
-    from wheel_loader_kinematics import plots
+def case_ticks(run: BagRun, duration: float) -> np.ndarray:
+    """Mask of the ticks inside the case study: 0 <= t <= duration (case time)."""
+    return (run.t >= 0.0) & (run.t <= duration + 1e-9)
+
+
+#: Method name of the recorded run in the figures' legends.
+RECORDED = 'kinematics_node (bag)'
+
+
+def figure_runs(run: BagRun, mech: Any, duration: float) -> tuple[Any, Any]:
+    """
+    Return the figures' data: the node's ticks inside the case study, and the exact method.
+
+    The recorded run holds every tick with 0 <= t <= duration (case time from
+    the trajectory's start): the node's sampled inputs (alpha2, alpha14 of
+    ``joint_accelerations``) and the states it published.  Ticks before the
+    start (the node at rest in its initial state) and after the end (the
+    last point held) are not part of the case study.
+    """
     from wheel_loader_kinematics.compound import State
     from wheel_loader_kinematics.simulate import case_times, CaseRun, simulate_exact
 
-    during = run.t <= duration + 1e-9
+    during = case_ticks(run, duration)
     state = State(**{k: np.asarray(v)[during] for k, v in run.state.columns().items()})
-    recorded = CaseRun('kinematics_node (bag)', run.t[during], state)
-    exact = simulate_exact(mech, case_times(0.01))
-    return plots.write_case_figures([recorded, exact], out)
+    recorded = CaseRun(RECORDED, run.t[during], state)
+    return recorded, simulate_exact(mech, case_times(0.01))
+
+
+def _figures(run: BagRun, mech: Any, out: Path, duration: float) -> list[Path]:
+    """Write Figs. 8-10 of the recorded run, with the exact offline solution to compare."""
+    from wheel_loader_kinematics import plots
+
+    recorded, exact = figure_runs(run, mech, duration)
+    return plots.write_case_figures([recorded, exact], out, printed=exact)
 
 
 def _replay_line(bag: Path, mechanism: str) -> tuple[bool, str]:

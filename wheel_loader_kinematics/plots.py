@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 from wheel_loader_kinematics.simulate import CaseRun
 
-__all__ = ['ERROR_FLOOR', 'fig8_inputs', 'fig9_cylinders', 'fig10_error', 'write_case_figures']
+__all__ = ['ERROR_FLOOR', 'fig8_figure', 'fig8_inputs', 'fig9_cylinders', 'fig10_error',
+           'write_case_figures']
 
 #: Errors below this (m) are drawn at it on the log scale: the exact
 #: method's Eq. 23 error is round-off, sometimes exactly zero.
@@ -63,33 +64,67 @@ def _save(fig: Any, path: str | Path) -> Path:
     return path
 
 
-def fig8_inputs(run: CaseRun, path: str | Path) -> Path:
+def _input_source(run: CaseRun, topic: str = 'joint_accelerations') -> str:
+    """Say where a run's inputs come from, for the legend (``topic`` of a recorded run)."""
+    if run.method in ('exact', 'ode'):
+        return 'input as printed (Fig. 8)'
+    if run.method.startswith('kinematics_node'):
+        return f'sampled by kinematics_node ({topic}, bag)'
+    return f'{run.method}: input'
+
+
+def fig8_figure(run: CaseRun, printed: CaseRun | None = None) -> Any:
     """
-    Plot the input angular accelerations (Fig. 8) and write a PNG.
+    Return the Fig. 8 figure: input angular accelerations and their velocities.
 
     Top: the lift-arm acceleration alpha2 and the bucket acceleration alpha14
     (relative to the lift arm), rad/s^2; bottom: the velocities they
     integrate to, rad/s (the lift arm keeps a small velocity after 9 s
-    because the printed ramp does not integrate to zero).
+    because the printed ramp does not integrate to zero).  Every curve's
+    label says what it is: the printed input (an ``exact`` or ``ode`` run),
+    or the inputs the node sampled from its trajectory (a recorded run);
+    ``printed`` (e.g. the exact run) is drawn thin and dashed as the
+    reference of a recorded run.
     """
-    fig, axes = _figure(2, 1, (8.0, 6.0))
+    fig, axes = _figure(2, 1, (12.0, 6.5))
     s = run.state
     top, bottom = axes[0, 0], axes[1, 0]
-    top.plot(run.t, s.alpha2, color='tab:blue', label=r'lift arm $\alpha_2$')
-    top.plot(run.t, s.alpha14, color='tab:green', label=r'bucket $\alpha_{14}$ (rel. lift arm)')
+    source = _input_source(run)
+    marker = {} if run.method in ('exact', 'ode') else {'marker': '.', 'markersize': 3}
+    top.plot(run.t, s.alpha2, color='tab:blue', label=rf'lift arm $\alpha_2$, {source}',
+             **marker)
+    top.plot(run.t, s.alpha14, color='tab:green',
+             label=rf'bucket $\alpha_{{14}}$ (rel. lift arm), {source}', **marker)
+    source = _input_source(run, 'joint_states')
+    bottom.plot(run.t, s.omega2, color='tab:blue', label=rf'lift arm $\omega_2$, {source}',
+                **marker)
+    bottom.plot(run.t, s.omega14, color='tab:green', label=rf'bucket $\omega_{{14}}$, {source}',
+                **marker)
+    if printed is not None:
+        ref = {'color': 'black', 'linestyle': '--', 'linewidth': 0.9}
+        label = _input_source(printed)
+        top.plot(printed.t, printed.state.alpha2, label=rf'$\alpha_2$, {label}', **ref)
+        top.plot(printed.t, printed.state.alpha14, label=rf'$\alpha_{{14}}$, {label}',
+                 **{**ref, 'linestyle': ':'})
+        bottom.plot(printed.t, printed.state.omega2, label=rf'$\omega_2$, {label}', **ref)
+        bottom.plot(printed.t, printed.state.omega14, label=rf'$\omega_{{14}}$, {label}',
+                    **{**ref, 'linestyle': ':'})
     top.axhline(0.0, color='0.6', linewidth=0.8)
     top.set_ylabel(r'angular acceleration (rad/s$^2$)')
     top.set_title('Fig. 8: input angular accelerations of the case study')
-    top.legend(loc='upper right')
+    top.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=7)
     top.grid(True, alpha=0.3)
-    bottom.plot(run.t, s.omega2, color='tab:blue', label=r'lift arm $\omega_2$')
-    bottom.plot(run.t, s.omega14, color='tab:green', label=r'bucket $\omega_{14}$')
     bottom.axhline(0.0, color='0.6', linewidth=0.8)
-    bottom.set_xlabel('time t (s)')
+    bottom.set_xlabel('time t from the start of the case study (s)')
     bottom.set_ylabel('angular velocity (rad/s)')
-    bottom.legend(loc='upper right')
+    bottom.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize=7)
     bottom.grid(True, alpha=0.3)
-    return _save(fig, path)
+    return fig
+
+
+def fig8_inputs(run: CaseRun, path: str | Path, printed: CaseRun | None = None) -> Path:
+    """Plot the input angular accelerations (Fig. 8, :func:`fig8_figure`) into a PNG."""
+    return _save(fig8_figure(run, printed), path)
 
 
 def fig9_cylinders(runs: Sequence[CaseRun], path: str | Path) -> Path:
@@ -150,9 +185,14 @@ def fig10_error(runs: Sequence[CaseRun], path: str | Path, tolerance: float = 1e
     return _save(fig, path)
 
 
-def write_case_figures(runs: Sequence[CaseRun], directory: str | Path) -> list[Path]:
-    """Write fig8_inputs.png, fig9_cylinders.png and fig10_error.png into ``directory``."""
+def write_case_figures(runs: Sequence[CaseRun], directory: str | Path,
+                       printed: CaseRun | None = None) -> list[Path]:
+    """
+    Write fig8_inputs.png, fig9_cylinders.png and fig10_error.png into ``directory``.
+
+    Fig. 8 shows the inputs of the first run, with ``printed`` as reference.
+    """
     directory = Path(directory)
-    return [fig8_inputs(runs[0], directory / 'fig8_inputs.png'),
+    return [fig8_inputs(runs[0], directory / 'fig8_inputs.png', printed),
             fig9_cylinders(runs, directory / 'fig9_cylinders.png'),
             fig10_error(runs, directory / 'fig10_error.png')]
