@@ -73,3 +73,50 @@ def test_diagnostics_table_lists_every_key_the_node_publishes():
     for key in keys:
         pattern = re.sub(r'\..*', '.<key>', key)
         assert key in documented or pattern in documented, f'{key!r} is not in the README'
+
+
+def test_loader_5t_table_matches_the_report():
+    from math import degrees
+
+    from wheel_loader_kinematics.loader.hinge import loader_5t_linkage
+    from wheel_loader_kinematics.loader.metrics import design_metrics
+
+    rows = {row[0]: row[1] for row in _rows(_section('The built-in 5-t loader (`loader_5t`)'))}
+    r = design_metrics(loader_5t_linkage())
+    rb, lev, tr = r['rollback'], r['levelling']['held_at_full_rollback'], r['transmission']
+    st, strokes, pins = r['statics'], r['strokes'], r['pin_forces']
+
+    def forces(case):
+        total, one = pins[case]['total'], pins[case]['per_pin']
+        return ', '.join(f'{total[k] / 1e3:.0f} / {one[k] / 1e3:.0f}'
+                         for k in ('A', 'C', 'O5')) + ' kN'
+
+    expected = {
+        'dump clearance at max height, 45 deg discharge': f'{r["dump"]["clearance_45"]:.2f} m',
+        'dump reach there (from the front tyres)': f'{r["dump"]["reach_45"]:.2f} m',
+        'discharge angle at max height':
+            f'{degrees(r["dump"]["discharge_angle_max_height"]):.1f} deg',
+        'rollback at ground / carry / max height': ' / '.join(
+            f'{degrees(rb[k]):.1f}' for k in ('ground', 'carry', 'max_height')) + ' deg',
+        'hinge pin height, max': f'{r["lift_arm"]["hinge_pin_height_max"]:.2f} m',
+        'levelling change / range, bucket cylinder held fully extended':
+            f'{degrees(lev["change"]):.1f} / {degrees(lev["range"]):.1f} deg',
+        'smallest transmission angle: lift / bellcrank / link-bucket crank': ' / '.join(
+            f'{degrees(tr[k]["min"]):.0f}' for k in ('lift', 'bellcrank', 'bucket')) + ' deg',
+        'lift / bucket stroke used of available': ', '.join(
+            f'{strokes[k]["used"]:.2f} / {strokes[k]["available"]:.2f}'
+            for k in ('lift', 'bucket')) + ' m',
+        'breakout force (ISO 14397-2) at 18 MPa: bucket cylinder / lift cylinders / effective':
+            ' / '.join(f'{st[k] / 1e3:.0f}' for k in ('breakout_bucket_cylinder',
+                                                       'breakout_lift_cylinders',
+                                                       'breakout_effective')) + ' kN',
+        'holding 5 t over the lift: lift cylinders, max':
+            f'{st["hold_lift_force_max"] / 1e3:.0f} kN '
+            f'({st["hold_lift_pressure_max"] / 1e6:.1f} MPa)',
+        'lift capacity at 18 MPa, smallest over the lift':
+            f'{st["lift_capacity_min"] / 9.80665 / 1e3:.1f} t',
+        'pin forces carrying 5 t, total / one pin: A, C, O5': forces('carry'),
+        'pin forces at the effective breakout, total / one pin: A, C, O5': forces('breakout'),
+    }
+    for metric, value in expected.items():
+        assert rows.get(metric) == value, (metric, rows.get(metric), value)
