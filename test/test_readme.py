@@ -107,9 +107,9 @@ def test_loader_5t_table_matches_the_report():
             f'{strokes[k]["used"]:.2f} / {strokes[k]["available"]:.2f}'
             for k in ('lift', 'bucket')) + ' m',
         'breakout force (ISO 14397-2) at 18 MPa: bucket cylinder / lift cylinders / effective':
-            ' / '.join(f'{st[k] / 1e3:.0f}' for k in ('breakout_bucket_cylinder',
-                                                       'breakout_lift_cylinders',
-                                                       'breakout_effective')) + ' kN',
+            ' / '.join(f'{st[k] / 1e3:.0f}' for k in (
+                'breakout_bucket_cylinder', 'breakout_lift_cylinders', 'breakout_effective'))
+            + ' kN',
         'holding 5 t over the lift: lift cylinders, max':
             f'{st["hold_lift_force_max"] / 1e3:.0f} kN '
             f'({st["hold_lift_pressure_max"] / 1e6:.1f} MPa)',
