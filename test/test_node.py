@@ -30,6 +30,7 @@ from sensor_msgs.msg import JointState
 from test_messages import BAD_CYLINDER, BAD_TRAJECTORY, case_message
 from trajectory_msgs.msg import JointTrajectory
 from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.commander import case_trajectory
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
 from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
@@ -362,7 +363,8 @@ def test_commander_waits_for_every_subscriber(probe, kin_node, tmp_path):
         assert proc.returncode == 0, err
         assert probe.wait_for(lambda: received, 5.0)
         probe.spin(0.2)
-        assert len(received) == 1 and len(received[0].points) == 181
+        assert len(received) == 1
+        assert len(received[0].points) == len(case_trajectory().points)
         found = probe.latest_diagnostic(
             after=after, predicate=lambda s, v: v['mode'] == 'trajectory'
             and v['trajectory_time'] != 'none' and float(v['trajectory_time']) < 18.0)
