@@ -473,3 +473,26 @@ def test_arm_based_report_and_figures(tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'Front-end design report: arm_based' in out
     assert (tmp_path / 'fig' / 'linkage.png').read_bytes().startswith(b'\x89PNG')
+
+
+@pytest.mark.parametrize('key, value', [('lift_arms', 0), ('lift_arms', 'two'),
+                                        ('bellcranks', True), ('bellcranks', 1.5)])
+def test_member_counts_must_be_positive_integers(key, value):
+    data = _five_t()
+    data[key] = value
+    with pytest.raises(MechanismError, match=f'{key} must be a positive integer'):
+        linkage_from_hinge_dict(data)
+
+
+def test_member_counts_divide_the_pin_forces():
+    from wheel_loader_kinematics.loader.statics import pin_forces, pins_per_joint
+    data = _five_t()
+    data['lift_arms'], data['bellcranks'] = 2, 2
+    linkage = linkage_from_hinge_dict(data)
+    state = forward(linkage.mechanism, 1.8, 1.6)
+    result = pin_forces(linkage, state, (0.0, -49033.0), 'load')
+    counts = pins_per_joint(linkage)
+    assert counts == {'A': 2, 'O5': 2, 'B': 2, 'C': 2, 'D': 1, 'E': 1, 'F': 2, 'G': 2, 'H': 2}
+    one, total = result.per_pin(counts), result.magnitudes()
+    for pin in counts:
+        assert one[pin] * counts[pin] == pytest.approx(total[pin], rel=1e-15)

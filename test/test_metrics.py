@@ -263,6 +263,12 @@ def test_extrema_refined_beyond_the_grid(five_t):
         assert found['min'] <= dense + 1e-12 and dense - found['min'] < 1e-5, name
         at = forward(m, found['r3'], found['r8'])
         assert getattr(at, f'transmission_{name}') == pytest.approx(found['min'], abs=1e-12)
+    # Bucket range: the refined extremes enclose every dense sample.
+    br = r['bucket_range']
+    for key, dense in (('theta14', np.asarray(grid.theta14)),
+                       ('floor_angle', np.asarray(bucket_angle(linkage, grid)))):
+        assert br[f'{key}_min'] <= dense.min() + 1e-12 and dense.min() - br[f'{key}_min'] < 1e-5
+        assert br[f'{key}_max'] >= dense.max() - 1e-12 and br[f'{key}_max'] - dense.max() < 1e-5
 
 
 def test_unreachable_duty_pose_is_not_stroke(capsys, tmp_path):

@@ -84,6 +84,7 @@ __all__ = [
     'lift_sweep',
     'pose_at',
     'refine_extremum',
+    'refine_rectangle',
     'rollback_at_ground',
     'transmission_survey',
 ]
@@ -200,32 +201,51 @@ def transmission_survey(linkage: Linkage, samples: int = 61) -> dict[str, dict[s
     if state is None:
         return out
     r3, r8 = r3.ravel()[mask], r8.ravel()[mask]
-    step3 = (m.r3_max - m.r3_min) / (samples - 1)
-    step8 = (m.r8_max - m.r8_min) / (samples - 1)
     for name in ('lift', 'bellcrank', 'bucket', 'link'):
-        mu = np.asarray(getattr(state, f'transmission_{name}'))
-        k = int(np.argmin(mu))
-        branch = branch_of(state.at(k))
         field = f'transmission_{name}'
-
-        def angle(v: np.ndarray, field: str = field, branch: Any = branch) -> float:
-            try:
-                return float(getattr(forward(m, float(v[0]), float(v[1]), branch=branch),
-                                     field))
-            except (KinematicsError, ZeroDivisionError):
-                return math.inf
-
-        # Bounded 2-D refinement in the grid cells around the best sample.
-        bounds = [(max(m.r3_min, r3[k] - step3), min(m.r3_max, r3[k] + step3)),
-                  (max(m.r8_min, r8[k] - step8), min(m.r8_max, r8[k] + step8))]
-        res = minimize(angle, np.array([r3[k], r8[k]]), method='Nelder-Mead', bounds=bounds,
-                       options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 2000})
-        best = (float(mu[k]), float(r3[k]), float(r8[k]))
-        if np.isfinite(res.fun) and float(res.fun) < best[0]:
-            best = (float(res.fun), float(res.x[0]), float(res.x[1]))
+        best = refine_rectangle(linkage, state, r3, r8, samples,
+                                lambda s, field=field: getattr(s, field), 'min')
         out[name] = {'min': best[0], 'r3': best[1], 'r8': best[2],
                      'dead_point': bool(best[0] < DEAD_POINT_ANGLE)}
     return out
+
+
+def refine_rectangle(linkage: Linkage, state: State, r3: np.ndarray, r8: np.ndarray,
+                     samples: int, quantity: Callable[[State], Any], kind: str = 'min'
+                     ) -> tuple[float, float, float]:
+    """
+    Refine the extremum of a quantity over a grid of the stroke rectangle.
+
+    ``state`` holds the grid's poses at lengths ``r3``, ``r8`` (flat, the
+    closed samples of a ``samples`` x ``samples`` grid).  A bounded 2-D
+    search (``scipy.optimize.minimize``, Nelder-Mead with bounds) runs in
+    the grid cells around the best sample, on its assembly branch; returns
+    (value, r3, r8) of the better of the grid's and the search's.
+    """
+    m = linkage.mechanism
+    sign = 1.0 if kind == 'min' else -1.0
+    values = sign * np.asarray(quantity(state), dtype=float)
+    k = int(np.argmin(values))
+    branch = branch_of(state.at(k))
+
+    def objective(v: np.ndarray) -> float:
+        try:
+            value = sign * float(quantity(forward(m, float(v[0]), float(v[1]),
+                                                  branch=branch)))
+        except (KinematicsError, ZeroDivisionError):
+            return math.inf
+        return value if math.isfinite(value) else math.inf
+
+    step3 = (m.r3_max - m.r3_min) / (samples - 1)
+    step8 = (m.r8_max - m.r8_min) / (samples - 1)
+    bounds = [(max(m.r3_min, r3[k] - step3), min(m.r3_max, r3[k] + step3)),
+              (max(m.r8_min, r8[k] - step8), min(m.r8_max, r8[k] + step8))]
+    res = minimize(objective, np.array([r3[k], r8[k]]), method='Nelder-Mead', bounds=bounds,
+                   options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 2000})
+    best = (float(values[k]), float(r3[k]), float(r8[k]))
+    if np.isfinite(res.fun) and float(res.fun) < best[0]:
+        best = (float(res.fun), float(res.x[0]), float(res.x[1]))
+    return sign * best[0], best[1], best[2]
 
 
 def bucket_capacity(linkage: Linkage) -> dict[str, float]:
@@ -276,13 +296,14 @@ def _r3_of_theta2(linkage: Linkage, theta2: float) -> float:
     return float(inverse(m, theta2, m.initial.theta14, check_stroke=False).r3)
 
 
-def _floor_extremes(linkage: Linkage, r3: float) -> tuple[tuple[float, float],
-                                                          tuple[float, float]]:
+def _floor_extremes(linkage: Linkage, r3: float, refine: bool = True
+                    ) -> tuple[tuple[float, float], tuple[float, float]]:
     """
     Extreme floor angles over the bucket-cylinder stroke at a lift-cylinder length.
 
     Returns ((r8, smallest angle), (r8, largest angle)), each refined by
-    :func:`refine_extremum` after a 201-sample grid; NaN where no pose closes.
+    :func:`refine_extremum` after a 201-sample grid (the grid's alone with
+    ``refine=False``); NaN where no pose closes.
     """
     m = linkage.mechanism
     r8 = np.linspace(m.r8_min, m.r8_max, 201)
@@ -296,6 +317,9 @@ def _floor_extremes(linkage: Linkage, r3: float) -> tuple[tuple[float, float],
         value = float(bucket_angle(linkage, forward(m, r3, v, branch=branch_of(state.at(k)))))
         return _near(value, float(beta[k]))
 
+    if not refine:
+        low, high = int(np.argmin(beta)), int(np.argmax(beta))
+        return (float(r8[low]), float(beta[low])), (float(r8[high]), float(beta[high]))
     return refine_extremum(floor, r8, beta, 'min'), refine_extremum(floor, r8, beta, 'max')
 
 
@@ -335,14 +359,14 @@ def rollback_at_ground(mech_or_linkage: Mechanism | Linkage, samples: int = 41
     linkage = linkage_of(mech_or_linkage)
     m = linkage.mechanism
 
-    def rolled_back(r3: float) -> tuple[float, float, State]:
-        _, (r8, angle) = _floor_extremes(linkage, r3)
+    def rolled_back(r3: float, refine: bool = True) -> tuple[float, float, State]:
+        _, (r8, angle) = _floor_extremes(linkage, r3, refine)
         if not math.isfinite(angle):
             raise KinematicsError('loop3_open', f'no bucket pose closes at r3 = {r3:.4f} m')
         return r8, angle, forward(m, r3, r8)
 
-    def clearance(r3: float) -> float:
-        return lowest_bucket_point(linkage, rolled_back(r3)[2]) - linkage.ground_z
+    def clearance(r3: float, refine: bool = True) -> float:
+        return lowest_bucket_point(linkage, rolled_back(r3, refine)[2]) - linkage.ground_z
 
     # Lowering the arm: from the stroke end with the higher bucket pivot to the lower one.
     ends = (m.r3_min, m.r3_max)
@@ -351,11 +375,15 @@ def rollback_at_ground(mech_or_linkage: Mechanism | Linkage, samples: int = 41
              for v in ends]
     top, bottom = (ends[1], ends[0]) if pivot[1] >= pivot[0] else ends
     grid = np.linspace(top, bottom, samples)
-    heights = [clearance(float(v)) for v in grid]
+    # The scan takes the grid's rollback; the root and the result the refined one.
+    heights = [clearance(float(v), refine=False) for v in grid]
     r3 = None
     for k in range(1, samples):
-        if heights[k - 1] > 0.0 >= heights[k]:
-            r3 = float(grid[k]) if heights[k] == 0.0 else brentq(
+        if not heights[k - 1] > 0.0 >= heights[k]:
+            continue
+        above, below = clearance(float(grid[k - 1])), clearance(float(grid[k]))
+        if above > 0.0 >= below:
+            r3 = float(grid[k]) if below == 0.0 else brentq(
                 clearance, float(grid[k - 1]), float(grid[k]), xtol=1e-13)
             break
     if r3 is None:
@@ -497,12 +525,15 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
 
     r3g, r8g = np.meshgrid(np.linspace(m.r3_min, m.r3_max, 41),
                            np.linspace(m.r8_min, m.r8_max, 41), indexing='ij')
-    grid, _ = forward_where_closed(m, r3g, r8g)
-    out['bucket_range'] = {} if grid is None else {
-        'theta14_min': float(np.min(grid.theta14)), 'theta14_max': float(np.max(grid.theta14)),
-        'floor_angle_min': float(np.min(bucket_angle(linkage, grid))),
-        'floor_angle_max': float(np.max(bucket_angle(linkage, grid))),
-    }
+    grid, closed = forward_where_closed(m, r3g, r8g)
+    out['bucket_range'] = {}
+    if grid is not None:
+        flat3, flat8 = r3g.ravel()[closed], r8g.ravel()[closed]
+        for key, quantity in (('theta14', lambda s: s.theta14),
+                              ('floor_angle', lambda s: bucket_angle(linkage, s))):
+            for kind in ('min', 'max'):
+                out['bucket_range'][f'{key}_{kind}'] = refine_rectangle(
+                    linkage, grid, flat3, flat8, 41, quantity, kind)[0]
     out['statics'] = _statics_summary(linkage, load_mass, samples)
     out['pin_forces'] = _pin_force_cases(linkage, load_mass, carry_th2)
     out['capacity'] = bucket_capacity(linkage)
