@@ -418,11 +418,14 @@ def _cylinder_receive_ns(log_time: int, until: int, ticks: list[_Tick],
     """
     When the node received a cylinder_command, from its diagnostics.
 
-    The first diagnostics in cylinder mode after the recorder's receive time
-    (before the next input) reports ``input_age``, the time since the node
-    received it (to 1 us); the stream's staleness depends on it. Falls back to
-    the recorded receive time.
+    The diagnostics report ``input_age``, the time since the node received
+    its latest command (to 1 us); the stream's staleness depends on it. The
+    last diagnostics in cylinder mode before the next input is taken: one
+    just after the recorder's receive time may still describe the previous
+    command, which the node had not yet replaced. Falls back to the recorded
+    receive time.
     """
+    found = log_time
     for i in range(bisect_left(times, log_time), len(ticks)):
         tick = ticks[i]
         if tick.time >= until:
@@ -430,9 +433,9 @@ def _cylinder_receive_ns(log_time: int, until: int, ticks: list[_Tick],
         if tick.values is None or tick.values.get('mode') != 'cylinder':
             continue
         age = _float(tick.values.get('input_age'))
-        if age is not None:
-            return tick.diagnostics_time - round(age * 1e9)
-    return log_time
+        if age is not None and tick.diagnostics_time < until:
+            found = tick.diagnostics_time - round(age * 1e9)
+    return found
 
 
 class _Feeder:
