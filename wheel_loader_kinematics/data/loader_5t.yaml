@@ -41,9 +41,7 @@ bucket:
   capacity: 3.0        # heaped, m3 (ISO 7546), nominal
   width: 2.80
   rated_load: 5000.0   # kg (ISO 14397-1 rated operating load)
-  mass: 1500.0         # empty bucket, kg
   load_point: [2.414, 0.437]   # load centre at the layout (centroid of the struck section)
-  mass_point: [2.250, 0.400]   # bucket centre of mass at the layout
   outline:             # bucket section at the layout, tip first, for drawings and capacity
     - [3.252, 0.000]
     - [2.072, 0.000]
@@ -52,3 +50,22 @@ bucket:
     - [1.920, 0.750]
     - [2.020, 1.000]
     - [2.300, 1.120]
+bodies:                # mass properties at the layout (basis: README, "Dynamics", loader_5t)
+  lift_arm:               {mass: 1900.0, com: [0.690, 1.230], inertia: 1500.0}  # both arms + cross tube
+  bellcrank:              {mass: 300.0, com: [1.180, 1.100], inertia: 75.0}
+  link:                   {mass: 60.0, com: [1.518, 0.500], inertia: 1.5}
+  bucket:                 {mass: 1500.0, com: [2.250, 0.400], inertia: 330.0}   # empty, with teeth
+  lift_cylinder_barrel:   {mass: 200.0, com: [-0.683, 0.908], inertia: 24.0}    # two cylinders
+  lift_cylinder_rod:      {mass: 110.0, com: [-0.477, 1.084], inertia: 11.0}    # rods + pistons
+  bucket_cylinder_barrel: {mass: 150.0, com: [0.319, 1.833], inertia: 21.0}
+  bucket_cylinder_rod:    {mass: 80.0, com: [0.847, 1.889], inertia: 10.0}
+machine:               # whole machine, empty bucket in the carry pose (ISO 14397-1 tipping)
+  mass: 16500.0        # operating mass, kg (5-t class: 16-17 t)
+  com: [-1.950, 1.100]
+  front_axle_x: 0.0    # the origin is below the front axle
+  rear_axle_x: -3.250  # wheelbase 3.25 m
+  articulation_x: -1.625
+  track_width: 2.250
+  articulation_angle: 0.6632   # rad (38 deg each way)
+  front_mass: 7600.0   # front frame, front axle and tyres, the whole front end
+  front_com: [-0.150, 1.150]

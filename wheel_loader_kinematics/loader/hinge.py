@@ -44,8 +44,11 @@ from wheel_loader_kinematics.mechanism import (
 )
 
 __all__ = [
+    'BODY_NAMES',
+    'Body',
     'BucketData',
     'Cylinder',
+    'MachineData',
     'FRAME_PINS',
     'Linkage',
     'PIN_NAMES',
@@ -151,6 +154,56 @@ class BucketData:
     mass_point: tuple[float, float] | None = None   # bucket centre of mass, bucket frame
 
 
+#: The moving bodies of the front end that carry mass (``bodies:`` of a description).
+BODY_NAMES: tuple[str, ...] = (
+    'lift_arm', 'bellcrank', 'link', 'bucket', 'lift_cylinder_barrel', 'lift_cylinder_rod',
+    'bucket_cylinder_barrel', 'bucket_cylinder_rod')
+
+
+@dataclass(frozen=True)
+class Body:
+    """
+    Mass properties of one body of the front end, at the layout.
+
+    ``mass`` (kg), ``com`` (x, z) the centre of mass in the machine frame at
+    the layout (m), ``inertia`` the moment of inertia about the centre of
+    mass for rotation in the linkage plane (about y, kg m^2).  Parallel
+    members (two lift arms, two lift cylinders) are one body with the total.
+    """
+
+    mass: float
+    com: tuple[float, float]
+    inertia: float
+
+
+@dataclass(frozen=True)
+class MachineData:
+    """
+    The whole machine for the static tipping load (ISO 14397-1), machine frame.
+
+    * ``mass`` (kg) and ``com`` (x, z): operating mass and its centre of mass
+      with the empty bucket in the carry pose (bucket pivot at
+      ``carry_height``, bucket cylinder at its rollback end);
+    * ``front_axle_x``, ``rear_axle_x``: axle centres (tyre contacts below
+      them), ``track_width``: tyre-contact distance across the machine (m);
+    * ``articulation_x``: the articulation (steering) joint on the centre
+      line; ``articulation_angle`` the full articulation (rad);
+    * ``front_mass``, ``front_com``: the part that turns with the front frame
+      (front frame, front axle and tyres, the whole front end), same pose;
+      the rest is the rear frame.
+    """
+
+    mass: float
+    com: tuple[float, float]
+    front_axle_x: float
+    rear_axle_x: float
+    articulation_x: float
+    track_width: float
+    articulation_angle: float
+    front_mass: float
+    front_com: tuple[float, float]
+
+
 @dataclass(frozen=True)
 class Linkage:
     """
@@ -170,7 +223,10 @@ class Linkage:
     * ``carry_height``: bucket-pivot height of the carry position (m);
     * ``relief_pressure``: main relief pressure (Pa, 0 if not given);
     * ``pins``: the layout's pin positions as given (machine frame);
-    * ``assumptions``: notes on placements the description did not give.
+    * ``assumptions``: notes on placements the description did not give;
+    * ``bodies``: mass properties of the moving bodies (:data:`BODY_NAMES`),
+      ``None`` if the description gives none;
+    * ``machine``: the whole machine for tipping (``None`` if not given).
     """
 
     mechanism: Mechanism
@@ -190,6 +246,8 @@ class Linkage:
     assumptions: tuple[str, ...] = ()
     carry_height: float = 0.5
     relief_pressure: float = 0.0
+    bodies: dict[str, Body] | None = field(default=None, compare=False)
+    machine: MachineData | None = None
 
     def __hash__(self) -> int:
         """Hash by the mechanism (pins are a dict)."""
@@ -287,7 +345,7 @@ def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
 
 _TOP_KEYS = {'name', 'length_unit', 'hinge_points', 'lift_cylinder', 'bucket_cylinder',
              'ground_z', 'front_x', 'bucket', 'carry_height', 'description',
-             'relief_pressure'}
+             'relief_pressure', 'bodies', 'machine'}
 _BUCKET_KEYS = {'capacity', 'width', 'rated_load', 'mass', 'load_point', 'mass_point',
                 'outline'}
 
@@ -357,11 +415,104 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
         source).stem)), source)
     linkage = _placement(mech, pins, lift, bucket_cyl, ground_z, front_x, carry,
                          bucket_data, scale, source)
-    linkage = replace(linkage, relief_pressure=relief)
+    bodies = _bodies(data, bucket_data, scale, source)
+    machine = _machine(data, scale, source, bodies)
+    linkage = replace(linkage, relief_pressure=relief, bodies=bodies, machine=machine)
     if check_range:
         check_working_range(linkage, source)
     _REGISTRY[mech] = linkage
     return linkage
+
+
+_BODY_KEYS = {'mass', 'com', 'inertia'}
+_MACHINE_KEYS = {'mass', 'com', 'front_axle_x', 'rear_axle_x', 'articulation_x', 'track_width',
+                 'articulation_angle', 'front_mass', 'front_com'}
+
+
+def _pair(data: dict[str, Any], key: str, where: str) -> np.ndarray:
+    """Read a finite [x, z] pair (a centre of mass)."""
+    if key not in data:
+        raise MechanismError(f'{where}: missing field {key!r} ([x, z] at the layout)')
+    value = data[key]
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
+            or not all(math.isfinite(float(v)) for v in value)):
+        raise MechanismError(f'{where}: field {key!r} must be a pair of finite numbers [x, z], '
+                             f'got {value!r}')
+    return np.array([float(value[0]), float(value[1])])
+
+
+def _bodies(data: dict[str, Any], bucket_data: dict[str, Any], scale: float,
+            source: str) -> dict[str, Body] | None:
+    """Read the optional ``bodies:`` section: every body of :data:`BODY_NAMES`."""
+    spec = _mapping(data, 'bodies', source, required=False)
+    if not spec:
+        if 'bodies' in data:
+            raise MechanismError(f'{source}: bodies must list {", ".join(BODY_NAMES)}')
+        return None
+    where = f'{source}: bodies'
+    _check_keys(spec, set(BODY_NAMES), where)
+    missing = [name for name in BODY_NAMES if name not in spec]
+    if missing:
+        raise MechanismError(f'{where}: missing body(ies) {", ".join(missing)} (give mass 0 '
+                             'for a body to leave out)')
+    for key in ('mass', 'mass_point'):
+        if key in bucket_data:
+            raise MechanismError(
+                f'{source}: bucket: {key!r} cannot be honoured together with bodies: '
+                "the bucket's mass properties are bodies.bucket (remove bucket." + key + ')')
+    out = {}
+    for name in BODY_NAMES:
+        entry = _mapping(spec, name, where, required=True)
+        here = f'{where}: {name}'
+        _check_keys(entry, _BODY_KEYS, here)
+        mass = _positive(entry, 'mass', here, allow_zero=True)
+        com = _pair(entry, 'com', here) * scale
+        inertia = _positive(entry, 'inertia', here, allow_zero=True) * scale * scale
+        out[name] = Body(mass, (float(com[0]), float(com[1])), inertia)
+    return out
+
+
+def _machine(data: dict[str, Any], scale: float, source: str,
+             bodies: dict[str, Body] | None) -> MachineData | None:
+    """Read and check the optional ``machine:`` section (ISO 14397-1 tipping)."""
+    spec = _mapping(data, 'machine', source, required=False)
+    if not spec:
+        return None
+    where = f'{source}: machine'
+    _check_keys(spec, _MACHINE_KEYS, where)
+    missing = sorted(_MACHINE_KEYS - set(spec))
+    if missing:
+        raise MechanismError(f'{where}: missing field(s) {", ".join(missing)}')
+    if bodies is None:
+        raise MechanismError(f'{where}: needs bodies: (the front end moves the centre of mass)')
+    mass = _positive(spec, 'mass', where)
+    front_mass = _positive(spec, 'front_mass', where)
+    com = _pair(spec, 'com', where) * scale
+    front_com = _pair(spec, 'front_com', where) * scale
+    front = _number(spec, 'front_axle_x', where, 0.0) * scale
+    rear = _number(spec, 'rear_axle_x', where, 0.0) * scale
+    joint = _number(spec, 'articulation_x', where, 0.0) * scale
+    track = _positive(spec, 'track_width', where) * scale
+    angle = _positive(spec, 'articulation_angle', where)
+    if angle >= 0.5 * math.pi:
+        raise MechanismError(f'{where}: articulation_angle = {angle:g} rad must be below '
+                             'pi/2 (radians, e.g. 0.6632 for 38 deg)')
+    if front == rear:
+        raise MechanismError(f'{where}: front_axle_x and rear_axle_x coincide')
+    if not min(front, rear) < joint < max(front, rear):
+        raise MechanismError(f'{where}: articulation_x = {joint:g} m must lie between the axles')
+    moving = sum(b.mass for b in bodies.values())
+    if not moving < front_mass < mass:
+        raise MechanismError(
+            f"{where}: front_mass = {front_mass:g} kg must exceed the bodies' "
+            f'{moving:g} kg and be below mass = {mass:g} kg')
+    if not min(front, rear) < com[0] < max(front, rear):
+        raise MechanismError(
+            f'{where}: com x = {com[0]:g} m must lie between the axles (the empty machine '
+            'must stand on both)')
+    return MachineData(mass, (float(com[0]), float(com[1])), front, rear, joint, track, angle,
+                       front_mass, (float(front_com[0]), float(front_com[1])))
 
 
 def mechanism_from_hinge_dict(data: Any, source: str = '<dict>') -> Mechanism:
