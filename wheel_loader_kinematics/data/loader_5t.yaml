@@ -60,12 +60,12 @@ bodies:                # mass properties at the layout (basis: README, "Dynamics
   bucket_cylinder_barrel: {mass: 150.0, com: [0.319, 1.833], inertia: 21.0}
   bucket_cylinder_rod:    {mass: 80.0, com: [0.847, 1.889], inertia: 10.0}
 machine:               # whole machine, empty bucket in the carry pose (ISO 14397-1 tipping)
-  mass: 16500.0        # operating mass, kg (5-t class: 16-17 t)
-  com: [-1.950, 1.100]
+  mass: 16800.0        # operating mass, kg (5-t class: 16-17 t)
+  com: [-1.970, 1.100]
   front_axle_x: 0.0    # the origin is below the front axle
   rear_axle_x: -3.250  # wheelbase 3.25 m
   articulation_x: -1.625
   track_width: 2.250
   articulation_angle: 0.6632   # rad (38 deg each way)
   front_mass: 7600.0   # front frame, front axle and tyres, the whole front end
-  front_com: [-0.150, 1.150]
+  front_com: [0.564, 1.064]   # front frame and axle 3300 kg at (-0.35, 0.90) + the bodies

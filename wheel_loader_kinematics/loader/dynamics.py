@@ -52,8 +52,10 @@ from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [
     'BODY_FRAMES',
+    'DynamicPinForces',
     'DynamicsError',
     'ForwardRun',
+    'body_local',
     'cylinder_efforts',
     'energy',
     'equations_of_motion',
@@ -128,6 +130,11 @@ def _locals(linkage: Linkage) -> dict[str, tuple[float, float]]:
         out[name] = (c * dx + s * dz, -s * dx + c * dz)
     _LOCALS[linkage] = out
     return out
+
+
+def body_local(linkage: Linkage, name: str) -> tuple[float, float]:
+    """Return a body's centre of mass in its own frame (the bucket's: the bucket frame)."""
+    return _locals(linkage)[name]
 
 
 def payload_local(linkage: Linkage) -> tuple[float, float]:

@@ -66,6 +66,7 @@ __all__ = [
     'design_metrics',
     'levelling',
     'lift_sweep',
+    'mass_figures',
     'pose_at',
     'transmission_survey',
 ]
@@ -305,6 +306,7 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
     out['statics'] = _statics_summary(linkage, load_mass, samples)
     out['pin_forces'] = _pin_force_cases(linkage, load_mass, carry_th2)
     out['capacity'] = bucket_capacity(linkage)
+    out.update(mass_figures(linkage, load_mass, samples, carry_th2, notes))
     out['notes'] = notes
     return out
 
@@ -387,4 +389,84 @@ def _pin_force_cases(linkage: Linkage, load_mass: float | None,
         result = pin_forces(linkage, brk.state, (0.0, -brk.effective), brk.local)
         out['breakout'] = {k: float(v) for k, v in result.magnitudes().items()}
         out['breakout']['link'] = float(result.link_force)
+    return out
+
+
+def mass_figures(linkage: Linkage, load_mass: float | None, samples: int,
+                 carry_th2: float | None, notes: list[str]) -> dict[str, Any]:
+    """
+    Figures that need the masses: statics with member weights, tipping, capacity.
+
+    ``member_weights``: the keys of ``statics`` and ``pin_forces`` again with
+    the member weights of ``bodies:`` (``statics``/``pin_forces`` stay
+    weightless for this release, for comparison); ``tipping``: ISO 14397-1
+    static tipping loads straight and at full articulation and the rated
+    operating capacity (needs ``machine:``).  Empty sections and a note
+    name what is missing.
+    """
+    from wheel_loader_kinematics.loader.dynamics import DynamicsError
+    from wheel_loader_kinematics.loader.statics import (
+        member_weight_forces,
+        pin_forces_with_weights,
+    )
+    from wheel_loader_kinematics.loader.tipping import rated_operating_capacity
+    out: dict[str, Any] = {'member_weights': {}, 'tipping': {}}
+    if linkage.bodies is None:
+        notes.append('no bodies: section: static figures without member weights, no '
+                      'dynamics, no tipping load')
+        return out
+    m = linkage.mechanism
+    lift, bucket = linkage.cylinders()
+    mass = linkage.bucket.rated_load if load_mass is None else load_mass
+    st: dict[str, Any] = {'load_mass': mass, 'relief_pressure': linkage.relief_pressure}
+    try:
+        sweep = lift_sweep(linkage, m.r8_max, samples)
+    except KinematicsError:
+        sweep = None
+    if sweep is not None:
+        f3w, f8w = member_weight_forces(linkage, sweep)
+        st['weights_lift_force_max'] = float(np.max(np.abs(f3w)))
+        st['weights_bucket_force_max'] = float(np.max(np.abs(f8w)))
+        if mass > 0.0:
+            f3, f8 = cylinder_forces(linkage, sweep, payload_force(linkage, mass), 'load')
+            f3, f8 = f3 + f3w, f8 + f8w
+            st['hold_lift_force_max'] = float(np.max(np.abs(f3)))
+            st['hold_bucket_force_max'] = float(np.max(np.abs(f8)))
+            st['hold_lift_pressure_max'] = float(np.max(lift.pressure(f3))) if lift.bore \
+                else None
+            st['hold_bucket_pressure_max'] = float(np.max(bucket.pressure(f8))) \
+                if bucket.bore else None
+        if linkage.relief_pressure > 0.0 and lift.bore > 0.0:
+            cap = lift_capacity(linkage, sweep, weights=True)
+            st['lift_capacity_min'] = float(np.min(cap))
+            st['lift_capacity_at_ground'] = float(cap[0])
+            st['lift_capacity_at_max'] = float(cap[-1])
+    if linkage.relief_pressure > 0.0 and bucket.bore > 0.0 and lift.bore > 0.0:
+        try:
+            brk = breakout_force(linkage, weights=True)
+            st['breakout_bucket_cylinder'] = brk.by_bucket_cylinder
+            st['breakout_lift_cylinders'] = brk.by_lift_cylinders
+            st['breakout_effective'] = brk.effective
+        except (ValueError, KinematicsError):
+            brk = None
+    else:
+        brk = None
+    pins: dict[str, Any] = {}
+    if mass > 0.0 and carry_th2 is not None:
+        r3 = float(inverse(m, carry_th2, m.initial.theta14, check_stroke=False).r3)
+        if m.r3_min <= r3 <= m.r3_max:
+            result = pin_forces_with_weights(linkage, forward(m, r3, m.r8_max),
+                                             payload_force(linkage, mass), 'load')
+            pins['carry'] = {k: float(v) for k, v in result.magnitudes().items()}
+    if brk is not None:
+        result = pin_forces_with_weights(linkage, brk.state, (0.0, -brk.effective), brk.local)
+        pins['breakout'] = {k: float(v) for k, v in result.magnitudes().items()}
+    out['member_weights'] = {'statics': st, 'pin_forces': pins}
+    if linkage.machine is None:
+        notes.append('no machine: section: no static tipping load or rated operating capacity')
+        return out
+    try:
+        out['tipping'] = rated_operating_capacity(linkage)
+    except (DynamicsError, KinematicsError, ValueError) as exc:
+        notes.append(f'tipping: {exc}')
     return out

@@ -138,6 +138,7 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
         names = [k for k in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5') if k in forces]
         lines.append('  ' + '  '.join(f'{k}: {forces[k] / 1e3:.1f}' for k in names))
         lines.append(f'  link force (+ tension): {forces["link"] / 1e3:.1f}')
+    lines += _mass_lines(r)
     cap = r.get('capacity') or {}
     if cap.get('struck'):
         lines += ['', f'Bucket capacity from the outline (ISO 7546): struck {cap["struck"]:.2f} '
@@ -147,6 +148,59 @@ def format_report(metrics: dict[str, Any], assumptions: Sequence[str] = ()) -> s
         lines += [f'  - {n}' for n in r['notes']]
         lines += [f'  - assumed: {a}' for a in assumptions]
     return '\n'.join(lines)
+
+
+def _t(value: Any) -> str:
+    return '-' if value is None or not math.isfinite(value) else f'{value / 1e3:.2f} t'
+
+
+def _mass_lines(r: dict[str, Any]) -> list[str]:
+    """Render the static figures without and with member weights, tipping and capacity."""
+    lines: list[str] = []
+    weights = (r.get('member_weights') or {}).get('statics')
+    if weights:
+        plain = r['statics']
+        g = 9.80665
+        lines += ['', 'Member weights in the statics (this release shows both)',
+                  f'  {"":40s}  {"without":>12s}  {"with":>12s}']
+        rows = [('holding force, lift cylinders', 'hold_lift_force_max', _kn),
+                ('holding pressure, lift cylinders', 'hold_lift_pressure_max', _mpa),
+                ('holding force, bucket cylinder', 'hold_bucket_force_max', _kn),
+                ('holding pressure, bucket cylinder', 'hold_bucket_pressure_max', _mpa),
+                ('lift capacity, min over lift', 'lift_capacity_min',
+                 lambda v: _t(None if v is None else v / g)),
+                ('lift capacity at ground', 'lift_capacity_at_ground',
+                 lambda v: _t(None if v is None else v / g)),
+                ('lift capacity at max height', 'lift_capacity_at_max',
+                 lambda v: _t(None if v is None else v / g)),
+                ('breakout force, bucket cylinder', 'breakout_bucket_cylinder', _kn),
+                ('breakout force, lift cylinders', 'breakout_lift_cylinders', _kn),
+                ('breakout force, effective', 'breakout_effective', _kn)]
+        for label, key, fmt in rows:
+            if key in weights or key in plain:
+                lines.append(f'  {label:40s}  {fmt(plain.get(key)):>12s}  '
+                             f'{fmt(weights.get(key)):>12s}')
+        lines.append(f'  {"member weights alone, lift cylinders":40s}  {"":>12s}  '
+                     f'{_kn(weights.get("weights_lift_force_max")):>12s}')
+        for case, forces in (r['member_weights'].get('pin_forces') or {}).items():
+            before = (r.get('pin_forces') or {}).get(case, {})
+            names = [k for k in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5') if k in forces]
+            lines.append(f'  pin forces, {case} (kN, without -> with): ' + ', '.join(
+                f'{k} {before.get(k, math.nan) / 1e3:.0f} -> {forces[k] / 1e3:.0f}'
+                for k in names))
+    tip = r.get('tipping') or {}
+    if tip:
+        lines += ['', 'Static tipping load and rated operating capacity (ISO 14397-1)',
+                  f'  straight, bucket rolled back, worst lift   {_t(tip["straight"]["load"])} '
+                  f'(r3 = {tip["straight"]["r3"]:.3f} m, load centre '
+                  f'x = {tip["straight"]["load_centre_x"]:.3f} m)',
+                  f'  at full articulation ({_deg(tip["articulation_angle"])})'.ljust(45)
+                  + f'{_t(tip["articulated"]["load"])} (r3 = {tip["articulated"]["r3"]:.3f} m)',
+                  f'  rated operating capacity ({100 * tip["roc_fraction"]:.0f} % of full turn)'
+                  .ljust(45) +
+                  f'{_t(tip["rated_operating_capacity"])} (rated load of the description '
+                  f'{_t(tip["rated_load"])})']
+    return lines
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -20,8 +20,12 @@ the cylinders' forces F positive when pushing the pins apart):
 two linear equations for F3 and F8.  The pin forces then follow from the
 equilibrium of each body in turn (bucket, bellcrank, lift arm; the link and
 the cylinders are two-force members), and the moment balances left over
-check the virtual-work forces.  Member weights are not included; loads are
-forces on the bucket.  All functions broadcast over array States.
+check the virtual-work forces.  :func:`cylinder_forces` and :func:`pin_forces`
+take loads on the bucket only; :func:`member_weight_forces`,
+:func:`pin_forces_with_weights` and ``weights=True`` of :func:`lift_capacity`
+and :func:`breakout_force` add the member weights of the description's
+``bodies:`` (:mod:`~wheel_loader_kinematics.loader.dynamics` at rest).  All
+functions broadcast over array States.
 """
 
 from __future__ import annotations
@@ -32,7 +36,12 @@ import math
 from typing import Any
 
 import numpy as np
-from wheel_loader_kinematics.compound import State
+from wheel_loader_kinematics.compound import inverse, State
+from wheel_loader_kinematics.loader.dynamics import (
+    DynamicPinForces,
+    inverse_dynamics,
+    pin_forces_dynamic,
+)
 from wheel_loader_kinematics.loader.geometry import bucket_point, pin_positions, pose_inverse
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage, linkage_of
 from wheel_loader_kinematics.mechanism import Mechanism
@@ -47,7 +56,9 @@ __all__ = [
     'cylinder_jacobian',
     'lift_capacity',
     'load_local',
+    'member_weight_forces',
     'pin_forces',
+    'pin_forces_with_weights',
     'virtual_power',
 ]
 
@@ -87,6 +98,9 @@ def load_local(linkage: Linkage, point: str | tuple[float, float]) -> tuple[floa
     if point == 'load':
         return linkage.bucket.load_point or (0.5 * linkage.tip[0], 0.5 * linkage.tip[1])
     if point == 'mass':
+        if linkage.bodies is not None:
+            from wheel_loader_kinematics.loader.dynamics import body_local
+            return body_local(linkage, 'bucket')
         return linkage.bucket.mass_point or load_local(linkage, 'load')
     raise ValueError(f'unknown load point {point!r} (tip, load, mass, heel or (u, w))')
 
@@ -229,7 +243,7 @@ def pin_forces(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
 
 def lift_capacity(mech_or_linkage: Mechanism | Linkage, state: State,
                   pressure: float | None = None,
-                  point: str | tuple[float, float] = 'load') -> Any:
+                  point: str | tuple[float, float] = 'load', *, weights: bool = False) -> Any:
     """
     Largest vertical load (N) the lift cylinders can hold at a bucket point.
 
@@ -237,15 +251,26 @@ def lift_capacity(mech_or_linkage: Mechanism | Linkage, state: State,
     default the description's relief pressure) on the piston side (or the
     rod side if holding needs pulling).  Capacity = available force / force
     needed per newton of load (virtual work); ``inf`` where the lift
-    cylinders carry none of the load.
+    cylinders carry none of the load.  ``weights=True``: the cylinders also
+    hold the member weights (:func:`member_weight_forces`), F3 = F3_w +
+    L f3 for a load L, and the capacity is the largest L >= 0 that keeps F3
+    within the available force (0 if the weights alone exceed it).
     """
     linkage = linkage_of(mech_or_linkage)
     lift, _ = linkage.cylinders()
     p = linkage.relief_pressure if pressure is None else pressure
     f3_unit, _ = cylinder_forces(linkage, state, (0.0, -1.0), point)
-    available = np.where(f3_unit >= 0.0, p * lift.piston_area, p * lift.annulus_area)
-    with np.errstate(divide='ignore'):
-        return available / np.abs(f3_unit)
+    f3_w = member_weight_forces(linkage, state)[0] if weights else 0.0
+    return _capacity(f3_unit, f3_w, p * lift.piston_area, p * lift.annulus_area)
+
+
+def _capacity(unit: Any, held: Any, push: float, pull: float) -> Any:
+    """Largest load L >= 0 with held + L unit within [-pull, push] (N; inf if unit = 0)."""
+    unit = np.asarray(unit, dtype=float)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        cap = np.where(unit >= 0.0, (push - held) / unit, (pull + held) / -unit)
+    cap = np.where(unit == 0.0, math.inf, np.maximum(cap, 0.0))
+    return float(cap) if cap.ndim == 0 else cap
 
 
 @dataclass(frozen=True)
@@ -272,7 +297,7 @@ class Breakout:
 
 
 def breakout_force(mech_or_linkage: Mechanism | Linkage,
-                   pressure: float | None = None) -> Breakout:
+                   pressure: float | None = None, *, weights: bool = False) -> Breakout:
     """
     Breakout force at the cutting edge, bucket floor on the ground (ISO 14397-2).
 
@@ -281,7 +306,9 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     along the floor.  By the bucket cylinder (rollback, lift cylinders
     held): available bucket-cylinder force / force per newton; by the lift
     cylinders (bucket cylinder held): likewise.  Pressure default: the
-    description's relief pressure.
+    description's relief pressure.  ``weights=True``: the cylinders also
+    hold the member weights in that pose (the force each circuit has left
+    for breakout is its available force less the weights' share).
     """
     linkage = linkage_of(mech_or_linkage)
     lift, bucket = linkage.cylinders()
@@ -290,14 +317,14 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     local = breakout_local(linkage)
     # The bucket pushes the material up: the material pushes the bucket down.
     f3, f8 = cylinder_forces(linkage, state, (0.0, -1.0), local)
+    f3_w, f8_w = member_weight_forces(linkage, state) if weights else (0.0, 0.0)
 
-    def capacity(unit: float, cyl: Any) -> float:
-        area = cyl.piston_area if unit >= 0.0 else cyl.annulus_area
-        return float(p * area / abs(unit)) if unit != 0.0 else math.inf
+    def capacity(unit: float, held: float, cyl: Any) -> float:
+        return float(_capacity(unit, held, p * cyl.piston_area, p * cyl.annulus_area))
 
     where = bucket_point(linkage, state, local).position
-    return Breakout(by_bucket_cylinder=capacity(float(f8), bucket),
-                    by_lift_cylinders=capacity(float(f3), lift), state=state,
+    return Breakout(by_bucket_cylinder=capacity(float(f8), float(f8_w), bucket),
+                    by_lift_cylinders=capacity(float(f3), float(f3_w), lift), state=state,
                     point=(float(where[0]), float(where[1])), local=local)
 
 
@@ -313,3 +340,35 @@ def payload_force(linkage: Linkage, mass: float | None = None) -> Pair:
     """Gravity force (N) of a payload (default: the rated load) as (fx, fz)."""
     m = linkage.bucket.rated_load if mass is None else mass
     return (0.0, -m * gravity())
+
+
+def member_weight_forces(mech_or_linkage: Mechanism | Linkage, state: State) -> tuple[Any, Any]:
+    """
+    Cylinder forces (N, + push) that hold the member weights alone at a pose.
+
+    The bodies of the description (lift arm, bellcrank, link, empty bucket,
+    cylinder barrels and rods) at rest in the State's pose (its rates are
+    ignored): :func:`~wheel_loader_kinematics.loader.dynamics.inverse_dynamics`
+    at q' = q'' = 0, the virtual work of the weights.  Raises
+    :class:`~wheel_loader_kinematics.loader.dynamics.DynamicsError` without
+    ``bodies:``.  Add :func:`cylinder_forces` of a payload for the total.
+    """
+    linkage = linkage_of(mech_or_linkage)
+    rest = inverse(linkage.mechanism, state.theta2, state.theta14, check_stroke=False)
+    return inverse_dynamics(linkage, rest)
+
+
+def pin_forces_with_weights(mech_or_linkage: Mechanism | Linkage, state: State, force: Pair,
+                            point: str | tuple[float, float] = 'load') -> DynamicPinForces:
+    """
+    Pin forces for a force on the bucket with the member weights, at rest.
+
+    Newton-Euler of all eight bodies
+    (:func:`~wheel_loader_kinematics.loader.dynamics.pin_forces_dynamic`) at
+    the State's pose with zero rates; the pins are named as in
+    :class:`PinForces` (B and D act on the cylinder barrels, C and E from
+    the rods).
+    """
+    linkage = linkage_of(mech_or_linkage)
+    rest = inverse(linkage.mechanism, state.theta2, state.theta14, check_stroke=False)
+    return pin_forces_dynamic(linkage, rest, 0.0, force, load_local(linkage, point))
