@@ -110,17 +110,18 @@ def _angle(linkage: Linkage, state: State, which: str) -> tuple[Any, Any, Any]:
     raise KeyError(which)
 
 
-_LOCALS: dict[Linkage, dict[str, tuple[float, float]]] = {}
+_LOCALS: dict[Any, dict[str, tuple[float, float]]] = {}
 
 
 def _locals(linkage: Linkage) -> dict[str, tuple[float, float]]:
     """Centre of mass of every body in its own frame (from the layout)."""
-    cached = _LOCALS.get(linkage)
-    if cached is not None and cached.get('_id') == id(linkage.bodies):
-        return cached
     require_bodies(linkage)
+    key = (linkage, tuple(sorted(linkage.bodies.items())))
+    cached = _LOCALS.get(key)
+    if cached is not None:
+        return cached
     layout = initial_state(linkage.mechanism)
-    out: dict[str, Any] = {'_id': id(linkage.bodies)}
+    out: dict[str, Any] = {}
     for name, (pin, angle) in BODY_FRAMES.items():
         body = linkage.bodies[name]
         p = pin_kinematics(linkage, layout, pin).position
@@ -128,7 +129,7 @@ def _locals(linkage: Linkage) -> dict[str, tuple[float, float]]:
         dx, dz = body.com[0] - float(p[0]), body.com[1] - float(p[1])
         c, s = math.cos(phi), math.sin(phi)
         out[name] = (c * dx + s * dz, -s * dx + c * dz)
-    _LOCALS[linkage] = out
+    _LOCALS[key] = out
     return out
 
 

@@ -191,13 +191,13 @@ def _mass_lines(r: dict[str, Any]) -> list[str]:
     tip = r.get('tipping') or {}
     if tip:
         lines += ['', 'Static tipping load and rated operating capacity (ISO 14397-1)',
-                  f'  straight, bucket rolled back, worst lift   {_t(tip["straight"]["load"])} '
+                  f'  straight, bucket rolled back, worst lift     {_t(tip["straight"]["load"])} '
                   f'(r3 = {tip["straight"]["r3"]:.3f} m, load centre '
                   f'x = {tip["straight"]["load_centre_x"]:.3f} m)',
-                  f'  at full articulation ({_deg(tip["articulation_angle"])})'.ljust(45)
+                  f'  at full articulation ({_deg(tip["articulation_angle"])})'.ljust(47)
                   + f'{_t(tip["articulated"]["load"])} (r3 = {tip["articulated"]["r3"]:.3f} m)',
                   f'  rated operating capacity ({100 * tip["roc_fraction"]:.0f} % of full turn)'
-                  .ljust(45) +
+                  .ljust(47) +
                   f'{_t(tip["rated_operating_capacity"])} (rated load of the description '
                   f'{_t(tip["rated_load"])})']
     return lines
