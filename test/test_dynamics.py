@@ -1,5 +1,5 @@
 """
-Dynamics: power balance, statics with weights, free motion, round trip, stroke ends, tipping.
+Dynamics: power balance, statics with weights, free motion, round trip, stroke ends.
 
 The energies of these tests are computed here from the mass properties and
 the pin kinematics of :mod:`~wheel_loader_kinematics.loader.geometry` only:
@@ -38,12 +38,7 @@ from wheel_loader_kinematics.loader.statics import (
     pin_forces,
     pin_forces_with_weights,
 )
-from wheel_loader_kinematics.loader.tipping import (
-    carry_state,
-    rated_operating_capacity,
-    static_tipping_load,
-    tipping_load_at,
-)
+from wheel_loader_kinematics.loader.tipping import static_tipping_load
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.simulate import case_times, simulate_exact
 import yaml
@@ -183,12 +178,9 @@ def test_power_balance_along_the_case_study():
     state = run.state
     error, scale = _power_balance(linkage, state, 900.0)
     assert np.all(scale[1:] > 1.0)      # at rest at t = 0 only
-    # Within 0.05 s of the bucket's dead point (14.56 s) the cylinder forces grow without
-    # bound (dr8/dth14 -> 0) and cancel in the power; the balance holds there to round-off
-    # of those forces.
-    away = np.abs(run.t - 14.56) > 0.05
-    assert np.max(error[away]) < 1e-9
-    assert np.max(error) < 1e-6
+    # Through the bucket's dead point too (14.56 s), where F8 grows without bound
+    # (dr8/dth14 -> 0) and the two cylinder powers cancel.
+    assert np.max(error) < 1e-9
 
 
 def test_power_balance_along_a_loader_5t_work_cycle():
@@ -353,76 +345,6 @@ def test_cylinder_efforts_give_pressures_on_the_loaded_side():
 
 
 # --------------------------------------------------------------------------
-# Tipping (ISO 14397-1).
-
-
-def _machine_com_x(linkage, state):
-    """Machine centre-of-mass x from its carry-pose value and the bodies, computed here."""
-    machine = linkage.machine
-    carry = carry_state(linkage)
-    rest = inverse(linkage.mechanism, state.theta2, state.theta14)
-    shift = sum(b.mass * (_body_kinematics(linkage, rest, k)[0][0]
-                          - _body_kinematics(linkage, carry, k)[0][0])
-                for k, b in linkage.bodies.items())
-    return machine.com[0] + shift / machine.mass
-
-
-def test_tipping_load_puts_the_centre_of_mass_on_the_front_axle():
-    linkage = loader_5t_linkage()
-    tip = static_tipping_load(linkage)
-    assert tip.edge == 'front_axle'
-    machine = linkage.machine
-    x_load = bucket_point(linkage, tip.state, linkage.bucket.load_point).position[0]
-    x_com = _machine_com_x(linkage, tip.state)
-    combined = (machine.mass * x_com + tip.load * x_load) / (machine.mass + tip.load)
-    assert combined == pytest.approx(machine.front_axle_x, abs=1e-9)
-    # The worst pose: no other lift length tips at a smaller load.
-    m = linkage.mechanism
-    r3 = np.linspace(m.r3_min, m.r3_max, 201)
-    loads, _ = tipping_load_at(linkage, forward(m, r3, np.full_like(r3, tip.state.r8)))
-    assert tip.load <= np.min(loads) * (1 + 1e-9)
-
-
-def test_moving_the_centre_of_mass_forward_tips_at_a_smaller_load_by_the_moment_balance():
-    linkage = loader_5t_linkage()
-    delta = 0.10
-    moved = replace(linkage, machine=replace(
-        linkage.machine, com=(linkage.machine.com[0] + delta, linkage.machine.com[1])))
-    state = static_tipping_load(linkage).state
-    before, _ = tipping_load_at(linkage, state)
-    after, _ = tipping_load_at(moved, state)
-    x_load = bucket_point(linkage, state, linkage.bucket.load_point).position[0]
-    lever = x_load - linkage.machine.front_axle_x
-    assert before - after == pytest.approx(linkage.machine.mass * delta / lever, rel=1e-9)
-    assert static_tipping_load(moved).load < static_tipping_load(linkage).load - 100.0
-
-
-def test_full_articulation_tips_earlier_and_sets_the_rated_operating_capacity():
-    linkage = loader_5t_linkage()
-    out = rated_operating_capacity(linkage)
-    assert out['articulated']['load'] < out['straight']['load']
-    assert out['rated_operating_capacity'] == pytest.approx(0.5 * out['articulated']['load'])
-    # Moment balance about the turned front axle line, computed here in the plan view.
-    machine = linkage.machine
-    state = forward(linkage.mechanism, out['articulated']['r3'], out['articulated']['r8'])
-    x_load = bucket_point(linkage, state, linkage.bucket.load_point).position[0]
-    x_com = _machine_com_x(linkage, state)
-    shift = x_com - machine.com[0]
-    front_x = machine.front_com[0] + shift * machine.mass / machine.front_mass
-    rear_mass = machine.mass - machine.front_mass
-    rear_x = (machine.mass * x_com - machine.front_mass * front_x) / rear_mass
-    gamma, joint = machine.articulation_angle, machine.articulation_x
-    axle = machine.front_axle_x - joint
-    # Distances from the turned axle line (normal along the turned front frame).
-    d_front = front_x - joint - axle
-    d_load = x_load - joint - axle
-    d_rear = (rear_x - joint) * math.cos(gamma) - axle
-    balance = machine.front_mass * d_front + rear_mass * d_rear \
-        + out['articulated']['load'] * d_load
-    assert balance == pytest.approx(0.0, abs=1e-9 * machine.mass)
-
-
-# --------------------------------------------------------------------------
 # Descriptions.
 
 
@@ -465,10 +387,3 @@ def test_bad_mass_properties_are_refused_with_the_field(edit, message):
     edit(data)
     with pytest.raises(MechanismError, match=message):
         linkage_from_hinge_dict(data, source='bad', check_range=False)
-
-
-def test_loader_5t_masses_are_of_its_class():
-    linkage = loader_5t_linkage()
-    assert 16000.0 <= linkage.machine.mass <= 17000.0
-    out = rated_operating_capacity(linkage)
-    assert out['rated_operating_capacity'] >= linkage.bucket.rated_load

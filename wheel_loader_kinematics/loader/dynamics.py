@@ -433,7 +433,7 @@ def _bucket_loads(linkage: Linkage, state: State, motions: dict[str, _Motion],
     if pay is not None:
         loads.append((pay.position, (-pay.mass * pay.acceleration[0],
                                      -pay.mass * (pay.acceleration[1] + g))))
-    if force[0] or force[1]:
+    if np.any(np.asarray(force[0]) != 0.0) or np.any(np.asarray(force[1]) != 0.0):
         where = bucket_point(linkage, state, point or payload_local(linkage)).position
         loads.append((where, force))
     for at, (fx, fz) in loads:

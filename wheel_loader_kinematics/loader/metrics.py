@@ -413,7 +413,7 @@ def mass_figures(linkage: Linkage, load_mass: float | None, samples: int,
     out: dict[str, Any] = {'member_weights': {}, 'tipping': {}}
     if linkage.bodies is None:
         notes.append('no bodies: section: static figures without member weights, no '
-                      'dynamics, no tipping load')
+                     'dynamics, no tipping load')
         return out
     m = linkage.mechanism
     lift, bucket = linkage.cylinders()
