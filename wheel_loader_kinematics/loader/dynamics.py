@@ -57,6 +57,7 @@ __all__ = [
     'ForwardRun',
     'body_local',
     'cylinder_efforts',
+    'effort_diagnostics',
     'energy',
     'equations_of_motion',
     'forward_dynamics',
@@ -284,14 +285,39 @@ def cylinder_efforts(mech_or_linkage: Mechanism | Linkage, state: State,
     :func:`inverse_dynamics`) and ``lift_cylinder_pressure``,
     ``bucket_cylinder_pressure`` (Pa: piston side when pushing, annulus side
     when pulling; NaN without a bore), for ``joint_states.effort`` and the
-    diagnostics of the node.
+    diagnostics of the node.  A pose where the forces are undefined (the
+    Jacobian singular exactly at a dead point) gives NaN, never an exception.
     """
     linkage = linkage_of(mech_or_linkage)
-    f3, f8 = inverse_dynamics(linkage, state, payload_mass)
+    try:
+        f3, f8 = inverse_dynamics(linkage, state, payload_mass)
+    except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+        f3 = f8 = math.nan
     lift, bucket = linkage.cylinders()
-    return {'lift_cylinder_force': float(f3), 'bucket_cylinder_force': float(f8),
-            'lift_cylinder_pressure': float(lift.pressure(f3)),
-            'bucket_cylinder_pressure': float(bucket.pressure(f8))}
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return {'lift_cylinder_force': float(f3), 'bucket_cylinder_force': float(f8),
+                'lift_cylinder_pressure': float(lift.pressure(f3)),
+                'bucket_cylinder_pressure': float(bucket.pressure(f8))}
+
+
+def effort_diagnostics(efforts: dict[str, float], payload_mass: float) -> dict[str, str]:
+    """
+    Diagnostics key-values of :func:`cylinder_efforts` (strings, SI units).
+
+    ``<cylinder>_force`` (N), ``<cylinder>_pressure`` (Pa) and
+    ``<cylinder>_pressure_side`` (``piston`` when pushing, ``annulus`` when
+    pulling) for ``lift_cylinder`` and ``bucket_cylinder``, and
+    ``payload_mass`` (kg).
+    """
+    out = {}
+    for cyl in ('lift_cylinder', 'bucket_cylinder'):
+        force = efforts[f'{cyl}_force']
+        out[f'{cyl}_force'] = f'{force:.6g}'
+        out[f'{cyl}_pressure'] = f'{efforts[f"{cyl}_pressure"]:.6g}'
+        out[f'{cyl}_pressure_side'] = ('none' if not math.isfinite(force)
+                                       else 'piston' if force >= 0.0 else 'annulus')
+    out['payload_mass'] = f'{payload_mass:.6g}'
+    return out
 
 
 # --------------------------------------------------------------------------
