@@ -20,3 +20,5 @@ wheel_loader_kinematics:
     time_scale: 1.0
     # Publish rate of linkage_markers (RViz MarkerArray, Hz; at most rate_hz; 0 disables).
     markers_rate_hz: 10.0
+    # Payload at the load centre (kg) for the cylinder efforts (descriptions with masses).
+    payload_mass: 0.0

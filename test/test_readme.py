@@ -3,8 +3,9 @@
 from pathlib import Path
 import re
 
+import pytest
 from wheel_loader_kinematics.compound import State
-from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.descriptions import load_mechanism
 from wheel_loader_kinematics.messages import JOINT_FIELDS, Solver, SolverParams
 from wheel_loader_kinematics.node import PARAMETERS
 import yaml
@@ -63,13 +64,25 @@ def test_parameter_table_matches_the_node_and_the_config():
         assert yaml.safe_load(shown or "''") == default, (name, row[2])
 
 
-def test_diagnostics_table_lists_every_key_the_node_publishes():
+@pytest.mark.parametrize('mechanism', ['li2015', 'loader_5t'])
+def test_diagnostics_table_lists_every_key_the_node_publishes(mechanism):
     rows = _rows(_section('Diagnostics'))
     documented = {key for row in rows for key in _ticked(row[0])}
-    solver = Solver(li2015(), SolverParams())
+    solver = Solver(load_mechanism(mechanism), SolverParams())
     output = solver.tick(1_000_000_000)
     keys = {kv.key for status in output.diagnostics.status for kv in status.values}
     assert keys, 'the solver published no diagnostics keys'
     for key in keys:
         pattern = re.sub(r'\..*', '.<key>', key)
         assert key in documented or pattern in documented, f'{key!r} is not in the README'
+
+
+def test_body_table_matches_the_dynamics():
+    from wheel_loader_kinematics.loader.dynamics import BODY_FRAMES
+    from wheel_loader_kinematics.loader.hinge import BODY_NAMES
+    text = _section('Dynamics, member weights and tipping')
+    rows = [row for row in _rows(text) if row[0].startswith('`') and len(row) == 3]
+    assert [_ticked(row[0])[0] for row in rows] == list(BODY_NAMES)
+    for row in rows:
+        pin = row[1].split()[0]
+        assert pin == BODY_FRAMES[_ticked(row[0])[0]][0], row

@@ -43,6 +43,8 @@ from wheel_loader_kinematics.compound import (
     KinematicsError,
     State,
 )
+from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
+from wheel_loader_kinematics.loader.hinge import linkage_of
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import TrajectorySampler
 
@@ -116,6 +118,8 @@ class SolverParams:
     messages.  ``input_timeout`` (s): a ``cylinder_command`` stream older
     than this is stale (WARN).  ``time_scale``: the trajectory clock runs
     this many times faster than the tick clock (1.0: real time).
+    ``payload_mass`` (kg): payload at the load centre for the cylinder
+    efforts (descriptions with masses).
     """
 
     tolerance: float = 1e-2
@@ -123,6 +127,7 @@ class SolverParams:
     joint_prefix: str = ''
     input_timeout: float = 0.5
     time_scale: float = 1.0
+    payload_mass: float = 0.0
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting."""
@@ -133,6 +138,8 @@ class SolverParams:
                 f'input_timeout must be finite and > 0, got {self.input_timeout!r}')
         if not (math.isfinite(self.time_scale) and self.time_scale > 0.0):
             raise ValueError(f'time_scale must be finite and > 0, got {self.time_scale!r}')
+        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0.0):
+            raise ValueError(f'payload_mass must be finite and >= 0, got {self.payload_mass!r}')
         for name in ('frame_id', 'joint_prefix'):
             value = getattr(self, name)
             if not isinstance(value, str) or any(c.isspace() for c in value):
@@ -233,6 +240,8 @@ class Solver:
         self._names: list[str] = []
         self._index: dict[tuple[str, str], dict[str, int]] = {}
         self._apply_names()
+        self._linkage = linkage_of(mech)
+        self.efforts: dict[str, float] | None = None
 
     # ------------------------------------------------------------------
     # Settings.
@@ -489,10 +498,14 @@ class Solver:
         pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
         vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
         acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
+        if self._linkage.bodies is not None:  # efforts: cylinder forces (N), others NaN
+            self.efforts = cylinder_efforts(self._linkage, s, self.params.payload_mass)
+        effort = [] if self.efforts is None else [
+            self.efforts.get(f'{name}_force', math.nan) for name in JOINT_NAMES]
         stamp = ns_to_stamp(now_ns)
         frame = self.params.frame_id
         js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,
-                        position=pos, velocity=vel)
+                        position=pos, velocity=vel, effort=effort)
         point = JointTrajectoryPoint(positions=pos, velocities=vel, accelerations=acc)
         jt = JointTrajectory(header=Header(stamp=stamp, frame_id=frame),
                              joint_names=self._names, points=[point])
@@ -552,6 +565,8 @@ class Solver:
         }
         for kind, count in self._counts.per_kind.items():
             values[f'rejections.{kind}'] = str(count)
+        if self.efforts is not None:
+            values.update(effort_diagnostics(self.efforts, p.payload_mass))
         return level, message, values
 
     def diagnostics(self, now_ns: int) -> DiagnosticArray:

@@ -68,9 +68,12 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
                    "node's clock (1.0: real time)", (1e-3, 1000.0), False),
     'markers_rate_hz': (10.0, 'publish rate of linkage_markers (Hz; at most rate_hz; '
                         '0 disables)', (0.0, 1000.0), False),
+    'payload_mass': (0.0, 'payload at the load centre (kg) in the cylinder efforts of a '
+                     'description with masses', (0.0, 1e5), False),
 }
 
-_SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale')
+_SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',
+                'payload_mass')
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
