@@ -323,7 +323,7 @@ def test_a_cylinder_on_its_end_stop_stays_while_pushed_and_leaves_when_pulled():
     t_stop = next(e[0] for e in run.events if e[1:] == ('lift_cylinder', 'max', 'stop'))
     t_free = next(e[0] for e in run.events if e[1:] == ('lift_cylinder', 'max', 'release'))
     assert t_stop < 1.0 <= t_free < 1.0 + 1e-6
-    held = (t > t_stop + 1e-9) & (t < t_free)
+    held = (t > t_stop + 1e-9) & (t < 1.0)    # the force reverses at 1 s
     assert held.sum() > 5
     assert np.all(np.abs(run.state.r3[held] - m.r3_max) < 1e-8)
     assert np.all(np.abs(run.state.r3_dot[held]) < 1e-8)
@@ -387,3 +387,18 @@ def test_bad_mass_properties_are_refused_with_the_field(edit, message):
     edit(data)
     with pytest.raises(MechanismError, match=message):
         linkage_from_hinge_dict(data, source='bad', check_range=False)
+
+
+def test_a_cylinder_thrown_against_its_stop_without_force_falls_back_at_once():
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    start = forward(m, 2.0, 1.65)
+    t = np.linspace(0.0, 0.6, 61)
+    run = forward_dynamics(linkage, lambda time, state: (0.0, 0.0),
+                           (float(start.theta2), float(start.theta14)), (2.0, -1.0),
+                           (0.0, 0.6), t_eval=t)
+    lift = [e for e in run.events if e[1] == 'lift_cylinder']
+    assert lift[:2] == [(lift[0][0], 'lift_cylinder', 'max', 'stop'),
+                        (lift[0][0], 'lift_cylinder', 'max', 'release')]
+    assert np.all(run.state.r3 <= m.r3_max + 1e-9)
+    assert run.state.r3[-1] < m.r3_max - 0.02     # gravity pulls it back down

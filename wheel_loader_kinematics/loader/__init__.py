@@ -10,7 +10,12 @@ The machine behind the loops: hinge points, bucket tip, design metrics, statics,
 * :mod:`~wheel_loader_kinematics.loader.metrics`: ISO 7131 style design
   metrics (dump height and reach, levelling, rollback, transmission angles);
 * :mod:`~wheel_loader_kinematics.loader.statics`: cylinder and pin forces by
-  virtual work and per-body equilibrium, lift capacity, breakout force;
+  virtual work and per-body equilibrium, lift capacity, breakout force,
+  member weights;
+* :mod:`~wheel_loader_kinematics.loader.dynamics`: inverse and forward
+  dynamics, energy, pin forces with inertia (mass properties ``bodies:``);
+* :mod:`~wheel_loader_kinematics.loader.tipping`: ISO 14397-1 static tipping
+  load and rated operating capacity (``machine:``);
 * :mod:`~wheel_loader_kinematics.loader.drawing`: linkage pictures (PNG, GIF);
 * :mod:`~wheel_loader_kinematics.loader.report`: the ``report`` subcommand.
 """

@@ -272,7 +272,8 @@ def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,
 
     Full lift with the bucket cylinder held at ``r8`` (default: fully
     extended, the loaded, rolled-back bucket); forces hold ``load_mass``
-    (default the rated load) at the load centre.
+    (default the rated load) at the load centre, dashed with the member
+    weights for a description with ``bodies:``.
     """
     linkage = linkage_of(mech_or_linkage)
     m = linkage.mechanism
@@ -300,6 +301,12 @@ def plot_lift_report(mech_or_linkage: Mechanism | Linkage, path: str | Path, *,
         ax = axes[1, 1]
         ax.plot(arm, f3 / 1e3, label='lift cylinders (total)')
         ax.plot(arm, f8 / 1e3, label='bucket cylinder')
+        if linkage.bodies is not None:
+            from wheel_loader_kinematics.loader.statics import member_weight_forces
+            w3, w8 = member_weight_forces(linkage, state)
+            ax.plot(arm, (f3 + w3) / 1e3, '--', color='C0', label='lift, with member weights')
+            ax.plot(arm, (f8 + w8) / 1e3, '--', color='C1',
+                    label='bucket, with member weights')
         ax.set_ylabel(f'force holding {mass or 1000.0:.0f} kg, kN (+ push)')
         ax.legend()
         for ax in axes[1]:

@@ -229,7 +229,10 @@ def equations_of_motion(mech_or_linkage: Mechanism | Linkage, state: State,
     M q'' + h = J^T F (virtual power; see the module docstring).  ``M`` is
     (..., 2, 2), ``h`` (..., 2), ``J`` (..., 2, 2) with rows d(r3, r8)/dq
     (dr3/dth14 = 0), and the bias (..., 2) holds (r3'', r8'') at q'' = 0,
-    so that r'' = J q'' + bias.  The accelerations of ``state`` are not used.
+    so that r'' = J q'' + bias.  The accelerations of ``state`` are not used;
+    its positions and rates are solved again from (th2, th14, th2', th14') by
+    :func:`~wheel_loader_kinematics.compound.inverse` (the mechanism's
+    reverse-kinematics branch, which a motion within the strokes keeps).
     """
     linkage = linkage_of(mech_or_linkage)
     g = gravity() if g is None else g
@@ -592,6 +595,10 @@ def forward_dynamics(mech_or_linkage: Mechanism | Linkage, forces: ForceLaw,
         else:
             del locked[k]
         events.append((t_hit, _CYLINDERS[k], end, kind))
+        if kind == 'stop' and not _holds(linkage, y, t_hit, forces, locked, k, payload_mass, g):
+            # Arrived while the force already pulls away from the stop: it leaves at once.
+            del locked[k]
+            events.append((t_hit, _CYLINDERS[k], end, 'release'))
         t = t_hit
     else:
         raise DynamicsError(f'forward dynamics: more than {max_events} stroke-end events')
@@ -650,14 +657,20 @@ def _initial_locks(linkage: Linkage, y: np.ndarray, t: float, forces: ForceLaw,
             locked[k] = 'max'
     for k in list(locked):
         trial = {k: locked[k]}
-        stop = _accelerations(linkage, _impact(linkage, y, trial, payload_mass, g), t, forces,
-                              trial, payload_mass, g)[2]
-        holds = stop[k] >= 0.0 if locked[k] == 'min' else stop[k] <= 0.0
+        holds = _holds(linkage, _impact(linkage, y, trial, payload_mass, g), t, forces, trial,
+                       k, payload_mass, g)
         rate = (state.r3_dot, state.r8_dot)[k]
         into = rate <= 0.0 if locked[k] == 'min' else rate >= 0.0
         if not (holds and into):
             del locked[k]
     return locked
+
+
+def _holds(linkage: Linkage, y: np.ndarray, t: float, forces: ForceLaw,
+           locked: dict[int, str], k: int, payload_mass: float, g: float) -> bool:
+    """Return True if the stop of cylinder k has to push back (the force pushes into it)."""
+    stop = _accelerations(linkage, y, t, forces, locked, payload_mass, g)[2][k]
+    return bool(stop >= 0.0 if locked[k] == 'min' else stop <= 0.0)
 
 
 def _impact(linkage: Linkage, y: np.ndarray, locked: dict[int, str], payload_mass: float,
