@@ -8,6 +8,7 @@ mass fixed in that frame, its angular velocity (d x d') / |d|^2.  Nothing of
 the force code (loader.dynamics) enters the truth.
 """
 
+import copy
 from dataclasses import replace
 import functools
 import math
@@ -402,3 +403,36 @@ def test_a_cylinder_thrown_against_its_stop_without_force_falls_back_at_once():
                         (lift[0][0], 'lift_cylinder', 'max', 'release')]
     assert np.all(run.state.r3 <= m.r3_max + 1e-9)
     assert run.state.r3[-1] < m.r3_max - 0.02     # gravity pulls it back down
+
+
+def test_a_description_in_millimetres_has_the_same_dynamics_and_tipping_load():
+    data = _loader_5t_yaml()
+    mm = copy.deepcopy(data)
+    mm['length_unit'] = 'mm'
+
+    def scale(v):
+        return [1e3 * x for x in v] if isinstance(v, list) else 1e3 * v
+
+    mm['hinge_points'] = {k: scale(v) for k, v in data['hinge_points'].items()}
+    for key in ('ground_z', 'front_x', 'carry_height'):
+        mm[key] = scale(data[key])
+    for cyl in ('lift_cylinder', 'bucket_cylinder'):
+        mm[cyl].update({k: scale(v) for k, v in data[cyl].items() if k != 'count'})
+    mm['bucket'].update(width=scale(data['bucket']['width']),
+                        load_point=scale(data['bucket']['load_point']),
+                        outline=[scale(p) for p in data['bucket']['outline']])
+    for body in mm['bodies'].values():
+        body['com'] = scale(body['com'])
+        body['inertia'] = 1e6 * body['inertia']      # kg mm^2
+    for key in ('com', 'front_axle_x', 'rear_axle_x', 'articulation_x', 'track_width',
+                'front_com'):
+        mm['machine'][key] = scale(data['machine'][key])
+    metres = linkage_from_hinge_dict(data, 'm')
+    millimetres = linkage_from_hinge_dict(mm, 'mm')
+    state = loader_5t_cycle(np.linspace(0.5, 7.5, 15))
+    again = inverse(millimetres.mechanism, state.theta2, state.theta14, state.omega2,
+                    state.omega14, state.alpha2, state.alpha14)
+    assert np.allclose(inverse_dynamics(millimetres, again, 800.0),
+                       inverse_dynamics(metres, state, 800.0), rtol=1e-9)
+    assert static_tipping_load(millimetres, True).load == pytest.approx(
+        static_tipping_load(metres, True).load, rel=1e-9)
