@@ -32,3 +32,5 @@ wheel_loader_kinematics:
     max_trajectory_points: 10000
     # Messages kept per input topic while the node is busy (read-only).
     input_queue_depth: 1000
+    # Payload at the load centre (kg) for the cylinder efforts (descriptions with masses).
+    payload_mass: 0.0

@@ -58,6 +58,8 @@ from wheel_loader_kinematics.compound import (
     State,
     verify_state,
 )
+from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
+from wheel_loader_kinematics.loader.hinge import linkage_of
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import TrajectorySampler
 
@@ -147,7 +149,8 @@ class SolverParams:
     ``max_joint_speed`` (rad/s), ``max_cylinder_acceleration`` (m/s^2) and
     ``max_joint_acceleration`` (rad/s^2): bounds of every input and output
     rate, far above what a loader does.  ``max_trajectory_points``: largest
-    trajectory taken.
+    trajectory taken.  ``payload_mass`` (kg): payload at the load centre for
+    the cylinder efforts (descriptions with masses).
     """
 
     tolerance: float = 1e-2
@@ -161,10 +164,12 @@ class SolverParams:
     max_cylinder_acceleration: float = 20.0
     max_joint_acceleration: float = 100.0
     max_trajectory_points: int = 10000
+    payload_mass: float = 0.0
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting."""
-        for name, low in (('tolerance', 0.0), ('input_timeout', None), ('time_scale', None),
+        for name, low in (('tolerance', 0.0), ('payload_mass', 0.0), ('input_timeout', None),
+                          ('time_scale', None),
                           ('max_cylinder_speed', None), ('max_joint_speed', None),
                           ('max_cylinder_acceleration', None),
                           ('max_joint_acceleration', None)):
@@ -337,6 +342,8 @@ class Solver:
         self._names: list[str] = []
         self._index: dict[tuple[str, str], dict[str, int]] = {}
         self._apply_names()
+        self._linkage = linkage_of(mech)
+        self.efforts: dict[str, float] | None = None
 
     # ------------------------------------------------------------------
     # Settings.
@@ -717,25 +724,42 @@ class Solver:
             verify_state(self.mech, self.state)
             _check_bounds(self.params, self.state, 'output',
                           accelerations=self.mode != 'cylinder')
+            efforts = self._efforts(self.state)
         except (KinematicsError, _Rejected) as exc:
             self.refused_ticks += 1
             self.last_refusal = f'{exc}'
             self._trajectory = None
             self._command = None
             self.state = at_rest(self.mech, held)
+            efforts = self._efforts(self.state)
+        self.efforts = efforts
         s = self.state
         pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
         vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
         acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
+        # Efforts: the cylinder forces (N); the passive joints carry no actuator effort.
+        effort = [] if efforts is None else [
+            efforts.get(f'{name}_force', 0.0) for name in JOINT_NAMES]
         stamp = ns_to_stamp(now_ns)
         frame = self.params.frame_id
         js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,
-                        position=pos, velocity=vel)
+                        position=pos, velocity=vel, effort=effort)
         point = JointTrajectoryPoint(positions=pos, velocities=vel, accelerations=acc)
         jt = JointTrajectory(header=Header(stamp=stamp, frame_id=frame),
                              joint_names=self._names, points=[point])
         diag = self.diagnostics(now_ns) if diagnostics else None
         return TickOutput(js, jt, diag)
+
+    def _efforts(self, state: State) -> dict[str, float] | None:
+        """Inverse-dynamics cylinder forces of ``state`` (descriptions with masses), checked."""
+        if self._linkage.bodies is None:
+            return None
+        efforts = cylinder_efforts(self._linkage, state, self.params.payload_mass)
+        for cylinder in ('lift_cylinder', 'bucket_cylinder'):
+            force = efforts[f'{cylinder}_force']
+            if not math.isfinite(force):
+                raise KinematicsError('not_finite', f'{cylinder} effort is not finite: {force!r}')
+        return efforts
 
     # ------------------------------------------------------------------
     # Diagnostics.
@@ -803,6 +827,8 @@ class Solver:
             values[f'rejections.{kind}'] = str(count)
         for topic, count in self.messages_lost.items():
             values[f'messages_lost.{topic}'] = str(count)
+        if self.efforts is not None:
+            values.update(effort_diagnostics(self.efforts, p.payload_mass))
         return level, message, values
 
     def diagnostics(self, now_ns: int) -> DiagnosticArray:

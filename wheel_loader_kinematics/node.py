@@ -86,11 +86,14 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
     'input_queue_depth': (1000, 'messages kept per input topic (QoS depth) while the '
                           'node is busy: 1 s of commands at 1000 Hz; read at start-up '
                           'only', (1, 100000), True),
+    'payload_mass': (0.0, 'payload at the load centre (kg) in the cylinder efforts of a '
+                     'description with masses', (0.0, 1e5), False),
 }
 
 _SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',
                 'rate_hz', 'max_cylinder_speed', 'max_joint_speed',
-                'max_cylinder_acceleration', 'max_joint_acceleration', 'max_trajectory_points')
+                'max_cylinder_acceleration', 'max_joint_acceleration', 'max_trajectory_points',
+                'payload_mass')
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
