@@ -86,8 +86,10 @@ def test_efforts_are_the_cylinder_forces_of_the_published_motion(probe, kin_node
     js = _command(probe, r3, r8, v3, v8)
     f3, f8, effort = _efforts(js)
     assert len(js.effort) == len(JOINT_NAMES)
-    assert all(math.isnan(effort[name]) for name in JOINT_NAMES
+    # The passive joints carry no actuator effort; nothing non-finite is published.
+    assert all(effort[name] == 0.0 for name in JOINT_NAMES
                if name not in ('lift_cylinder', 'bucket_cylinder'))
+    assert all(math.isfinite(value) for value in js.effort)
     # Rebuild the published motion (positions, rates; cylinder accelerations 0 in forward
     # mode) and solve it by Newton-Euler.
     state = forward(LINKAGE.mechanism, r3, r8, v3, v8)

@@ -233,7 +233,8 @@ class KinematicsNode(Node):
     def _lost_counter(self, topic: str) -> Any:
         def on_lost(info: QoSMessageLostInfo) -> None:
             with self._lock:
-                self.solver.count_lost(topic, info.total_count_change)
+                if self._last_sequence.get(topic) is None:  # else counted as a gap
+                    self.solver.count_lost(topic, info.total_count_change)
         return on_lost
 
     def _count_gaps(self, topic: str, info: dict[str, Any]) -> None:
