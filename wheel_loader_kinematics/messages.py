@@ -293,9 +293,11 @@ def _check_bounds(params: SolverParams, state: State, what: str, *,
              'rad/s^2'))
     for names, bound, kind, unit in checks if accelerations else checks[:2]:
         for name in names:
-            value = np.abs(getattr(state, name))
-            if np.any(value > bound):
-                worst = float(np.max(value))
+            value = getattr(state, name)
+            # NaN compares false: a caller checks finiteness first (verify_state).
+            worst = float(np.max(np.abs(value))) if isinstance(value, np.ndarray) \
+                else abs(value)
+            if worst > bound:
                 raise _Rejected(kind, f'{what}: |{name}| = {worst:.6g} {unit} exceeds the '
                                 f'bound {bound:g} {unit}')
 
@@ -303,6 +305,7 @@ def _check_bounds(params: SolverParams, state: State, what: str, *,
 _ANGULAR_RATES = ('omega2', 'omega3', 'omega8', 'omega9', 'omega10', 'omega12', 'omega13',
                   'omega14')
 _ANGULAR_ACCELERATIONS = tuple('alpha' + name[5:] for name in _ANGULAR_RATES)
+_PATH_FIELDS = tuple(f[i] for f in JOINT_FIELDS for i in (1, 2, 3))
 
 
 class Solver:
@@ -648,6 +651,11 @@ class Solver:
         except KinematicsError as exc:
             at = '' if exc.index is None else f' at t = {grid[exc.index]:.3f} s'
             raise _Rejected(exc.reason, f'trajectory{at}: {exc.detail}') from None
+        for name in _PATH_FIELDS:
+            bad = np.flatnonzero(~np.isfinite(getattr(path, name)))
+            if bad.size:
+                raise _Rejected('not_finite', f'trajectory at t = {grid[bad[0]]:.3f} s: '
+                                f'{name} is not finite')
         lift, bellcrank, _, _ = branch_signs(path)
         for name, signs, expected in (('lift', lift, branch.lift),
                                       ('bellcrank', bellcrank, branch.bellcrank)):
