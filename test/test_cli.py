@@ -399,3 +399,23 @@ def test_console_script(tmp_path):
                           env=env, timeout=120, check=False)
     assert done.returncode == 1
     assert 'data row 2' in done.stderr and 'Traceback' not in done.stderr
+
+
+def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path, monkeypatch):
+    """Every error line the README quotes, printed whole (file, data row, file line, column)."""
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
+    quoted = [line for line in readme.splitlines()
+              if line.startswith('wheel-loader-kinematics: error: ')]
+    assert len(quoted) == 3
+    monkeypatch.chdir(tmp_path)
+    # Row 2 is line 3 of the file: the header is line 1.
+    Path('bad.csv').write_text('t,r3,r8\n0,2.2,2.4\n1,2.3,abc\n', encoding='utf-8')
+    Path('c.csv').write_text('t,r3,r8\n0,2.2,2.4\n1,1.9,1.9\n', encoding='utf-8')
+    printed = []
+    for argv in (['forward', '--input', 'bad.csv', '--output', 'o.csv'],
+                 ['forward', '--input', 'c.csv', '--output', 'o.csv'],
+                 ['forward', '--mechanism', 'foo', '--input', 'c.csv', '--output', 'o.csv']):
+        status, _, err = _run(capsys, *argv)
+        assert status in (1, 2)
+        printed.append(err.strip())
+    assert printed == quoted

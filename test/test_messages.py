@@ -482,3 +482,47 @@ def test_cylinder_stream_follows_the_bucket_through_its_dead_point():
     assert solver.rejections == 0
     assert exact.transmission_bucket.min() < math.radians(1.0)  # it does pass one
     assert worst < 1e-6
+
+
+def test_a_replacing_trajectory_continues_the_motion_at_every_tick():
+    """Position, velocity and acceleration stay continuous across a replacement."""
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    for k in range(300):
+        moving = solver.tick(T0 + k * 10 * MS)
+    at = T0 + 3 * 10**9
+    before = solver.tick(at)
+    assert abs(joint(before, 'lift_arm')[1]) > 0.1  # the arm is moving
+    goal = (joint(before, 'lift_arm')[0] + 0.1, joint(before, 'bucket')[0] - 0.1)
+    solver.on_bucket_trajectory(_traj([_point(goal, 2.0, (0.0, 0.0), (0.0, 0.0))]), at)
+    same = solver.tick(at)  # a tick at the replacement's own nanosecond
+    for field in ('position', 'velocity'):
+        np.testing.assert_allclose(getattr(same.joint_state, field),
+                                   getattr(before.joint_state, field), atol=1e-12)
+    np.testing.assert_allclose(same.accelerations.points[0].accelerations,
+                               before.accelerations.points[0].accelerations, atol=1e-12)
+    # Then every 10 ms tick moves on smoothly: steps no larger than the old motion's.
+    old_step = np.abs(np.subtract(before.joint_state.velocity, moving.joint_state.velocity))
+    previous = same
+    for k in range(1, 50):
+        out = solver.tick(at + k * 10 * MS)
+        dv = np.abs(np.subtract(out.joint_state.velocity, previous.joint_state.velocity))
+        dp = np.abs(np.subtract(out.joint_state.position, previous.joint_state.position))
+        assert np.all(dv < 0.02), k
+        assert np.all(dp < 0.01 * (np.abs(previous.joint_state.velocity) + 0.05)), k
+        previous = out
+    assert np.all(old_step < 0.02)
+
+
+def test_a_stale_cylinder_stream_is_held_at_rest():
+    solver = Solver(MECH, SolverParams(input_timeout=0.5))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
+    fresh = solver.tick(T0 + 100 * MS)
+    assert joint(fresh, 'lift_cylinder')[1] == 0.05
+    assert any(abs(v) > 1e-3 for v in fresh.joint_state.velocity)
+    stale = solver.tick(T0 + 600 * MS)
+    assert list(stale.joint_state.position) == list(fresh.joint_state.position)
+    assert list(stale.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert list(stale.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+    assert stale.diagnostics.status[0].level == DiagnosticStatus.WARN
