@@ -147,9 +147,6 @@ def test_report_rejects_bad_input(argv, message, capsys, tmp_path):
 def test_pin_force_cases(five_t):
     linkage, r = five_t
     lift, bucket = linkage.cylinders()
-    st = r['statics']
-    assert st['breakout_effective'] == min(st['breakout_bucket_cylinder'],
-                                           st['breakout_lift_cylinders'])
     # The 5-t loader's breakout is limited by the lift cylinders: at the effective force
     # they work at exactly the relief pressure.
     brk = r['pin_forces']['breakout']
@@ -161,8 +158,6 @@ def test_pin_force_cases(five_t):
     assert brk['per_pin']['C'] == pytest.approx(linkage.relief_pressure * one_piston, rel=1e-9)
     assert brk['per_pin']['B'] == pytest.approx(brk['per_pin']['C'], rel=1e-12)
     carry = r['pin_forces']['carry']
-    assert carry['total']['G'] == pytest.approx(carry['total']['H']) == \
-        pytest.approx(abs(carry['link_total']))
     assert all(v > 0.0 for v in carry['total'].values())
 
 

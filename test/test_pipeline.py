@@ -97,12 +97,12 @@ def test_demo_summary_is_the_case_study(demo):
     # the millisecond after the jump at 9 s departs (~1e-8 m).
     assert number(r'exact method at the recorded ticks: r3 (\S+) m', text) < 1e-7
     assert number(r'exact method at the recorded ticks: r3 \S+ m, r8 (\S+) m', text) < 1e-7
-    # The flagged stretch lasts about 1 s of case time (4 diagnostics at 25 Hz): a
-    # starved node might miss it, the transmission angle of the ticks is there anyway.
-    if 'dead point: none flagged' not in text:
-        dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at '
-                      r't = (\d+\.\d+)', text)
-        assert 12.0 < dead < DEAD_POINT_TIME
+    # The flagged stretch lasts about 1 s of case time; the diagnostics run on their own
+    # timer, so the node reports it.
+    assert 'dead point: none flagged' not in text
+    dead = number(r'dead point flagged by the node \(diagnostics dead_point\) at '
+                  r't = (\d+\.\d+)', text)
+    assert 12.0 < dead < DEAD_POINT_TIME
     assert number(r'recorded ticks: smallest (\S+) deg', text) < 5.0
     assert number(r'recorded ticks: smallest \S+ deg at t = (\S+) s', text) == \
         pytest.approx(DEAD_POINT_TIME, abs=2.0)

@@ -123,10 +123,20 @@ def test_ode_rates_agree_with_the_exact_method(runs):
         assert np.max(np.abs(a - b)) < 1e-3 * max(1.0, np.max(np.abs(a))), name
 
 
-def test_summarize_reads_the_run(runs):
+def test_summary_figures_against_closed_forms(runs):
     exact, _ = runs
+    mech = li2015()
     s = summarize(exact)
-    assert s['r3_at_9s'] == exact.state.r3[900]
-    assert s['r8_min'] == np.min(exact.state.r8)
-    assert s['r8_min_time'] == exact.t[np.argmin(exact.state.r8)]
-    assert s['e_total_max'] == np.max(exact.state.e_total)
+    # th2(9 s): the printed ramp 0.077 -> -0.078 rad/s^2 integrated by hand; r3 by the law
+    # of cosines of loop 1 (th1 = -180 deg: r3^2 = r1^2 + r2^2 - 2 r1 r2 cos th2).
+    slope = (-0.078 - 0.077) / 9.0
+    theta2_9 = mech.initial.theta2 + 0.077 * 81.0 / 2.0 + slope * 729.0 / 6.0
+    r3_9 = math.sqrt(mech.r1 ** 2 + mech.r2 ** 2 - 2 * mech.r1 * mech.r2 * math.cos(theta2_9))
+    assert s['r3_at_9s'] == pytest.approx(r3_9, abs=1e-12)
+    # The r8 minimum is the bucket's dead point (dr8/dth14 = 0 where link and bucket crank
+    # are in line): the sample where sin(th14 - th13) is smallest.
+    state = exact.state
+    aligned = exact.t[np.argmin(np.abs(np.sin(state.theta14 - state.theta13)))]
+    assert s['r8_min_time'] == pytest.approx(aligned, abs=0.011)
+    assert round(s['r8_min'], 2) == 2.2  # "decreases to 2.2 m"
+    assert s['e_total_max'] < 1e-14

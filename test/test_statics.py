@@ -113,18 +113,52 @@ def test_parallelogram_lift_force_in_closed_form():
     np.testing.assert_allclose(f3, weight * dz / dr3, rtol=1e-10)
 
 
-def test_lift_capacity_uses_the_available_force():
+def _load_height_rate(linkage, r3, r8, point, h=1e-6):
+    """d z / d r3 of a bucket point with the bucket cylinder held: central differences."""
+    m = linkage.mechanism
+    local = linkage.bucket.load_point if point == 'load' else point
+    up = bucket_point(linkage, forward(m, r3 + h, r8), local).position[1]
+    down = bucket_point(linkage, forward(m, r3 - h, r8), local).position[1]
+    return (np.asarray(up) - np.asarray(down)) / (2 * h)
+
+
+def test_lift_capacity_by_virtual_work_on_both_sides_of_the_piston():
+    """
+    Capacity L: the lift cylinders' available force F does the work L dz of the load.
+
+    F = p A_piston where holding pushes (the load rises as r3 grows), p A_annulus where
+    it pulls: a load behind the lift-arm pivot A falls as r3 grows.
+    """
     linkage = loader_5t_linkage()
     m = linkage.mechanism
     lift, _ = linkage.cylinders()
-    state = forward(m, np.linspace(m.r3_min, m.r3_max, 9), 1.8)
-    cap = lift_capacity(linkage, state, pressure=20e6)
-    f3, _ = cylinder_forces(linkage, state, (0.0, -1.0), 'load')
-    np.testing.assert_allclose(cap * f3, 20e6 * lift.piston_area, rtol=1e-12)
+    r3 = np.linspace(m.r3_min + 0.01, m.r3_max - 0.01, 9)
+    state = forward(m, r3, 1.8)
+    p = 20e6
+    front = _load_height_rate(linkage, r3, 1.8, 'load')
+    assert np.all(front > 0.0)
+    np.testing.assert_allclose(lift_capacity(linkage, state, pressure=p),
+                               p * lift.piston_area / front, rtol=1e-6)
     assert lift.piston_area == pytest.approx(2 * math.pi * 0.16 ** 2 / 4)
-    # Holding the capacity needs exactly the pressure.
-    f3_cap, _ = cylinder_forces(linkage, state, (0.0, -cap[0]), 'load')
-    assert lift.pressure(f3_cap)[0] == pytest.approx(20e6, rel=1e-12)
+    # A point where a downward load needs a pulling lift cylinder: the bucket moves as a
+    # rigid body, dz/dr3 of P = dz/dr3 of O5 + dpsi/dr3 (x_P - x_O5), so the point at
+    # x_P - x_O5 = -2 (dz/dr3 of O5) / (dpsi/dr3) falls as fast as O5 rises.
+    for r3_k in (1.5, 1.8, 2.1):
+        one = forward(m, r3_k, 1.8)
+        origin, ex = (np.asarray(bucket_point(linkage, one, uv).position)
+                      for uv in ((0.0, 0.0), (1.0, 0.0)))
+        ez = np.asarray(bucket_point(linkage, one, (0.0, 1.0)).position) - origin
+        ex = ex - origin
+        rise = float(_load_height_rate(linkage, r3_k, 1.8, (0.0, 0.0)))
+        turn = float(_load_height_rate(linkage, r3_k, 1.8, (1.0, 0.0))) - rise  # dpsi/dr3 * ex_x
+        turn_rate = turn / ex[0]
+        target = origin + np.array([-2.0 * rise / turn_rate, 0.0])
+        local = tuple(np.linalg.solve(np.column_stack((ex, ez)), target - origin))
+        rear = float(_load_height_rate(linkage, r3_k, 1.8, local))
+        assert rear == pytest.approx(-rise, rel=1e-4) and rear < 0.0
+        cap = lift_capacity(linkage, one, pressure=p, point=local)
+        assert cap == pytest.approx(p * lift.annulus_area / -rear, rel=1e-6)
+    assert lift.annulus_area < lift.piston_area
 
 
 def test_breakout_force_by_energy():
