@@ -35,7 +35,7 @@ RATES = [vel for _, _, vel, _ in JOINT_FIELDS]
 
 
 def _published(out):
-    """The published joint values by State field: positions, rates, accelerations."""
+    """Return the published joint values by State field: positions, rates, accelerations."""
     js = out.joint_state
     acc = out.accelerations.points[0].accelerations
     pos = dict(zip(FIELDS, js.position, strict=True))

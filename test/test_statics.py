@@ -114,7 +114,7 @@ def test_parallelogram_lift_force_in_closed_form():
 
 
 def _load_height_rate(linkage, r3, r8, point, h=1e-6):
-    """d z / d r3 of a bucket point with the bucket cylinder held: central differences."""
+    """Return dz/dr3 of a bucket point, the bucket cylinder held (central differences)."""
     m = linkage.mechanism
     local = linkage.bucket.load_point if point == 'load' else point
     up = bucket_point(linkage, forward(m, r3 + h, r8), local).position[1]
