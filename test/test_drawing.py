@@ -4,8 +4,8 @@ import numpy as np
 from PIL import Image
 import pytest
 from wheel_loader_kinematics.loader import drawing
-from wheel_loader_kinematics.loader.geometry import pin_positions, tip_kinematics
-from wheel_loader_kinematics.loader.hinge import li2015_linkage, loader_5t_linkage
+from wheel_loader_kinematics.loader.geometry import li2015_linkage, pin_positions, tip_kinematics
+from wheel_loader_kinematics.loader.hinge import loader_5t_linkage
 from wheel_loader_kinematics.loader.report import main
 from wheel_loader_kinematics.simulate import case_times, simulate_exact
 

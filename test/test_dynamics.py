@@ -24,11 +24,15 @@ from wheel_loader_kinematics.loader.dynamics import (
     inverse_dynamics,
     pin_forces_dynamic,
 )
-from wheel_loader_kinematics.loader.geometry import bucket_point, pin_kinematics, pose_inverse
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_point,
+    li2015_linkage,
+    pin_kinematics,
+    pose_inverse,
+)
 from wheel_loader_kinematics.loader.hinge import (
     Body,
     gravity,
-    li2015_linkage,
     linkage_from_hinge_dict,
     loader_5t_linkage,
 )

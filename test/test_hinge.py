@@ -9,6 +9,8 @@ from wheel_loader_kinematics.compound import forward, initial_state, track_forwa
 from wheel_loader_kinematics.descriptions import load_linkage, load_mechanism
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
+    li2015_linkage,
+    linkage_of,
     linkage_points,
     linkage_segments,
     pin_kinematics,
@@ -19,9 +21,7 @@ from wheel_loader_kinematics.loader.geometry import (
 )
 from wheel_loader_kinematics.loader.hinge import (
     builtin_loader_path,
-    li2015_linkage,
     linkage_from_hinge_dict,
-    linkage_of,
     loader_5t,
     loader_5t_linkage,
     mechanism_from_hinge_dict,

@@ -22,10 +22,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.descriptions import load_linkage, load_mechanism
 from wheel_loader_kinematics.loader import geometry
-from wheel_loader_kinematics.loader.hinge import (
-    assumed_linkage,
-    builtin_loader_path,
-)
+from wheel_loader_kinematics.loader.geometry import assumed_linkage
+from wheel_loader_kinematics.loader.hinge import builtin_loader_path
 from wheel_loader_kinematics.markers import BODIES, NAMESPACE, PINS_ID
 from wheel_loader_kinematics.mechanism import li2015
 import yaml

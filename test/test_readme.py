@@ -133,3 +133,29 @@ def test_body_table_matches_the_dynamics():
     for row in rows:
         pin = row[1].split()[0]
         assert pin == BODY_FRAMES[_ticked(row[0])[0]][0], row
+
+
+def test_initial_configuration_table_matches_the_closure():
+    """Each initial value as printed (Table 1) and as used (the closed configuration)."""
+    import math
+
+    from wheel_loader_kinematics.compound import initial_state
+    from wheel_loader_kinematics.mechanism import close_initial, li2015
+
+    mech = li2015()
+    used = initial_state(mech)
+    closure = close_initial(mech)
+    rows = [row for row in _rows(_section('Initial configuration, assembly branches and '
+                                          'dead points')) if len(row) == 4]
+    names = {'th2': 'theta2', 'th14': 'theta14', 'r8': 'r8', 'th9': 'theta9',
+             'th8': 'theta8', 'th10': 'theta10', 'th12': 'theta12', 'th13': 'theta13',
+             'r3': 'r3', 'th3': 'theta3'}
+    assert [row[0] for row in rows] == list(names)
+    for row in rows:
+        name = names[row[0]]
+        printed, unit = row[1].split()
+        shown, _ = row[2].split()
+        scale = 1.0 if unit == 'm' else math.pi / 180.0
+        assert float(printed) * scale == pytest.approx(getattr(mech.initial, name), abs=1e-12)
+        assert float(shown) * scale == pytest.approx(getattr(used, name), abs=1e-6 * scale)
+        assert row[3].startswith('kept') == (name in closure.kept), row

@@ -22,10 +22,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.loader.hinge import (
     Linkage,
     linkage_from_hinge_dict,
-    linkage_of,
     loader_5t_linkage,
 )
 from wheel_loader_kinematics.mechanism import (
@@ -85,6 +85,6 @@ def load_linkage(name_or_path: str | Path) -> Linkage:
 
     A hinge-point description gives its own placement; a loop-only
     description (li2015) is placed by
-    :func:`~wheel_loader_kinematics.loader.hinge.assumed_linkage`.
+    :func:`~wheel_loader_kinematics.loader.geometry.assumed_linkage`.
     """
     return linkage_of(_load(name_or_path))

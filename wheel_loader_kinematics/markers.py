@@ -7,7 +7,7 @@ solver already has (no extra solve) in the machine frame of
 the linkage in the x-z plane, y = 0).  A Mechanism built from hinge points
 (``loader_5t`` or a hinge-point YAML) carries its own placement; a loop-only
 one (Table 1, ``li2015``) is placed by
-:func:`~wheel_loader_kinematics.loader.hinge.assumed_linkage`.
+:func:`~wheel_loader_kinematics.loader.geometry.assumed_linkage`.
 
 ``bucket_tip``: geometry_msgs/PointStamped of the cutting-edge tip T.
 ``linkage_markers``: visualization_msgs/MarkerArray, namespace
@@ -25,12 +25,13 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 from wheel_loader_kinematics.compound import State
 from wheel_loader_kinematics.loader.geometry import (
+    linkage_of,
     linkage_points,
     linkage_segments,
     PINS,
     tip_kinematics,
 )
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [

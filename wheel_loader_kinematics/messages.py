@@ -59,7 +59,7 @@ from wheel_loader_kinematics.compound import (
     verify_state,
 )
 from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
-from wheel_loader_kinematics.loader.hinge import linkage_of
+from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import TrajectorySampler
 

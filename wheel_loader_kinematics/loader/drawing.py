@@ -30,11 +30,13 @@ import numpy as np
 from wheel_loader_kinematics.compound import State, track_forward
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
+    li2015_linkage,
     lift_arm_angle,
+    linkage_of,
     pin_positions,
     tip_kinematics,
 )
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.loader.statics import cylinder_forces, payload_force
 from wheel_loader_kinematics.mechanism import Mechanism
 
@@ -250,11 +252,10 @@ def case_study_run(step: float = 0.05) -> tuple[Linkage, State]:
     """
     Return the paper's 18 s case study (exact reverse kinematics) on Table 1, placed.
 
-    The placement is :func:`~wheel_loader_kinematics.loader.hinge.li2015_linkage`
+    The placement is :func:`~wheel_loader_kinematics.loader.geometry.li2015_linkage`
     (assumed: Table 1 has no pins), so its tip path shows the motion's shape,
     not a measured machine.
     """
-    from wheel_loader_kinematics.loader.hinge import li2015_linkage
     from wheel_loader_kinematics.simulate import case_times, simulate_exact
     linkage = li2015_linkage()
     return linkage, simulate_exact(linkage.mechanism, case_times(step)).state

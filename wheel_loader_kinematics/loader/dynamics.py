@@ -46,8 +46,8 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.compound import initial_state, inverse, KinematicsError, State
-from wheel_loader_kinematics.loader.geometry import bucket_point, pin_kinematics
-from wheel_loader_kinematics.loader.hinge import BODY_NAMES, gravity, Linkage, linkage_of
+from wheel_loader_kinematics.loader.geometry import bucket_point, linkage_of, pin_kinematics
+from wheel_loader_kinematics.loader.hinge import BODY_NAMES, gravity, Linkage
 from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [

@@ -24,19 +24,23 @@ arrays in, arrays out.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 from typing import Any
 
 import numpy as np
-from wheel_loader_kinematics.compound import inverse, State
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.compound import initial_state, inverse, State
+from wheel_loader_kinematics.loader.hinge import Linkage, registered_linkage
 from wheel_loader_kinematics.loops import xp
-from wheel_loader_kinematics.mechanism import Mechanism
+from wheel_loader_kinematics.mechanism import li2015, Mechanism
 
 __all__ = [
     'PointKinematics',
+    'assumed_linkage',
     'bucket_angle',
     'bucket_point',
+    'li2015_linkage',
+    'linkage_of',
     'linkage_points',
     'linkage_segments',
     'pin_positions',
@@ -214,7 +218,7 @@ def _arm_geometry(linkage: Linkage) -> tuple[float, float]:
     if linkage.arm_pivot is not None:
         length, angle = linkage.arm_pivot[0], linkage.arm_pivot[1] + m.initial.theta2
     else:
-        length, angle = -m.r10, m.initial.theta10
+        length, angle = -m.r10, m.initial.theta2 + m.lift_arm_offset  # closed th10
     vx = length * math.cos(angle) - m.r15 * math.cos(x4)
     vz = length * math.sin(angle) - m.r15 * math.sin(x4)
     return math.hypot(vx, vz), math.atan2(vz, vx) - m.initial.theta2
@@ -287,7 +291,7 @@ def linkage_points(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[s
     ``O5``, ``T`` (cutting-edge tip) and ``heel``; the link and cylinder
     segments are :data:`SEGMENTS` (pairs of these names).  A Mechanism
     without hinge points is placed by
-    :func:`~wheel_loader_kinematics.loader.hinge.assumed_linkage`.  Cheap:
+    :func:`~wheel_loader_kinematics.loader.geometry.assumed_linkage`.  Cheap:
     closed form, no solver.
     """
     pins = pin_positions(mech_or_linkage, state)
@@ -324,3 +328,87 @@ def linkage_segments(mech_or_linkage: Mechanism | Linkage, state: State
         segments = tuple(('lift_arm', 'F', 'D') if seg == ('frame', 'A', 'D') else seg
                          for seg in SEGMENTS)
     return [(body, points[p], points[q]) for body, p, q in segments]
+
+
+# --------------------------------------------------------------------------
+# The Linkage of any Mechanism: its hinge points if it has them, else placed
+# by assumption (Table 1 has no pins).
+
+_ASSUMED: dict[Mechanism, Linkage] = {}
+
+
+def _turn(v: np.ndarray, angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
+
+
+def _direction(v: np.ndarray) -> float:
+    return math.atan2(float(v[1]), float(v[0]))
+
+
+def _wrapped(angle: float) -> float:
+    wrapped = math.remainder(angle, 2.0 * math.pi)
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def assumed_linkage(mech: Mechanism) -> Linkage:
+    """
+    Place a loop-only Mechanism (e.g. Table 1) in the machine frame by assumption.
+
+    Assumptions (documented in the README): A at the origin; the loop 1 and
+    2 angles of the closed initial configuration, in the machine frame; the
+    bucket pivot O5 on the
+    line A -> F extended (a straight lift arm, X4 along -r10); the tip at
+    (1.0, 0.45) m in the bucket frame (origin O5, x along H -> O5); the
+    floor horizontal at the initial configuration; the ground through the
+    lowest pin; the facing (+x or -x) from where the tip lies.
+    """
+    init = mech.initial
+    x4 = init.theta2 + mech.lift_arm_offset + math.pi  # along -r10 of the closed layout
+    psi0 = init.theta14 + x4
+    tip = np.array(_ASSUMED_TIP)
+    tip_abs = _turn(tip, psi0)
+    facing = 1 if tip_abs[0] >= 0.0 else -1
+    heel = _turn(tip_abs - np.array([0.5 * facing, 0.0]), -psi0)
+    floor0 = _direction(tip_abs - _turn(heel, psi0))
+    psi_flat = _wrapped(psi0 - (floor0 - (0.0 if facing > 0 else math.pi)))
+    linkage = Linkage(
+        mechanism=mech, origin=(0.0, 0.0), x4_offset=_wrapped(x4 - init.theta2),
+        tip=(float(tip[0]), float(tip[1])), heel=(float(heel[0]), float(heel[1])),
+        psi_flat=psi_flat, facing=facing, ground_z=0.0, front_x=0.0,
+        assumptions=(
+            'A at the origin; loop 1 and 2 angles of the closed initial configuration, '
+            'in the machine frame',
+            'bucket pivot O5 on the line A -> F extended (straight lift arm)',
+            f'cutting-edge tip at {_ASSUMED_TIP} m in the bucket frame (x along H -> O5); '
+            'floor horizontal at the initial configuration; ground through the lowest pin',
+        ))
+    pins = _pins_of_initial(linkage)
+    ground = min(p[1] for p in pins.values())
+    return replace(linkage, pins=pins, ground_z=float(ground), front_x=float(pins['A'][0]))
+
+
+#: Assumed tip of a loop-only Mechanism in the bucket frame (m).
+_ASSUMED_TIP = (1.0, 0.45)
+
+
+def _pins_of_initial(linkage: Linkage) -> dict[str, tuple[float, float]]:
+    pins = pin_positions(linkage, initial_state(linkage.mechanism))
+    return {k: (float(v[0]), float(v[1])) for k, v in pins.items()}
+
+
+def li2015_linkage() -> Linkage:
+    """Table 1 of the paper placed by the assumptions of :func:`assumed_linkage`."""
+    return linkage_of(li2015())
+
+
+def linkage_of(mech: Mechanism | Linkage) -> Linkage:
+    """Return the Linkage of a Mechanism: its hinge points if known, else assumed."""
+    if isinstance(mech, Linkage):
+        return mech
+    linkage = registered_linkage(mech)
+    if linkage is None:
+        linkage = _ASSUMED.get(mech)
+    if linkage is None:
+        linkage = _ASSUMED[mech] = assumed_linkage(mech)
+    return linkage

@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 from wheel_loader_kinematics.compound import forward, KinematicsError
 from wheel_loader_kinematics.mechanism import (
-    li2015,
     Mechanism,
     mechanism_from_dict,
     MechanismError,
@@ -56,11 +55,9 @@ __all__ = [
     'FRAME_PINS',
     'Linkage',
     'PIN_NAMES',
-    'assumed_linkage',
     'builtin_loader_path',
-    'li2015_linkage',
     'linkage_from_hinge_dict',
-    'linkage_of',
+    'registered_linkage',
     'loader_5t',
     'loader_5t_linkage',
     'mechanism_from_hinge_dict',
@@ -559,7 +556,8 @@ def mechanism_from_hinge_dict(data: Any, source: str = '<dict>') -> Mechanism:
 
     What :func:`wheel_loader_kinematics.descriptions.load_mechanism` calls
     for YAML files with a top-level ``hinge_points`` key.  The placement
-    (pins, tip, cylinders) stays available through :func:`linkage_of`.
+    (pins, tip, cylinders) stays available through
+    :func:`~wheel_loader_kinematics.loader.geometry.linkage_of`.
     """
     return linkage_from_hinge_dict(data, source).mechanism
 
@@ -698,73 +696,15 @@ def check_working_range(linkage: Linkage, source: str = '<linkage>') -> None:
 
 
 # --------------------------------------------------------------------------
-# Linkages of Mechanisms without hinge points, and the built-ins.
+# The Linkage of each Mechanism built from hinge points (placement by
+# assumption of the others: geometry.linkage_of), and the built-ins.
 
 _REGISTRY: dict[Mechanism, Linkage] = {}
 
 
-def assumed_linkage(mech: Mechanism) -> Linkage:
-    """
-    Place a loop-only Mechanism (e.g. Table 1) in the machine frame by assumption.
-
-    Assumptions (documented in the README): A at the origin; the loop 1 and
-    2 angles of the closed initial configuration, in the machine frame; the
-    bucket pivot O5 on the
-    line A -> F extended (a straight lift arm, X4 along -r10); the tip at
-    (1.0, 0.45) m in the bucket frame (origin O5, x along H -> O5); the
-    floor horizontal at the initial configuration; the ground through the
-    lowest pin; the facing (+x or -x) from where the tip lies.
-    """
-    init = mech.initial
-    x4 = init.theta2 + mech.lift_arm_offset + math.pi  # along -r10 of the closed layout
-    psi0 = init.theta14 + x4
-    tip = np.array(_ASSUMED_TIP)
-    tip_abs = _rotate(tip, psi0)
-    facing = 1 if tip_abs[0] >= 0.0 else -1
-    heel = _rotate(tip_abs - np.array([0.5 * facing, 0.0]), -psi0)
-    floor0 = _angle(tip_abs - _rotate(heel, psi0))
-    psi_flat = _wrap(psi0 - (floor0 - (0.0 if facing > 0 else math.pi)))
-    linkage = Linkage(
-        mechanism=mech, origin=(0.0, 0.0), x4_offset=_wrap(x4 - init.theta2),
-        tip=(float(tip[0]), float(tip[1])), heel=(float(heel[0]), float(heel[1])),
-        psi_flat=psi_flat, facing=facing, ground_z=0.0, front_x=0.0,
-        assumptions=(
-            'A at the origin; loop 1 and 2 angles of the closed initial configuration, '
-            'in the machine frame',
-            'bucket pivot O5 on the line A -> F extended (straight lift arm)',
-            f'cutting-edge tip at {_ASSUMED_TIP} m in the bucket frame (x along H -> O5); '
-            'floor horizontal at the initial configuration; ground through the lowest pin',
-        ))
-    pins = _pins_of_initial(linkage)
-    ground = min(p[1] for p in pins.values())
-    return replace(linkage, pins=pins, ground_z=float(ground), front_x=float(pins['A'][0]))
-
-
-#: Assumed tip of a loop-only Mechanism in the bucket frame (m).
-_ASSUMED_TIP = (1.0, 0.45)
-
-
-def _pins_of_initial(linkage: Linkage) -> dict[str, tuple[float, float]]:
-    from wheel_loader_kinematics.compound import initial_state
-    from wheel_loader_kinematics.loader.geometry import pin_positions
-    pins = pin_positions(linkage, initial_state(linkage.mechanism))
-    return {k: (float(v[0]), float(v[1])) for k, v in pins.items()}
-
-
-def li2015_linkage() -> Linkage:
-    """Table 1 of the paper placed by the assumptions of :func:`assumed_linkage`."""
-    return linkage_of(li2015())
-
-
-def linkage_of(mech: Mechanism | Linkage) -> Linkage:
-    """Return the Linkage of a Mechanism: its hinge points if known, else assumed."""
-    if isinstance(mech, Linkage):
-        return mech
-    linkage = _REGISTRY.get(mech)
-    if linkage is None:
-        linkage = assumed_linkage(mech)
-        _REGISTRY[mech] = linkage
-    return linkage
+def registered_linkage(mech: Mechanism) -> Linkage | None:
+    """Return the Linkage a hinge-point description registered for ``mech``, if any."""
+    return _REGISTRY.get(mech)
 
 
 def builtin_loader_path() -> Path:

@@ -61,11 +61,12 @@ from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     bucket_point,
     lift_arm_angle,
+    linkage_of,
     pin_positions,
     pose_inverse,
     tip_kinematics,
 )
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of
+from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.loader.statics import (
     breakout_force,
     cylinder_forces,

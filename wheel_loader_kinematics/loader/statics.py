@@ -42,8 +42,13 @@ from wheel_loader_kinematics.loader.dynamics import (
     inverse_dynamics,
     pin_forces_dynamic,
 )
-from wheel_loader_kinematics.loader.geometry import bucket_point, pin_positions, pose_inverse
-from wheel_loader_kinematics.loader.hinge import gravity, Linkage, linkage_of
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_point,
+    linkage_of,
+    pin_positions,
+    pose_inverse,
+)
+from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [

@@ -41,8 +41,8 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 from wheel_loader_kinematics.compound import forward, inverse, KinematicsError, State
 from wheel_loader_kinematics.loader.dynamics import _motions, DynamicsError, payload_local
-from wheel_loader_kinematics.loader.geometry import bucket_angle, bucket_point
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_of, MachineData
+from wheel_loader_kinematics.loader.geometry import bucket_angle, bucket_point, linkage_of
+from wheel_loader_kinematics.loader.hinge import Linkage, MachineData
 from wheel_loader_kinematics.mechanism import Mechanism
 
 __all__ = [
