@@ -53,6 +53,8 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                'write the loader design report (hinge points, metrics, drawings)'),
     'replay': ('wheel_loader_kinematics.bag', 'replay_main',
                "replay a recorded bag offline through the node's per-tick solver"),
+    'reindex': ('wheel_loader_kinematics.bag.reindex', 'reindex_main',
+                'turn an unfinished recording (killed recorder) into a complete bag'),
 }
 
 #: The State field each KinematicsError reason is about, per direction.

@@ -8,6 +8,17 @@ the rosbags ROS 2 Jazzy typestore, so Foxglove and ``ros2 bag`` can decode the
 bag. Ctrl-C, SIGTERM, ``--duration`` and ``--max-messages`` all end the same
 way: the last messages already received are taken, the writer is closed
 (``metadata.yaml`` written) and a one-line summary is printed.
+
+Crash safety: the open MCAP chunk is completed and written through to the
+disk (flush and fsync) as soon as its oldest message is half a
+``--flush-interval`` old (sqlite3: the transaction is committed), so after a
+SIGKILL or a power cut every message that arrived more than one flush
+interval earlier is on the disk in complete records.
+``wheel-loader-kinematics reindex`` turns what is left into a complete bag.
+
+Stopping: a signal (SIGINT, SIGTERM) stops the taking of new messages at the
+moment it is handled: messages DDS received (``received_timestamp``) before
+it are still taken from the queues, later ones are dropped.
 """
 
 from __future__ import annotations
@@ -15,8 +26,9 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 from datetime import datetime
+import math
+import os
 from pathlib import Path
-import shutil
 import signal
 import sys
 import time
@@ -30,11 +42,18 @@ from wheel_loader_kinematics.bag.common import (
     message_class,
     resolve_topic,
 )
+import yaml
 
 __all__ = ['Recorder', 'recorder_main']
 
 #: Subscription queue depth: a few seconds of every topic at the node's rates.
 QUEUE_DEPTH = 10000
+
+#: Default of --flush-interval (s): at most this much of a recording is lost in a crash.
+DEFAULT_FLUSH_INTERVAL = 1.0
+
+#: Files sqlite3 may leave beside a database (rollback journal, write-ahead log).
+_SQLITE_COMPANIONS = ('-journal', '-wal', '-shm')
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -53,8 +72,14 @@ def _parser() -> argparse.ArgumentParser:
                         help='stop after this many seconds')
     parser.add_argument('--max-messages', type=int, default=None, metavar='N',
                         help='stop after this many messages in total')
+    parser.add_argument('--flush-interval', type=float, default=DEFAULT_FLUSH_INTERVAL,
+                        metavar='SEC',
+                        help='write every message through to the disk within this many '
+                             'seconds of its arrival: at most this much is lost in a crash '
+                             f'(default {DEFAULT_FLUSH_INTERVAL:g})')
     parser.add_argument('--overwrite', action='store_true',
-                        help='replace an existing bag at the output path')
+                        help='replace an existing rosbag2 bag at the output path (never '
+                             'a file, a symlink or another directory)')
     parser.add_argument('--quiet', action='store_true', help='print only the summary')
     return parser
 
@@ -66,34 +91,80 @@ def _qos() -> Any:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def bag_files(path: Path) -> list[str]:
+    """
+    Return the storage files a bag directory's metadata.yaml names.
+
+    Raises BagError if ``path`` has no readable rosbag2 metadata.yaml or it names
+    anything but plain file names in the directory.
+    """
+    meta = path / 'metadata.yaml'
+    if not meta.is_file() or meta.is_symlink():
+        raise BagError(f'{path} has no metadata.yaml')
+    try:
+        info = yaml.safe_load(meta.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+        names = [str(n) for n in info['relative_file_paths']]
+    except Exception as exc:  # noqa: BLE001 - any YAML or structure error
+        raise BagError(f'{meta} is not rosbag2 metadata ({type(exc).__name__})') from None
+    for name in names:
+        if not name or '/' in name or name in ('.', '..', 'metadata.yaml'):
+            raise BagError(f'{meta} names {name!r}, not a file of the bag')
+    return names
+
+
 def _prepare_output(path: Path, overwrite: bool) -> None:
-    """Refuse an existing path, or remove it when it is a bag and --overwrite is given."""
+    """
+    Refuse an existing path, or with ``overwrite`` remove it if it is a rosbag2 bag.
+
+    Only a real directory whose entries are its metadata.yaml and the storage files
+    that metadata names (with sqlite3's journal files) is removed, file by file.
+    A regular file, a symlink or any other directory raises BagError.
+    """
     if not path.exists() and not path.is_symlink():
         return
     if not overwrite:
-        raise BagError(f'{path} exists (use --overwrite to replace it)')
-    if path.is_dir():
-        entries = list(path.iterdir())
-        is_bag = all(e.name == 'metadata.yaml' or e.suffix in ('.mcap', '.db3', '.zstd')
-                     for e in entries)
-        if not is_bag:
-            raise BagError(f'{path} is a directory that is not a bag; not replacing it')
-        shutil.rmtree(path)
-    else:
-        path.unlink()
+        raise BagError(f'{path} exists (use --overwrite to replace a bag)')
+    if path.is_symlink():
+        raise BagError(f'{path} is a symbolic link; --overwrite replaces only a bag '
+                       'directory, not replacing it')
+    if not path.is_dir():
+        raise BagError(f'{path} is not a directory, so not a bag; not replacing it')
+    try:
+        names = bag_files(path)
+    except BagError as exc:
+        raise BagError(f'{exc}: not a rosbag2 bag; not replacing it') from None
+    allowed = {'metadata.yaml', *names}
+    allowed |= {n + c for n in names for c in _SQLITE_COMPANIONS}
+    others = sorted(e.name for e in path.iterdir() if e.name not in allowed)
+    if others:
+        raise BagError(f'{path} holds files its metadata.yaml does not name '
+                       f'({", ".join(others[:3])}); not replacing it')
+    for entry in path.iterdir():
+        if entry.is_dir() and not entry.is_symlink():
+            raise BagError(f'{entry} is a directory; not replacing {path}')
+    for entry in path.iterdir():
+        entry.unlink()
+    path.rmdir()
 
 
 class Recorder:
     """Raw subscriptions on a node that write every message into an open rosbags Writer."""
 
     def __init__(self, node: Any, writer: Any, topics: Sequence[str], namespace: str = '',
-                 quiet: bool = False) -> None:
+                 quiet: bool = False,
+                 flush_interval: float = DEFAULT_FLUSH_INTERVAL) -> None:
         """Subscribe to the topics whose types are known now; look the others up later."""
         from rosbags.typesys import get_typestore, Stores
 
         self.node = node
         self.writer = writer
         self.quiet = quiet
+        self.flush_interval = flush_interval
+        #: Monotonic time of the oldest message not yet on the disk (None: all written).
+        self.unflushed_since: float | None = None
+        #: System time (ns) from which messages are no longer taken (set by a signal).
+        self.stop_ns: int | None = None
+        self.dropped = 0
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.pending = [resolve_topic(t, namespace) for t in topics]
         self.pending = list(dict.fromkeys(self.pending))
@@ -125,10 +196,15 @@ class Recorder:
 
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             stamp = int(info.get('received_timestamp') or 0) or clock.now().nanoseconds
+            if self.stop_ns is not None and stamp > self.stop_ns:
+                self.dropped += 1  # arrived after the stop signal
+                return
             self.writer.write(conn, stamp, data)
             self.counts[topic] += 1
             self.total += 1
             self.last_receive = time.monotonic()
+            if self.unflushed_since is None:
+                self.unflushed_since = self.last_receive
 
         self.subscriptions.append(
             self.node.create_subscription(cls, topic, on_message, _qos(), raw=True))
@@ -144,6 +220,30 @@ class Recorder:
         if not self.pending:
             self.discovery.cancel()
 
+    def flush_due(self, now: float) -> bool:
+        """Tell whether the oldest unwritten message is half a flush interval old."""
+        since = self.unflushed_since
+        return since is not None and now - since >= 0.5 * self.flush_interval
+
+    def flush(self) -> None:
+        """
+        Put every message written so far on the disk in complete records.
+
+        MCAP: the open chunk is completed (chunk record and its message indexes)
+        and the file flushed and fsynced; sqlite3: the transaction is committed.
+        """
+        storage = self.writer.storage
+        self.unflushed_since = None
+        if storage is None:
+            return
+        if hasattr(storage, 'close_chunk'):  # rosbags' McapWriter
+            if storage.chunk.msgs:
+                storage.close_chunk()
+            storage.bio.flush()
+            os.fsync(storage.bio.fileno())
+        elif hasattr(storage, 'conn'):  # rosbags' Sqlite3Writer
+            storage.conn.commit()
+
     def summary(self) -> str:
         """One line: messages per topic and the total."""
         parts = [f'{t} {self.counts[t]}' for t in self.order if t in self.counts]
@@ -154,16 +254,20 @@ class Recorder:
 def recorder_main(argv: Sequence[str] | None = None) -> int:
     """Run `bag_recorder`; return the exit code (0 recorded, 2 bad arguments or output)."""
     args = _parser().parse_args(argv)
-    if args.duration is not None and args.duration <= 0:
+    if args.duration is not None and not args.duration > 0:
         print('bag_recorder: --duration must be positive', file=sys.stderr)
         return 2
     if args.max_messages is not None and args.max_messages <= 0:
         print('bag_recorder: --max-messages must be positive', file=sys.stderr)
         return 2
+    if not (math.isfinite(args.flush_interval) and args.flush_interval > 0):
+        print('bag_recorder: --flush-interval must be a positive number of seconds',
+              file=sys.stderr)
+        return 2
     output = args.output or Path(datetime.now().strftime('wheel_loader_%Y_%m_%d-%H_%M_%S'))
     try:
         _prepare_output(output, args.overwrite)
-    except BagError as exc:
+    except (BagError, OSError) as exc:
         print(f'bag_recorder: {exc}', file=sys.stderr)
         return 2
 
@@ -173,24 +277,27 @@ def recorder_main(argv: Sequence[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    stop = {'signal': None}
+    stop: dict[str, Any] = {'signal': None}
+    recorder: Recorder | None = None
 
     def on_signal(signum: int, _frame: Any) -> None:
-        stop['signal'] = signum
+        if stop['signal'] is None:
+            stop['signal'] = signum
+            if recorder is not None:
+                recorder.stop_ns = time.time_ns()
 
-    # Own handlers: a signal only sets a flag, so the loop below can still take the
-    # messages DDS already received before the writer is closed.
+    # Own handlers: a signal only sets a flag and the stop time, so the loop below can
+    # still take the messages DDS received before it, then close the writer.
     rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     plugin = StoragePlugin.MCAP if args.storage == 'mcap' else StoragePlugin.SQLITE3
     writer = Writer(output, version=9, storage_plugin=plugin)
     node = None
-    recorder = None
     try:
         writer.open()
         node = rclpy.create_node('bag_recorder', namespace=args.namespace or None)
         recorder = Recorder(node, writer, args.topics or DEFAULT_TOPICS, args.namespace,
-                            args.quiet)
+                            args.quiet, args.flush_interval)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         start = time.monotonic()
@@ -202,15 +309,23 @@ def recorder_main(argv: Sequence[str] | None = None) -> int:
                 return True
             return args.max_messages is not None and recorder.total >= args.max_messages
 
+        def spin(timeout: float) -> None:
+            executor.spin_once(timeout_sec=timeout)
+            if recorder.flush_due(time.monotonic()):
+                recorder.flush()
+
         try:
             while not finished():
-                executor.spin_once(timeout_sec=0.05)
+                spin(min(0.05, 0.25 * args.flush_interval))
+            if recorder.stop_ns is None:
+                recorder.stop_ns = time.time_ns()
             if args.max_messages is None:
-                # Take what DDS has already delivered: stop after 0.1 s of silence (<= 1 s).
+                # Take what DDS received before the stop: until 0.05 s pass without
+                # such a message (later ones are dropped), at most 1 s.
                 stopped = time.monotonic()
                 while (time.monotonic() < stopped + 1.0
-                       and time.monotonic() < max(stopped, recorder.last_receive) + 0.1):
-                    executor.spin_once(timeout_sec=0.02)
+                       and time.monotonic() < max(stopped, recorder.last_receive) + 0.05):
+                    spin(0.01)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
     except Exception as exc:  # noqa: BLE001 - report, still finalise the bag

@@ -1,0 +1,348 @@
+"""
+``wheel-loader-kinematics reindex BAG``: make an unfinished recording a complete bag.
+
+The rosbag2 counterpart is ``ros2 bag reindex``. A recorder that was killed
+(SIGKILL, power cut) leaves an MCAP file without summary and footer, perhaps
+ending inside a record, and no ``metadata.yaml``; a sqlite3 bag has its
+committed transactions in the ``.db3`` but no ``metadata.yaml``.
+
+* MCAP: every complete record that reached the disk is read in file order
+  (:mod:`wheel_loader_kinematics.bag.mcapfile`) and written again, same
+  bytes and log times, into a complete MCAP file with rosbags; the new file
+  is checked with the reference MCAP reader (``mcap``'s seeking reader) and
+  rosbags before it replaces the old one under the same name, and
+  ``metadata.yaml`` is written last.
+* sqlite3: sqlite itself rolls back an unfinished transaction; the topics
+  and message counts of the database give ``metadata.yaml``.
+* A healthy bag (rosbags and the seeking reader open it) is left as it is.
+
+Every other case (no such path, not a bag, several storage files, bytes
+that are not MCAP) raises BagError: the command exits 2 with one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+import os
+from pathlib import Path
+import sqlite3
+import sys
+import tempfile
+from typing import Any
+
+from wheel_loader_kinematics.bag.common import BagError
+import yaml
+
+__all__ = ['reindex', 'reindex_main', 'ReindexReport']
+
+
+@dataclass
+class ReindexReport:
+    """What reindex did: healthy (nothing done) or what it recovered."""
+
+    bag: str
+    storage: str
+    healthy: bool
+    counts: dict[str, int] = field(default_factory=dict)
+    start_ns: int | None = None
+    end_ns: int | None = None
+    damage: str = ''
+    dropped_bytes: int = 0
+    from_partial_chunk: int = 0
+
+    @property
+    def total(self) -> int:
+        """Messages in the bag after reindexing."""
+        return sum(self.counts.values())
+
+    def text(self) -> str:
+        """Return the one-line report printed by the command."""
+        if self.healthy:
+            return f'reindex: {self.bag} ({self.storage}): a complete bag, left as it is'
+        topics = ', '.join(f'{t} {n}' for t, n in self.counts.items()) or 'no topics'
+        span = ''
+        if self.start_ns is not None and self.end_ns is not None:
+            span = f' over {(self.end_ns - self.start_ns) * 1e-9:.3f} s'
+        line = (f'reindex: {self.bag} ({self.storage}): recovered {self.total} messages'
+                f'{span} ({topics})')
+        if self.from_partial_chunk:
+            line += f', {self.from_partial_chunk} of them from a chunk cut short'
+        if self.dropped_bytes:
+            line += f'; dropped {self.dropped_bytes} bytes at the end ({self.damage})'
+        return line
+
+
+def _storage_file(path: Path) -> tuple[Path, Path | None]:
+    """Return (bag directory or file, storage file) of a bag path."""
+    if not path.exists():
+        raise BagError(f'{path}: no such file or directory')
+    if path.is_file():
+        if path.suffix not in ('.mcap', '.db3'):
+            raise BagError(f'{path}: neither a bag directory nor an .mcap or .db3 file')
+        return path, path
+    if not path.is_dir():
+        raise BagError(f'{path}: not a bag directory')
+    names: list[str] | None = None
+    meta = path / 'metadata.yaml'
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text(encoding='utf-8'))
+            names = [str(n) for n in info['rosbag2_bagfile_information']['relative_file_paths']]
+        except Exception:  # noqa: BLE001 - a broken metadata.yaml is rebuilt
+            names = None
+    if names is None or not names:
+        names = sorted(p.name for p in path.iterdir()
+                       if p.suffix in ('.mcap', '.db3') and p.is_file())
+    if not names:
+        raise BagError(f'{path}: no .mcap or .db3 storage file: not a rosbag2 bag')
+    if len(names) > 1:
+        raise BagError(f'{path}: {len(names)} storage files ({", ".join(names[:3])}); '
+                       'split bags are not supported')
+    if '/' in names[0] or not (path / names[0]).is_file():
+        raise BagError(f'{path}: the storage file {names[0]!r} is missing')
+    return path, path / names[0]
+
+
+def _healthy(bag: Path, storage: Path) -> bool:
+    """Tell whether rosbags (and for MCAP the reference seeking reader) open the bag."""
+    from rosbags.rosbag2 import Reader
+
+    if bag.is_dir() and not (bag / 'metadata.yaml').is_file():
+        return False
+    try:
+        with Reader(bag) as reader:
+            count = reader.message_count
+            if reader.connections and count:
+                next(iter(reader.messages()), None)
+    except Exception:  # noqa: BLE001 - rosbags raises many kinds for unfinished bags
+        return False
+    if storage.suffix == '.mcap':
+        return _seeking_reader_count(storage) is not None
+    return True
+
+
+def _seeking_reader_count(path: Path) -> int | None:
+    """Return the message count the reference MCAP seeking reader sees (None: it fails)."""
+    from mcap.reader import SeekingReader
+
+    try:
+        with path.open('rb') as stream:
+            reader = SeekingReader(stream)
+            if reader.get_summary() is None:
+                return None
+            return sum(1 for _ in reader.iter_messages(log_time_order=False))
+    except Exception:  # noqa: BLE001 - the reader raises many kinds for broken files
+        return None
+
+
+def _digest(msgtype: str, msgdef: str, known: dict[str, str]) -> str:
+    """RIHS01 hash of a type: from the old metadata, the Jazzy store or the definition."""
+    from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+
+    if known.get(msgtype):
+        return known[msgtype]
+    store = get_typestore(Stores.ROS2_JAZZY)
+    if msgtype in store.types:
+        return store.hash_rihs01(msgtype)
+    try:
+        store = get_typestore(Stores.EMPTY)
+        parts = msgdef.split('=' * 80 + '\n')
+        store.register(get_types_from_msg(parts[0], msgtype))
+        for part in parts[1:]:
+            head, _, text = part.partition('\n')
+            name = head.removeprefix('MSG: ').strip()
+            store.register(get_types_from_msg(text, name))
+        return store.hash_rihs01(msgtype)
+    except Exception as exc:  # noqa: BLE001 - a definition rosbags cannot parse
+        raise BagError(f'cannot compute the type hash of {msgtype} from its '
+                       f'definition ({type(exc).__name__})') from None
+
+
+def _old_metadata(bag: Path) -> dict[str, Any]:
+    """Return the old metadata.yaml's information, if any is readable."""
+    try:
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        return dict(info['rosbag2_bagfile_information'])
+    except Exception:  # noqa: BLE001 - missing or broken: nothing to keep
+        return {}
+
+
+def _reindex_mcap(bag: Path, storage: Path, report: ReindexReport) -> None:
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.metadata import parse_qos
+    from wheel_loader_kinematics.bag import mcapfile
+
+    data = storage.read_bytes()
+    try:
+        found = mcapfile.scan(data)
+    except mcapfile.McapError as exc:
+        raise BagError(f'{storage}: {exc}') from None
+    report.damage = found.damage
+    report.dropped_bytes = len(data) - found.end if not found.finished else 0
+    report.from_partial_chunk = found.from_partial_chunk
+    old = _old_metadata(bag) if bag.is_dir() else {}
+    known = {t['topic_metadata']['type']: t['topic_metadata'].get('type_description_hash', '')
+             for t in old.get('topics_with_message_count', []) if 'topic_metadata' in t}
+    work = Path(tempfile.mkdtemp(prefix=f'.{storage.stem}.reindex.', dir=storage.parent))
+    try:
+        out = work / storage.stem
+        writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in (old.get('custom_data') or {}).items():
+            writer.set_custom_data(str(key), str(value))
+        writer.open()
+        conns = {}
+        for cid in sorted(found.channels):
+            channel = found.channels[cid]
+            schema = found.schemas.get(channel.schema_id)
+            if schema is None:
+                raise BagError(f'{storage}: channel {channel.topic} has no schema record')
+            msgdef = schema.data.decode('utf-8')
+            try:
+                qos = parse_qos(yaml.safe_load(channel.metadata.get('offered_qos_profiles', ''))
+                                or [])
+            except Exception:  # noqa: BLE001 - an unreadable profile is not kept
+                qos = []
+            conns[cid] = writer.add_connection(
+                channel.topic, schema.name, msgdef=msgdef,
+                rihs01=_digest(schema.name, msgdef, known),
+                serialization_format=channel.message_encoding or 'cdr',
+                offered_qos_profiles=qos)
+            report.counts[channel.topic] = 0
+        for msg in found.messages:
+            writer.write(conns[msg.channel_id], msg.log_time, msg.data)
+            report.counts[found.channels[msg.channel_id].topic] += 1
+        writer.close()
+        if found.messages:
+            report.start_ns = min(m.log_time for m in found.messages)
+            report.end_ns = max(m.log_time for m in found.messages)
+        new_file = out / f'{out.name}.mcap'
+        seen = _seeking_reader_count(new_file)
+        if seen != len(found.messages):
+            raise BagError(f'{storage}: the rewritten file does not read back '
+                           f'({seen} of {len(found.messages)} messages)')
+        if bag.is_dir():
+            info = yaml.safe_load((out / 'metadata.yaml').read_text(encoding='utf-8'))
+            bi = info['rosbag2_bagfile_information']
+            bi['relative_file_paths'] = [storage.name]
+            for entry in bi.get('files', []):
+                entry['path'] = storage.name
+            os.replace(new_file, storage)
+            _write_metadata(bag, info)
+        else:
+            os.replace(new_file, storage)
+    finally:
+        for p in sorted(work.rglob('*'), reverse=True):
+            p.rmdir() if p.is_dir() else p.unlink()
+        work.rmdir()
+
+
+def _write_metadata(bag: Path, info: dict[str, Any]) -> None:
+    tmp = bag / 'metadata.yaml.tmp'
+    tmp.write_text(yaml.safe_dump(info, default_flow_style=False, sort_keys=False),
+                   encoding='utf-8')
+    os.replace(tmp, bag / 'metadata.yaml')
+
+
+def _reindex_sqlite3(bag: Path, storage: Path, report: ReindexReport) -> None:
+    from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
+
+    if not bag.is_dir():
+        raise BagError(f'{storage}: a bare .db3 file has no metadata to rebuild; put it in '
+                       'a directory of its own')
+    try:
+        conn = sqlite3.connect(f'file:{storage}', uri=True)
+        try:
+            topics = conn.execute('SELECT id, name, type, serialization_format, '
+                                  'offered_qos_profiles, type_description_hash FROM topics '
+                                  'ORDER BY id').fetchall()
+            counts = dict(conn.execute('SELECT topic_id, COUNT(*) FROM messages '
+                                       'GROUP BY topic_id').fetchall())
+            first, last, total = conn.execute('SELECT MIN(timestamp), MAX(timestamp), '
+                                              'COUNT(*) FROM messages').fetchone()
+        finally:
+            conn.close()
+    except sqlite3.Error as exc:
+        raise BagError(f'{storage}: not a readable rosbag2 sqlite3 database ({exc})') from None
+    entries = []
+    for tid, name, msgtype, fmt, qos_text, digest in topics:
+        try:
+            qos = dump_qos_v9(parse_qos(yaml.safe_load(qos_text or '') or []))
+        except Exception:  # noqa: BLE001 - an unreadable profile is not kept
+            qos = []
+        entries.append({'topic_metadata': {'name': name, 'type': msgtype,
+                                           'serialization_format': fmt,
+                                           'offered_qos_profiles': qos,
+                                           'type_description_hash': digest},
+                        'message_count': int(counts.get(tid, 0))})
+        report.counts[name] = int(counts.get(tid, 0))
+    start = int(first) if first is not None else 0
+    duration = int(last) - start if last is not None else 0
+    report.start_ns = start if first is not None else None
+    report.end_ns = int(last) if last is not None else None
+    old = _old_metadata(bag)
+    info = {'rosbag2_bagfile_information': {
+        'version': 9, 'storage_identifier': 'sqlite3',
+        'relative_file_paths': [storage.name],
+        'duration': {'nanoseconds': duration},
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'message_count': int(total),
+        'topics_with_message_count': entries,
+        'compression_format': '', 'compression_mode': '',
+        'files': [{'path': storage.name, 'starting_time': {'nanoseconds_since_epoch': start},
+                   'duration': {'nanoseconds': duration}, 'message_count': int(total)}],
+        'custom_data': old.get('custom_data'),
+        'ros_distro': 'rosbags'}}
+    _write_metadata(bag, info)
+
+
+def reindex(path: str | os.PathLike[str]) -> ReindexReport:
+    """
+    Make the bag at ``path`` complete; return what was recovered (or that it was healthy).
+
+    Raises BagError (one line) for anything that is not a bag this can repair.
+    """
+    bag, storage = _storage_file(Path(path))
+    kind = 'mcap' if storage.suffix == '.mcap' else 'sqlite3'
+    report = ReindexReport(str(path), kind, healthy=_healthy(bag, storage))
+    if report.healthy:
+        return report
+    try:
+        if kind == 'mcap':
+            _reindex_mcap(bag, storage, report)
+        else:
+            _reindex_sqlite3(bag, storage, report)
+    except BagError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - every other failure is one line too
+        raise BagError(f'{path}: cannot reindex ({type(exc).__name__}: '
+                       f'{str(exc).splitlines()[0] if str(exc) else ""})') from None
+    if not _healthy(bag, storage):
+        raise BagError(f'{path}: reindexed, but rosbags still cannot read it')
+    return report
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics reindex',
+        description='Turn an unfinished recording (an MCAP file without footer, a bag '
+                    'without metadata.yaml) into a complete bag; a complete bag is left as '
+                    'it is. Exit 0 done, 2 not a bag that can be repaired.')
+    parser.add_argument('bag', help='bag directory, or a bare .mcap file')
+    return parser
+
+
+def reindex_main(argv: Sequence[str] | None = None) -> int:
+    """Run ``wheel-loader-kinematics reindex``; return 0 done, 2 unusable input."""
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:
+        return 0 if exc.code == 0 else 2
+    try:
+        report = reindex(args.bag)
+    except BagError as exc:
+        print(f'reindex: error: {exc}', file=sys.stderr)
+        return 2
+    print(report.text())
+    return 0
