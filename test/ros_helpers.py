@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: machine (two checkouts, CI beside a developer) stay apart: give each copy its
 #: own base (0-90).
 DOMAIN_OFFSETS = {'node': 0, 'colcon': 1, 'markers': 2, 'bag': 3, 'replay': 4,
-                  'pipeline': 5}
+                  'pipeline': 5, 'recovery': 6}
 
 
 def domain_for(module: str) -> int:
