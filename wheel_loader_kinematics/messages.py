@@ -474,6 +474,19 @@ class Solver:
         if t >= traj.end_s:
             traj.finished = state
 
+    def advance(self, now_ns: int) -> State:
+        """
+        Solve the tick at time ``now_ns`` without building messages; return the State.
+
+        The kinematics part of :meth:`tick` (which calls it): in trajectory
+        mode the trajectory is sampled and solved, otherwise the last state
+        is kept.  Offline replay calls it to compare the tick's values with a
+        recording without building the messages.  Never raises.
+        """
+        if self.mode == 'trajectory':
+            self._solve_trajectory(now_ns)
+        return self.state
+
     def tick(self, now_ns: int, diagnostics: bool = True) -> TickOutput:
         """
         Solve for time ``now_ns`` and build the output messages.
@@ -483,9 +496,7 @@ class Solver:
         accelerations of the same joints) and, if ``diagnostics``, the
         DiagnosticArray.  Never raises.
         """
-        if self.mode == 'trajectory':
-            self._solve_trajectory(now_ns)
-        s = self.state
+        s = self.advance(now_ns)
         pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
         vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
         acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
