@@ -1,13 +1,18 @@
 """
-Offline replay speed of the committed case-study bag (prints, asserts nothing).
+Offline replay speed: one bag, then many bags in parallel (prints, asserts nothing).
 
-``python bench/bench_replay.py [BAG] [--repeat N]`` replays the bag (default
-test/data/li2015_case.mcap: the paper's 18 s case study recorded from the node
-at 50 Hz with time_scale 6) through messages.Solver N times and prints the
-best time: messages/s (every message of the bag read, the needed ones
-deserialized and compared) and the multiple of real time, both of the bag's
-own span and of the 18 s the case study stands for. The read/deserialize part
-and the per-tick part are timed separately.
+``python bench/bench_replay.py [BAG] [--repeat N] [--copies 100]``
+
+1. One bag (default test/data/li2015_case.mcap: the paper's 18 s case study
+   recorded from the node at 50 Hz with time_scale 6) replayed through
+   messages.Solver N times; the best time as messages/s and as the multiple
+   of real time, of the bag's own span and of the 18 s of the case study.
+   Reading and decoding are timed apart from the ticks.
+2. Many bags: ``--copies`` copies of the committed bags (test/data/*.mcap, in
+   turn) checked with 1 process, 2 local processes (``--jobs 2``) and a
+   2-worker Dask LocalCluster on 127.0.0.1 (``--scheduler``), printed as bags/s
+   and as ratios to the single process. Start-up of the pool or the cluster is
+   reported apart and not counted.
 """
 
 from __future__ import annotations
@@ -15,14 +20,99 @@ from __future__ import annotations
 import argparse
 import importlib
 from pathlib import Path
+import shutil
 import sys
+import tempfile
 import time
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from wheel_loader_kinematics.bag import read_bag, replay  # noqa: E402
+from wheel_loader_kinematics.bag.replay import (  # noqa: E402
+    replay_many,
+    ReplayOptions,
+)
 from wheel_loader_kinematics.motion import LI2015_CASE  # noqa: E402
+
+
+def one_bag(bag: str, repeat: int) -> None:
+    """Time the replay of one bag and print the figures."""
+    replay_module = importlib.import_module('wheel_loader_kinematics.bag.replay')
+    contents = read_bag(bag)
+    messages = len(contents.messages)
+    span = (contents.messages[-1].log_time - contents.messages[0].log_time) * 1e-9
+    load_times, total_times = [], []
+    report = None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        replay_module._load(bag, None)
+        load_times.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        report = replay(bag)
+        total_times.append(time.perf_counter() - start)
+    best, load = min(total_times), min(load_times)
+    ticks = report.ticks
+    print(f'bag: {bag}')
+    print(f'  {messages} messages, {ticks} ticks, {report.diagnostics} diagnostics, '
+          f'span {span:.2f} s (case study {LI2015_CASE.duration:g} s)')
+    print(f'replay (best of {repeat}): {best * 1e3:.1f} ms total = '
+          f'{load * 1e3:.1f} ms read + decode, {(best - load) * 1e3:.1f} ms ticks '
+          f'({(best - load) / ticks * 1e6:.0f} us/tick)')
+    print(f'  {messages / best:,.0f} messages/s, {ticks / best:,.0f} ticks/s')
+    print(f'  {span / best:,.0f}x real time of the recording ({span:.2f} s), '
+          f'{LI2015_CASE.duration / best:,.0f}x the case study ({LI2015_CASE.duration:g} s)')
+    print(f'  result: {"OK" if report.ok else "FAIL"} '
+          f'(largest difference {report.max_difference():.3e})')
+
+
+def many_bags(copies: int) -> None:
+    """Check ``copies`` copies of the committed bags three ways and print the ratios."""
+    from distributed import Client, LocalCluster
+
+    sources = sorted((REPO / 'test' / 'data').glob('*.mcap'))
+    work = Path(tempfile.mkdtemp(prefix='bench_replay_'))
+    try:
+        bags = []
+        for i in range(copies):
+            src = sources[i % len(sources)]
+            dst = work / f'{i:03d}_{src.name}'
+            shutil.copyfile(src, dst)
+            bags.append(str(dst))
+        options = ReplayOptions()
+        results = {}
+        start = time.perf_counter()
+        outcomes = replay_many(bags, options, jobs=1)
+        results['1 process'] = time.perf_counter() - start
+        start = time.perf_counter()
+        outcomes_2 = replay_many(bags, options, jobs=2)
+        results['2 local processes (--jobs 2)'] = time.perf_counter() - start
+        start = time.perf_counter()
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               host='127.0.0.1', dashboard_address=None)
+        setup = time.perf_counter() - start
+        try:
+            with Client(cluster) as client:  # workers import the package once (warm-up)
+                client.run(importlib.import_module, 'wheel_loader_kinematics.bag.replay')
+            start = time.perf_counter()
+            outcomes_d = replay_many(bags, options, scheduler=cluster.scheduler_address)
+            results['2-worker Dask LocalCluster (--scheduler)'] = time.perf_counter() - start
+        finally:
+            cluster.close()
+        same = ([(o.verdict, o.ticks, o.max_difference) for o in outcomes]
+                == [(o.verdict, o.ticks, o.max_difference) for o in outcomes_2]
+                == [(o.verdict, o.ticks, o.max_difference) for o in outcomes_d])
+        ok = sum(o.verdict == 'OK' for o in outcomes)
+        print(f'{copies} bags (copies of {", ".join(s.name for s in sources)}): '
+              f'{ok} OK; the three runs agree: {same}')
+        base = results['1 process']
+        for name, seconds in results.items():
+            print(f'  {name:<42} {seconds:6.2f} s  {copies / seconds:6.1f} bags/s  '
+                  f'{base / seconds:4.2f}x the single process')
+        print(f'  (LocalCluster start-up, not counted: {setup:.2f} s; the local pool '
+              'start-up is counted)')
+    finally:
+        shutil.rmtree(work)
 
 
 def main() -> int:
@@ -30,35 +120,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('bag', nargs='?', default=str(REPO / 'test/data/li2015_case.mcap'))
     parser.add_argument('--repeat', type=int, default=5)
+    parser.add_argument('--copies', type=int, default=100)
     args = parser.parse_args()
-    # The package's `replay` is the function; the module holds the loading steps.
-    replay_module = importlib.import_module('wheel_loader_kinematics.bag.replay')
-    contents = read_bag(args.bag)
-    messages = len(contents.messages)
-    span = (contents.messages[-1].log_time - contents.messages[0].log_time) * 1e-9
-    load_times, total_times = [], []
-    report = None
-    for _ in range(args.repeat):
-        start = time.perf_counter()
-        data = replay_module._load(args.bag, None)
-        replay_module._ticks(data)
-        load_times.append(time.perf_counter() - start)
-        start = time.perf_counter()
-        report = replay(args.bag)
-        total_times.append(time.perf_counter() - start)
-    best, load = min(total_times), min(load_times)
-    ticks = report.ticks
-    print(f'bag: {args.bag}')
-    print(f'  {messages} messages, {ticks} ticks, {report.diagnostics} diagnostics, '
-          f'span {span:.2f} s (case study {LI2015_CASE.duration:g} s)')
-    print(f'replay (best of {args.repeat}): {best * 1e3:.1f} ms total = '
-          f'{load * 1e3:.1f} ms read + deserialize, {(best - load) * 1e3:.1f} ms ticks '
-          f'({(best - load) / ticks * 1e6:.0f} us/tick)')
-    print(f'  {messages / best:,.0f} messages/s, {ticks / best:,.0f} ticks/s')
-    print(f'  {span / best:,.0f}x real time of the recording ({span:.2f} s), '
-          f'{LI2015_CASE.duration / best:,.0f}x the case study ({LI2015_CASE.duration:g} s)')
-    print(f'  result: {"OK" if report.ok else "FAIL"} '
-          f'(largest difference {report.max_difference():.3e})')
+    one_bag(args.bag, args.repeat)
+    if args.copies > 0:
+        many_bags(args.copies)
     return 0
 
 

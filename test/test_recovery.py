@@ -204,10 +204,14 @@ def test_sigkill_at_random_moments_loses_at_most_the_flush_interval(stream, tmp_
                 assert seeking_reader_count(t['out']) == len(recovered)
             published = {b for _, b in received}
             assert set(recovered) <= published, 'the bag holds bytes nobody published'
+            if t['kill_at'] > t['flush'] + 0.2:
+                # matched before the stream began: the first flush came before the kill
+                assert recovered, f'nothing recovered: {t}'
             if not recovered:
                 first = t['kill_ns'] - int(t['flush'] * 1e9)  # nothing may be required
             else:
                 first = stamp_of(recovered[0])
+                assert first <= received[0][0] + 200_000_000, 'the bag starts late'
             limit = t['kill_ns'] - int(t['flush'] * 1e9)
             required = [b for s, b in received if first <= s < limit]
             missing = set(required) - set(recovered)

@@ -18,10 +18,13 @@ encapsulation, truncated data) raise CdrError; the caller falls back to rclpy.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import struct
+from typing import Any
 
-__all__ = ['CdrError', 'diagnostic_array', 'joint_state', 'joint_trajectory', 'Stamped']
+__all__ = ['Block', 'CdrError', 'diagnostic_array', 'diagnostic_values', 'joint_state',
+           'joint_state_block', 'joint_trajectory', 'joint_trajectory_block', 'Stamped']
 
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
@@ -158,3 +161,147 @@ def diagnostic_array(data: bytes) -> Stamped:
             status.append((name, _pairs(r, r.u32())))
         return {'status': status}
     return _read(data, body)
+
+
+# ----------------------------------------------------------------------------
+# Many messages of one layout at once (numpy): the node's outputs of a run have
+# the same names, frame and array sizes in every message, so only the stamps
+# and the doubles differ between them.
+
+@dataclass
+class Block:
+    """Messages of one layout: stamps (ns), frame_id, names, the double arrays per message."""
+
+    stamps: list[int]
+    frame_id: str
+    names: list[str]
+    #: One (messages x values) float64 array per double array of the layout.
+    arrays: list[Any]
+
+
+def _layout_doubles(r: _Reader) -> tuple[int, int]:
+    """Skip a float64[] at the reader; return (offset, count) of its values."""
+    count = r.u32()
+    if count:
+        r.align(8)
+    offset = r.pos
+    r.pos += 8 * count
+    return offset, count
+
+
+def _joint_state_layout(r: _Reader) -> tuple[list[str], list[tuple[int, int]], list[range]]:
+    names = r.strings()
+    return names, [_layout_doubles(r) for _ in range(3)], []
+
+
+def _joint_trajectory_layout(r: _Reader) -> tuple[list[str], list[tuple[int, int]],
+                                                  list[range]]:
+    names = r.strings()
+    if r.u32() != 1:
+        raise CdrError('not one trajectory point')
+    arrays = [_layout_doubles(r) for _ in range(4)]
+    r.align(4)
+    free = [range(r.pos, r.pos + 8)]  # time_from_start
+    r.pos += 8
+    return names, arrays, free
+
+
+def _block(datas: Sequence[bytes], layout: Any) -> Block:
+    import numpy as np
+
+    if not datas:
+        raise CdrError('no messages')
+    first = datas[0]
+    try:
+        r = _Reader(first)
+        _, frame_id = r.header()
+        names, arrays, free = layout(r)
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+        raise CdrError(str(exc)) from None
+    size = len(first)
+    if r.pos != size or any(len(d) != size for d in datas):
+        raise CdrError('messages of different layouts')
+    rows = np.frombuffer(b''.join(datas), dtype=np.uint8).reshape(len(datas), size)
+    fixed = np.ones(size, dtype=bool)
+    fixed[4:12] = False  # stamp
+    for offset, count in arrays:
+        fixed[offset:offset + 8 * count] = False
+    for span in free:
+        fixed[span.start:span.stop] = False
+    if not (rows[:, fixed] == rows[0, fixed]).all():
+        raise CdrError('messages of different layouts')
+    sec = rows[:, 4:8].copy().view('<i4')[:, 0].astype(np.int64)
+    nanosec = rows[:, 8:12].copy().view('<u4')[:, 0].astype(np.int64)
+    values = [rows[:, offset:offset + 8 * count].copy().view('<f8')
+              for offset, count in arrays]
+    return Block((sec * 1_000_000_000 + nanosec).tolist(), frame_id, names, values)
+
+
+def joint_state_block(datas: Sequence[bytes]) -> Block:
+    """Read JointStates of one layout: arrays position, velocity, effort (CdrError if not)."""
+    return _block(datas, _joint_state_layout)
+
+
+def joint_trajectory_block(datas: Sequence[bytes]) -> Block:
+    """Read one-point JointTrajectories of one layout: the point's four arrays."""
+    return _block(datas, _joint_trajectory_layout)
+
+
+_PATTERNS: dict[tuple[str, ...], list[tuple[str, bytes]]] = {}
+
+
+def _key_patterns(keys: Sequence[str]) -> list[tuple[str, bytes]]:
+    """CDR strings of the keys (length, bytes, NUL), cached per key tuple."""
+    found = _PATTERNS.get(tuple(keys))
+    if found is None:
+        found = [(k, _U32.pack(len(k.encode()) + 1) + k.encode() + b'\x00') for k in keys]
+        _PATTERNS[tuple(keys)] = found
+    return found
+
+
+def diagnostic_values(data: bytes, name: str,
+                      keys: Sequence[str]) -> tuple[int, dict[str, str] | None]:
+    """
+    Return the stamp and the ``keys`` of the status called ``name`` of a DiagnosticArray.
+
+    Looks the keys up by their CDR strings (each after the one before, in the
+    order given) instead of reading every pair; falls back to
+    :func:`diagnostic_array` when the array does not have exactly that one status
+    or a key is not found where a key can be. The values are None if no status
+    has the name.
+    """
+    try:
+        r = _Reader(data)
+        stamp, _ = r.header()
+        if r.u32() == 1:
+            r.pos += 1  # level
+            if r.string() != name:
+                return stamp, None
+            r.string()
+            r.string()
+            start = r.pos
+            values = {}
+            find, unpack, size_all = data.find, _U32.unpack_from, len(data)
+            for key, pattern in _key_patterns(keys):
+                at = find(pattern, start)
+                if at < 0 or (at - 4) % 4:
+                    at = find(pattern, r.pos)
+                    if at < 0 or (at - 4) % 4:
+                        break
+                pos = at + len(pattern)
+                pos += -(pos - 4) % 4
+                (size,) = unpack(data, pos)
+                end = pos + 4 + size
+                if size == 0 or end > size_all or data[end - 1] != 0:
+                    break
+                values[key] = data[pos + 4:end - 1].decode('utf-8')
+                start = end
+            else:
+                return stamp, values
+    except (struct.error, UnicodeDecodeError, IndexError):
+        pass
+    full = diagnostic_array(data)
+    for status_name, pairs in full.fields['status']:
+        if status_name == name:
+            return full.stamp, {k: pairs[k] for k in keys if k in pairs}
+    return full.stamp, None

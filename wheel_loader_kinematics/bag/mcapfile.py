@@ -13,8 +13,10 @@ cut short, the complete message records before the cut are kept too.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 import struct
+from typing import NamedTuple
 
 __all__ = ['Channel', 'McapError', 'MAGIC', 'Message', 'Scan', 'Schema', 'scan', 'is_complete']
 
@@ -56,8 +58,7 @@ class Channel:
     metadata: dict[str, str]
 
 
-@dataclass(frozen=True)
-class Message:
+class Message(NamedTuple):
     """A Message record: channel id, log time (ns) and the message bytes."""
 
     channel_id: int
@@ -80,6 +81,10 @@ class Scan:
     damage: str = ''
     #: Messages kept from a cut-short uncompressed chunk.
     from_partial_chunk: int = 0
+    #: Which topics to keep the messages of (None: all).
+    keep: Callable[[str], bool] | None = None
+    #: Channels whose messages are skipped (topics ``keep`` refuses).
+    skipped: set[int] = field(default_factory=set)
 
 
 def is_complete(data: bytes) -> bool:
@@ -161,7 +166,9 @@ def _records(result: Scan, data: bytes, pos: int, end: int, in_chunk: bool) -> t
                 channel_id, _, log_time, _ = unpack_message(data, body_start)
                 if channel_id not in result.channels:
                     return pos, f'a message on unknown channel {channel_id} at offset {pos}'
-                messages.append(Message(channel_id, log_time, data[body_start + 22:body_end]))
+                if channel_id not in result.skipped:
+                    messages.append(Message(channel_id, log_time,
+                                            data[body_start + 22:body_end]))
             elif op == _OP_CHUNK and not in_chunk:
                 _chunk(result, data[body_start:body_end])
             elif op == _OP_SCHEMA:
@@ -170,6 +177,8 @@ def _records(result: Scan, data: bytes, pos: int, end: int, in_chunk: bool) -> t
             elif op == _OP_CHANNEL:
                 channel = _channel(data[body_start:body_end])
                 result.channels[channel.id] = channel
+                if result.keep is not None and not result.keep(channel.topic):
+                    result.skipped.add(channel.id)
             elif op in (_OP_DATA_END, _OP_FOOTER) and not in_chunk:
                 result.finished = True
                 return body_end, ''
@@ -208,14 +217,15 @@ def _partial_chunk(result: Scan, data: bytes, start: int, end: int) -> None:
         return
 
 
-def scan(data: bytes) -> Scan:
+def scan(data: bytes, keep: Callable[[str], bool] | None = None) -> Scan:
     """
     Read an MCAP file's data section record by record, complete or cut short.
 
+    ``keep(topic)`` chooses the topics whose messages are returned (default all).
     Raises McapError if the bytes do not start with the MCAP magic (an empty file is
     an empty scan: a recording killed before anything reached the disk).
     """
-    result = Scan()
+    result = Scan(keep=keep)
     if len(data) == 0:
         result.damage = 'empty file'
         return result

@@ -30,6 +30,17 @@ trajectory clock's ``time_scale`` from the diagnostics (``time_scale`` is the
 rate of the reported ``trajectory_time``, rounded to 6 significant digits). A trajectory with a
 zero header stamp starts when the node received it; its start is recovered
 exactly from the ``trajectory_time`` the node reported.
+
+Speed: the bag is read record by record (:mod:`~wheel_loader_kinematics.bag.mcapfile`,
+only the topics compared), the node's outputs of one layout are decoded all at
+once (:func:`~wheel_loader_kinematics.bag.cdr.joint_state_block`), and each tick
+runs :meth:`~wheel_loader_kinematics.messages.Solver.advance`, the kinematics
+of the node's ``Solver.tick`` without building the messages.
+
+Many bags (:func:`replay_many`): each bag is checked on its own, in this
+process, in ``--jobs`` local processes or on a Dask distributed cluster
+(``--scheduler``); one table sums them up and a JUnit XML file can report
+them to CI.
 """
 
 from __future__ import annotations
@@ -39,9 +50,13 @@ from bisect import bisect_left
 from collections.abc import Sequence
 import copy
 from dataclasses import dataclass, field
+import glob
 import math
+from operator import attrgetter
 import os
+from pathlib import Path
 import sys
+import time
 from typing import Any
 
 from wheel_loader_kinematics.bag import cdr
@@ -56,8 +71,9 @@ from wheel_loader_kinematics.bag.common import (
     TOPIC_JOINT_STATES,
 )
 
-__all__ = ['DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'replay', 'replay_main',
-           'ReplayReport']
+__all__ = ['BagOutcome', 'DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'find_bags', 'junit_xml',
+           'replay', 'replay_main', 'replay_many', 'ReplayOptions', 'ReplayReport',
+           'summary_table']
 
 #: Relative tolerance on every compared value: |replayed - recorded| <= tol * max(1, |recorded|).
 #: The replay runs the same code on the same bytes, so on the recording machine the
@@ -72,6 +88,9 @@ DEFAULT_RACE_WINDOW = 1.0
 #: Diagnostics keys of the loop errors (m).
 LOOP_ERRORS = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total')
 
+#: Diagnostics keys the replay reads (loop errors, settings, trajectory clock).
+_DIAGNOSTIC_KEYS = (*LOOP_ERRORS, 'tolerance', 'mode', 'trajectory_time')
+
 _TYPES = {
     TOPIC_CYLINDER_COMMAND: 'sensor_msgs/msg/JointState',
     TOPIC_BUCKET_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
@@ -79,6 +98,13 @@ _TYPES = {
     TOPIC_JOINT_ACCELERATIONS: 'trajectory_msgs/msg/JointTrajectory',
     TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
+
+_INPUTS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
+
+#: The node's outputs the replay compares, and what of them.
+_OUTPUTS = {TOPIC_JOINT_STATES: 'positions, velocities',
+            TOPIC_JOINT_ACCELERATIONS: 'accelerations',
+            TOPIC_DIAGNOSTICS: 'loop errors'}
 
 
 @dataclass
@@ -99,6 +125,9 @@ class ReplayReport:
     failed_ticks: int = 0
     first_failure: str = ''
     params: dict[str, Any] = field(default_factory=dict)
+    #: Output topics compared (bag topic names) and the package topics absent.
+    compared: list[str] = field(default_factory=list)
+    absent: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -117,6 +146,9 @@ class ReplayReport:
         lines = [
             f'replay {self.bag}: mechanism {self.mechanism}, {self.ticks} ticks, inputs: '
             f'{inputs}, {self.diagnostics} diagnostics',
+            'compared: ' + ', '.join(self.compared) + '; absent: '
+            + (', '.join(f'{t} ({_OUTPUTS[t]} not compared)' for t in self.absent)
+               or 'none'),
             'solver: ' + ', '.join(f'{k} {v}' for k, v in self.params.items()),
             f'{"joint":<24}{"max |d position|":>18}{"max |d velocity|":>18}'
             f'{"max |d acceleration|":>22}',
@@ -124,8 +156,9 @@ class ReplayReport:
         for joint, d in self.joints.items():
             lines.append(f'{joint:<24}{d["position"]:>18.3e}{d["velocity"]:>18.3e}'
                          f'{d["acceleration"]:>22.3e}')
-        lines.append('loop errors max |d| (m): ' + ', '.join(
-            f'{k} {v:.3e}' for k, v in self.loops.items()))
+        if self.loops:
+            lines.append('loop errors max |d| (m): ' + ', '.join(
+                f'{k} {v:.3e}' for k, v in self.loops.items()))
         if self.reassigned:
             lines.append(f'ticks matched with a racing input on the other side of the tick: '
                          f'{self.reassigned}')
@@ -139,15 +172,17 @@ class ReplayReport:
 
 
 class _Tick:
-    """One recorded tick: time, joint_states, and the matching outputs if recorded."""
+    """One recorded tick: time, joint names and values, the matching outputs if recorded."""
 
-    __slots__ = ('time', 'joint_state', 'accelerations', 'loops', 'values')
+    __slots__ = ('time', 'names', 'position', 'velocity', 'acceleration', 'loops', 'values')
 
-    def __init__(self, time: int, joint_state: Any) -> None:
+    def __init__(self, time: int, names: list[str], position: tuple, velocity: tuple) -> None:
         self.time = time
-        self.joint_state = joint_state
-        self.accelerations: Any = None
-        self.loops: dict[str, float] | None = None
+        self.names = names
+        self.position = position
+        self.velocity = velocity
+        self.acceleration: tuple | None = None
+        self.loops: tuple | None = None
         self.values: dict[str, str] | None = None
 
 
@@ -165,56 +200,215 @@ def _find_topic(types: dict[str, str], name: str, namespace: str | None) -> str 
     return hits[0] if hits else None
 
 
-def _deserialize(msg: Any, cls: Any) -> Any:
-    """Deserialize an input exactly as the node's subscription does (rclpy)."""
+def _deserialize(data: bytes, cls: Any, topic: str, log_time: int) -> Any:
+    """Deserialize a message exactly as the node's subscription does (rclpy)."""
     from rclpy.serialization import deserialize_message
     try:
-        return deserialize_message(msg.data, cls)
+        return deserialize_message(data, cls)
     except Exception as exc:  # noqa: BLE001 - corrupt bytes raise several kinds
-        raise BagError(f'corrupt {msg.topic} message at log time {msg.log_time} ns '
+        raise BagError(f'corrupt {topic} message at log time {log_time} ns '
                        f'({exc})') from None
-
-
-_READERS = {TOPIC_JOINT_STATES: cdr.joint_state,
-            TOPIC_JOINT_ACCELERATIONS: cdr.joint_trajectory,
-            TOPIC_DIAGNOSTICS: cdr.diagnostic_array}
-
-
-def _as_stamped(name: str, msg: Any) -> cdr.Stamped:
-    """Turn an rclpy output message into what the fast readers return."""
-    stamp, frame_id = _stamp(msg.header), msg.header.frame_id
-    if name == TOPIC_JOINT_STATES:
-        return cdr.Stamped(stamp, frame_id, {'name': list(msg.name),
-                                             'position': list(msg.position),
-                                             'velocity': list(msg.velocity)})
-    if name == TOPIC_JOINT_ACCELERATIONS:
-        return cdr.Stamped(stamp, frame_id, {
-            'joint_names': list(msg.joint_names),
-            'accelerations': [list(p.accelerations) for p in msg.points]})
-    return cdr.Stamped(stamp, frame_id, {'status': [
-        (st.name, {kv.key: kv.value for kv in st.values}) for st in msg.status]})
-
-
-def _decode_output(msg: Any, name: str, cls: Any) -> cdr.Stamped:
-    """Read a recorded output for comparison: fast CDR reader, else rclpy."""
-    try:
-        return _READERS[name](msg.data)
-    except cdr.CdrError:
-        return _as_stamped(name, _deserialize(msg, cls))
 
 
 def _stamp(header: Any) -> int:
     return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
 
 
-def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]:
-    """Read, check and deserialize what the replay needs; raise BagError if unusable."""
-    contents = read_bag(path)
-    types = contents.types
+def _mcap_storage(path: Path) -> Path | None:
+    """Return the MCAP file of a bag (bare file or directory), None for other storage."""
+    if path.is_file():
+        return path if path.suffix == '.mcap' else None
+    meta = path / 'metadata.yaml'
+    if not meta.is_file():
+        if any(p.suffix in ('.mcap', '.db3') for p in path.iterdir()):
+            raise BagError(f'{path}: no metadata.yaml: an unfinished recording (make it '
+                           f'complete with `wheel-loader-kinematics reindex {path}`)')
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    import yaml
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+    try:
+        info = yaml.load(meta.read_text(encoding='utf-8'),
+                         Loader=loader)['rosbag2_bagfile_information']  # noqa: S506
+        storage, files = info['storage_identifier'], info['relative_file_paths']
+        compression = info.get('compression_mode') or ''
+    except Exception as exc:  # noqa: BLE001 - any YAML or structure error
+        raise BagError(f'{meta}: not rosbag2 metadata ({type(exc).__name__})') from None
+    if storage != 'mcap' or len(files) != 1 or compression:
+        return None  # rosbags reads the rest
+    return path / str(files[0])
+
+
+def _wanted(topic: str) -> bool:
+    return topic.rstrip('/').rsplit('/', 1)[-1] in ('cylinder_command', 'bucket_trajectory',
+                                                   'joint_states', 'joint_accelerations',
+                                                   'diagnostics')
+
+
+def _read(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, bytes]]]]:
+    """Return the bag's topic types and the messages (log time, bytes) of the topics used."""
+    from wheel_loader_kinematics.bag import mcapfile
+
+    if not path.exists():
+        raise BagError(f'{path}: no such file or directory')
+    storage = _mcap_storage(path)
+    by_topic: dict[str, list[tuple[int, bytes]]] = {}
+    if storage is None:
+        contents = read_bag(path)
+        for msg in contents.messages:
+            if _wanted(msg.topic):
+                by_topic.setdefault(msg.topic, []).append((msg.log_time, msg.data))
+        return contents.types, by_topic
+    try:
+        data = storage.read_bytes()
+    except OSError as exc:
+        raise BagError(f'{storage}: cannot be read ({exc.strerror})') from None
+    if not mcapfile.is_complete(data):
+        if data.startswith(mcapfile.MAGIC) or not data:
+            raise BagError(f'{storage}: no MCAP footer: an unfinished recording (make it '
+                           f'complete with `wheel-loader-kinematics reindex {path}`)')
+        raise BagError(f'{storage}: not an MCAP file')
+    try:
+        found = mcapfile.scan(data, keep=_wanted)
+    except mcapfile.McapError as exc:
+        raise BagError(f'{storage}: {exc}') from None
+    if found.damage:
+        raise BagError(f'{storage}: a damaged MCAP file ({found.damage})')
+    schemas = found.schemas
+    types = {}
+    for cid, channel in found.channels.items():
+        schema = schemas.get(channel.schema_id)
+        if schema is None:
+            raise BagError(f'{storage}: channel {channel.topic} has no schema')
+        types[channel.topic] = schema.name
+        if cid not in found.skipped:
+            by_topic.setdefault(channel.topic, [])
+    topic_of = {cid: c.topic for cid, c in found.channels.items()}
+    for msg in found.messages:
+        by_topic[topic_of[msg.channel_id]].append((msg.log_time, msg.data))
+    for items in by_topic.values():
+        items.sort(key=lambda item: item[0])
+    return types, by_topic
+
+
+@dataclass
+class _Recorded:
+    """What the replay needs of a bag: inputs in receive order, the recorded ticks."""
+
+    topics: dict[str, str | None]
+    inputs: list[tuple[int, int, Any]]
+    counts: dict[str, int]
+    ticks: list[_Tick]
+    frame_id: str
+    diagnostics: int
+
+
+def _joint_state_ticks(path: Path, topic: str, items: list[tuple[int, bytes]],
+                       cls: Any) -> tuple[dict[int, _Tick], str]:
+    """Decode the recorded joint_states (all at once when they share a layout)."""
+    datas = [d for _, d in items]
+    try:
+        block = cdr.joint_state_block(datas)
+    except cdr.CdrError:
+        block = None
+    if block is not None:
+        names = block.names
+        n = len(names)
+        if n == 0 or block.arrays[0].shape[1] != n or block.arrays[1].shape[1] != n:
+            raise BagError(f'{path}: {topic} messages hold {n} joint names, '
+                           f'{block.arrays[0].shape[1]} positions and '
+                           f'{block.arrays[1].shape[1]} velocities: not the node output')
+        ticks: dict[int, _Tick] = {}
+        for stamp, pos, vel in zip(block.stamps, map(tuple, block.arrays[0].tolist()),
+                                   map(tuple, block.arrays[1].tolist()), strict=True):
+            if stamp not in ticks:
+                ticks[stamp] = _Tick(stamp, names, pos, vel)
+        return ticks, block.frame_id
+    ticks = {}
+    frame_id = ''
+    for k, (log_time, data) in enumerate(items):
+        try:
+            js = cdr.joint_state(data)
+            stamp, frame, f = js.stamp, js.frame_id, js.fields
+        except cdr.CdrError:
+            msg = _deserialize(data, cls, topic, log_time)
+            stamp, frame = _stamp(msg.header), msg.header.frame_id
+            f = {'name': list(msg.name), 'position': list(msg.position),
+                 'velocity': list(msg.velocity)}
+        n = len(f['name'])
+        if n == 0 or len(f['position']) != n or len(f['velocity']) != n:
+            raise BagError(f'{path}: {topic} message at log time {log_time} ns holds {n} '
+                           f'joint names, {len(f["position"])} positions and '
+                           f'{len(f["velocity"])} velocities: not the node output')
+        if k == 0:
+            frame_id = frame
+        if stamp not in ticks:
+            ticks[stamp] = _Tick(stamp, f['name'], tuple(f['position']), tuple(f['velocity']))
+    return ticks, frame_id
+
+
+def _add_accelerations(ticks: dict[int, _Tick], topic: str,
+                       items: list[tuple[int, bytes]], cls: Any) -> None:
+    datas = [d for _, d in items]
+    try:
+        block = cdr.joint_trajectory_block(datas)
+        rows = zip(block.stamps, map(tuple, block.arrays[2].tolist()), strict=True)
+    except cdr.CdrError:
+        rows = []
+        for log_time, data in items:
+            try:
+                jt = cdr.joint_trajectory(data)
+                stamp, accelerations = jt.stamp, jt.fields['accelerations']
+            except cdr.CdrError:
+                msg = _deserialize(data, cls, topic, log_time)
+                stamp = _stamp(msg.header)
+                accelerations = [list(p.accelerations) for p in msg.points]
+            if accelerations:
+                rows.append((stamp, tuple(accelerations[0])))
+    for stamp, acc in rows:
+        tick = ticks.get(stamp)
+        if tick is not None:
+            tick.acceleration = acc
+
+
+def _add_diagnostics(ticks: dict[int, _Tick], topic: str,
+                     items: list[tuple[int, bytes]], cls: Any) -> int:
+    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
+
+    count = 0
+    for log_time, data in items:
+        try:
+            stamp, values = cdr.diagnostic_values(data, DIAGNOSTIC_NAME, _DIAGNOSTIC_KEYS)
+        except cdr.CdrError:
+            msg = _deserialize(data, cls, topic, log_time)
+            stamp, values = _stamp(msg.header), None
+            for st in msg.status:
+                if st.name == DIAGNOSTIC_NAME:
+                    values = {kv.key: kv.value for kv in st.values}
+        tick = ticks.get(stamp)
+        if tick is None or values is None:
+            continue
+        try:
+            tick.loops = tuple(float(values[k]) for k in LOOP_ERRORS)
+        except (KeyError, ValueError):
+            raise BagError(f'diagnostics at stamp {stamp} ns lack the loop errors '
+                           f'{", ".join(LOOP_ERRORS)}') from None
+        tick.values = values
+        count += 1
+    return count
+
+
+def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
+    """Read, check and decode what the replay needs; raise BagError if unusable."""
+    path = Path(path)
+    types, by_topic = _read(path)
     topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
-    if topics[TOPIC_JOINT_STATES] is None:
-        raise BagError(f'{path}: no joint_states topic (topics: '
-                       f'{", ".join(types) or "none"}); it is not a recording of the node')
+    js_topic = topics[TOPIC_JOINT_STATES]
+    if js_topic is None or not by_topic.get(js_topic):
+        present = [t for t in (topics[n] for n in _OUTPUTS) if t and by_topic.get(t)]
+        what = 'no joint_states topic' if js_topic is None else f'{js_topic} has no messages'
+        raise BagError(f'{path}: {what} (topics: {", ".join(types) or "none"}): '
+                       + ('nothing the node publishes to compare' if not present else
+                          'no ticks to compare'))
     if topics[TOPIC_CYLINDER_COMMAND] is None and topics[TOPIC_BUCKET_TRAJECTORY] is None:
         raise BagError(f'{path}: neither cylinder_command nor bucket_trajectory was recorded: '
                        'no inputs to replay')
@@ -222,46 +416,30 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> dict[str, Any]
         if topic is not None and types[topic] != _TYPES[name]:
             raise BagError(f'{path}: {topic} has type {types[topic]}, expected {_TYPES[name]}')
     classes = {name: message_class(msgtype) for name, msgtype in _TYPES.items()}
-    by_topic = {t: n for n, t in topics.items() if t is not None}
-    data: dict[str, Any] = {name: [] for name in _TYPES}
-    inputs = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
-    for msg in contents.messages:
-        name = by_topic.get(msg.topic)
-        if name in inputs:
-            data[name].append((msg.log_time, _deserialize(msg, classes[name])))
-        elif name is not None:
-            data[name].append((msg.log_time, _decode_output(msg, name, classes[name])))
-    if not data[TOPIC_JOINT_STATES]:
-        raise BagError(f'{path}: {topics[TOPIC_JOINT_STATES]} has no messages')
-    return data
-
-
-def _ticks(data: dict[str, Any]) -> list[_Tick]:
-    """Collect the recorded ticks by joint_states stamp with their other outputs."""
-    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
-
-    ticks: dict[int, _Tick] = {}
-    for _, js in data[TOPIC_JOINT_STATES]:
-        ticks.setdefault(js.stamp, _Tick(js.stamp, js))
-    for _, jt in data[TOPIC_JOINT_ACCELERATIONS]:
-        tick = ticks.get(jt.stamp)
-        if tick is not None and jt.fields['accelerations']:
-            tick.accelerations = jt.fields['accelerations'][0]
-    for _, diag in data[TOPIC_DIAGNOSTICS]:
-        tick = ticks.get(diag.stamp)
-        if tick is None:
-            continue
-        for name, values in diag.fields['status']:
-            if name != DIAGNOSTIC_NAME:
-                continue
-            try:
-                tick.loops = {k: float(values[k]) for k in LOOP_ERRORS}
-            except (KeyError, ValueError):
-                raise BagError(f'diagnostics at stamp {tick.time} ns lack the loop errors '
-                               f'{", ".join(LOOP_ERRORS)}') from None
-            tick.values = values
-    return [ticks[k] for k in sorted(ticks)]
-
+    inputs = []
+    counts = {}
+    for kind, name in enumerate(_INPUTS):
+        items = by_topic.get(topics[name], []) if topics[name] else []
+        counts[name] = len(items)
+        inputs += [(t, kind, _deserialize(d, classes[name], topics[name], t))
+                   for t, d in items]
+    inputs.sort(key=lambda item: item[0])
+    ticks, frame_id = _joint_state_ticks(path, js_topic, by_topic[js_topic],
+                                         classes[TOPIC_JOINT_STATES])
+    acc_topic = topics[TOPIC_JOINT_ACCELERATIONS]
+    if acc_topic and by_topic.get(acc_topic):
+        _add_accelerations(ticks, acc_topic, by_topic[acc_topic],
+                           classes[TOPIC_JOINT_ACCELERATIONS])
+    diagnostics = 0
+    diag_topic = topics[TOPIC_DIAGNOSTICS]
+    if diag_topic and by_topic.get(diag_topic):
+        diagnostics = _add_diagnostics(ticks, diag_topic, by_topic[diag_topic],
+                                       classes[TOPIC_DIAGNOSTICS])
+    out = {n: t for n, t in topics.items() if n in _OUTPUTS}
+    out.update({n: (t if t and by_topic.get(t) else None) for n, t in out.items()})
+    topics.update(out)
+    return _Recorded(topics, inputs, counts, [ticks[k] for k in sorted(ticks)], frame_id,
+                     diagnostics)
 
 def _float(text: str | None) -> float | None:
     try:
@@ -286,16 +464,17 @@ def _infer_time_scale(ticks: list[_Tick]) -> float | None:
     return float(f'{best[1]:.6g}')
 
 
-def _params(ticks: list[_Tick], overrides: dict[str, Any]) -> dict[str, Any]:
+
+def _params(recorded: _Recorded, overrides: dict[str, Any]) -> dict[str, Any]:
     """Solver settings: the command line's, else what the recorded data shows."""
     from wheel_loader_kinematics.messages import JOINT_NAMES
 
+    ticks = recorded.ticks
     inferred: dict[str, Any] = {}
-    first = ticks[0].joint_state
-    names = first.fields['name']
+    names = ticks[0].names
     if names and names[0].endswith(JOINT_NAMES[0]):
         inferred['joint_prefix'] = names[0][:-len(JOINT_NAMES[0])]
-    inferred['frame_id'] = first.frame_id
+    inferred['frame_id'] = recorded.frame_id
     for tick in ticks:
         if tick.values is not None:
             tolerance = _float(tick.values.get('tolerance'))
@@ -314,33 +493,58 @@ class _Comparison:
     """Running maxima of the differences and the failure count."""
 
     def __init__(self, joints: Sequence[str], tolerance: float) -> None:
+        from wheel_loader_kinematics.messages import JOINT_FIELDS
+
         self.tolerance = tolerance
+        self.names = list(joints)
         self.joints = {j: {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0}
                        for j in joints}
         self.loops = dict.fromkeys(LOOP_ERRORS, 0.0)
+        self.position = attrgetter(*(f[1] for f in JOINT_FIELDS))
+        self.velocity = attrgetter(*(f[2] for f in JOINT_FIELDS))
+        self.acceleration = attrgetter(*(f[3] for f in JOINT_FIELDS))
+        self.loop_errors = attrgetter(*LOOP_ERRORS)
+        self._state: Any = None
+        self._cached: tuple[tuple, tuple, tuple, tuple] = ((), (), (), ())
 
-    @staticmethod
-    def _columns(tick: _Tick, out: Any) -> list[tuple[str, list[float], list[float]]] | None:
+    def _columns(self, tick: _Tick, state: Any) -> list[tuple[str, tuple, tuple]] | None:
         """Replayed and recorded values side by side (None if the joints differ)."""
-        fields = tick.joint_state.fields
-        js = out.joint_state
-        if list(js.name) != fields['name']:
+        if tick.names is not self.names and tick.names != self.names:
             return None
-        columns = [('position', js.position.tolist(), fields['position']),
-                   ('velocity', js.velocity.tolist(), fields['velocity'])]
-        if tick.accelerations is not None:
-            columns.append(('acceleration', out.accelerations.points[0].accelerations.tolist(),
-                            tick.accelerations))
+        pos, vel, acc, loops = self._values(state)
+        columns = [('position', pos, tick.position), ('velocity', vel, tick.velocity)]
+        if tick.acceleration is not None:
+            columns.append(('acceleration', acc, tick.acceleration))
+        if tick.loops is not None:
+            columns.append(('loops', loops, tick.loops))
         return columns
 
-    def score(self, tick: _Tick, out: Any, state: Any) -> float:
-        """Largest scaled difference |d| / max(1, |recorded|) of a candidate tick output."""
-        columns = self._columns(tick, out)
+    def _values(self, state: Any) -> tuple[tuple, tuple, tuple, tuple]:
+        """Return the replayed values of a State (cached: held ticks repeat one State)."""
+        if state is not self._state:
+            self._state = state
+            self._cached = (self.position(state), self.velocity(state),
+                            self.acceleration(state), self.loop_errors(state))
+        return self._cached
+
+    def score(self, tick: _Tick, state: Any) -> float:
+        """Largest scaled difference |d| / max(1, |recorded|) of a candidate tick."""
+        if tick.names is self.names or tick.names == self.names:
+            pos, vel, acc, loops = self._values(state)
+            if (pos == tick.position and vel == tick.velocity
+                    and (tick.acceleration is None or acc == tick.acceleration)):
+                # the usual case: bit-identical joints; loop errors printed to 7 digits
+                if tick.loops is None or loops == tick.loops:
+                    return 0.0
+                worst = 0.0
+                for a, b in zip(loops, tick.loops, strict=True):
+                    d = abs(a - b) / max(1.0, abs(b))
+                    if not d <= worst:
+                        worst = d if d == d else math.inf
+                return worst
+        columns = self._columns(tick, state)
         if columns is None:
             return math.inf
-        if tick.loops is not None:
-            columns.append(('loops', [getattr(state, k) for k in LOOP_ERRORS],
-                            [tick.loops[k] for k in LOOP_ERRORS]))
         worst = 0.0
         for _, replayed, recorded in columns:
             if replayed == recorded:  # the usual case: bit-identical
@@ -353,34 +557,29 @@ class _Comparison:
                     worst = d if d == d else math.inf  # NaN counts as infinite
         return worst
 
-    def record(self, tick: _Tick, out: Any, state: Any) -> str:
+    def record(self, tick: _Tick, state: Any) -> str:
         """Fold a chosen candidate into the maxima; return a failure note or ''."""
-        columns = self._columns(tick, out)
-        names = tick.joint_state.fields['name']
+        columns = self._columns(tick, state)
         if columns is None:
-            return f'joint names differ: recorded {names}, replayed {list(out.joint_state.name)}'
+            return f'joint names differ: recorded {tick.names}, replayed {self.names}'
         note = ''
         for what, replayed, recorded in columns:
             if replayed == recorded:
                 continue
             if len(replayed) != len(recorded):
                 return f'{what}: {len(recorded)} values recorded, {len(replayed)} replayed'
-            for name, a, b in zip(names, replayed, recorded, strict=False):
+            keys = LOOP_ERRORS if what == 'loops' else tick.names
+            for name, a, b in zip(keys, replayed, recorded, strict=True):
                 d = abs(a - b)
-                entry = self.joints.setdefault(
-                    name, {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0})
-                if not d <= entry[what]:
-                    entry[what] = d if d == d else math.inf
+                entry = (self.loops if what == 'loops' else self.joints.setdefault(
+                    name, {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0}))
+                key = name if what == 'loops' else what
+                if not d <= entry[key]:
+                    entry[key] = d if d == d else math.inf
                 if not note and not d <= self.tolerance * max(1.0, abs(b)):
-                    note = f'{name} {what}: replayed {a!r}, recorded {b!r} (|d| {d:.3e})'
-        if tick.loops is not None:
-            for key in LOOP_ERRORS:
-                a, b = getattr(state, key), tick.loops[key]
-                d = abs(a - b)
-                if not d <= self.loops[key]:
-                    self.loops[key] = d if d == d else math.inf
-                if not note and not d <= self.tolerance * max(1.0, abs(b)):
-                    note = f'{key}: replayed {a!r}, recorded {b!r} m (|d| {d:.3e})'
+                    unit = ' m' if what == 'loops' else ''
+                    label = name if what == 'loops' else f'{name} {what}'
+                    note = f'{label}: replayed {a!r}, recorded {b!r}{unit} (|d| {d:.3e})'
         return note
 
 
@@ -405,6 +604,7 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
         if elapsed is not None:
             return tick.time - round(elapsed / time_scale * 1e9)
     return log_time
+
 
 
 class _Feeder:
@@ -438,14 +638,15 @@ class _Feeder:
                     msg, log_time, until, self.ticks, self.times, self.time_scale))
             self.applied += 1
 
-    def _evaluate(self, tick: _Tick, score: Any) -> tuple[Any, Any, float]:
-        out = self.solver.tick(tick.time, diagnostics=False)
-        return out, self.solver.state, score(tick, out, self.solver.state)
+    def _evaluate(self, tick: _Tick, score: Any) -> tuple[float, Any, float]:
+        state = self.solver.advance(tick.time)
+        value = score(tick, state)
+        return value, state, value
 
     def best(self, tick: _Tick, nominal: int, latest: int, score: Any,
              tolerance: float) -> tuple[bool, Any, Any]:
         """
-        Return (reassigned, output, state) of the tick as the node most likely ran it.
+        Return (reassigned, score, state) of the tick as the node most likely ran it.
 
         Inputs before ``nominal`` were received (by the recorder) before the tick, those
         before ``latest`` within the race window after it. The nominal assignment wins
@@ -505,35 +706,42 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
 
     mech = mechanism if isinstance(mechanism, Mechanism) else load_mechanism(mechanism)
-    data = _load(path, namespace)
-    ticks = _ticks(data)
-    settings = _params(ticks, params or {})
+    recorded = _load(path, namespace)
+    ticks = recorded.ticks
+    settings = _params(recorded, params or {})
     try:
         solver_params = SolverParams(**settings)
         solver = Solver(mech, solver_params)
     except (TypeError, ValueError) as exc:
         raise BagError(f'unusable solver settings {settings}: {exc}') from None
 
-    inputs = sorted([(t, 0, m) for t, m in data[TOPIC_CYLINDER_COMMAND]]
-                    + [(t, 1, m) for t, m in data[TOPIC_BUCKET_TRAJECTORY]],
-                    key=lambda item: item[0])
+    inputs = recorded.inputs
     times = [t.time for t in ticks]
+    topics = recorded.topics
     report = ReplayReport(str(path), mech.name, tolerance, ticks=len(ticks),
-                          inputs={TOPIC_CYLINDER_COMMAND: len(data[TOPIC_CYLINDER_COMMAND]),
-                                  TOPIC_BUCKET_TRAJECTORY: len(data[TOPIC_BUCKET_TRAJECTORY])},
-                          diagnostics=sum(t.loops is not None for t in ticks),
-                          params=settings)
+                          inputs=dict(recorded.counts), diagnostics=recorded.diagnostics,
+                          params=settings,
+                          compared=[topics[n] for n in _OUTPUTS if topics[n]],
+                          absent=[n for n in _OUTPUTS if not topics[n]])
     compare = _Comparison([solver_params.joint_prefix + n for n in JOINT_NAMES], tolerance)
+    if report.absent and TOPIC_DIAGNOSTICS in report.absent:
+        compare.loops = {}
 
     feeder = _Feeder(solver, inputs, ticks, solver_params.time_scale)
     window = race_window * 1e9
     input_times = [item[0] for item in inputs]
     for k, tick in enumerate(ticks):
         nominal = bisect_left(input_times, tick.time)
-        latest = bisect_left(input_times, tick.time + window)
-        reassigned, out, state = feeder.best(tick, nominal, latest, compare.score, tolerance)
+        reassigned = False
+        if nominal <= feeder.applied:  # no new input: the tick as the node ran it, if it fits
+            state = feeder.solver.advance(tick.time)
+            score = compare.score(tick, state)
+        if nominal > feeder.applied or score > tolerance:
+            latest = bisect_left(input_times, tick.time + window)
+            reassigned, score, state = feeder.best(tick, nominal, latest, compare.score,
+                                                   tolerance)
         report.reassigned += reassigned
-        note = compare.record(tick, out, state)
+        note = compare.record(tick, state) if score != 0.0 else ''  # 0: bit-identical
         if note:
             report.failed_ticks += 1
             if not report.first_failure:
@@ -544,13 +752,199 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     return report
 
 
+# ----------------------------------------------------------------------------
+# Many bags.
+
+@dataclass(frozen=True)
+class ReplayOptions:
+    """The settings every bag of a run is replayed with (picklable for workers)."""
+
+    mechanism: str = 'li2015'
+    tolerance: float = DEFAULT_TOLERANCE
+    namespace: str | None = None
+    race_window: float = DEFAULT_RACE_WINDOW
+    time_scale: float | None = None
+
+
+@dataclass(frozen=True)
+class BagOutcome:
+    """One bag's line of the summary: ticks, largest difference, verdict and why."""
+
+    bag: str
+    verdict: str  # 'OK', 'FAIL' or 'UNUSABLE'
+    ticks: int | None = None
+    max_difference: float | None = None
+    detail: str = ''
+    seconds: float = 0.0
+
+    @property
+    def code(self) -> int:
+        """Exit status of this bag alone: 0 OK, 1 beyond tolerance, 2 unusable."""
+        return {'OK': 0, 'FAIL': 1}.get(self.verdict, 2)
+
+
+def check_bag(bag: str, options: ReplayOptions) -> BagOutcome:
+    """Replay one bag; never raises (an unusable bag or mechanism is its verdict)."""
+    from wheel_loader_kinematics.mechanism import MechanismError
+
+    start = time.perf_counter()
+    try:
+        report = replay(bag, options.mechanism, options.tolerance,
+                        namespace=options.namespace, race_window=options.race_window,
+                        params={'time_scale': options.time_scale})
+    except BagError as exc:
+        return BagOutcome(bag, 'UNUSABLE', detail=str(exc),
+                          seconds=time.perf_counter() - start)
+    except (MechanismError, OSError) as exc:
+        return BagOutcome(bag, 'UNUSABLE', detail=f'mechanism {options.mechanism!r}: {exc}',
+                          seconds=time.perf_counter() - start)
+    except Exception as exc:  # noqa: BLE001 - one bag never stops the others
+        return BagOutcome(bag, 'UNUSABLE', detail=f'{type(exc).__name__}: {exc}',
+                          seconds=time.perf_counter() - start)
+    detail = ''
+    if report.absent:
+        detail = 'not compared: ' + ', '.join(report.absent)
+    if not report.ok:
+        detail = f'{report.failed_ticks} ticks beyond tolerance; first: {report.first_failure}'
+    return BagOutcome(bag, 'OK' if report.ok else 'FAIL', report.ticks,
+                      report.max_difference(), detail, time.perf_counter() - start)
+
+
+def _is_bag_dir(path: Path) -> bool:
+    return (path / 'metadata.yaml').is_file() or any(
+        p.suffix in ('.mcap', '.db3') and p.is_file() for p in path.iterdir())
+
+
+def _expand(path: Path) -> list[Path]:
+    if path.is_dir() and not _is_bag_dir(path):
+        found = []
+        for child in sorted(path.iterdir()):
+            if child.is_dir() or child.suffix in ('.mcap', '.db3'):
+                found += _expand(child)
+        return found
+    return [path]
+
+
+def find_bags(patterns: Sequence[str]) -> list[str]:
+    """
+    Return the bags named by paths, directories and globs, in order, each once.
+
+    A directory that is not itself a bag (no metadata.yaml, no storage file in it)
+    stands for every bag below it. A missing path is kept (its replay says so); a
+    glob that matches nothing raises BagError.
+    """
+    bags: list[str] = []
+    for pattern in patterns:
+        if Path(pattern).exists() or not glob.has_magic(pattern):
+            matches = [pattern]
+        else:
+            matches = sorted(glob.glob(pattern, recursive=True))
+            if not matches:
+                raise BagError(f'{pattern!r} matches no file or directory')
+        for match in matches:
+            expanded = _expand(Path(match)) if Path(match).exists() else [Path(match)]
+            if not expanded:
+                raise BagError(f'{match}: a directory without bags')
+            bags += [str(p) for p in expanded]
+    return list(dict.fromkeys(bags))
+
+
+def replay_many(bags: Sequence[str], options: ReplayOptions, *, jobs: int = 1,
+                scheduler: str | None = None) -> list[BagOutcome]:
+    """
+    Check every bag; return the outcomes in the order of ``bags``.
+
+    ``jobs`` > 1 runs that many local processes; ``scheduler`` (a Dask distributed
+    scheduler address, e.g. ``tcp://10.0.0.5:8786``) sends each bag to the cluster's
+    workers, which must be able to read the bag paths and have this package
+    installed. Raises BagError if the scheduler cannot be reached.
+    """
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise BagError('--scheduler needs the distributed package') from None
+        try:
+            client = Client(scheduler, timeout=15, set_as_default=False)
+        except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError ...
+            raise BagError(f'cannot reach the Dask scheduler at {scheduler} '
+                           f'({type(exc).__name__}: {exc})') from None
+        try:
+            futures = client.map(check_bag, [os.path.abspath(b) for b in bags],
+                                 options=options, pure=False)
+            outcomes = []
+            for bag, future in zip(bags, futures, strict=True):
+                try:
+                    outcome = future.result()
+                    outcomes.append(BagOutcome(bag, outcome.verdict, outcome.ticks,
+                                               outcome.max_difference, outcome.detail,
+                                               outcome.seconds))
+                except Exception as exc:  # noqa: BLE001 - a lost worker, a cancelled task
+                    outcomes.append(BagOutcome(bag, 'UNUSABLE',
+                                               detail=f'worker failed: {exc}'))
+            return outcomes
+        finally:
+            client.close()
+    if jobs <= 1 or len(bags) <= 1:
+        return [check_bag(bag, options) for bag in bags]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(check_bag, bags, [options] * len(bags)))
+
+
+def summary_table(outcomes: Sequence[BagOutcome]) -> str:
+    """Return the summary: one line per bag (bag, ticks, largest difference, verdict)."""
+    width = max([len('bag')] + [len(o.bag) for o in outcomes])
+    lines = [f'{"bag":<{width}}  {"ticks":>7}  {"largest difference":>18}  verdict']
+    for o in outcomes:
+        ticks = '-' if o.ticks is None else str(o.ticks)
+        diff = '-' if o.max_difference is None else f'{o.max_difference:.3e}'
+        verdict = o.verdict + (f': {o.detail}' if o.detail else '')
+        lines.append(f'{o.bag:<{width}}  {ticks:>7}  {diff:>18}  {verdict}')
+    counts = {v: sum(o.verdict == v for o in outcomes) for v in ('OK', 'FAIL', 'UNUSABLE')}
+    lines.append(f'{len(outcomes)} bags: {counts["OK"]} OK, {counts["FAIL"]} failed, '
+                 f'{counts["UNUSABLE"]} unusable')
+    return '\n'.join(lines)
+
+
+def junit_xml(outcomes: Sequence[BagOutcome]) -> str:
+    """Return a JUnit XML report: one testcase per bag, a failure or an error if not OK."""
+    from xml.etree import ElementTree as ET
+
+    failures = sum(o.verdict == 'FAIL' for o in outcomes)
+    errors = sum(o.verdict == 'UNUSABLE' for o in outcomes)
+    total = sum(o.seconds for o in outcomes)
+    suites = ET.Element('testsuites', tests=str(len(outcomes)), failures=str(failures),
+                        errors=str(errors), time=f'{total:.3f}')
+    suite = ET.SubElement(suites, 'testsuite', name='wheel-loader-kinematics replay',
+                          tests=str(len(outcomes)), failures=str(failures),
+                          errors=str(errors), time=f'{total:.3f}')
+    for o in outcomes:
+        case = ET.SubElement(suite, 'testcase', classname='replay', name=o.bag,
+                             time=f'{o.seconds:.3f}')
+        if o.verdict == 'FAIL':
+            ET.SubElement(case, 'failure', message=o.detail, type='beyond_tolerance').text = (
+                f'largest difference {o.max_difference:.3e} over {o.ticks} ticks')
+        elif o.verdict == 'UNUSABLE':
+            ET.SubElement(case, 'error', message=o.detail, type='unusable_bag')
+        else:
+            ET.SubElement(case, 'system-out').text = (
+                f'{o.ticks} ticks, largest difference {o.max_difference:.3e}'
+                + (f'; {o.detail}' if o.detail else ''))
+    ET.indent(suites)
+    return ET.tostring(suites, encoding='unicode', xml_declaration=True) + '\n'
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='wheel-loader-kinematics replay',
-        description="Replay a recorded bag offline through the node's per-tick solver and "
+        description="Replay recorded bags offline through the node's per-tick solver and "
                     'compare every tick with the recorded outputs. Exit 0 within tolerance, '
                     '1 beyond it, 2 unusable bag or arguments.')
-    parser.add_argument('bag', help='bag directory, .mcap or .db3 file')
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='bag directory, .mcap or .db3 file, a directory of bags, or a '
+                             'glob (quoted); several are checked one by one')
     parser.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE,
                         help='relative tolerance: |d| <= T * max(1, |recorded|) '
                              f'(default {DEFAULT_TOLERANCE:g})')
@@ -564,6 +958,13 @@ def _parser() -> argparse.ArgumentParser:
                         metavar='SEC', help='how much earlier than the recorder the node may '
                                             'have received an input (default '
                                             f'{DEFAULT_RACE_WINDOW:g})')
+    parser.add_argument('--jobs', type=int, default=1, metavar='N',
+                        help='check the bags in N local processes (default 1)')
+    parser.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                        help='send the bags to the Dask distributed scheduler at ADDRESS '
+                             '(e.g. tcp://10.0.0.5:8786) instead')
+    parser.add_argument('--junit', default=None, metavar='FILE',
+                        help='write a JUnit XML report (one test case per bag) to FILE')
     return parser
 
 
@@ -582,15 +983,48 @@ def replay_main(argv: Sequence[str] | None = None) -> int:
     if not (math.isfinite(args.race_window) and args.race_window >= 0.0):
         print('replay: --race-window must be a finite number >= 0', file=sys.stderr)
         return 2
+    if args.jobs < 1:
+        print('replay: --jobs must be at least 1', file=sys.stderr)
+        return 2
+    if args.scheduler is not None and args.jobs != 1:
+        print('replay: --jobs and --scheduler exclude each other', file=sys.stderr)
+        return 2
     try:
-        report = replay(args.bag, args.mechanism, args.tolerance, namespace=args.namespace,
-                        race_window=args.race_window,
-                        params={'time_scale': args.time_scale})
+        bags = find_bags(args.bags)
     except BagError as exc:
         print(f'replay: error: {exc}', file=sys.stderr)
         return 2
-    except (MechanismError, OSError) as exc:
-        print(f'replay: error: mechanism {args.mechanism!r}: {exc}', file=sys.stderr)
-        return 2
-    print(report.text())
-    return 0 if report.ok else 1
+    options = ReplayOptions(args.mechanism, args.tolerance, args.namespace, args.race_window,
+                            args.time_scale)
+    if len(bags) == 1 and args.scheduler is None:
+        start = time.perf_counter()
+        try:
+            report = replay(bags[0], args.mechanism, args.tolerance,
+                            namespace=args.namespace, race_window=args.race_window,
+                            params={'time_scale': args.time_scale})
+        except BagError as exc:
+            outcomes = [BagOutcome(bags[0], 'UNUSABLE', detail=str(exc))]
+            print(f'replay: error: {exc}', file=sys.stderr)
+        except (MechanismError, OSError) as exc:
+            outcomes = [BagOutcome(bags[0], 'UNUSABLE',
+                                   detail=f'mechanism {args.mechanism!r}: {exc}')]
+            print(f'replay: error: mechanism {args.mechanism!r}: {exc}', file=sys.stderr)
+        else:
+            print(report.text())
+            outcomes = [BagOutcome(bags[0], 'OK' if report.ok else 'FAIL', report.ticks,
+                                   report.max_difference(), report.first_failure,
+                                   time.perf_counter() - start)]
+    else:
+        try:
+            outcomes = replay_many(bags, options, jobs=args.jobs, scheduler=args.scheduler)
+        except BagError as exc:
+            print(f'replay: error: {exc}', file=sys.stderr)
+            return 2
+        print(summary_table(outcomes))
+    if args.junit:
+        try:
+            Path(args.junit).write_text(junit_xml(outcomes), encoding='utf-8')
+        except OSError as exc:
+            print(f'replay: error: cannot write {args.junit}: {exc.strerror}', file=sys.stderr)
+            return 2
+    return max(o.code for o in outcomes)
