@@ -50,6 +50,7 @@ from bisect import bisect_left
 from collections.abc import Sequence
 import copy
 from dataclasses import dataclass, field
+import gc
 import glob
 import math
 from operator import attrgetter
@@ -703,12 +704,25 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
     """
     from wheel_loader_kinematics.descriptions import load_mechanism
     from wheel_loader_kinematics.mechanism import Mechanism
-    from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
 
     mech = mechanism if isinstance(mechanism, Mechanism) else load_mechanism(mechanism)
+    paused = gc.isenabled()
+    gc.disable()  # the replay makes many small objects and keeps them: no cycles to find
+    try:
+        return _replay(path, mech, tolerance, namespace, race_window, params or {})
+    finally:
+        if paused:
+            gc.enable()
+
+
+def _replay(path: str | os.PathLike[str], mech: Any, tolerance: float,
+            namespace: str | None, race_window: float,
+            params: dict[str, Any]) -> ReplayReport:
+    from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
+
     recorded = _load(path, namespace)
     ticks = recorded.ticks
-    settings = _params(recorded, params or {})
+    settings = _params(recorded, params)
     try:
         solver_params = SolverParams(**settings)
         solver = Solver(mech, solver_params)
