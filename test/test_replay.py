@@ -19,7 +19,9 @@ import signal
 import subprocess
 import sys
 import time
+from xml.etree import ElementTree as ET  # noqa: N817 - the usual name
 
+from distributed import LocalCluster
 import numpy as np
 import pytest
 from ros_helpers import domain_for, node_command, NodeProcess, ros_env
@@ -182,13 +184,22 @@ def broken_bags(tmp_path: Path) -> dict[str, Path]:
     inputs_only = rewrite(FORWARD_BAG, tmp_path / 'inputs_only',
                           lambda topic, stamp, data: (stamp, data)
                           if topic == '/cylinder_command' else None)
+    empty = STORE.serialize_cdr(STORE.types['sensor_msgs/msg/JointState'](
+        header=STORE.types['std_msgs/msg/Header'](
+            stamp=STORE.types['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id=''),
+        name=[], position=np.array([]), velocity=np.array([]), effort=np.array([])),
+        'sensor_msgs/msg/JointState')
+    empty_joint_states = rewrite(FORWARD_BAG, tmp_path / 'empty_joint_states',
+                                 lambda topic, stamp, data: (stamp, empty if
+                                                             topic == '/joint_states' else data))
     return {'missing': tmp_path / 'missing.mcap', 'truncated': truncated, 'garbage': garbage,
             'no_topics': no_topics, 'wrong_type': wrong_type, 'corrupt_message': corrupt,
-            'empty_dir': empty_dir, 'no_outputs': inputs_only}
+            'empty_dir': empty_dir, 'no_outputs': inputs_only,
+            'empty_joint_states': empty_joint_states}
 
 
 KINDS = ['missing', 'truncated', 'garbage', 'no_topics', 'wrong_type', 'corrupt_message',
-         'empty_dir', 'no_outputs']
+         'empty_dir', 'no_outputs', 'empty_joint_states']
 
 
 @pytest.mark.parametrize('kind', KINDS)
@@ -314,3 +325,92 @@ def test_fast_output_readers_agree_with_rclpy(bag):
     assert checked > 500
     with pytest.raises(cdr.CdrError):
         cdr.joint_state(b'\x00\x00\x00\x00' + bytes(40))  # big-endian encapsulation
+
+
+def test_replay_says_what_it_compared_and_what_was_absent(tmp_path, capsys):
+    bag = rewrite(FORWARD_BAG, tmp_path / 'no_accelerations',
+                  lambda topic, stamp, data: None if topic == '/joint_accelerations'
+                  else (stamp, data))
+    report = replay(bag)
+    assert report.ok
+    assert report.compared == ['/joint_states', '/diagnostics']
+    assert report.absent == ['joint_accelerations']
+    assert all(d['acceleration'] == 0.0 for d in report.joints.values())
+    assert replay_main([str(bag)]) == 0
+    out = capsys.readouterr().out
+    assert 'compared: /joint_states, /diagnostics; absent: joint_accelerations' in out
+    full = replay(FORWARD_BAG)
+    assert full.absent == [] and len(full.compared) == 3
+
+
+def fleet(tmp_path: Path) -> Path:
+    """Make a directory of bags: copies of the committed ones, one changed, one broken."""
+    root = tmp_path / 'fleet'
+    (root / 'day1').mkdir(parents=True)
+    (root / 'day2').mkdir()
+    shutil.copyfile(CASE_BAG, root / 'day1' / 'a_case.mcap')
+    shutil.copyfile(FORWARD_BAG, root / 'day1' / 'b_forward.mcap')
+    shutil.copytree(rewrite(FORWARD_BAG, tmp_path / 'dir_bag'), root / 'day2' / 'c_dir_bag')
+    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
+    target = msgs[len(msgs) // 3].log_time
+
+    def change(topic, stamp, data):
+        if topic == '/joint_states' and stamp == target:
+            msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+            msg.position = msg.position.copy()
+            msg.position[1] += 1e-3
+            data = STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
+        return stamp, data
+
+    shutil.copytree(rewrite(FORWARD_BAG, tmp_path / 'changed', change),
+                    root / 'day2' / 'd_changed')
+    raw = CASE_BAG.read_bytes()
+    (root / 'day2' / 'e_broken.mcap').write_bytes(raw[:len(raw) // 3])
+    return root
+
+
+def run_replay(capsys, *args: str) -> tuple[int, str]:
+    """Run replay_main; return its status and stdout."""
+    code = replay_main(list(args))
+    return code, capsys.readouterr().out
+
+
+def test_many_bags_on_a_dask_cluster_give_the_table_of_one_process(tmp_path, capsys):
+    root = fleet(tmp_path)
+    code, table = run_replay(capsys, str(root), '--junit', str(tmp_path / 'one.xml'))
+    assert code == 2  # one bag unusable (and one beyond tolerance)
+    lines = table.splitlines()
+    assert lines[0].split() == ['bag', 'ticks', 'largest', 'difference', 'verdict']
+    verdicts = {Path(line.split()[0]).name: line.split()[3].rstrip(':') for line in lines[1:-1]}
+    assert verdicts == {'a_case.mcap': 'OK', 'b_forward.mcap': 'OK', 'c_dir_bag': 'OK',
+                        'd_changed': 'FAIL', 'e_broken.mcap': 'UNUSABLE'}
+    assert lines[-1] == '5 bags: 3 OK, 1 failed, 1 unusable'
+    assert 'reindex' in table  # the cut bag is an unfinished recording
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host='127.0.0.1',
+                      dashboard_address=None) as cluster:
+        assert cluster.scheduler_address.startswith('tcp://127.0.0.1:')
+        code_d, table_d = run_replay(capsys, str(root), '--scheduler',
+                                     cluster.scheduler_address,
+                                     '--junit', str(tmp_path / 'dask.xml'))
+    assert (code_d, table_d) == (code, table)
+    code_2, table_2 = run_replay(capsys, str(root / 'day1'), str(root / 'day2' / '*'),
+                                 '--jobs', '2')
+    assert (code_2, table_2) == (code, table)  # a directory and a glob name the same bags
+    for name in ('one.xml', 'dask.xml'):
+        suite = ET.parse(tmp_path / name).getroot().find('testsuite')
+        assert (suite.get('tests'), suite.get('failures'), suite.get('errors')) == \
+            ('5', '1', '1')
+        cases = {Path(c.get('name')).name: c for c in suite.findall('testcase')}
+        assert cases['d_changed'].find('failure') is not None
+        assert cases['e_broken.mcap'].find('error') is not None
+        assert cases['a_case.mcap'].find('failure') is None
+
+
+def test_many_bags_bad_arguments_exit_2(tmp_path, capsys):
+    assert replay_main([str(tmp_path / 'nothing_*.mcap')]) == 2
+    assert 'matches no' in capsys.readouterr().err
+    assert replay_main([str(CASE_BAG), '--jobs', '0']) == 2
+    assert replay_main([str(CASE_BAG), str(FORWARD_BAG), '--scheduler',
+                        'tcp://127.0.0.1:9']) == 2
+    err = capsys.readouterr().err
+    assert 'cannot reach the Dask scheduler' in err and len(err.strip().splitlines()) == 2

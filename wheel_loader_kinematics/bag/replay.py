@@ -239,10 +239,12 @@ def _mcap_storage(path: Path) -> Path | None:
     return path / str(files[0])
 
 
+_WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'joint_states',
+                     'joint_accelerations', 'diagnostics'))
+
+
 def _wanted(topic: str) -> bool:
-    return topic.rstrip('/').rsplit('/', 1)[-1] in ('cylinder_command', 'bucket_trajectory',
-                                                   'joint_states', 'joint_accelerations',
-                                                   'diagnostics')
+    return topic.rstrip('/').rsplit('/', 1)[-1] in _WANTED
 
 
 def _read(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int, bytes]]]]:
@@ -442,6 +444,7 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     return _Recorded(topics, inputs, counts, [ticks[k] for k in sorted(ticks)], frame_id,
                      diagnostics)
 
+
 def _float(text: str | None) -> float | None:
     try:
         value = float(text) if text is not None else None
@@ -463,7 +466,6 @@ def _infer_time_scale(ticks: list[_Tick]) -> float | None:
     if best is None:
         return None
     return float(f'{best[1]:.6g}')
-
 
 
 def _params(recorded: _Recorded, overrides: dict[str, Any]) -> dict[str, Any]:
@@ -605,7 +607,6 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
         if elapsed is not None:
             return tick.time - round(elapsed / time_scale * 1e9)
     return log_time
-
 
 
 class _Feeder:
@@ -825,8 +826,10 @@ def check_bag(bag: str, options: ReplayOptions) -> BagOutcome:
 
 
 def _is_bag_dir(path: Path) -> bool:
+    """Tell a bag directory (metadata.yaml, or unfinished: DIR/DIR*.mcap) from a folder."""
     return (path / 'metadata.yaml').is_file() or any(
-        p.suffix in ('.mcap', '.db3') and p.is_file() for p in path.iterdir())
+        p.suffix in ('.mcap', '.db3') and p.stem.startswith(path.name) and p.is_file()
+        for p in path.iterdir())
 
 
 def _expand(path: Path) -> list[Path]:
@@ -843,8 +846,9 @@ def find_bags(patterns: Sequence[str]) -> list[str]:
     """
     Return the bags named by paths, directories and globs, in order, each once.
 
-    A directory that is not itself a bag (no metadata.yaml, no storage file in it)
-    stands for every bag below it. A missing path is kept (its replay says so); a
+    A directory that is not itself a bag (no metadata.yaml, no storage file named
+    after it) stands for every bag below it: bag directories and bare .mcap or
+    .db3 files. A missing path is kept (its replay says so); a
     glob that matches nothing raises BagError.
     """
     bags: list[str] = []
