@@ -7,6 +7,7 @@ the values in publication order.
 """
 
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
@@ -188,21 +189,61 @@ def test_duration_ends_an_empty_recording(tmp_path):
     assert '/quiet_ns/joint_states 0' in result.stdout
 
 
+def refused(result: subprocess.CompletedProcess) -> bool:
+    """Tell whether the recorder refused with exit 2 and one line, no traceback."""
+    return (result.returncode == 2 and 'Traceback' not in result.stderr
+            and len(result.stderr.strip().splitlines()) == 1)
+
+
 def test_refuses_an_existing_output(tmp_path):
     taken = tmp_path / 'taken'
     taken.mkdir()
     (taken / 'notes.txt').write_text('not a bag')
     result = run_tool('record', '-o', str(taken), '--duration', '0.2')
-    assert result.returncode == 2
-    assert 'exists' in result.stderr and 'Traceback' not in result.stderr
-    result = run_tool('record', '-o', str(taken), '--duration', '0.2', '--overwrite')
-    assert result.returncode == 2, 'a directory that is not a bag must never be deleted'
-    assert (taken / 'notes.txt').is_file()
+    assert refused(result) and 'exists' in result.stderr
     bag = tmp_path / 'bag'
     assert run_tool('record', '-o', str(bag), '--duration', '0.2').returncode == 0
-    assert run_tool('record', '-o', str(bag), '--duration', '0.2').returncode == 2
+    assert refused(run_tool('record', '-o', str(bag), '--duration', '0.2'))
+
+
+def test_overwrite_replaces_only_a_bag(tmp_path):
+    bag = tmp_path / 'bag'
+    assert run_tool('record', '-o', str(bag), '--duration', '0.2').returncode == 0
+    files = sorted(p.name for p in bag.iterdir())
+    assert files == ['bag.mcap', 'metadata.yaml']
+    snapshot = {p.name: p.read_bytes() for p in bag.iterdir()}
+
+    regular = tmp_path / 'f.txt'
+    regular.write_text('keep me')
+    link = tmp_path / 'link'
+    link.symlink_to(bag, target_is_directory=True)
+    other = tmp_path / 'other'
+    other.mkdir()
+    (other / 'notes.txt').write_text('keep me')
+    extra = tmp_path / 'extra'
+    shutil.copytree(bag, extra)
+    (extra / 'notes.txt').write_text('keep me')
+    unfinished = tmp_path / 'unfinished'
+    unfinished.mkdir()
+    (unfinished / 'unfinished.mcap').write_bytes(b'\x89MCAP0\r\n')
+    for target, why in ((regular, 'not a directory'), (link, 'symbolic link'),
+                        (other, 'not a rosbag2 bag'), (extra, 'does not name'),
+                        (unfinished, 'no metadata.yaml')):
+        result = run_tool('record', '-o', str(target), '--duration', '0.2', '--overwrite')
+        assert refused(result), (target, result.stderr)
+        assert why in result.stderr, result.stderr
+    assert regular.read_text() == 'keep me'
+    assert link.is_symlink() and {p.name: p.read_bytes() for p in bag.iterdir()} == snapshot
+    assert (other / 'notes.txt').read_text() == 'keep me'
+    assert (extra / 'notes.txt').is_file() and (extra / 'bag.mcap').is_file()
+    assert (unfinished / 'unfinished.mcap').is_file()
+
     result = run_tool('record', '-o', str(bag), '--duration', '0.2', '--overwrite')
     assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in bag.iterdir()) == files
+    assert read_bag(bag).types  # a new, complete bag
+    assert run_tool('record', '-o', str(tmp_path / 'b2'), '--flush-interval', '0',
+                    '--duration', '0.2').returncode == 2
 
 
 def test_player_publishes_the_exact_bytes_in_order(side, tmp_path):
