@@ -24,6 +24,9 @@
     but rosdistro has no rosdep key for it (neither python3-rosbags nor
     python3-rosbags-pip exists), so it cannot be declared here. Install it
     from PyPI: `pip install rosbags` (pinned in requirements.txt).
+    The same holds for mcap (reindex checks repaired bags with its reader) and
+    dask / distributed (replay of many bags on a cluster): rosdistro has no
+    keys for them; `pip install mcap dask distributed`.
   -->
 
   <!--

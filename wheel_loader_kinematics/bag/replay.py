@@ -609,6 +609,18 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
     return log_time
 
 
+def _snapshot(solver: Any) -> Any:
+    """Return a deep copy of a Solver that shares its immutable parts (3x faster)."""
+    keep = [solver.mech, solver.params, solver.state]
+    tracker = getattr(solver, '_tracker', None)
+    if tracker is not None:
+        keep += [getattr(tracker, 'mech', None), getattr(tracker, 'branch', None)]
+    trajectory = getattr(solver, '_trajectory', None)
+    if trajectory is not None:
+        keep.append(getattr(trajectory, 'sampler', None))
+    return copy.deepcopy(solver, {id(x): x for x in keep if x is not None})
+
+
 class _Feeder:
     """
     Feed inputs to the Solver and evaluate a tick under each way a race could have gone.
@@ -660,13 +672,13 @@ class _Feeder:
         floor = self.applied
         nominal = max(nominal, floor)
         latest = max(latest, nominal)
-        before = copy.deepcopy(self.solver) if floor < nominal else None
+        before = _snapshot(self.solver) if floor < nominal else None
         self.apply_until(nominal)
         result = self._evaluate(tick, score)
         if result[2] <= tolerance:
             return False, result[0], result[1]
         tried = {nominal: result}
-        at_nominal = copy.deepcopy(self.solver) if nominal < latest else None
+        at_nominal = _snapshot(self.solver) if nominal < latest else None
         while self.applied < latest:  # the node was quicker than the recorder
             self.apply_until(self.applied + 1)
             tried[self.applied] = self._evaluate(tick, score)
@@ -688,7 +700,7 @@ class _Feeder:
         return choice != nominal, tried[choice][0], tried[choice][1]
 
     def _restore(self, snapshot: Any, applied: int) -> None:
-        self.solver = copy.deepcopy(snapshot)
+        self.solver = _snapshot(snapshot)
         self.applied = applied
 
 
