@@ -1,5 +1,6 @@
 """The README's tables stay true to the code: joints, parameters, diagnostics keys."""
 
+import importlib
 from pathlib import Path
 import re
 
@@ -73,3 +74,33 @@ def test_diagnostics_table_lists_every_key_the_node_publishes():
     for key in keys:
         pattern = re.sub(r'\..*', '.<key>', key)
         assert key in documented or pattern in documented, f'{key!r} is not in the README'
+
+
+def _options(parser) -> set[str]:
+    """Return every option string and positional name (upper case) of a parser."""
+    names = set()
+    for action in parser._actions:
+        if action.dest == 'help':
+            continue
+        if action.option_strings:
+            names.update(action.option_strings)
+        else:
+            names.add((action.metavar or action.dest).upper())
+    return names
+
+
+def _documented(title: str) -> set[str]:
+    """Return the options named in the first column of a section's option table."""
+    names = set()
+    for row in _rows(_section(title)):
+        for ticked in _ticked(row[0]):
+            names.add(ticked.split()[0])
+    return names
+
+
+def test_bag_command_option_tables_match_their_parsers():
+    for title, name in (('Recording: `bag_recorder`', 'recorder'),
+                        ('Recovering a recording: `wheel-loader-kinematics reindex`', 'reindex'),
+                        ('Offline replay: `wheel-loader-kinematics replay`', 'replay')):
+        module = importlib.import_module(f'wheel_loader_kinematics.bag.{name}')
+        assert _documented(title) == _options(module._parser()), title
