@@ -259,6 +259,15 @@ def _key_patterns(keys: Sequence[str]) -> list[tuple[str, bytes]]:
     return found
 
 
+def _skip_string(data: bytes, pos: int) -> int:
+    """Return the offset after the CDR string at ``pos`` (aligned to 4 first)."""
+    pos += -(pos - 4) % 4
+    (size,) = _U32.unpack_from(data, pos)
+    if size == 0:
+        raise CdrError('bad string')
+    return pos + 4 + size
+
+
 def diagnostic_values(data: bytes, name: str,
                       keys: Sequence[str]) -> tuple[int, dict[str, str] | None]:
     """
@@ -270,35 +279,43 @@ def diagnostic_values(data: bytes, name: str,
     or a key is not found where a key can be. The values are None if no status
     has the name.
     """
+    unpack = _U32.unpack_from
     try:
-        r = _Reader(data)
-        stamp, _ = r.header()
-        if r.u32() == 1:
-            r.pos += 1  # level
-            if r.string() != name:
+        if data[0:2] != b'\x00\x01':
+            raise CdrError('not little-endian CDR')
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        stamp = sec * 1_000_000_000 + nanosec
+        pos = _skip_string(data, 12)  # frame_id
+        pos += -(pos - 4) % 4
+        (count,) = unpack(data, pos)
+        if count == 1:
+            pos += 5  # count, level
+            pos += -(pos - 4) % 4
+            (size,) = unpack(data, pos)
+            raw = name.encode('utf-8')
+            if size != len(raw) + 1 or data[pos + 4:pos + 3 + size] != raw:
                 return stamp, None
-            r.string()
-            r.string()
-            start = r.pos
+            pos = _skip_string(data, _skip_string(data, pos + 4 + size))  # message, hw id
             values = {}
-            find, unpack, size_all = data.find, _U32.unpack_from, len(data)
+            start = pos
+            find = data.find
             for key, pattern in _key_patterns(keys):
                 at = find(pattern, start)
                 if at < 0 or (at - 4) % 4:
-                    at = find(pattern, r.pos)
+                    at = find(pattern, pos)
                     if at < 0 or (at - 4) % 4:
                         break
-                pos = at + len(pattern)
-                pos += -(pos - 4) % 4
-                (size,) = unpack(data, pos)
-                end = pos + 4 + size
-                if size == 0 or end > size_all or data[end - 1] != 0:
+                at += len(pattern)
+                at += -(at - 4) % 4
+                (size,) = unpack(data, at)
+                end = at + 4 + size
+                if size == 0 or end > len(data) or data[end - 1] != 0:
                     break
-                values[key] = data[pos + 4:end - 1].decode('utf-8')
+                values[key] = data[at + 4:end - 1].decode('utf-8')
                 start = end
             else:
                 return stamp, values
-    except (struct.error, UnicodeDecodeError, IndexError):
+    except (struct.error, UnicodeDecodeError, IndexError, CdrError):
         pass
     full = diagnostic_array(data)
     for status_name, pairs in full.fields['status']:

@@ -53,7 +53,7 @@ from dataclasses import dataclass, field
 import gc
 import glob
 import math
-from operator import attrgetter
+from operator import attrgetter, sub
 import os
 from pathlib import Path
 import sys
@@ -537,14 +537,12 @@ class _Comparison:
             if (pos == tick.position and vel == tick.velocity
                     and (tick.acceleration is None or acc == tick.acceleration)):
                 # the usual case: bit-identical joints; loop errors printed to 7 digits
-                if tick.loops is None or loops == tick.loops:
+                recorded = tick.loops
+                if recorded is None or loops == recorded:
                     return 0.0
-                worst = 0.0
-                for a, b in zip(loops, tick.loops, strict=True):
-                    d = abs(a - b) / max(1.0, abs(b))
-                    if not d <= worst:
-                        worst = d if d == d else math.inf
-                return worst
+                if len(loops) == len(recorded) and max(map(abs, recorded)) <= 1.0:
+                    worst = max(map(abs, map(sub, loops, recorded)))  # scale 1 below 1 m
+                    return worst if worst == worst else math.inf
         columns = self._columns(tick, state)
         if columns is None:
             return math.inf
@@ -562,6 +560,21 @@ class _Comparison:
 
     def record(self, tick: _Tick, state: Any) -> str:
         """Fold a chosen candidate into the maxima; return a failure note or ''."""
+        pos, vel, acc, loops = self._values(state)
+        recorded = tick.loops
+        if ((tick.names is self.names or tick.names == self.names) and pos == tick.position
+                and vel == tick.velocity
+                and (tick.acceleration is None or acc == tick.acceleration)
+                and recorded is not None and len(recorded) == len(loops)):
+            note = ''  # only the loop errors differ (printed to 7 digits)
+            maxima, tolerance = self.loops, self.tolerance
+            for key, a, b in zip(LOOP_ERRORS, loops, recorded, strict=True):
+                d = abs(a - b)
+                if not d <= maxima[key]:
+                    maxima[key] = d if d == d else math.inf
+                if not note and not d <= tolerance * max(1.0, abs(b)):
+                    note = f'{key}: replayed {a!r}, recorded {b!r} m (|d| {d:.3e})'
+            return note
         columns = self._columns(tick, state)
         if columns is None:
             return f'joint names differ: recorded {tick.names}, replayed {self.names}'
