@@ -414,3 +414,45 @@ def test_many_bags_bad_arguments_exit_2(tmp_path, capsys):
                         'tcp://127.0.0.1:9']) == 2
     err = capsys.readouterr().err
     assert 'cannot reach the Dask scheduler' in err and len(err.strip().splitlines()) == 2
+
+
+@pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)
+def test_block_readers_and_key_lookup_agree_with_rclpy(bag):
+    """All-at-once decoding of the outputs and the diagnostics key lookup equal rclpy's."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
+    from wheel_loader_kinematics.bag import cdr
+    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
+
+    messages = read_bag(bag).messages
+    states = [m.data for m in messages if m.topic == '/joint_states']
+    block = cdr.joint_state_block(states)
+    for k, data in enumerate(states):
+        ref = deserialize_message(data, JointState)
+        assert block.stamps[k] == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
+        assert block.names == list(ref.name) and block.frame_id == ref.header.frame_id
+        assert block.arrays[0][k].tolist() == list(ref.position)
+        assert block.arrays[1][k].tolist() == list(ref.velocity)
+    accelerations = [m.data for m in messages if m.topic == '/joint_accelerations']
+    block = cdr.joint_trajectory_block(accelerations)
+    for k, data in enumerate(accelerations):
+        ref = deserialize_message(data, JointTrajectory)
+        assert block.arrays[2][k].tolist() == list(ref.points[0].accelerations)
+    with pytest.raises(cdr.CdrError):
+        cdr.joint_state_block(states[:3] + [states[3][:-8]])  # one of another layout
+    keys = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total', 'tolerance', 'mode', 'trajectory_time')
+    checked = 0
+    for m in messages:
+        if m.topic != '/diagnostics':
+            continue
+        ref = deserialize_message(m.data, DiagnosticArray)
+        (status,) = [s for s in ref.status if s.name == DIAGNOSTIC_NAME]
+        values = {kv.key: kv.value for kv in status.values}
+        stamp, got = cdr.diagnostic_values(m.data, DIAGNOSTIC_NAME, keys)
+        assert got == {k: values[k] for k in keys}
+        assert stamp == ref.header.stamp.sec * 10**9 + ref.header.stamp.nanosec
+        assert cdr.diagnostic_values(m.data, 'another status', keys)[1] is None
+        checked += 1
+    assert checked > 100
