@@ -11,8 +11,9 @@ Offline replay speed: one bag, then many bags in parallel (prints, asserts nothi
 2. Many bags: ``--copies`` copies of the committed bags (test/data/*.mcap, in
    turn) checked with 1 process, 2 local processes (``--jobs 2``) and a
    2-worker Dask LocalCluster on 127.0.0.1 (``--scheduler``), printed as bags/s
-   and as ratios to the single process. Start-up of the pool or the cluster is
-   reported apart and not counted.
+   and as ratios to the single process. The cluster's start-up and a warm-up
+   replay on each worker are not counted (the forked local processes start with
+   everything imported); the pool's start-up and the client's connection are.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def one_bag(bag: str, repeat: int) -> None:
 
 def many_bags(copies: int) -> None:
     """Check ``copies`` copies of the committed bags three ways and print the ratios."""
-    from distributed import Client, LocalCluster
+    from distributed import LocalCluster
 
     sources = sorted((REPO / 'test' / 'data').glob('*.mcap'))
     work = Path(tempfile.mkdtemp(prefix='bench_replay_'))
@@ -90,10 +91,11 @@ def many_bags(copies: int) -> None:
         start = time.perf_counter()
         cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                host='127.0.0.1', dashboard_address=None)
-        setup = time.perf_counter() - start
         try:
-            with Client(cluster) as client:  # workers import the package once (warm-up)
-                client.run(importlib.import_module, 'wheel_loader_kinematics.bag.replay')
+            # warm-up: the workers replay a few bags first, as the forked local processes
+            # start with everything imported
+            replay_many(bags[:4], options, scheduler=cluster.scheduler_address)
+            setup = time.perf_counter() - start
             start = time.perf_counter()
             outcomes_d = replay_many(bags, options, scheduler=cluster.scheduler_address)
             results['2-worker Dask LocalCluster (--scheduler)'] = time.perf_counter() - start
@@ -109,8 +111,8 @@ def many_bags(copies: int) -> None:
         for name, seconds in results.items():
             print(f'  {name:<42} {seconds:6.2f} s  {copies / seconds:6.1f} bags/s  '
                   f'{base / seconds:4.2f}x the single process')
-        print(f'  (LocalCluster start-up, not counted: {setup:.2f} s; the local pool '
-              'start-up is counted)')
+        print(f'  (LocalCluster start-up and warm-up, not counted: {setup:.2f} s; the local '
+              'pool start-up and the client connection are counted)')
     finally:
         shutil.rmtree(work)
 
