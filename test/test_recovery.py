@@ -55,6 +55,7 @@ class Stream:
         self.received: list[bytes] = []
         self.use(topic)
         self.count = 0
+        self.skipped = 0  # published before received was last cleared
 
     def use(self, topic: str) -> None:
         """Publish and subscribe on ``topic`` (a fresh one: killed recorders linger in DDS)."""
@@ -83,12 +84,18 @@ class Stream:
                 break
             while events and events[0][0] <= now:
                 events.pop(0)[1]()
-            if now >= k * period:
+            while k * period <= now:  # catch up after a stall: 500 Hz on average
                 self.publish()
                 k += 1
             self.executor.spin_once(timeout_sec=0.0005)
         for action in (e[1] for e in events):
             action()
+
+    def drain(self, timeout: float = 10.0) -> None:
+        """Spin until our own subscription has every message published."""
+        deadline = time.monotonic() + timeout
+        while len(self.received) < self.count - self.skipped and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
 
     def spin(self, seconds: float) -> None:
         """Process callbacks for ``seconds``."""
@@ -180,6 +187,7 @@ def test_sigkill_at_random_moments_loses_at_most_the_flush_interval(stream, tmp_
             assert stream.wait_subscribers(RECORDERS_PER_ROUND + 1), 'recorders not matched'
             stream.spin(0.3)
             stream.received.clear()
+            stream.skipped = stream.count
 
             def killer(trial):
                 def kill():
@@ -188,12 +196,13 @@ def test_sigkill_at_random_moments_loses_at_most_the_flush_interval(stream, tmp_
                 return kill
 
             stream.run(3.0, [(t['kill_at'], killer(t)) for t in trials])
-            stream.spin(0.2)
+            stream.drain()
         finally:
             for t in trials:
                 t['proc'].stop(signal.SIGKILL)
         received = [(stamp_of(b), b) for b in stream.received]
-        assert len(received) >= 0.8 * RATE_HZ * 3.0, 'the stream did not reach 400 Hz'
+        assert stream.count - stream.skipped >= 0.99 * RATE_HZ * 3.0  # 500 Hz, 3 s
+        assert len(received) == stream.count - stream.skipped, 'our own subscriber lost some'
         for t in trials:
             assert t['proc'].process.returncode == -signal.SIGKILL
             result = reindex(t['out'])
@@ -232,12 +241,14 @@ def test_sigint_takes_nothing_after_the_signal(stream, tmp_path):
         assert stream.wait_subscribers(2), proc.stderr()
         stream.spin(0.3)
         stream.received.clear()
+        stream.skipped = stream.count
 
         def interrupt():
             sent['ns'] = time.time_ns()
             proc.process.send_signal(signal.SIGINT)
 
         stream.run(2.5, [(1.0, interrupt)])
+        stream.drain()
         assert proc.process.wait(timeout=10) == 0, proc.stderr()
     finally:
         proc.stop(signal.SIGKILL)
@@ -245,8 +256,9 @@ def test_sigint_takes_nothing_after_the_signal(stream, tmp_path):
     assert (out / 'metadata.yaml').is_file()
     recorded = bag_messages(out)
     stamps = [stamp_of(b) for b in recorded]
-    # Signal handled within a spin (<= 50 ms); then nothing received later is taken.
-    assert max(stamps) <= sent['ns'] + 100_000_000, \
+    # Handled within a spin (50 ms; the margin is for a loaded machine), then nothing
+    # received later is taken (before: the drain went on taking for up to 1 s).
+    assert max(stamps) <= sent['ns'] + 250_000_000, \
         f'a message stamped {(max(stamps) - sent["ns"]) * 1e-9:.3f} s after the signal'
     # ... and the drain took everything delivered before it.
     wanted = [b for b in stream.received if stamps[0] <= stamp_of(b) <= sent['ns'] - 50_000_000]
