@@ -259,6 +259,26 @@ def _key_patterns(keys: Sequence[str]) -> list[tuple[str, bytes]]:
     return found
 
 
+#: The node's first five diagnostics keys, each value printed with '%.6e' (12 characters
+#: for exponents of two digits): a fixed layout, read with one struct when it holds.
+#: Per pair: key (length, bytes, NUL), padding, value length, value, NUL, padding.
+_FIXED_KEYS = ('e_loop1', 'e_loop2', 'e_loop3', 'e_total', 'tolerance')
+_FIXED = struct.Struct('<' + '12s4s12s1s3x' * 4 + '14s2x4s12s1s3x')
+_FIXED_LAYOUT = (tuple(_U32.pack(len(k) + 1) + k.encode() + b'\x00' for k in _FIXED_KEYS),
+                 ((13).to_bytes(4, 'little'),) * 5, (b'\x00',) * 5)
+
+
+def _fixed_values(data: bytes, at: int) -> list[str] | None:
+    """Read the five fixed-layout pairs at ``at``; None if the layout does not hold."""
+    try:
+        fields = _FIXED.unpack_from(data, at)
+    except struct.error:
+        return None
+    if (fields[0::4], fields[1::4], fields[3::4]) != _FIXED_LAYOUT:
+        return None
+    return [v.decode('ascii') for v in fields[2::4]]
+
+
 def _skip_string(data: bytes, pos: int) -> int:
     """Return the offset after the CDR string at ``pos`` (aligned to 4 first)."""
     pos += -(pos - 4) % 4
@@ -299,7 +319,15 @@ def diagnostic_values(data: bytes, name: str,
             values = {}
             start = pos
             find = data.find
-            for key, pattern in _key_patterns(keys):
+            patterns = _key_patterns(keys)
+            if tuple(keys[:5]) == _FIXED_KEYS:
+                at = find(patterns[0][1], pos)
+                fixed = _fixed_values(data, at) if at >= 0 and (at - 4) % 4 == 0 else None
+                if fixed is not None:
+                    values = dict(zip(_FIXED_KEYS, fixed, strict=True))
+                    patterns = patterns[5:]
+                    start = at + _FIXED.size
+            for key, pattern in patterns:
                 at = find(pattern, start)
                 if at < 0 or (at - 4) % 4:
                     at = find(pattern, pos)

@@ -29,7 +29,6 @@ _U16 = struct.Struct('<H')
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
 _RECORD = struct.Struct('<BQ')
-_MESSAGE = struct.Struct('<HIQQ')
 _CHUNK = struct.Struct('<QQQI')
 
 
@@ -146,8 +145,10 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
 def _records(result: Scan, data: bytes, pos: int, end: int, in_chunk: bool) -> tuple[int, str]:
     """Read records from ``pos`` to ``end``; return where reading stopped and why."""
-    messages = result.messages
-    unpack_record, unpack_message = _RECORD.unpack_from, _MESSAGE.unpack_from
+    messages, channels, skipped = result.messages, result.channels, result.skipped
+    unpack_record, unpack_u16, unpack_u64 = _RECORD.unpack_from, _U16.unpack_from, \
+        _U64.unpack_from
+    make = tuple.__new__
     while pos < end:
         if pos + 9 > end:
             return pos, f'{end - pos} bytes of an incomplete record header'
@@ -163,12 +164,17 @@ def _records(result: Scan, data: bytes, pos: int, end: int, in_chunk: bool) -> t
                          f'{end - body_start}')
         try:
             if op == _OP_MESSAGE:
-                channel_id, _, log_time, _ = unpack_message(data, body_start)
-                if channel_id not in result.channels:
+                if body_end - body_start < 22:
+                    raise struct.error('message record shorter than its header')
+                (channel_id,) = unpack_u16(data, body_start)
+                if channel_id in skipped:
+                    pass
+                elif channel_id in channels:
+                    messages.append(make(Message, (channel_id,
+                                                   unpack_u64(data, body_start + 6)[0],
+                                                   data[body_start + 22:body_end])))
+                else:
                     return pos, f'a message on unknown channel {channel_id} at offset {pos}'
-                if channel_id not in result.skipped:
-                    messages.append(Message(channel_id, log_time,
-                                            data[body_start + 22:body_end]))
             elif op == _OP_CHUNK and not in_chunk:
                 _chunk(result, data[body_start:body_end])
             elif op == _OP_SCHEMA:
