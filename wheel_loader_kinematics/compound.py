@@ -583,6 +583,8 @@ def branch_of(state: State) -> Branch:
 
 def at_rest(mech: Mechanism, state: State) -> State:
     """Return the pose of a single-pose ``state`` held still: every rate and acceleration 0."""
+    if not any(getattr(state, name) for name in _RATES + _ACCELERATIONS):
+        return state  # already still: the same object (a held pose is one State)
     positions = tuple(float(getattr(state, name)) for name in _POSITIONS)
     zeros = (0.0,) * len(_RATES)
     return _assemble(mech, SCALAR, positions, zeros, zeros)

@@ -319,7 +319,7 @@ class Solver:
     the diagnostics (:attr:`last_rejection`, :attr:`rejection_counts`).
 
     A node that prepares trajectories off its timer's thread calls
-    :meth:`advance`, :meth:`prepare` (no change to the solver, the slow part)
+    :meth:`step_to`, :meth:`prepare` (no change to the solver, the slow part)
     and :meth:`apply` instead of :meth:`on_bucket_trajectory`.
     """
 
@@ -341,6 +341,7 @@ class Solver:
         self._tracker = ForwardTracker(mech)
         self._trajectory: PreparedTrajectory | None = None
         self._command: State | None = None
+        self._held_command: State | None = None  # the command at rest, once stale
         self._last_input_ns: int | None = None
         self._names: list[str] = []
         self._index: dict[tuple[str, str], dict[str, int]] = {}
@@ -459,6 +460,7 @@ class Solver:
             return
         self._tracker.commit(state)
         self.state = self._command = state
+        self._held_command = None
         self.mode = 'cylinder'
         self._trajectory = None
         self.trajectory_time = None
@@ -479,7 +481,7 @@ class Solver:
         assembled, lies on another assembly branch or exceeds a rate bound.
         Never raises.
         """
-        self.advance(now_ns)
+        self.step_to(now_ns)
         self.apply(self.prepare(msg, now_ns), now_ns)
 
     def prepare(self, msg: JointTrajectory, now_ns: int) -> PreparedTrajectory | Rejection:
@@ -670,14 +672,18 @@ class Solver:
     # ------------------------------------------------------------------
     # The tick.
 
-    def advance(self, now_ns: int) -> None:
+    def step_to(self, now_ns: int) -> None:
         """Bring the state to time ``now_ns`` (sample the trajectory; hold a stale stream)."""
         if self.mode == 'trajectory':
             self._solve_trajectory(now_ns)
         elif self.mode == 'cylinder' and self._command is not None:
             age = (now_ns - self._last_input_ns) * 1e-9 if self._last_input_ns else 0.0
-            stale = age > self.params.input_timeout
-            self.state = at_rest(self.mech, self._command) if stale else self._command
+            if age > self.params.input_timeout:  # stale: held at rest
+                if self._held_command is None:
+                    self._held_command = at_rest(self.mech, self._command)
+                self.state = self._held_command
+            else:
+                self.state = self._command
 
     def _hold(self, reason: str, message: str, now_ns: int) -> None:
         """Stop the trajectory and hold the last valid pose at rest."""
@@ -715,19 +721,20 @@ class Solver:
         if t >= traj.end_s:
             traj.finished = state
 
-    def tick(self, now_ns: int, diagnostics: bool = True) -> TickOutput:
+    def advance(self, now_ns: int) -> State:
         """
-        Solve for time ``now_ns`` and build the output messages.
+        Solve the tick at time ``now_ns`` without building messages; return the State.
 
-        ``joint_state`` (stamp = ``now_ns``; position, velocity of every joint
-        of JOINT_NAMES), ``accelerations`` (one point: positions, velocities,
-        accelerations of the same joints) and, if ``diagnostics``, the
-        DiagnosticArray.  The state is checked before it is published: a
-        result that fails is refused (counted in ``refused_ticks``) and the
-        last valid pose is held.  Never raises.
+        The kinematics part of :meth:`tick` (which calls it): the state is
+        brought to ``now_ns`` (:meth:`step_to`) and checked before anything is
+        published (:func:`~wheel_loader_kinematics.compound.verify_state`,
+        the rate bounds, finite efforts); a result that fails is refused
+        (counted in ``refused_ticks``) and the last valid pose is held at
+        rest.  Offline replay calls it to compare the tick's values with a
+        recording without building the messages.  Never raises.
         """
         held = self.state
-        self.advance(now_ns)
+        self.step_to(now_ns)
         try:
             verify_state(self.mech, self.state)
             _check_bounds(self.params, self.state, 'output',
@@ -741,13 +748,25 @@ class Solver:
             self.state = at_rest(self.mech, held)
             efforts = self._efforts(self.state)
         self.efforts = efforts
-        s = self.state
+        return self.state
+
+    def tick(self, now_ns: int, diagnostics: bool = True) -> TickOutput:
+        """
+        Solve for time ``now_ns`` and build the output messages.
+
+        ``joint_state`` (stamp = ``now_ns``; position, velocity of every joint
+        of JOINT_NAMES), ``accelerations`` (one point: positions, velocities,
+        accelerations of the same joints) and, if ``diagnostics``, the
+        DiagnosticArray.  The state is checked before it is published (see
+        :meth:`advance`).  Never raises.
+        """
+        s = self.advance(now_ns)
         pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
         vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
         acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
         # Efforts: the cylinder forces (N); the passive joints carry no actuator effort.
-        effort = [] if efforts is None else [
-            efforts.get(f'{name}_force', 0.0) for name in JOINT_NAMES]
+        effort = [] if self.efforts is None else [
+            self.efforts.get(f'{name}_force', 0.0) for name in JOINT_NAMES]
         stamp = ns_to_stamp(now_ns)
         frame = self.params.frame_id
         js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,

@@ -272,12 +272,12 @@ class KinematicsNode(Node):
         now = self.get_clock().now().nanoseconds
         with self._lock:
             self._count_gaps('bucket_trajectory', info)
-            self.solver.advance(now)
+            self.solver.step_to(now)
         prepared = self.solver.prepare(msg, now)  # the slow part, beside the ticks
         with self._lock:
             # Starts now, from the state reached now (rebuilt if the ticks moved on).
             now = self.get_clock().now().nanoseconds
-            self.solver.advance(now)
+            self.solver.step_to(now)
             self.solver.apply(prepared, now)
             self._log_rejections()
 
