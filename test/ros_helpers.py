@@ -10,7 +10,8 @@ test module picks.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+import contextlib
 import os
 from pathlib import Path
 import shutil
@@ -166,6 +167,7 @@ class Probe:
         self.accelerations: list[JointTrajectory] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.namespace = namespace
+        self.domain_id = domain_id
         self.subscribe(namespace)
         qos = QoSProfile(depth=1000)
         self.cylinder_pub = self.node.create_publisher(
@@ -253,3 +255,56 @@ def set_params(probe: Probe, client: Any, **values: Any) -> Any:
     response = probe.wait_future(client.set_parameters(
         [Parameter(name, value=value) for name, value in values.items()]))
     return response.results
+
+
+@contextlib.contextmanager
+def probe_in(domain_id: int, namespace: str = '') -> Iterator[Probe]:
+    """Yield a Probe in ``domain_id``; close it afterwards."""
+    probe = Probe(domain_id, namespace)
+    try:
+        yield probe
+    finally:
+        probe.close()
+
+
+@contextlib.contextmanager
+def running_node(probe: Probe, log_dir: Path, args: Sequence[str] = (),
+                 name: str = 'kinematics_node', ready: Callable[[], Any] | None = None,
+                 matched: Callable[[], Any] | None = None) -> Iterator[NodeProcess]:
+    """
+    Start kinematics_node with ``--ros-args *args`` in the probe's domain.
+
+    Yields it once it publishes (``ready``, default: joint_states arrived) and
+    listens (``matched``, default: both input publishers matched); stops it
+    with SIGINT afterwards, which must exit 0 without a traceback.
+    """
+    proc = NodeProcess(node_command(), probe.domain_id, log_dir, list(args), name=name)
+    try:
+        assert probe.wait_for(ready or (lambda: probe.joint_states), 20.0), \
+            f'no output from {name}; stderr:\n{proc.stderr()}'
+        assert (probe.wait_for(matched, 15.0) if matched else probe.wait_matched()), \
+            f'{name} subscriptions not matched; stderr:\n{proc.stderr()}'
+        yield proc
+    finally:
+        code = proc.stop(signal.SIGINT)
+        assert code == 0, proc.stderr()
+        assert 'Traceback' not in proc.stderr()
+
+
+def cylinder_command(r3: float, r8: float, v3: float | None = None,
+                     v8: float | None = None) -> JointState:
+    """Return a cylinder_command: lengths (m) and, if given, velocities (m/s)."""
+    msg = JointState(name=['lift_cylinder', 'bucket_cylinder'], position=[r3, r8])
+    if v3 is not None:
+        msg.velocity = [v3, v8]
+    return msg
+
+
+def echo_of(probe: Probe, r3: float, r8: float) -> JointState | None:
+    """Wait for the joint_states that echo the commanded lengths exactly."""
+    def find() -> JointState | None:
+        for js in reversed(probe.joint_states):
+            if js.position[2] == r3 and js.position[3] == r8:
+                return js
+        return None
+    return probe.wait_for(find, 5.0)

@@ -18,12 +18,15 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_helpers import (
     commander_command,
+    cylinder_command,
     domain_for,
+    echo_of,
     node_command,
     NodeProcess,
     parameter_client,
-    Probe,
+    probe_in,
     ros_env,
+    running_node,
     set_params,
 )
 from sensor_msgs.msg import JointState
@@ -49,33 +52,14 @@ NODE_ARGS = ['-p', f'time_scale:={TIME_SCALE}', '-p', 'rate_hz:=100', '-p',
 
 @pytest.fixture(scope='module')
 def probe():
-    p = Probe(DOMAIN_ID)
-    try:
+    with probe_in(DOMAIN_ID) as p:
         yield p
-    finally:
-        p.close()
 
 
 @pytest.fixture(scope='module')
 def kin_node(probe, tmp_path_factory):
-    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path_factory.mktemp('node'),
-                       NODE_ARGS, name='kinematics_node')
-    try:
-        assert probe.wait_for(lambda: probe.joint_states, 20.0), \
-            f'no joint_states from the node; stderr:\n{proc.stderr()}'
-        assert probe.wait_matched(), 'node subscriptions not matched'
+    with running_node(probe, tmp_path_factory.mktemp('node'), NODE_ARGS) as proc:
         yield proc
-    finally:
-        code = proc.stop(signal.SIGINT)
-        assert code == 0, proc.stderr()
-        assert 'Traceback' not in proc.stderr()
-
-
-def cylinder(r3, r8, v3=None, v8=None):
-    msg = JointState(name=['lift_cylinder', 'bucket_cylinder'], position=[r3, r8])
-    if v3 is not None:
-        msg.velocity = [v3, v8]
-    return msg
 
 
 def stamp_ns(msg):
@@ -86,16 +70,6 @@ def branch_of_joint_state(js):
     """Return the assembly branch of the configuration a JointState describes."""
     angles = {pos: js.position[k] for k, (_, pos, _, _) in enumerate(JOINT_FIELDS)}
     return compound.branch_of(SimpleNamespace(**angles))
-
-
-def echo_of(probe, r3, r8):
-    """Wait for the JointState echoing the commanded lengths exactly."""
-    def find():
-        for js in reversed(probe.joint_states):
-            if js.position[2] == r3 and js.position[3] == r8:
-                return js
-        return None
-    return probe.wait_for(find, 5.0)
 
 
 def test_initial_configuration_before_any_input(probe, kin_node):
@@ -122,7 +96,7 @@ def test_cylinder_commands_match_forward(probe, kin_node):
              for k, (r3, r8) in enumerate([(2.3, 2.4), (2.5, 2.3), (2.7, 2.45), (2.2, 2.5),
                                            (2.6, 2.35), (2.45, 2.25), (2.8, 2.5)])]
     for r3, r8, v3, v8 in poses:
-        probe.cylinder_pub.publish(cylinder(r3, r8, v3, v8))
+        probe.cylinder_pub.publish(cylinder_command(r3, r8, v3, v8))
         js = echo_of(probe, r3, r8)
         assert js is not None, f'no JointState for r3={r3}, r8={r8}'
         ref = compound.forward(MECH, r3, r8, v3, v8)
@@ -190,10 +164,10 @@ def test_case_study_trajectory_matches_inverse(probe, kin_node):
 
 
 def test_out_of_stroke_command_is_error_with_reason(probe, kin_node):
-    probe.cylinder_pub.publish(cylinder(2.5, 2.3))
+    probe.cylinder_pub.publish(cylinder_command(2.5, 2.3))
     assert echo_of(probe, 2.5, 2.3)
     after = probe.now_ns()
-    probe.cylinder_pub.publish(cylinder(3.5, 2.3))
+    probe.cylinder_pub.publish(cylinder_command(3.5, 2.3))
     found = probe.latest_diagnostic(
         after=after, predicate=lambda s, v: s.level == DiagnosticStatus.ERROR)
     assert found is not None
@@ -204,7 +178,7 @@ def test_out_of_stroke_command_is_error_with_reason(probe, kin_node):
 
 
 def test_stale_input_warns(probe, kin_node):
-    probe.cylinder_pub.publish(cylinder(2.4, 2.3))
+    probe.cylinder_pub.publish(cylinder_command(2.4, 2.3))
     assert echo_of(probe, 2.4, 2.3)
     after = probe.now_ns()
     fresh = probe.latest_diagnostic(after=after)
@@ -247,7 +221,7 @@ def test_storm_of_malformed_messages(probe, kin_node):
         counts.append(int(probe.latest_diagnostic()[1]['rejections']))
         assert len(counts) < 100
     after = probe.now_ns()
-    probe.cylinder_pub.publish(cylinder(2.55, 2.31))
+    probe.cylinder_pub.publish(cylinder_command(2.55, 2.31))
     js = echo_of(probe, 2.55, 2.31)
     assert js is not None
     # The case study left the bucket on its other assembly branch (past the

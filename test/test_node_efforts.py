@@ -8,18 +8,10 @@ form) for the change a ``payload_mass`` makes at rest.
 """
 
 import math
-import signal
 
 import numpy as np
 import pytest
-from ros_helpers import (
-    domain_for,
-    node_command,
-    NodeProcess,
-    parameter_client,
-    Probe,
-    set_params,
-)
+from ros_helpers import domain_for, parameter_client, probe_in, running_node, set_params
 from sensor_msgs.msg import JointState
 from wheel_loader_kinematics.compound import forward, inverse
 from wheel_loader_kinematics.descriptions import load_linkage
@@ -35,27 +27,17 @@ PAYLOAD = 2000.0
 
 @pytest.fixture(scope='module')
 def probe():
-    p = Probe(DOMAIN_ID)
-    try:
+    with probe_in(DOMAIN_ID) as p:
         yield p
-    finally:
-        p.close()
 
 
 @pytest.fixture(scope='module')
 def kin_node(probe, tmp_path_factory):
-    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path_factory.mktemp('node'),
-                       ['-p', 'mechanism:=loader_5t', '-p', 'rate_hz:=50',
-                        '-p', 'diagnostics_rate_hz:=50.0', '-p', f'payload_mass:={PAYLOAD}'],
-                       name='kinematics_node')
-    try:
-        assert probe.wait_for(lambda: probe.joint_states, 20.0), proc.stderr()
-        assert probe.wait_matched(), proc.stderr()
+    with running_node(probe, tmp_path_factory.mktemp('node'),
+                      ['-p', 'mechanism:=loader_5t', '-p', 'rate_hz:=50',
+                       '-p', 'diagnostics_rate_hz:=50.0',
+                       '-p', f'payload_mass:={PAYLOAD}']) as proc:
         yield proc
-    finally:
-        code = proc.stop(signal.SIGINT)
-        assert code == 0, proc.stderr()
-        assert 'Traceback' not in proc.stderr()
 
 
 def _published(probe, r3, r8, count=3, after_ns=0):

@@ -11,15 +11,20 @@ from counts the test makes itself.
 """
 
 import math
-import signal
 
 from diagnostic_msgs.msg import DiagnosticStatus
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rclpy.parameter import Parameter
-from ros_helpers import domain_for, node_command, NodeProcess, parameter_client, Probe
-from sensor_msgs.msg import JointState
+from ros_helpers import (
+    cylinder_command,
+    domain_for,
+    echo_of,
+    parameter_client,
+    probe_in,
+    running_node,
+)
 from test_messages import _point, _traj, dur
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wheel_loader_kinematics import compound
@@ -34,41 +39,15 @@ Q = (INIT.theta2, INIT.theta14)
 
 @pytest.fixture(scope='module')
 def probe():
-    p = Probe(DOMAIN_ID)
-    try:
+    with probe_in(DOMAIN_ID) as p:
         yield p
-    finally:
-        p.close()
 
 
 @pytest.fixture(scope='module')
 def kin_node(probe, tmp_path_factory):
-    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path_factory.mktemp('guard'),
-                       ['-p', 'diagnostics_rate_hz:=20.0'], name='kinematics_node')
-    try:
-        assert probe.wait_for(lambda: probe.joint_states, 20.0), proc.stderr()
-        assert probe.wait_matched(), 'node subscriptions not matched'
+    with running_node(probe, tmp_path_factory.mktemp('guard'),
+                      ['-p', 'diagnostics_rate_hz:=20.0']) as proc:
         yield proc
-    finally:
-        code = proc.stop(signal.SIGINT)
-        assert code == 0, proc.stderr()
-        assert 'Traceback' not in proc.stderr()
-
-
-def cylinder(r3, r8, v3=None, v8=None):
-    msg = JointState(name=['lift_cylinder', 'bucket_cylinder'], position=[r3, r8])
-    if v3 is not None:
-        msg.velocity = [v3, v8]
-    return msg
-
-
-def echo_of(probe, r3, r8):
-    def find():
-        for js in reversed(probe.joint_states):
-            if js.position[2] == r3 and js.position[3] == r8:
-                return js
-        return None
-    return probe.wait_for(find, 5.0)
 
 
 def rejected(probe, kind, after):
@@ -89,7 +68,7 @@ def test_jumping_cylinder_commands_stay_on_the_branch(probe, kin_node):
     # 0.95 rad on bellcrank branch -1, and (2.01, 2.39), (2.82, 2.36) were then refused.
     for r3, r8 in ((2.0, 2.23), (2.79, 2.27), (2.01, 2.39), (2.82, 2.36)):
         after = probe.now_ns()
-        probe.cylinder_pub.publish(cylinder(r3, r8))
+        probe.cylinder_pub.publish(cylinder_command(r3, r8))
         js = echo_of(probe, r3, r8)
         assert js is not None, (r3, r8)
         assert_is(js, compound.forward(MECH, r3, r8))
@@ -109,7 +88,7 @@ def test_jumping_cylinder_commands_stay_on_the_branch(probe, kin_node):
 ])
 def test_unreachable_trajectories_are_refused_and_the_node_holds(probe, kin_node, goal, at,
                                                                  kind):
-    probe.cylinder_pub.publish(cylinder(2.5, 2.3))
+    probe.cylinder_pub.publish(cylinder_command(2.5, 2.3))
     assert echo_of(probe, 2.5, 2.3)
     after = probe.now_ns()
     probe.trajectory_pub.publish(_traj([_point(goal, at)]))
@@ -130,7 +109,7 @@ def test_unreachable_trajectories_are_refused_and_the_node_holds(probe, kin_node
 def test_absurd_rates_are_refused_and_nothing_non_finite_is_published(probe, kin_node,
                                                                       velocity):
     after = probe.now_ns()
-    probe.cylinder_pub.publish(cylinder(2.45, 2.3, *velocity))
+    probe.cylinder_pub.publish(cylinder_command(2.45, 2.3, *velocity))
     assert rejected(probe, 'speed_limit', after) is not None
     for js in probe.joint_states:
         assert all(math.isfinite(v) for v in (*js.position, *js.velocity))
@@ -198,7 +177,7 @@ def test_diagnostics_keep_their_own_rate_when_the_ticks_are_slow(probe, kin_node
 
 def test_a_large_trajectory_is_checked_beside_the_ticks(probe, kin_node):
     client = parameter_client(probe)
-    probe.cylinder_pub.publish(cylinder(2.5, 2.3))  # out of trajectory mode
+    probe.cylinder_pub.publish(cylinder_command(2.5, 2.3))  # out of trajectory mode
     here = echo_of(probe, 2.5, 2.3)
     assert here is not None
     n = 100_000
@@ -243,18 +222,14 @@ def test_a_large_trajectory_is_checked_beside_the_ticks(probe, kin_node):
 def test_messages_lost_in_a_full_queue_are_counted(probe, tmp_path):
     # A second node with a queue of one message: a burst overflows it.  Every message is
     # out of stroke, so each one the node takes is one rejection: taken + lost = sent.
-    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path,
-                       ['-r', '__ns:=/lossy', '-p', 'input_queue_depth:=1'], name='lossy')
-    lossy = Probe(DOMAIN_ID, namespace='/lossy')
-    try:
-        assert lossy.wait_for(lambda: lossy.joint_states, 20.0), proc.stderr()
-        assert lossy.wait_matched()
-        lossy.cylinder_pub.publish(cylinder(3.5, 2.3))  # the first one arrives
+    with probe_in(DOMAIN_ID, namespace='/lossy') as lossy, running_node(
+            lossy, tmp_path, ['-r', '__ns:=/lossy', '-p', 'input_queue_depth:=1'], 'lossy'):
+        lossy.cylinder_pub.publish(cylinder_command(3.5, 2.3))  # the first one arrives
         assert lossy.latest_diagnostic(predicate=lambda s, v: v['rejections'] == '1',
                                        timeout=10.0)
         sent = 1
         for _ in range(4000):
-            lossy.cylinder_pub.publish(cylinder(3.5, 2.3))
+            lossy.cylinder_pub.publish(cylinder_command(3.5, 2.3))
             sent += 1
 
         def settled():
@@ -269,6 +244,3 @@ def test_messages_lost_in_a_full_queue_are_counted(probe, tmp_path):
         assert values is not None, lossy.latest_diagnostic()[1]
         assert int(values['messages_lost.cylinder_command']) > 0
         assert int(values['rejections.lift_out_of_stroke']) == int(values['rejections'])
-    finally:
-        lossy.close()
-        assert proc.stop(signal.SIGINT) == 0, proc.stderr()

@@ -16,7 +16,15 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile
-from ros_helpers import domain_for, node_command, NodeProcess, parameter_client, Probe, set_params
+from ros_helpers import (
+    domain_for,
+    node_command,
+    NodeProcess,
+    parameter_client,
+    probe_in,
+    running_node,
+    set_params,
+)
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import Marker, MarkerArray
 from wheel_loader_kinematics import compound
@@ -56,11 +64,8 @@ class Outputs:
 
 @pytest.fixture(scope='module')
 def probe():
-    p = Probe(DOMAIN_ID)
-    try:
+    with probe_in(DOMAIN_ID) as p:
         yield p
-    finally:
-        p.close()
 
 
 @pytest.fixture(scope='module')
@@ -70,17 +75,10 @@ def out(probe):
 
 @pytest.fixture(scope='module')
 def kin_node(probe, out, tmp_path_factory):
-    proc = NodeProcess(node_command(), DOMAIN_ID, tmp_path_factory.mktemp('node'),
-                       NODE_ARGS, name='kinematics_node')
-    try:
-        assert probe.wait_for(lambda: out.tips and out.markers, 20.0), \
-            f'no bucket_tip/linkage_markers from the node; stderr:\n{proc.stderr()}'
-        assert probe.wait_for(lambda: out.cylinder_pub.get_subscription_count() > 0, 15.0)
+    with running_node(probe, tmp_path_factory.mktemp('node'), NODE_ARGS,
+                      ready=lambda: out.tips and out.markers,
+                      matched=lambda: out.cylinder_pub.get_subscription_count() > 0) as proc:
         yield proc
-    finally:
-        code = proc.stop(signal.SIGINT)
-        assert code == 0, proc.stderr()
-        assert 'Traceback' not in proc.stderr()
 
 
 @pytest.fixture(scope='module')

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
+import signal
 import sys
 import threading
 from typing import Any
@@ -43,6 +44,7 @@ from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -53,6 +55,9 @@ from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Solver, SolverParams
 
 NODE_NAME = 'wheel_loader_kinematics'
+
+#: Longest wait of the executor (s) before it checks for shutdown again.
+SPIN_TIMEOUT_S = 0.1
 
 #: Parameters: name -> (default, description, range (lo, hi) or None, read_only).
 PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
@@ -288,6 +293,8 @@ class KinematicsNode(Node):
         try:
             self._tick()
         except Exception as exc:  # noqa: BLE001 - keep publishing; report the fault
+            if not self.context.ok():
+                return  # shutting down: the publishers are gone
             self.get_logger().error(f'tick failed: {type(exc).__name__}: {exc}',
                                     throttle_duration_sec=1.0)
 
@@ -320,20 +327,38 @@ class KinematicsNode(Node):
                 diagnostics = self.solver.diagnostics(self.get_clock().now().nanoseconds)
             self.diag_pub.publish(diagnostics)
         except Exception as exc:  # noqa: BLE001 - keep publishing; report the fault
+            if not self.context.ok():
+                return  # shutting down: the publishers are gone
             self.get_logger().error(f'diagnostics failed: {type(exc).__name__}: {exc}',
                                     throttle_duration_sec=1.0)
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the node until Ctrl-C or SIGTERM; return the exit code."""
-    rclpy.init(args=args)
+    """
+    Run the node until Ctrl-C or SIGTERM; return the exit code.
+
+    The signals set a flag that the spin loop checks at least every
+    :data:`SPIN_TIMEOUT_S`, rather than rclpy's own handlers, which can leave a
+    multi-threaded executor waiting for ever when a signal falls between two of
+    its waits.
+    """
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        stop.set()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    executor = None
     code = 0
     try:
         node = KinematicsNode()
         executor = MultiThreadedExecutor(num_threads=2)
         executor.add_node(node)
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (MechanismError, OSError) as exc:
@@ -348,6 +373,8 @@ def main(args: list[str] | None = None) -> int:
         # A signal shut the context down while the executor was between two
         # waits: rclpy then raises RCLError, not ExternalShutdownException.
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
