@@ -199,13 +199,14 @@ def test_storm_of_malformed_messages(probe, kin_node):
                for msg in msgs]
     batches += [(kind, msg, probe.trajectory_pub) for kind, msgs in BAD_TRAJECTORY.items()
                 for msg in msgs]
-    per_batch = -(-1000 // len(batches))
+    per_batch = -(-1000 // (len(batches) - 1))
     for kind, msg, publisher in batches:
         after = probe.now_ns()
-        for k in range(per_batch):
+        # A trajectory of 10,001 points takes a while to serialise and deserialise: a few.
+        for k in range(3 if kind == 'too_large' else per_batch):
             publisher.publish(msg)
             sent += 1
-            if k % 5 == 4:  # ~500 messages/s: the node's queues (depth 10) keep up
+            if k % 5 == 4:  # ~500 messages/s
                 probe.spin(0.01)
         found = probe.latest_diagnostic(
             after=after, predicate=lambda s, v, kind=kind: v['last_rejection_kind'] == kind)

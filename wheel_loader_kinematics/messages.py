@@ -517,7 +517,7 @@ class Solver:
             except _Rejected as exc:
                 prepared = Rejection(exc.kind, exc.message, 'bucket_trajectory', now_ns)
         if isinstance(prepared, Rejection):
-            self._reject(prepared.kind, prepared.message, prepared.topic, now_ns)
+            self._reject(prepared.kind, prepared.message, prepared.topic, prepared.time_ns)
             return
         self._trajectory = prepared
         self._command = None

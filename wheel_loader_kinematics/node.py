@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import math
+import queue
 import signal
 import sys
 import threading
@@ -37,10 +38,9 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import QoSMessageLostInfo, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -52,7 +52,7 @@ from visualization_msgs.msg import MarkerArray
 from wheel_loader_kinematics.descriptions import load_mechanism
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.messages import Solver, SolverParams
+from wheel_loader_kinematics.messages import Rejection, Solver, SolverParams
 
 NODE_NAME = 'wheel_loader_kinematics'
 
@@ -133,11 +133,11 @@ class KinematicsNode(Node):
     """
     Forward/reverse kinematics of the wheel-loader front end as a ROS 2 node.
 
-    Threads: the inputs run in one callback group, the output timers (ticks
-    and diagnostics) in another, so that checking a large trajectory never
-    stalls the ticks (spin with a :class:`MultiThreadedExecutor`, as
-    :func:`main` does).  The solver is shared under a lock; a trajectory is
-    checked outside it (:meth:`Solver.prepare`) and swapped in under it.
+    Threads: the executor's thread runs the timers and takes every input; a
+    trajectory is checked on a thread of its own (:meth:`Solver.prepare`, the
+    slow part) and swapped in under the solver's lock, so that checking a
+    large trajectory never stalls the ticks.  An input that arrives while a
+    trajectory is being checked supersedes it: the latest command wins.
     """
 
     def __init__(self, **kwargs: Any) -> None:
@@ -158,8 +158,11 @@ class KinematicsNode(Node):
         self._marker_period_ns = _period_ns(values['markers_rate_hz'])
         self._next_marker_ns = 0
 
-        self._input_group = MutuallyExclusiveCallbackGroup()
-        self._output_group = MutuallyExclusiveCallbackGroup()
+        self._inputs_taken = 0  # inputs in arrival order; a trajectory keeps its number
+        self._trajectories: queue.Queue[tuple[JointTrajectory, int, int] | None] = \
+            queue.Queue()
+        self._preparer = threading.Thread(target=self._prepare_trajectories,
+                                          name='trajectory_check', daemon=True)
         self.joint_state_pub = self.create_publisher(JointState, 'joint_states', 10)
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -171,14 +174,12 @@ class KinematicsNode(Node):
                 ('cylinder_command', JointState, self._on_cylinder_command),
                 ('bucket_trajectory', JointTrajectory, self._on_bucket_trajectory)):
             self._subscriptions_by_topic[topic] = self.create_subscription(
-                kind, topic, callback, depth, callback_group=self._input_group,
-                event_callbacks=SubscriptionEventCallbacks(
+                kind, topic, callback, depth, event_callbacks=SubscriptionEventCallbacks(
                     message_lost=self._lost_counter(topic)))
-        self.timer = self.create_timer(1.0 / values['rate_hz'], self._on_timer,
-                                       callback_group=self._output_group)
+        self.timer = self.create_timer(1.0 / values['rate_hz'], self._on_timer)
         self.diagnostics_timer = self.create_timer(
-            1.0 / values['diagnostics_rate_hz'], self._on_diagnostics_timer,
-            callback_group=self._output_group)
+            1.0 / values['diagnostics_rate_hz'], self._on_diagnostics_timer)
+        self._preparer.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
@@ -228,8 +229,7 @@ class KinematicsNode(Node):
                 ('diagnostics_rate_hz', 'diagnostics_timer', self._on_diagnostics_timer)):
             if name in changes and hasattr(self, attribute):
                 self.destroy_timer(getattr(self, attribute))
-                setattr(self, attribute, self.create_timer(
-                    1.0 / changes[name], callback, callback_group=self._output_group))
+                setattr(self, attribute, self.create_timer(1.0 / changes[name], callback))
         self.get_logger().info(f'parameters set: {changes}')
 
     # ------------------------------------------------------------------
@@ -269,22 +269,47 @@ class KinematicsNode(Node):
 
     def _on_cylinder_command(self, msg: JointState, info: dict[str, Any]) -> None:
         with self._lock:
+            self._inputs_taken += 1
             self._count_gaps('cylinder_command', info)
             self.solver.on_cylinder_command(msg, self.get_clock().now().nanoseconds)
             self._log_rejections()
 
     def _on_bucket_trajectory(self, msg: JointTrajectory, info: dict[str, Any]) -> None:
-        now = self.get_clock().now().nanoseconds
         with self._lock:
+            self._inputs_taken += 1
             self._count_gaps('bucket_trajectory', info)
-            self.solver.step_to(now)
-        prepared = self.solver.prepare(msg, now)  # the slow part, beside the ticks
-        with self._lock:
-            # Starts now, from the state reached now (rebuilt if the ticks moved on).
-            now = self.get_clock().now().nanoseconds
-            self.solver.step_to(now)
-            self.solver.apply(prepared, now)
-            self._log_rejections()
+            number = self._inputs_taken
+        self._trajectories.put((msg, self.get_clock().now().nanoseconds, number))
+
+    def _prepare_trajectories(self) -> None:
+        """Check each trajectory beside the ticks, then swap it in (its own thread)."""
+        while True:
+            item = self._trajectories.get()
+            if item is None:
+                return
+            msg, received, number = item
+            try:
+                with self._lock:
+                    self.solver.step_to(received)
+                prepared = self.solver.prepare(msg, received)  # the slow part
+                with self._lock:
+                    if number != self._inputs_taken and not isinstance(prepared, Rejection):
+                        continue  # a later input came in meanwhile: it wins
+                    # Starts now, from the state reached now (rebuilt if the ticks moved on).
+                    now = self.get_clock().now().nanoseconds
+                    self.solver.step_to(now)
+                    self.solver.apply(prepared, now)
+                    self._log_rejections()
+            except Exception as exc:  # noqa: BLE001 - the checks go on; report the fault
+                if not self.context.ok():
+                    return
+                self.get_logger().error(f'trajectory check failed: {type(exc).__name__}: '
+                                        f'{exc}', throttle_duration_sec=1.0)
+
+    def stop_checking(self) -> None:
+        """End the trajectory-checking thread (before the node is destroyed)."""
+        self._trajectories.put(None)
+        self._preparer.join(timeout=2.0)
 
     # ------------------------------------------------------------------
     # Outputs.
@@ -338,9 +363,9 @@ def main(args: list[str] | None = None) -> int:
     Run the node until Ctrl-C or SIGTERM; return the exit code.
 
     The signals set a flag that the spin loop checks at least every
-    :data:`SPIN_TIMEOUT_S`, rather than rclpy's own handlers, which can leave a
-    multi-threaded executor waiting for ever when a signal falls between two of
-    its waits.
+    :data:`SPIN_TIMEOUT_S`, rather than rclpy's own handlers, which can leave
+    an executor waiting for ever when a signal falls between two of its waits
+    (seen with a second thread running).
     """
     stop = threading.Event()
 
@@ -355,7 +380,7 @@ def main(args: list[str] | None = None) -> int:
     code = 0
     try:
         node = KinematicsNode()
-        executor = MultiThreadedExecutor(num_threads=2)
+        executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
@@ -376,6 +401,7 @@ def main(args: list[str] | None = None) -> int:
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
         if node is not None:
+            node.stop_checking()
             node.destroy_node()
         rclpy.try_shutdown()
     return code
