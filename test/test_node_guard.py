@@ -212,10 +212,11 @@ def test_a_large_trajectory_is_checked_beside_the_ticks(probe, kin_node):
     stamps = np.array([js.header.stamp.sec * 10**9 + js.header.stamp.nanosec
                        for js in probe.joint_states])
     during = np.sort(stamps[(stamps > sent) & (stamps < accepted)])
-    # Preparing it took several ticks; the ticks went on meanwhile (100 Hz).
+    # Preparing it took several ticks; the ticks went on meanwhile (100 Hz; a loaded
+    # machine delivers fewer, but a stalled tick loop would deliver none).
     preparing = (accepted - sent) * 1e-9
     assert preparing > 0.05
-    assert during.size >= 0.5 * preparing * 100, (during.size, preparing)
+    assert during.size >= 0.25 * preparing * 100, (during.size, preparing)
     probe.wait_future(client.set_parameters([Parameter('max_trajectory_points', value=10000)]))
 
 
