@@ -24,6 +24,7 @@ from typing import Any
 
 from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.loader.hinge import (
+    builtin_loader_path,
     Linkage,
     linkage_from_hinge_dict,
     loader_5t_linkage,
@@ -36,7 +37,7 @@ from wheel_loader_kinematics.mechanism import (
 )
 import yaml
 
-__all__ = ['builtin_names', 'load_linkage', 'load_mechanism']
+__all__ = ['builtin_names', 'description_data', 'load_linkage', 'load_mechanism']
 
 #: Built-in descriptions: name -> factory of a Mechanism or a Linkage.
 _BUILTINS: dict[str, Callable[[], Mechanism | Linkage]] = {
@@ -71,6 +72,30 @@ def _load(name_or_path: str | Path) -> Mechanism | Linkage:
     if isinstance(data, dict) and 'hinge_points' in data:
         return linkage_from_hinge_dict(data, source=str(path))
     return mechanism_from_dict(data, source=str(path))
+
+
+#: Built-in descriptions read from a YAML file of the package: name -> path.
+_BUILTIN_FILES: dict[str, Callable[[], Path]] = {'loader_5t': builtin_loader_path}
+
+
+def description_data(name_or_path: str | Path) -> Any:
+    """
+    Return the parsed YAML of a description (name or path), for its optional sections.
+
+    ``None`` for a built-in that is not a file (li2015).  The sections that
+    the loaders here do not interpret (``hydraulics:``) are read from it.
+    """
+    key = str(name_or_path)
+    if key in _BUILTIN_FILES:
+        return _read_yaml(_BUILTIN_FILES[key]())
+    if key in _BUILTINS:
+        return None
+    path = Path(key)
+    if not path.is_file():
+        raise MechanismError(
+            f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
+            'nor a readable YAML file')
+    return _read_yaml(path)
 
 
 def load_mechanism(name_or_path: str | Path) -> Mechanism:

@@ -71,3 +71,33 @@ machine:               # whole machine, empty bucket in the carry pose (ISO 1439
   articulation_angle: 0.6632   # rad (38 deg each way)
   front_mass: 7600.0   # front frame, front axle and tyres, the whole front end
   front_com: [0.564, 1.064]   # front frame and axle 3300 kg at (-0.35, 0.90) + the bodies
+hydraulics:            # 5-t class working circuit (basis: README, "Hydraulic circuit and cycle times")
+  pump_displacement: 1.6e-4    # m3/rev: 160 cm3/rev working pump (steering flow not merged)
+  engine_speed_rpm: 2200.0     # rated engine speed, rev/min (pump on the engine's speed)
+  volumetric_efficiency: 0.95
+  relief_pressure: 18.0e+6     # Pa, the main relief (as relief_pressure above)
+  relief_override: 1.8e+8      # Pa s/m3: +1 MPa at full pump flow
+  tank_pressure: 0.0           # Pa gauge (every pressure here is gauge)
+  oil_density: 870.0           # kg/m3, ISO VG 46
+  bulk_modulus: 1.2e+9         # Pa, effective: oil, hoses, entrained air
+  vapour_pressure: -0.095e+6   # Pa gauge (about 6 kPa absolute)
+  discharge_coefficient: 0.7
+  laminar_pressure: 2.0e+4     # Pa, laminar region of the metering edges
+  valve_block: tilt_priority   # tandem: the bucket section first, the lift through its centre
+  supply_volume: 1.5e-3        # m3, pump outlet to the valve block
+  carry_over_volume: 0.3e-3    # m3, bucket-section open centre to the lift section
+  anti_cavitation_area: 3.0e-4 # m2, make-up valve on each cylinder port
+  spool_frequency: 8.0         # Hz, pilot-operated spools
+  spool_damping: 0.8
+  bucket_spool:                # m2 at full stroke; + rolls back (extends), - dumps
+    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 3.0e-4, return_b: 4.0e-4, centre: 4.0e-4,
+     overlap: 0.15, centre_closed: 0.6}
+  lift_spool:                  # + raises (extends), - lowers; return_a meters the lowering
+    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 1.3e-4, return_b: 4.0e-4, centre: 4.0e-4,
+     overlap: 0.15, centre_closed: 0.6}
+  lift_cylinder:               # both cylinders together
+    {dead_volume_piston: 2.0e-3, dead_volume_annulus: 2.0e-3, leakage: 1.0e-13,
+     coulomb_friction: 2000.0, viscous_friction: 1.0e+4}
+  bucket_cylinder:
+    {dead_volume_piston: 1.5e-3, dead_volume_annulus: 1.5e-3, leakage: 1.0e-13,
+     coulomb_friction: 1000.0, viscous_friction: 5.0e+3}

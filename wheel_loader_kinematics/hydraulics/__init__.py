@@ -1,0 +1,17 @@
+"""
+The working hydraulics of the front end: pump, valve block, cylinders, co-simulation.
+
+* :mod:`~wheel_loader_kinematics.hydraulics.pump`: fixed-displacement pump
+  and main relief valve;
+* :mod:`~wheel_loader_kinematics.hydraulics.valves`: metering orifices, the
+  spools and their dynamics, the tilt-priority valve block;
+* :mod:`~wheel_loader_kinematics.hydraulics.cylinders`: cylinder chambers
+  (pressure build-up, cavitation floor), friction, end stops;
+* :mod:`~wheel_loader_kinematics.hydraulics.circuit`: the ``hydraulics:``
+  section of a hinge-point description and its validation;
+* :mod:`~wheel_loader_kinematics.hydraulics.coupling`: the circuit coupled
+  to the forward dynamics of the linkage, integrated implicitly, with its
+  energy balance;
+* :mod:`~wheel_loader_kinematics.hydraulics.cycle`: ISO 7131 hydraulic
+  cycle times and the ``cycle`` subcommand.
+"""

@@ -1,0 +1,312 @@
+"""
+Mechanical-hydraulic co-simulation: the circuit drives the linkage.
+
+State (one vector, integrated together): the linkage's q = (th2, th14) and
+q', the two spools (position, rate), the pressures of the supply gallery,
+the carry-over passage to the lift section and the four cylinder chambers,
+and the energy accumulators.  At every evaluation the positions and rates
+of every body come from the closed-form kinematics
+(:func:`~wheel_loader_kinematics.compound.inverse`), the cylinder lengths
+r3, r8 and rates with them; the cylinder forces F = p_a A_a - p_b A_b -
+F_friction + F_stop drive M(q) q'' + h(q, q') = J(q)^T F
+(:func:`~wheel_loader_kinematics.loader.dynamics.equations_of_motion`),
+and the cylinder rates feed the chamber equations
+(:mod:`~wheel_loader_kinematics.hydraulics.cylinders`).
+
+The system is stiff (oil springs of small volumes, fast spools, stiff end
+stops): ``scipy.integrate.solve_ivp`` with BDF (variable-order implicit
+multistep), its Jacobian by vectorised finite differences (every
+evaluation broadcasts over columns of states).
+
+Energy balance (every term integrated with the state)::
+
+    W_pump = dE_kin + dE_pot + W_throttle + W_relief + W_leak + W_friction
+             + W_stop + dE_stop + E_compression + W_cavitation + W_tank
+
+W_pump = int (p_s - p_t) Q_pump dt; the throttling losses sum dp Q over
+every metering edge, open centre, load check and make-up valve; the
+compression energy is int sum p V/beta dp over the six oil volumes; the
+cavitation term is the work at the floor; W_tank = int p_t (Q to tank -
+Q from tank) dt (zero with the tank at atmospheric pressure); E_kin and
+E_pot come from :func:`~wheel_loader_kinematics.loader.dynamics.energy`
+(payload included).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from wheel_loader_kinematics.compound import inverse, State
+from wheel_loader_kinematics.hydraulics.circuit import Circuit
+from wheel_loader_kinematics.hydraulics.cylinders import pressure_rate
+from wheel_loader_kinematics.hydraulics.valves import check_valve, orifice, spool_acceleration
+from wheel_loader_kinematics.loader.dynamics import (
+    energy,
+    equations_of_motion,
+    inverse_dynamics,
+    require_bodies,
+)
+from wheel_loader_kinematics.loader.hinge import gravity, Linkage
+
+__all__ = ['ENERGY_TERMS', 'HydraulicRun', 'holding_pressures', 'PRESSURES', 'simulate',
+           'STATE']
+
+#: Names of the integrated state, in order.
+STATE = ('theta2', 'theta14', 'omega2', 'omega14', 'bucket_spool', 'bucket_spool_rate',
+         'lift_spool', 'lift_spool_rate', 'p_supply', 'p_carry_over', 'p_lift_piston',
+         'p_lift_annulus', 'p_bucket_piston', 'p_bucket_annulus')
+#: The six pressures of the state (Pa).
+PRESSURES = STATE[8:]
+#: Accumulated energies (J) after the state.
+ENERGY_TERMS = ('pump', 'throttling', 'relief', 'leakage', 'friction', 'stop_dissipation',
+                'compression', 'cavitation', 'tank')
+_N = len(STATE)
+Commands = Callable[[float], tuple[float, float]]
+
+
+def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any],
+          payload: float, g: float) -> dict[str, Any]:
+    """Every rate and flow at states y (n, k): the right-hand side and the record."""
+    m = linkage.mechanism
+    th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = y[:_N]
+    state = inverse(m, th2, th14, w2, w14, check_stroke=False)
+    lift, bucket = linkage.cylinders()
+    rho, cd, dpl = c.oil_density, c.discharge_coefficient, c.laminar_pressure
+    pt = c.tank_pressure
+
+    def q(area: Any, dp: Any) -> Any:
+        return orifice(area, dp, cd, rho, dpl)
+
+    def one_way(area: Any, dp: Any) -> Any:
+        return check_valve(area, dp, cd, rho, dpl)
+
+    out: dict[str, Any] = {'state': state}
+    qp = c.pump.flow
+    qr = c.relief.flow(ps - pt)
+    # Tilt (bucket) section, fed from the supply gallery.
+    bs = c.bucket_spool
+    ext, ret, ctr = bs.openings(sb)
+    q_s_ba = one_way(bs.supply_a * ext, ps - pba)
+    q_s_bb = one_way(bs.supply_b * ret, ps - pbb)
+    q_ba_t = q(bs.return_a * ret, pba - pt)
+    q_bb_t = q(bs.return_b * ext, pbb - pt)
+    q_s_n = q(bs.centre * ctr, ps - pn)
+    # Lift section, fed through the tilt section's open centre.
+    ls = c.lift_spool
+    ext, ret, ctr = ls.openings(sl)
+    q_n_la = one_way(ls.supply_a * ext, pn - pla)
+    q_n_lb = one_way(ls.supply_b * ret, pn - plb)
+    q_la_t = q(ls.return_a * ret, pla - pt)
+    q_lb_t = q(ls.return_b * ext, plb - pt)
+    q_n_t = q(ls.centre * ctr, pn - pt)
+    # Anti-cavitation (make-up) valves from tank and leakage across the pistons.
+    mk = {name: one_way(c.anti_cavitation_area, pt - p)
+          for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
+    leak_l = c.lift_cylinder.leakage * (pla - plb)
+    leak_b = c.bucket_cylinder.leakage * (pba - pbb)
+
+    r3, r8, v3, v8 = state.r3, state.r8, state.r3_dot, state.r8_dot
+    fr3 = c.lift_cylinder.friction(v3)
+    fr8 = c.bucket_cylinder.friction(v8)
+    st3, el3, ds3 = c.lift_cylinder.stop(r3, v3, m.r3_min, m.r3_max)
+    st8, el8, ds8 = c.bucket_cylinder.stop(r8, v8, m.r8_min, m.r8_max)
+    f3 = pla * lift.piston_area - plb * lift.annulus_area - fr3 + st3
+    f8 = pba * bucket.piston_area - pbb * bucket.annulus_area - fr8 + st8
+
+    volumes = (c.supply_volume + 0.0 * ps, c.carry_over_volume + 0.0 * ps,
+               c.lift_cylinder.dead_volume_piston + lift.piston_area * (r3 - m.r3_min),
+               c.lift_cylinder.dead_volume_annulus + lift.annulus_area * (m.r3_max - r3),
+               c.bucket_cylinder.dead_volume_piston + bucket.piston_area * (r8 - m.r8_min),
+               c.bucket_cylinder.dead_volume_annulus + bucket.annulus_area * (m.r8_max - r8))
+    net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
+           q_s_n - q_n_la - q_n_lb - q_n_t,
+           q_n_la - q_la_t + mk['la'] - leak_l - lift.piston_area * v3,
+           q_n_lb - q_lb_t + mk['lb'] + leak_l + lift.annulus_area * v3,
+           q_s_ba - q_ba_t + mk['ba'] - leak_b - bucket.piston_area * v8,
+           q_s_bb - q_bb_t + mk['bb'] + leak_b + bucket.annulus_area * v8)
+    pressures = (ps, pn, pla, plb, pba, pbb)
+    rates = [pressure_rate(p, v, n, c.bulk_modulus, c.vapour_pressure)
+             for p, v, n in zip(pressures, volumes, net, strict=True)]
+
+    mass, h, jac, _ = equations_of_motion(linkage, state, payload, g=g)
+    forces = np.stack(np.broadcast_arrays(f3, f8), -1)
+    gen = np.einsum('...ji,...j->...i', jac, forces) - h
+    qdd = np.linalg.solve(mass, gen[..., None])[..., 0]
+    ub, ul = commands
+    accel_b = spool_acceleration(ub, sb, vb, c.spool_frequency, c.spool_damping)
+    accel_l = spool_acceleration(ul, sl, vl, c.spool_frequency, c.spool_damping)
+
+    throttled = ((ps - pba) * q_s_ba + (ps - pbb) * q_s_bb + (pba - pt) * q_ba_t
+                 + (pbb - pt) * q_bb_t + (ps - pn) * q_s_n + (pn - pla) * q_n_la
+                 + (pn - plb) * q_n_lb + (pla - pt) * q_la_t + (plb - pt) * q_lb_t
+                 + (pn - pt) * q_n_t + (pt - pla) * mk['la'] + (pt - plb) * mk['lb']
+                 + (pt - pba) * mk['ba'] + (pt - pbb) * mk['bb'])
+    compression = sum(p * v / c.bulk_modulus * r
+                      for p, v, r in zip(pressures, volumes, rates, strict=True))
+    cavitation = sum(p * (n - v / c.bulk_modulus * r)
+                     for p, v, n, r in zip(pressures, volumes, net, rates, strict=True))
+    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t
+    from_tank = qp + mk['la'] + mk['lb'] + mk['ba'] + mk['bb']
+    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr, leak_l * (pla - plb)
+              + leak_b * (pba - pbb), fr3 * v3 + fr8 * v8, ds3 + ds8, compression, cavitation,
+              pt * (to_tank - from_tank))
+    out.update(
+        rates=(w2, w14, qdd[..., 0], qdd[..., 1], vb, accel_b, vl, accel_l, *rates),
+        powers=powers, forces=(f3, f8), stop_forces=(st3, st8), stop_energy=el3 + el8,
+        friction=(fr3, fr8), volumes=volumes,
+        flows={'pump': qp + 0.0 * ps, 'relief': qr, 'bucket_supply': q_s_ba + q_s_bb,
+               'bucket_return': q_ba_t + q_bb_t, 'carry_over': q_s_n,
+               'lift_supply': q_n_la + q_n_lb, 'lift_return': q_la_t + q_lb_t,
+               'lift_centre': q_n_t, 'make_up': mk['la'] + mk['lb'] + mk['ba'] + mk['bb'],
+               'to_tank': to_tank})
+    return out
+
+
+def holding_pressures(linkage: Linkage, circuit: Circuit, q0: tuple[float, float],
+                      payload: float = 0.0, g: float | None = None) -> tuple[float, ...]:
+    """
+    Chamber pressures that hold the linkage at rest at q0 (Pa, the six of PRESSURES).
+
+    The static cylinder forces (:func:`inverse_dynamics` at rest) are
+    carried by the piston side of a pushing cylinder (the annulus at tank
+    pressure) or the annulus of a pulling one; the gallery and the
+    carry-over passage start at tank pressure.
+    """
+    g = gravity() if g is None else g
+    state = inverse(linkage.mechanism, q0[0], q0[1], 0.0, 0.0, 0.0, 0.0, check_stroke=False)
+    f3, f8 = inverse_dynamics(linkage, state, payload, g=g)
+    pt = circuit.tank_pressure
+    out = [pt, pt]
+    for force, cyl in zip((f3, f8), linkage.cylinders(), strict=True):
+        if force >= 0.0:
+            out += [(force + pt * cyl.annulus_area) / cyl.piston_area, pt]
+        else:
+            out += [pt, (-force + pt * cyl.piston_area) / cyl.annulus_area]
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class HydraulicRun:
+    """
+    Result of :func:`simulate` at its samples.
+
+    ``t`` (n,), ``y`` (n, len(STATE) + len(ENERGY_TERMS)), ``state`` the
+    closed-form State (with the accelerations of the equations of motion),
+    ``forces`` (n, 2) cylinder forces (N, + push), ``flows`` name -> (n,)
+    (m^3/s), ``commands`` (n, 2) (bucket, lift), ``events`` the times of
+    the terminal events that ended the run (empty if it reached the end),
+    ``mechanical`` (n, 2) kinetic and potential energy, ``stop_energy``
+    (n,) elastic energy of the end stops, ``powers`` name -> (n,) (W).
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    state: State
+    forces: np.ndarray
+    flows: dict[str, np.ndarray]
+    commands: np.ndarray
+    events: tuple[float, ...]
+    mechanical: np.ndarray
+    stop_energy: np.ndarray
+    powers: dict[str, np.ndarray]
+    payload: float
+
+    def column(self, name: str) -> np.ndarray:
+        """Return a state variable or an accumulated energy by name."""
+        if name in STATE:
+            return self.y[:, STATE.index(name)]
+        return self.y[:, _N + ENERGY_TERMS.index(name)]
+
+    def energy_balance(self) -> dict[str, float]:
+        """Energy terms (J) from the first to the last sample and the residual."""
+        out = {name: float(self.column(name)[-1] - self.column(name)[0])
+               for name in ENERGY_TERMS}
+        out['kinetic'] = float(self.mechanical[-1, 0] - self.mechanical[0, 0])
+        out['potential'] = float(self.mechanical[-1, 1] - self.mechanical[0, 1])
+        out['stop_elastic'] = float(self.stop_energy[-1] - self.stop_energy[0])
+        out['residual'] = out['pump'] - sum(v for k, v in out.items() if k != 'pump')
+        out['relative_residual'] = out['residual'] / out['pump'] if out['pump'] else math.nan
+        return out
+
+
+def _atol(circuit: Circuit) -> np.ndarray:
+    scale = np.array([1e-9, 1e-9, 1e-8, 1e-8, 1e-9, 1e-7, 1e-9, 1e-7] + [1.0] * 6
+                     + [1e-4] * len(ENERGY_TERMS))
+    return scale
+
+
+def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
+             q0: tuple[float, float], t_span: tuple[float, float], *,
+             qd0: tuple[float, float] = (0.0, 0.0),
+             spools0: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+             pressures0: tuple[float, ...] | None = None, payload: float = 0.0,
+             t_eval: Any = None, events: Any = None, rtol: float = 1e-8,
+             max_step: float = 0.05, g: float | None = None,
+             energies0: tuple[float, ...] | None = None) -> HydraulicRun:
+    """
+    Integrate the coupled circuit and linkage from q0 over ``t_span``.
+
+    ``commands(t) -> (bucket, lift)`` spool commands in [-1, 1].  Without
+    ``pressures0`` the chambers start at :func:`holding_pressures`.
+    ``events``: functions ``(t, y) -> float`` on the full state vector
+    (terminal, any direction unless set), e.g. a cylinder length reached.
+    """
+    require_bodies(linkage)
+    g = gravity() if g is None else g
+    if pressures0 is None:
+        pressures0 = holding_pressures(linkage, circuit, q0, payload, g)
+    y0 = np.array([q0[0], q0[1], qd0[0], qd0[1], *spools0, *pressures0,
+                   *(energies0 or (0.0,) * len(ENERGY_TERMS))], dtype=float)
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        u = commands(t)
+        if y.shape[1] == 1:
+            # One state: plain floats take the kinematics' fast scalar path.
+            res = _eval(linkage, circuit, [float(v) for v in y[:, 0]], u, payload, g)
+            return np.array([float(v) for v in (*res['rates'], *res['powers'])])[:, None]
+        res = _eval(linkage, circuit, y, u, payload, g)
+        rates = np.broadcast_arrays(*res['rates'], *res['powers'])
+        return np.stack(rates, 0)
+
+    sol = solve_ivp(rhs, t_span, y0, method='BDF', rtol=rtol, atol=_atol(circuit),
+                    vectorized=True, t_eval=t_eval, events=events, max_step=max_step)
+    if sol.status == -1:
+        raise RuntimeError(f'hydraulic simulation failed at t = {sol.t[-1]:.6g} s: '
+                           f'{sol.message}')
+    tt, yy = sol.t, sol.y
+    hit = tuple(float(te[0]) for te in (sol.t_events or ()) if len(te))
+    if hit and (t_eval is not None):
+        tt = np.append(tt, hit[0])
+        yy = np.concatenate([yy, sol.y_events[[len(te) > 0 for te in sol.t_events].index(
+            True)][0][:, None]], axis=1)
+    return record(linkage, circuit, tt, yy, commands, payload, hit, g)
+
+
+def record(linkage: Linkage, circuit: Circuit, tt: np.ndarray, yy: np.ndarray,
+           commands: Commands, payload: float, events: tuple[float, ...] = (),
+           g: float | None = None) -> HydraulicRun:
+    """Evaluate every derived quantity at samples (t, y) of an integration."""
+    g = gravity() if g is None else g
+    u = np.array([commands(float(t)) for t in tt], dtype=float).reshape(len(tt), 2)
+    res = _eval(linkage, circuit, yy, (u[:, 0], u[:, 1]), payload, g)
+    st = res['state']
+    state = inverse(linkage.mechanism, yy[0], yy[1], yy[2], yy[3],
+                    np.asarray(res['rates'][2]), np.asarray(res['rates'][3]),
+                    check_stroke=False)
+    kin, pot = energy(linkage, st, payload, g=g)
+    n = len(tt)
+    mech = np.stack(np.broadcast_arrays(kin, pot), -1).reshape(n, 2)
+    return HydraulicRun(
+        t=np.asarray(tt), y=yy.T.copy(), state=state,
+        forces=np.stack(np.broadcast_arrays(*res['forces']), -1).reshape(n, 2),
+        flows={k: np.broadcast_to(v, (n,)).copy() for k, v in res['flows'].items()},
+        commands=u, events=events, mechanical=mech,
+        stop_energy=np.broadcast_to(res['stop_energy'], (n,)).copy(),
+        powers={k: np.broadcast_to(v, (n,)).copy()
+                for k, v in zip(ENERGY_TERMS, res['powers'], strict=True)},
+        payload=payload)
