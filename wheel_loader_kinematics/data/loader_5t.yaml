@@ -90,10 +90,10 @@ hydraulics:            # 5-t class working circuit (basis: README, "Hydraulic ci
   spool_frequency: 8.0         # Hz, pilot-operated spools
   spool_damping: 0.8
   bucket_spool:                # m2 at full stroke; + rolls back (extends), - dumps
-    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 3.0e-4, return_b: 4.0e-4, centre: 4.0e-4,
+    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 1.3e-4, return_b: 4.0e-4, centre: 4.0e-4,
      overlap: 0.15, centre_closed: 0.6}
   lift_spool:                  # + raises (extends), - lowers; return_a meters the lowering
-    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 1.3e-4, return_b: 4.0e-4, centre: 4.0e-4,
+    {supply_a: 3.0e-4, supply_b: 3.0e-4, return_a: 2.0e-4, return_b: 4.0e-4, centre: 4.0e-4,
      overlap: 0.15, centre_closed: 0.6}
   lift_cylinder:               # both cylinders together
     {dead_volume_piston: 2.0e-3, dead_volume_annulus: 2.0e-3, leakage: 1.0e-13,

@@ -1,0 +1,213 @@
+"""The hydraulic circuit drives the linkage: flows, pressures, spools, energy, cycle times."""
+
+from dataclasses import replace
+import json
+import math
+
+import numpy as np
+import pytest
+from wheel_loader_kinematics.cli import main as cli_main
+from wheel_loader_kinematics.compound import forward, initial_state
+from wheel_loader_kinematics.hydraulics.circuit import (
+    circuit_from_dict,
+    HydraulicsError,
+    load_circuit,
+)
+from wheel_loader_kinematics.hydraulics.coupling import simulate
+from wheel_loader_kinematics.loader.dynamics import energy
+import yaml
+
+
+@pytest.fixture(scope='module')
+def loader():
+    return load_circuit('loader_5t')
+
+
+def _q(linkage, r3, r8):
+    s = forward(linkage.mechanism, r3, r8)
+    return float(s.theta2), float(s.theta14)
+
+
+def test_flow_limited_speed_is_pump_flow_over_piston_area(loader):
+    linkage, circuit = loader
+    circuit = circuit.with_leakage(0.0)
+    layout = initial_state(linkage.mechanism)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    t = np.linspace(0.0, 1.6, 17)
+    run = simulate(linkage, circuit, lambda _: (0.0, 1.0), q0, (0.0, 1.6), t_eval=t)
+    lift = linkage.cylinders()[0]
+    assert np.max(run.column('p_supply')) < 0.8 * circuit.relief.pressure
+    assert np.max(run.flows['relief']) < 1e-6 * circuit.pump.flow
+    # Mean speed over the last second, from the closed-form cylinder lengths.
+    r3 = run.state.r3
+    speed = (r3[-1] - r3[6]) / (t[-1] - t[6])
+    expected = circuit.pump.flow / lift.piston_area
+    assert speed == pytest.approx(expected, rel=0.01)
+    assert np.all(run.state.r3_dot[6:] > 0.8 * expected)
+
+
+def test_stall_on_the_end_stop_goes_to_relief_plus_override(loader):
+    linkage, circuit = loader
+    m = linkage.mechanism
+    q0 = _q(linkage, float(initial_state(m).r3), m.r8_max - 0.02)
+    run = simulate(linkage, circuit, lambda _: (1.0, 0.0), q0, (0.0, 1.5),
+                   t_eval=np.linspace(0.0, 1.5, 16))
+    assert run.state.r8[-1] == pytest.approx(m.r8_max, abs=1e-3)
+    assert abs(run.state.r8_dot[-1]) < 1e-5
+    pump = circuit.pump.flow
+    full = circuit.relief.full_flow_pressure(pump)
+    assert full > circuit.relief.pressure + 0.5e6   # the override is visible
+    assert run.column('p_bucket_piston')[-1] == pytest.approx(full, rel=2e-3)
+    assert run.flows['relief'][-1] == pytest.approx(pump, rel=2e-3)
+    assert run.flows['to_tank'][-1] == pytest.approx(pump, rel=2e-3)
+
+
+
+
+def test_spool_commands_of_both_signs_give_mirror_responses(loader):
+    linkage, circuit = loader
+    layout = initial_state(linkage.mechanism)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    t = np.linspace(0.0, 0.4, 81)
+    runs = {}
+    for sign in (1.0, -1.0):
+        def command(time, sign=sign):
+            return (sign if time < 0.2 else 0.0, 0.0)
+        runs[sign] = simulate(linkage, circuit, command, q0, (0.0, 0.4), t_eval=t,
+                              max_step=0.005)
+    up, down = (runs[s].column('bucket_spool') for s in (1.0, -1.0))
+    rate_up, rate_down = (runs[s].column('bucket_spool_rate') for s in (1.0, -1.0))
+    np.testing.assert_allclose(down, -up, atol=1e-6)
+    np.testing.assert_allclose(rate_down, -rate_up, atol=1e-4)
+    # Both reach the command, and both return to the centre: the spring is the same law
+    # going out and coming back.
+    assert up[40] == pytest.approx(1.0, abs=0.02)
+    assert abs(up[-1]) < 0.02 and abs(down[-1]) < 0.02
+    omega = 2 * math.pi * circuit.spool_frequency
+    zeta = circuit.spool_damping
+    wd = omega * math.sqrt(1 - zeta ** 2)
+    tt = t[:40]
+    step = 1 - np.exp(-zeta * omega * tt) * (np.cos(wd * tt) + zeta * omega / wd
+                                              * np.sin(wd * tt))
+    np.testing.assert_allclose(up[:40], step, atol=1e-5)
+
+
+def test_compound_action_gives_the_bucket_section_priority(loader):
+    linkage, circuit = loader
+    circuit = circuit.with_leakage(0.0)
+    layout = initial_state(linkage.mechanism)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    t = np.linspace(0.0, 1.0, 101)
+    run = simulate(linkage, circuit, lambda _: (1.0, 1.0), q0, (0.0, 1.0), t_eval=t)
+    pump = circuit.pump.flow
+    lift, bucket = linkage.cylinders()
+    supplied = run.flows['bucket_supply'] + run.flows['lift_supply']
+    assert pump < lift.piston_area * 0.2 + bucket.piston_area * 0.2  # both want more
+    # Delivered volume: the cylinders never receive more than the pump has pumped (the
+    # gallery's compressed oil may flow on for a moment once the load checks open).
+    delivered = np.concatenate([[0.0], np.cumsum(0.5 * (supplied[1:] + supplied[:-1])
+                                                 * np.diff(t))])
+    assert np.all(delivered <= pump * t * 1.001 + 1e-9)
+    assert np.all(supplied[t >= 0.2] <= pump * 1.01)
+    # All the pump's flow goes to the bucket; the lift holds.
+    late = t >= 0.4
+    np.testing.assert_allclose(run.flows['bucket_supply'][late], pump, rtol=0.02)
+    assert np.all(run.flows['lift_supply'][late] < 1e-3 * pump)
+    assert abs(run.state.r3[-1] - run.state.r3[0]) < 2e-3
+    speed = (run.state.r8[-1] - run.state.r8[50]) / 0.5
+    assert speed == pytest.approx(pump / bucket.piston_area, rel=0.01)
+
+
+def test_holding_without_leakage_does_not_move(loader):
+    linkage, circuit = loader
+    layout = initial_state(linkage.mechanism)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    drift = {}
+    for leak in (0.0, 1e-12):
+        run = simulate(linkage, circuit.with_leakage(leak), lambda _: (0.0, 0.0), q0,
+                       (0.0, 10.0), payload=5000.0, t_eval=np.linspace(0.0, 10.0, 11),
+                       rtol=1e-10)
+        drift[leak] = max(np.max(np.abs(run.state.r3 - run.state.r3[0])),
+                          np.max(np.abs(run.state.r8 - run.state.r8[0])))
+    assert drift[0.0] < 1e-9
+    assert drift[1e-12] > 1e-7     # the modelled leakage shows
+
+
+@pytest.fixture(scope='module')
+def cycle(tmp_path_factory, capsys_module=None):
+    out = tmp_path_factory.mktemp('cycle')
+    import contextlib
+    import io
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        status = cli_main(['cycle', 'loader_5t', '--json', '--out', str(out)])
+    assert status == 0
+    return json.loads(buffer.getvalue()), out
+
+
+def test_cycle_times_lie_in_the_5t_class_range(cycle, loader):
+    result, out = cycle
+    assert 5.0 <= result['raise_s'] <= 6.5
+    assert 1.0 <= result['dump_s'] <= 2.0
+    assert 2.5 <= result['lower_s'] <= 4.0
+    linkage, circuit = loader
+    m = linkage.mechanism
+    assert result['raise_stroke_m'] == pytest.approx(m.r3_max - initial_state(m).r3, abs=1e-3)
+    # The raise is pump-limited: stroke x piston area / pump flow, plus the spool's start.
+    ideal = result['raise_stroke_m'] * linkage.cylinders()[0].piston_area / circuit.pump.flow
+    assert ideal < result['raise_s'] < ideal + 0.3
+    for name in ('cycle.csv', 'pressures.png', 'flows.png', 'spools.png',
+                 'cylinder_speeds.png', 'pump_power.png', 'energy.png'):
+        assert (out / name).stat().st_size > 0
+
+
+def test_cycle_energy_balance_closes_to_1e6_of_pump_work(cycle, loader):
+    result, out = cycle
+    e = result['energy']
+    assert abs(result['energy_residual']) < 1e-6
+    assert e['throttling'] > 0 and e['relief'] > 0 and e['friction'] > 0
+    # The mechanical terms, independently: potential energy of the closed-form poses in
+    # cycle.csv (the payload leaves after the dump), and the balance written out.
+    data = np.genfromtxt(out / 'cycle.csv', delimiter=',', names=True)
+    linkage, _ = loader
+    m = linkage.mechanism
+    rows = [0, int(np.flatnonzero(data['phase'] == 1)[0]) - 1, len(data) - 1]
+    payloads = [5000.0, 5000.0, 0.0]
+    pots = []
+    from wheel_loader_kinematics.compound import inverse
+    for row, payload in zip(rows, payloads, strict=True):
+        s = inverse(m, data['theta2'][row], data['theta14'][row], check_stroke=False)
+        pots.append(energy(linkage, s, payload)[1])
+    raise_potential = pots[1] - pots[0]
+    assert raise_potential > 0.9 * e['potential']   # most of the lifting
+    total = sum(v for k, v in e.items() if k not in ('pump', 'residual', 'relative_residual'))
+    assert total == pytest.approx(e['pump'], rel=1e-6)
+
+
+def test_cycle_rejects_bad_input_with_one_line(capsys, tmp_path):
+    for argv in (['cycle', 'li2015'], ['cycle', '--payload', '-1'],
+                 ['cycle', '--engine-rpm', 'nan'], ['cycle', str(tmp_path / 'none.yaml')]):
+        assert cli_main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1, err
+        assert 'Traceback' not in err
+
+
+@pytest.mark.parametrize(('change', 'named'), [
+    ({'pump_displacement': -1.0}, 'pump_displacement'),
+    ({'volumetric_efficiency': 1.2}, 'volumetric_efficiency'),
+    ({'valve_block': 'parallel_open'}, 'valve_block'),
+    ({'pump_speed': 3.0}, 'pump_speed'),
+    ({'vapour_pressure': 1e6}, 'vapour_pressure'),
+    ({'lift_spool': {'supply_a': 1e-4}}, 'supply_b'),
+    ({'bucket_cylinder': {'dead_volume_piston': 1e-3, 'dead_volume_annulus': 'x'}},
+     'dead_volume_annulus'),
+    ({'relief_override': float('nan')}, 'relief_override'),
+])
+def test_invalid_hydraulics_sections_name_the_field(loader, change, named):
+    linkage, _ = loader
+    from wheel_loader_kinematics.loader.hinge import builtin_loader_path
+    data = yaml.safe_load(builtin_loader_path().read_text())['hydraulics']
+    with pytest.raises(HydraulicsError, match=named):
+        circuit_from_dict({**data, **change}, linkage, 'test')
+    assert replace(loader[1]) == circuit_from_dict(data, linkage, 'test')

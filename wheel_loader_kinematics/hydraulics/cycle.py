@@ -1,0 +1,298 @@
+"""
+ISO 7131 hydraulic cycle times and the ``wheel-loader-kinematics cycle`` subcommand.
+
+Usage::
+
+    wheel-loader-kinematics cycle [DESCRIPTION] [--payload KG] [--engine-rpm N]
+                                  [--out DIR] [--json]
+
+The three timed motions of ISO 7131 (earth-moving machinery, loaders:
+terminology and commercial specifications), each with its spool fully
+open (command +1 or -1, a step into the spools' dynamics) and the engine
+at ``--engine-rpm``:
+
+* raise: from the bucket at ground level (the layout's lift-arm pose, the
+  bucket fully rolled back: bucket cylinder at its longest) to the lift
+  cylinder's end stop (maximum height), with the rated load (``--payload``,
+  default ``bucket.rated_load``);
+* dump: at maximum height, from full rollback to full dump (the bucket
+  cylinder from its longest to its shortest), with the same load;
+* lower: empty, powered down (the lift spool at -1; no float position is
+  modelled) until the lift cylinder is back at its ground-level length.
+
+Each time runs from the spool command to the moment the cylinder reaches
+its end (the contact with the end stop, or the ground-level length).
+The energy balance of :mod:`~wheel_loader_kinematics.hydraulics.coupling`
+is summed over the phases; ``energy_residual`` is its residual relative to
+the pump work.  Exit status 0 on success, 2 on a bad description or bad
+arguments (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+from dataclasses import dataclass
+import json
+import math
+from pathlib import Path
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics.compound import forward, inverse, KinematicsError
+from wheel_loader_kinematics.hydraulics.circuit import Circuit, load_circuit
+from wheel_loader_kinematics.hydraulics.coupling import (
+    ENERGY_TERMS,
+    HydraulicRun,
+    PRESSURES,
+    simulate,
+    STATE,
+)
+from wheel_loader_kinematics.loader.dynamics import DynamicsError
+from wheel_loader_kinematics.loader.hinge import Linkage
+from wheel_loader_kinematics.mechanism import MechanismError
+
+__all__ = ['CycleResult', 'main', 'run_cycle']
+
+#: The phases, their spool commands (bucket, lift) and whether they carry the payload.
+PHASES = (('raise', (0.0, 1.0), True), ('dump', (-1.0, 0.0), True),
+          ('lower', (0.0, -1.0), False))
+_N = len(STATE)
+
+
+@dataclass(frozen=True)
+class CycleResult:
+    """The three phases' runs (each from its own t = 0), times and figures."""
+
+    runs: dict[str, HydraulicRun]
+    times: dict[str, float]
+    raise_stroke: float
+    energy: dict[str, float]
+    wall_time: float
+
+    def summary(self) -> dict[str, Any]:
+        """Return the figures of ``--json``."""
+        simulated = sum(self.times.values())
+        out: dict[str, Any] = {f'{k}_s': v for k, v in self.times.items()}
+        out['raise_stroke_m'] = self.raise_stroke
+        out['energy_residual'] = self.energy['relative_residual']
+        out['energy'] = self.energy
+        out['max_pressure'] = {name: float(max(np.max(r.column(name)) for r in
+                                               self.runs.values())) for name in PRESSURES}
+        out['simulated_s'] = simulated
+        out['wall_s'] = self.wall_time
+        out['real_time_factor'] = simulated / self.wall_time if self.wall_time else math.nan
+        return out
+
+
+def _lengths(linkage: Linkage, y: np.ndarray) -> tuple[float, float]:
+    s = inverse(linkage.mechanism, float(y[0]), float(y[1]), check_stroke=False)
+    return float(s.r3), float(s.r8)
+
+
+def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, *,
+              rtol: float = 3e-7) -> CycleResult:
+    """Simulate raise, dump and lower (ISO 7131) with the spools fully open."""
+    m = linkage.mechanism
+    if payload is None:
+        payload = linkage.bucket.rated_load or 0.0
+    start = forward(m, linkage_layout_r3(linkage), m.r8_max)
+    r3_ground = float(start.r3)
+    q = (float(start.theta2), float(start.theta14))
+    y = None
+    runs: dict[str, HydraulicRun] = {}
+    times: dict[str, float] = {}
+    began = time.perf_counter()
+    ends = {'raise': (0, m.r3_max, 1.0), 'dump': (1, m.r8_min, -1.0),
+            'lower': (0, r3_ground, -1.0)}
+    for name, command, loaded in PHASES:
+        k, target, direction = ends[name]
+
+        def reached(t: float, yy: np.ndarray, k: int = k, target: float = target) -> float:
+            return _lengths(linkage, yy)[k] - target
+
+        reached.terminal, reached.direction = True, direction
+        kw: dict[str, Any] = {}
+        if y is not None:
+            kw = {'qd0': (y[2], y[3]), 'spools0': tuple(y[4:8]), 'pressures0': tuple(y[8:_N])}
+            q = (y[0], y[1])
+        run = simulate(linkage, circuit, lambda t, u=command: u, q, (0.0, 30.0),
+                       payload=payload if loaded else 0.0, events=[reached], rtol=rtol,
+                       **kw)
+        if not run.events:
+            raise DynamicsError(f'cycle: the {name} did not reach its end in 30 s '
+                                f'(cylinder stalled: pump flow or relief too low)')
+        runs[name] = run
+        times[name] = run.events[0]
+        y = run.y[-1]
+    wall = time.perf_counter() - began
+    stroke = float(runs['raise'].state.r3[-1] - runs['raise'].state.r3[0])
+    total: dict[str, float] = {}
+    for run in runs.values():
+        for key, value in run.energy_balance().items():
+            if key != 'relative_residual':
+                total[key] = total.get(key, 0.0) + value
+    total['relative_residual'] = total['residual'] / total['pump']
+    return CycleResult(runs, times, stroke, total, wall)
+
+
+def linkage_layout_r3(linkage: Linkage) -> float:
+    """Lift-cylinder length at the layout (the bucket at ground level)."""
+    from wheel_loader_kinematics.compound import initial_state
+    return float(initial_state(linkage.mechanism).r3)
+
+
+# --------------------------------------------------------------------------
+# Output: CSV and figures.
+
+def _table(result: CycleResult) -> tuple[list[str], np.ndarray]:
+    header = ['t', 'phase_time', 'phase'] + list(STATE) + ['r3', 'r8', 'r3_dot', 'r8_dot',
+                                                           'lift_cylinder_force',
+                                                           'bucket_cylinder_force',
+                                                           'bucket_command', 'lift_command']
+    flows = list(next(iter(result.runs.values())).flows)
+    header += [f'q_{k}' for k in flows] + [f'power_{k}' for k in ENERGY_TERMS] \
+        + [f'energy_{k}' for k in ENERGY_TERMS] + ['kinetic_energy', 'potential_energy']
+    blocks, offset = [], 0.0
+    for i, (_, run) in enumerate(result.runs.items()):
+        n = len(run.t)
+        st = run.state
+        cols = [run.t + offset, run.t, np.full(n, float(i))] + [run.y[:, j] for j in range(_N)]
+        cols += [st.r3, st.r8, st.r3_dot, st.r8_dot, run.forces[:, 0], run.forces[:, 1],
+                 run.commands[:, 0], run.commands[:, 1]]
+        cols += [run.flows[k] for k in flows] + [run.powers[k] for k in ENERGY_TERMS]
+        cols += [run.y[:, _N + j] for j in range(len(ENERGY_TERMS))]
+        cols += [run.mechanical[:, 0], run.mechanical[:, 1]]
+        blocks.append(np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (n,))
+                                       for c in cols]))
+        offset += float(run.t[-1])
+    return header, np.vstack(blocks)
+
+
+def write_outputs(result: CycleResult, out: Path) -> list[Path]:
+    """Write cycle.csv and the figures into ``out``; return the files written."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out.mkdir(parents=True, exist_ok=True)
+    header, data = _table(result)
+    csv = out / 'cycle.csv'
+    np.savetxt(csv, data, delimiter=',', header=','.join(header), comments='', fmt='%.9g')
+    col = {name: data[:, i] for i, name in enumerate(header)}
+    t = col['t']
+    figures = {
+        'pressures.png': ('pressure, MPa', [(k, col[k] / 1e6) for k in PRESSURES]),
+        'flows.png': ('flow, L/min', [(k[2:], col[k] * 6e4) for k in header
+                                      if k.startswith('q_')]),
+        'spools.png': ('spool position (-1 .. 1)', [(k, col[k]) for k in
+                                                    ('bucket_spool', 'lift_spool',
+                                                     'bucket_command', 'lift_command')]),
+        'cylinder_speeds.png': ('cylinder speed, m/s', [('lift cylinder', col['r3_dot']),
+                                                         ('bucket cylinder', col['r8_dot'])]),
+        'pump_power.png': ('power, kW', [('pump', col['power_pump'] / 1e3),
+                                         ('throttling', col['power_throttling'] / 1e3),
+                                         ('relief', col['power_relief'] / 1e3)]),
+    }
+    written = [csv]
+    for fname, (label, series) in figures.items():
+        fig = Figure(figsize=(8, 4.5))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        for name, values in series:
+            ax.plot(t, values, label=name)
+        ax.set_xlabel('time, s')
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / fname, dpi=100)
+        written.append(out / fname)
+    fig = Figure(figsize=(8, 4.5))
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    names = list(result.runs)
+    terms = ('pump', 'throttling', 'relief', 'friction', 'compression')
+    width = 0.8 / (len(terms) + 1)
+    for j, term in enumerate(terms):
+        values = [r.energy_balance()[term] / 1e3 for r in result.runs.values()]
+        ax.bar(np.arange(len(names)) + j * width, values, width, label=term)
+    mech = [(r.energy_balance()['kinetic'] + r.energy_balance()['potential']) / 1e3
+            for r in result.runs.values()]
+    ax.bar(np.arange(len(names)) + len(terms) * width, mech, width, label='mechanical')
+    ax.set_xticks(np.arange(len(names)) + 0.4, names)
+    ax.set_ylabel('energy per phase, kJ')
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / 'energy.png', dpi=100)
+    written.append(out / 'energy.png')
+    return written
+
+
+# --------------------------------------------------------------------------
+# Command line.
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics cycle',
+        description='ISO 7131 hydraulic cycle times (raise, dump, lower) of a loader with a '
+                    'hydraulics: section, spools fully open.')
+    p.add_argument('description', nargs='?', default='loader_5t',
+                   help='built-in name or hinge-point YAML with hydraulics: (default loader_5t)')
+    p.add_argument('--payload', type=float, default=None,
+                   help='load in the bucket for raise and dump, kg (default: bucket.rated_load)')
+    p.add_argument('--engine-rpm', type=float, default=None,
+                   help='engine (pump) speed, rev/min (default: hydraulics.engine_speed_rpm)')
+    p.add_argument('--out', type=Path, default=None,
+                   help='write cycle.csv and the figures (pressures, flows, spools, cylinder '
+                        'speeds, pump power, energy per phase) here')
+    p.add_argument('--json', action='store_true', help='print the figures as JSON')
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the cycle subcommand; return the exit status (0 ok, 2 bad input)."""
+    parser = _parser()
+    try:
+        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:
+        return int(exc.code or 0) if exc.code in (0, None) else 2
+    try:
+        return _run(args)
+    except (MechanismError, KinematicsError, DynamicsError, ValueError, OSError,
+            RuntimeError) as exc:
+        print(f'wheel-loader-kinematics cycle: error: {exc}', file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
+    linkage, circuit = load_circuit(args.description)
+    if args.payload is not None and (not math.isfinite(args.payload) or args.payload < 0.0):
+        raise ValueError(f'--payload must be a non-negative number of kg, got {args.payload}')
+    if args.engine_rpm is not None:
+        if not math.isfinite(args.engine_rpm) or args.engine_rpm <= 0.0:
+            raise ValueError(f'--engine-rpm must be a positive number, got {args.engine_rpm}')
+        circuit = circuit.with_engine_speed(args.engine_rpm)
+    result = run_cycle(linkage, circuit, args.payload)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f'ISO 7131 cycle of {linkage.name} (pump {circuit.pump.flow * 6e4:.0f} L/min at '
+              f'{circuit.pump.engine_speed_rpm:g} rev/min)')
+        print(f'  raise  {summary["raise_s"]:.2f} s  (lift-cylinder stroke '
+              f'{summary["raise_stroke_m"]:.3f} m)')
+        print(f'  dump   {summary["dump_s"]:.2f} s')
+        print(f'  lower  {summary["lower_s"]:.2f} s')
+        print(f'  energy residual {summary["energy_residual"]:.2e} of the pump work '
+              f'{summary["energy"]["pump"] / 1e3:.1f} kJ')
+    if args.out is not None:
+        written = write_outputs(result, args.out)
+        if not args.json:
+            print(f'{len(written)} files written to {args.out}')
+    return 0
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())
