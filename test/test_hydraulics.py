@@ -3,6 +3,8 @@
 from dataclasses import replace
 import json
 import math
+from pathlib import Path
+import re
 
 import numpy as np
 import pytest
@@ -62,8 +64,6 @@ def test_stall_on_the_end_stop_goes_to_relief_plus_override(loader):
     assert run.flows['to_tank'][-1] == pytest.approx(pump, rel=2e-3)
 
 
-
-
 def test_spool_commands_of_both_signs_give_mirror_responses(loader):
     linkage, circuit = loader
     layout = initial_state(linkage.mechanism)
@@ -87,8 +87,8 @@ def test_spool_commands_of_both_signs_give_mirror_responses(loader):
     zeta = circuit.spool_damping
     wd = omega * math.sqrt(1 - zeta ** 2)
     tt = t[:40]
-    step = 1 - np.exp(-zeta * omega * tt) * (np.cos(wd * tt) + zeta * omega / wd
-                                              * np.sin(wd * tt))
+    decay = np.exp(-zeta * omega * tt)
+    step = 1 - decay * (np.cos(wd * tt) + zeta * omega / wd * np.sin(wd * tt))
     np.testing.assert_allclose(up[:40], step, atol=1e-5)
 
 
@@ -156,6 +156,12 @@ def test_cycle_times_lie_in_the_5t_class_range(cycle, loader):
     # The raise is pump-limited: stroke x piston area / pump flow, plus the spool's start.
     ideal = result['raise_stroke_m'] * linkage.cylinders()[0].piston_area / circuit.pump.flow
     assert ideal < result['raise_s'] < ideal + 0.3
+    # The README shows these figures beside the class range.
+    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
+    for phase in ('raise', 'dump', 'lower'):
+        row = re.search(rf'^\| {phase} \|[^|]*\| ([0-9.]+) s \|', readme, flags=re.M)
+        assert row, phase
+        assert float(row.group(1)) == pytest.approx(result[f'{phase}_s'], abs=0.011)
     for name in ('cycle.csv', 'pressures.png', 'flows.png', 'spools.png',
                  'cylinder_speeds.png', 'pump_power.png', 'energy.png'):
         assert (out / name).stat().st_size > 0

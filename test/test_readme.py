@@ -190,3 +190,21 @@ def test_bag_command_option_tables_match_their_parsers():
                         ('Offline replay: `wheel-loader-kinematics replay`', 'replay')):
         module = importlib.import_module(f'wheel_loader_kinematics.bag.{name}')
         assert _documented(title) == _options(module._parser()), title
+
+
+def test_cycle_option_table_matches_its_parser():
+    from wheel_loader_kinematics.hydraulics import cycle
+    assert _documented('`wheel-loader-kinematics cycle`') == _options(cycle._parser())
+
+
+def test_hydraulics_field_table_matches_the_schema():
+    from dataclasses import fields
+
+    from wheel_loader_kinematics.hydraulics import circuit
+    from wheel_loader_kinematics.hydraulics.cylinders import Chambers
+    from wheel_loader_kinematics.hydraulics.valves import Spool
+    rows = _rows(_section('The `hydraulics:` section of a hinge-point description'))
+    named = {name for row in rows for name in _ticked(row[0])}
+    assert named == circuit._TOP
+    nested = {name for row in rows if 'mappings' in row[2] for name in _ticked(row[2])}
+    assert nested == {f.name for f in fields(Spool)} | {f.name for f in fields(Chambers)}

@@ -189,8 +189,9 @@ def write_outputs(result: CycleResult, out: Path) -> list[Path]:
         'spools.png': ('spool position (-1 .. 1)', [(k, col[k]) for k in
                                                     ('bucket_spool', 'lift_spool',
                                                      'bucket_command', 'lift_command')]),
-        'cylinder_speeds.png': ('cylinder speed, m/s', [('lift cylinder', col['r3_dot']),
-                                                         ('bucket cylinder', col['r8_dot'])]),
+        'cylinder_speeds.png': ('cylinder speed, m/s',
+                                [('lift cylinder', col['r3_dot']),
+                                 ('bucket cylinder', col['r8_dot'])]),
         'pump_power.png': ('power, kW', [('pump', col['power_pump'] / 1e3),
                                          ('throttling', col['power_throttling'] / 1e3),
                                          ('relief', col['power_relief'] / 1e3)]),

@@ -42,7 +42,7 @@ class Pump:
 
     @property
     def flow(self) -> float:
-        """Delivered flow (m^3/s): D n / 60 eta_v."""
+        """Return the delivered flow in m^3/s: D n / 60 eta_v."""
         return self.displacement * self.engine_speed_rpm / 60.0 * self.volumetric_efficiency
 
 
