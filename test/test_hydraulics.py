@@ -134,7 +134,7 @@ def test_holding_without_leakage_does_not_move(loader):
 
 
 @pytest.fixture(scope='module')
-def cycle(tmp_path_factory, capsys_module=None):
+def cycle(tmp_path_factory):
     out = tmp_path_factory.mktemp('cycle')
     import contextlib
     import io
@@ -172,20 +172,24 @@ def test_cycle_energy_balance_closes_to_1e6_of_pump_work(cycle, loader):
     e = result['energy']
     assert abs(result['energy_residual']) < 1e-6
     assert e['throttling'] > 0 and e['relief'] > 0 and e['friction'] > 0
-    # The mechanical terms, independently: potential energy of the closed-form poses in
-    # cycle.csv (the payload leaves after the dump), and the balance written out.
+    # The mechanical terms again, from the poses and rates written to cycle.csv: the energy of
+    # the closed-form kinematics at the start and end of each phase (the payload leaves after
+    # the dump).
+    from wheel_loader_kinematics.compound import inverse
     data = np.genfromtxt(out / 'cycle.csv', delimiter=',', names=True)
     linkage, _ = loader
     m = linkage.mechanism
-    rows = [0, int(np.flatnonzero(data['phase'] == 1)[0]) - 1, len(data) - 1]
-    payloads = [5000.0, 5000.0, 0.0]
-    pots = []
-    from wheel_loader_kinematics.compound import inverse
-    for row, payload in zip(rows, payloads, strict=True):
-        s = inverse(m, data['theta2'][row], data['theta14'][row], check_stroke=False)
-        pots.append(energy(linkage, s, payload)[1])
-    raise_potential = pots[1] - pots[0]
-    assert raise_potential > 0.9 * e['potential']   # most of the lifting
+    mechanical = 0.0
+    for phase, payload in ((0, 5000.0), (1, 5000.0), (2, 0.0)):
+        rows = np.flatnonzero(data['phase'] == phase)
+        ends = []
+        for row in (rows[0], rows[-1]):
+            s = inverse(m, data['theta2'][row], data['theta14'][row], data['omega2'][row],
+                        data['omega14'][row], check_stroke=False)
+            ends.append(sum(energy(linkage, s, payload)))
+        mechanical += ends[1] - ends[0]
+    assert mechanical > 0.3 * e['pump']          # the lifting is most of the useful work
+    assert mechanical == pytest.approx(e['kinetic'] + e['potential'], rel=1e-6)
     total = sum(v for k, v in e.items() if k not in ('pump', 'residual', 'relative_residual'))
     assert total == pytest.approx(e['pump'], rel=1e-6)
 
@@ -217,3 +221,38 @@ def test_invalid_hydraulics_sections_name_the_field(loader, change, named):
     with pytest.raises(HydraulicsError, match=named):
         circuit_from_dict({**data, **change}, linkage, 'test')
     assert replace(loader[1]) == circuit_from_dict(data, linkage, 'test')
+
+
+def test_hydraulic_command_writes_every_state_variable(tmp_path, loader):
+    linkage, circuit = loader
+    valves = tmp_path / 'valves.csv'
+    valves.write_text('t,lift_valve,bucket_valve\n0,0,0\n0.2,0,0\n0.3,1,0\n0.6,1,0\n')
+    out = tmp_path / 'out.csv'
+    assert cli_main(['hydraulic', '--input', str(valves), '--output', str(out),
+                     '--payload', '5000']) == 0
+    data = np.genfromtxt(out, delimiter=',', names=True)
+    for name in ('r3', 'theta14', 'lift_spool', 'p_lift_piston', 'p_supply',
+                 'lift_cylinder_force', 'q_pump'):
+        assert name in data.dtype.names
+    # Held while the spools are centred: the piston pressure carries the static force (the
+    # modelled leakage across the piston shifts it slightly).
+    from wheel_loader_kinematics.loader.dynamics import inverse_dynamics
+    layout = initial_state(linkage.mechanism)
+    f3, _ = inverse_dynamics(linkage, layout, 5000.0)
+    assert data['p_lift_piston'][1] == pytest.approx(f3 / linkage.cylinders()[0].piston_area,
+                                                     rel=1e-3)
+    assert abs(data['r3'][1] - layout.r3) < 1e-5
+    assert data['lift_spool'][-1] == pytest.approx(1.0, abs=0.05)
+    assert data['r3'][-1] > data['r3'][1]
+
+
+def test_hydraulic_command_rejects_bad_rows_with_one_line(tmp_path, capsys):
+    for text in ('t,lift_valve,bucket_valve\n0,0,0\n0.1,1.5,0\n',
+                 't,lift_valve,bucket_valve\n0,0,0\n0.1,nan,0\n',
+                 't,lift_valve\n0,0\n'):
+        valves = tmp_path / 'valves.csv'
+        valves.write_text(text)
+        assert cli_main(['hydraulic', '--input', str(valves), '--output',
+                         str(tmp_path / 'o.csv')]) == 1
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err

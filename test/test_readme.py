@@ -208,3 +208,9 @@ def test_hydraulics_field_table_matches_the_schema():
     assert named == circuit._TOP
     nested = {name for row in rows if 'mappings' in row[2] for name in _ticked(row[2])}
     assert nested == {f.name for f in fields(Spool)} | {f.name for f in fields(Chambers)}
+
+
+def test_hydraulic_option_table_matches_its_parser():
+    from wheel_loader_kinematics.hydraulics import cycle
+    assert _documented('`wheel-loader-kinematics hydraulic`') == _options(
+        cycle._hydraulic_parser())

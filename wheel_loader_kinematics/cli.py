@@ -14,9 +14,9 @@ Subcommands:
 * ``inverse --mechanism NAME_OR_YAML --input IN.csv --output OUT.csv``:
   lift-arm and bucket angles ``t, theta2, theta14`` (optional ``omega2,
   omega14, alpha2, alpha14``) -> cylinder lengths and everything else;
-* ``demo``, ``report``, ``cycle``, ``replay``: hand over to the ROS
-  pipeline, the loader report, the hydraulic cycle times and the offline
-  bag replay.
+* ``demo``, ``report``, ``cycle``, ``hydraulic``, ``replay``: hand over
+  to the ROS pipeline, the loader report, the hydraulic cycle times, the
+  valve-driven hydraulic simulation and the offline bag replay.
 
 Exit status: 0 success, 1 unusable data (CSV content, a pose the mechanism
 cannot take, an output that cannot be written), 2 unusable command line
@@ -54,6 +54,8 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                'write the loader design report (hinge points, metrics, drawings)'),
     'cycle': ('wheel_loader_kinematics.hydraulics.cycle', 'main',
               'ISO 7131 hydraulic cycle times (raise, dump, lower) from the hydraulic circuit'),
+    'hydraulic': ('wheel_loader_kinematics.hydraulics.cycle', 'hydraulic_main',
+                  'drive the hydraulic circuit with valve commands from a CSV'),
     'replay': ('wheel_loader_kinematics.bag', 'replay_main',
                "replay a recorded bag offline through the node's per-tick solver"),
     'reindex': ('wheel_loader_kinematics.bag.reindex', 'reindex_main',

@@ -1,10 +1,17 @@
 """
-ISO 7131 hydraulic cycle times and the ``wheel-loader-kinematics cycle`` subcommand.
+ISO 7131 hydraulic cycle times; the ``cycle`` and ``hydraulic`` subcommands.
 
 Usage::
 
     wheel-loader-kinematics cycle [DESCRIPTION] [--payload KG] [--engine-rpm N]
                                   [--out DIR] [--json]
+    wheel-loader-kinematics hydraulic --input valves.csv --output OUT.csv
+                                      [--mechanism NAME] [--payload KG] [--engine-rpm N]
+
+``hydraulic`` drives the circuit with valve commands (columns ``t``,
+``lift_valve``, ``bucket_valve`` in [-1, 1], linear between the rows) from
+the layout pose at rest, and writes every State field and every hydraulic
+state variable at the input's times.
 
 The three timed motions of ISO 7131 (earth-moving machinery, loaders:
 terminology and commercial specifications), each with its spool fully
@@ -54,7 +61,7 @@ from wheel_loader_kinematics.loader.dynamics import DynamicsError
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
 
-__all__ = ['CycleResult', 'main', 'run_cycle']
+__all__ = ['CycleResult', 'hydraulic_main', 'main', 'run_cycle']
 
 #: The phases, their spool commands (bucket, lift) and whether they carry the payload.
 PHASES = (('raise', (0.0, 1.0), True), ('dump', (-1.0, 0.0), True),
@@ -293,6 +300,84 @@ def _run(args: argparse.Namespace) -> int:
         if not args.json:
             print(f'{len(written)} files written to {args.out}')
     return 0
+
+
+def _hydraulic_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog='wheel-loader-kinematics hydraulic',
+        description='Drive the hydraulic circuit with valve commands; write every state '
+                    'variable, kinematic and hydraulic.')
+    p.add_argument('--input', type=Path, required=True,
+                   help='CSV with t, lift_valve, bucket_valve (spool commands in [-1, 1])')
+    p.add_argument('--output', type=Path, required=True, help='output CSV')
+    p.add_argument('--mechanism', default='loader_5t',
+                   help='built-in name or hinge-point YAML with hydraulics: (default loader_5t)')
+    p.add_argument('--payload', type=float, default=0.0, help='load in the bucket, kg')
+    p.add_argument('--engine-rpm', type=float, default=None,
+                   help='engine (pump) speed, rev/min (default: hydraulics.engine_speed_rpm)')
+    return p
+
+
+def hydraulic_main(argv: Sequence[str] | None = None) -> int:
+    """Run the hydraulic subcommand; return 0, 1 (unusable data) or 2 (bad command line)."""
+    from wheel_loader_kinematics.csvio import CsvError, read_inputs, write_state
+
+    try:
+        args = _hydraulic_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:
+        return int(exc.code or 0) if exc.code in (0, None) else 2
+    prefix = 'wheel-loader-kinematics hydraulic: error:'
+    try:
+        linkage, circuit = load_circuit(args.mechanism)
+        if not math.isfinite(args.payload) or args.payload < 0.0:
+            raise ValueError(f'--payload must be a non-negative number of kg, got {args.payload}')
+        if args.engine_rpm is not None:
+            if not math.isfinite(args.engine_rpm) or args.engine_rpm <= 0.0:
+                raise ValueError(f'--engine-rpm must be a positive number, got '
+                                 f'{args.engine_rpm}')
+            circuit = circuit.with_engine_speed(args.engine_rpm)
+    except (MechanismError, ValueError) as exc:
+        print(f'{prefix} {exc}', file=sys.stderr)
+        return 2
+    try:
+        data = read_inputs(args.input, ('t', 'lift_valve', 'bucket_valve'))
+        for name in ('lift_valve', 'bucket_valve'):
+            bad = np.flatnonzero(np.abs(data[name]) > 1.0)
+            if len(bad):
+                raise CsvError(f'{args.input}: data row {bad[0] + 1}, column {name}: spool '
+                               f'command {data[name][bad[0]]:g} outside [-1, 1]')
+        t = data['t']
+        lift, bucket = data['lift_valve'], data['bucket_valve']
+
+        def commands(time: float) -> tuple[float, float]:
+            return float(np.interp(time, t, bucket)), float(np.interp(time, t, lift))
+
+        layout = forward(linkage.mechanism, linkage_layout_r3(linkage),
+                         float(initial_layout_r8(linkage)))
+        q0 = (float(layout.theta2), float(layout.theta14))
+        if len(t) > 1:
+            run = simulate(linkage, circuit, commands, q0, (float(t[0]), float(t[-1])),
+                           payload=args.payload, t_eval=t)
+        else:
+            run = simulate(linkage, circuit, commands, q0, (float(t[0]), float(t[0]) + 1e-9),
+                           payload=args.payload, t_eval=t)
+        extra: dict[str, Any] = {name: run.column(name) for name in STATE[4:]}
+        extra.update({'lift_cylinder_force': run.forces[:, 0],
+                      'bucket_cylinder_force': run.forces[:, 1]})
+        extra.update({f'q_{k}': v for k, v in run.flows.items()})
+        extra.update({f'energy_{k}': run.column(k) for k in ENERGY_TERMS})
+        write_state(args.output, run.t, run.state, extra)
+    except (CsvError, KinematicsError, DynamicsError, RuntimeError, OSError) as exc:
+        print(f'{prefix} {exc}', file=sys.stderr)
+        return 1
+    print(f'{len(run.t)} rows written to {args.output}')
+    return 0
+
+
+def initial_layout_r8(linkage: Linkage) -> float:
+    """Bucket-cylinder length at the layout."""
+    from wheel_loader_kinematics.compound import initial_state
+    return float(initial_state(linkage.mechanism).r8)
 
 
 if __name__ == '__main__':  # pragma: no cover
