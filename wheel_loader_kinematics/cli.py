@@ -14,8 +14,9 @@ Subcommands:
 * ``inverse --mechanism NAME_OR_YAML --input IN.csv --output OUT.csv``:
   lift-arm and bucket angles ``t, theta2, theta14`` (optional ``omega2,
   omega14, alpha2, alpha14``) -> cylinder lengths and everything else;
-* ``demo``, ``report``, ``replay``: hand over to the ROS pipeline, the
-  loader report and the offline bag replay.
+* ``demo``, ``report``, ``replay``, ``urdf``: hand over to the ROS
+  pipeline, the loader report, the offline bag replay and the URDF
+  generator.
 
 Exit status: 0 success, 1 unusable data (CSV content, a pose the mechanism
 cannot take, an output that cannot be written), 2 unusable command line
@@ -55,6 +56,8 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                "replay a recorded bag offline through the node's per-tick solver"),
     'reindex': ('wheel_loader_kinematics.bag.reindex', 'reindex_main',
                 'turn an unfinished recording (killed recorder) into a complete bag'),
+    'urdf': ('wheel_loader_kinematics.urdf', 'main',
+             'write the URDF robot model generated from the hinge points'),
 }
 
 #: The State field each KinematicsError reason is about, per direction.
