@@ -614,7 +614,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                  'expanding, not with --xacro')
         text = xacro_macro(linkage) if args.xacro else urdf_xml(linkage, args.prefix)
     except (MechanismError, KinematicsError, ValueError) as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        reason = ' '.join(str(exc).split())   # one line (YAML errors span several)
+        print(f'{PROG}: error: {reason}', file=sys.stderr)
         return 2
     if args.output is None:
         sys.stdout.write(text)

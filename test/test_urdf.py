@@ -1,0 +1,352 @@
+"""
+The URDF robot model: forward kinematics by yourdfpy reproduces the package's pins.
+
+The generated URDF is parsed and solved by a URDF library of its own
+(yourdfpy), with the joint values of :func:`urdf.joint_positions`; every
+pin frame is compared with ``geometry.pin_positions`` (the loops' rotating
+vectors, Eq. 3), the two frames of each cut pin with each other, and
+``bucket_tip`` with ``geometry.tip_kinematics``.  check_urdf (urdfdom's own
+parser) and xacro check the files as a ROS install reads them.
+"""
+
+import io
+import math
+from pathlib import Path
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from wheel_loader_kinematics import urdf
+from wheel_loader_kinematics.descriptions import load_linkage
+from wheel_loader_kinematics.loader import drawing
+from wheel_loader_kinematics.loader.geometry import pin_positions, tip_kinematics
+from wheel_loader_kinematics.loader.hinge import builtin_loader_path, linkage_from_hinge_dict
+from wheel_loader_kinematics.simulate import case_times, simulate_exact
+import yaml
+import yourdfpy
+
+REPO = Path(__file__).resolve().parents[1]
+TOLERANCE = 1e-9
+#: Frames of the cut pins' second sides and the pin they stand for.
+SECOND_SIDES = {'pin_C_lift_cylinder_rod': 'C', 'pin_E_bucket_cylinder_rod': 'E',
+                'pin_H_link': 'H'}
+PIN_FRAME_NAMES = {f'pin_{p}': p for p in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')}
+
+
+def _arm_based():
+    """Return loader_5t with the bucket cylinder's base D on the lift arm."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['name'] = 'arm_based'
+    data['hinge_points']['D'] = [0.100, 1.750]
+    data['bucket_cylinder'].update(min_length=1.0, max_length=1.45, base='lift_arm')
+    return linkage_from_hinge_dict(data)
+
+
+def _motion(case):
+    """Return (linkage, State over a motion) for a named case."""
+    if case == 'li2015 case study':
+        linkage = load_linkage('li2015')
+        return linkage, simulate_exact(linkage.mechanism, case_times(0.05)).state
+    linkage = load_linkage('loader_5t') if case == 'loader_5t work cycle' else _arm_based()
+    return linkage, drawing.work_cycle(linkage, samples=200)
+
+
+def _robot(text):
+    return yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=True, load_meshes=False,
+                              build_collision_scene_graph=False)
+
+
+def _frames(robot, values, k, names):
+    """Positions (x, y, z) of frames in base_link after setting the joints of sample k."""
+    robot.update_cfg({name: float(np.asarray(value).ravel()[k]) for name, value in
+                      values.items()})
+    return {name: robot.get_transform(name, 'base_link')[:3, 3] for name in names}
+
+
+CASES = ['li2015 case study', 'loader_5t work cycle', 'bucket cylinder on the lift arm']
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_urdf_forward_kinematics_reproduces_every_pin(case):
+    linkage, state = _motion(case)
+    robot = _robot(urdf.urdf_xml(linkage))
+    values = urdf.joint_positions(linkage, state)
+    assert set(values) == {j.name for j in robot.robot.joints if j.type != 'fixed'}
+    pins = pin_positions(linkage, state)
+    tip = tip_kinematics(linkage, state).position
+    names = [*PIN_FRAME_NAMES, *SECOND_SIDES, 'bucket_tip']
+    worst = {'pin': 0.0, 'cut': 0.0, 'tip': 0.0}
+    n = np.size(state.r3)
+    assert n > 100
+    for k in range(n):
+        frames = _frames(robot, values, k, names)
+        for frame, pin in PIN_FRAME_NAMES.items():
+            expected = np.array([pins[pin][0][k], 0.0, pins[pin][1][k]])
+            worst['pin'] = max(worst['pin'], float(np.max(np.abs(frames[frame] - expected))))
+        for frame, pin in SECOND_SIDES.items():
+            worst['cut'] = max(worst['cut'], float(np.max(np.abs(
+                frames[frame] - frames[f'pin_{pin}']))))
+        expected = np.array([tip[0][k], 0.0, tip[1][k]])
+        worst['tip'] = max(worst['tip'], float(np.max(np.abs(frames['bucket_tip'] - expected))))
+    assert max(worst.values()) < TOLERANCE, worst
+
+
+def test_the_case_study_really_moves_every_joint():
+    """The comparison above is not a trivial one: every joint moves over the case study."""
+    linkage, state = _motion('li2015 case study')
+    for name, value in urdf.joint_positions(linkage, state).items():
+        assert np.ptp(value) > 0.05, name
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_joint_values_stay_within_the_urdf_limits(case):
+    linkage, state = _motion(case)
+    robot = _robot(urdf.urdf_xml(linkage))
+    limits = {j.name: (j.limit.lower, j.limit.upper) for j in robot.robot.joints if j.limit}
+    for name, value in urdf.joint_positions(linkage, state).items():
+        low, high = limits[name]
+        assert low - 1e-12 <= float(np.min(value)) and float(np.max(value)) <= high + 1e-12, \
+            (name, low, high, float(np.min(value)), float(np.max(value)))
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+def test_prismatic_limits_are_the_strokes(name):
+    """Rod slides from the stroke ends less the layout's pin-to-pin length (hinge points)."""
+    linkage = load_linkage(name)
+    robot = _robot(urdf.urdf_xml(linkage))
+    joints = {j.name: j for j in robot.robot.joints}
+    lift, bucket = linkage.cylinders()
+    p = linkage.pins
+    for joint, cyl, base, end in (('lift_cylinder_rod_joint', lift, 'B', 'C'),
+                                  ('bucket_cylinder_rod_joint', bucket, 'D', 'E')):
+        length = math.dist(p[base], p[end])
+        j = joints[joint]
+        assert j.type == 'prismatic'
+        assert j.limit.lower == pytest.approx(cyl.min_length - length, abs=1e-12)
+        assert j.limit.upper == pytest.approx(cyl.max_length - length, abs=1e-12)
+        axis = np.array([p[end][0] - p[base][0], 0.0, p[end][1] - p[base][1]]) / length
+        assert np.allclose(j.axis, axis, atol=1e-12)
+
+
+def test_inertials_are_the_descriptions_bodies():
+    """Each body's mass and centre of mass, placed by yourdfpy at the layout, as in YAML."""
+    linkage = load_linkage('loader_5t')
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))['bodies']
+    robot = _robot(urdf.urdf_xml(linkage))
+    robot.update_cfg(np.zeros(len(robot.actuated_joint_names)))
+    links = {link.name: link for link in robot.robot.links}
+    for body, props in data.items():
+        inertial = links[body].inertial
+        assert inertial.mass == props['mass']
+        com = robot.get_transform(body, 'base_link') @ inertial.origin[:, 3]
+        assert np.allclose(com[:3], [props['com'][0], 0.0, props['com'][1]], atol=1e-12)
+        assert inertial.inertia[1, 1] == props['inertia']
+    assert links['base_link'].inertial is None
+    li = _robot(urdf.urdf_xml(load_linkage('li2015')))
+    assert all(link.inertial is None for link in li.robot.links)
+
+
+def test_visual_boxes_and_cylinders_span_their_pins():
+    """Every plate of the arms ends at two pins of its body; cylinders lie on their pin line."""
+    linkage, state = _motion('loader_5t work cycle')
+    robot = _robot(urdf.urdf_xml(linkage))
+    values = urdf.joint_positions(linkage, state)
+    k = 120
+    robot.update_cfg({name: float(v[k]) for name, v in values.items()})
+    pins = pin_positions(linkage, state)
+    points = np.array([[pins[p][0][k], 0.0, pins[p][1][k]] for p in PIN_FRAME_NAMES.values()])
+    for link in ('base_link', 'lift_arm', 'bellcrank', 'link'):
+        boxes = [v for v in robot.robot.links[[x.name for x in robot.robot.links].index(link)]
+                 .visuals if v.geometry.box is not None]
+        assert boxes, link
+        for visual in boxes:
+            pose = robot.get_transform(link, 'base_link') @ visual.origin
+            half = visual.geometry.box.size[0] / 2.0
+            for end in (-half, half):
+                point = (pose @ np.array([end, 0.0, 0.0, 1.0]))[:3]
+                assert np.min(np.linalg.norm(points - point, axis=1)) < TOLERANCE, (link, end)
+    for link, base, end in (('lift_cylinder_barrel', 'B', 'C'), ('lift_cylinder_rod', 'C', 'B'),
+                            ('bucket_cylinder_barrel', 'D', 'E'),
+                            ('bucket_cylinder_rod', 'E', 'D')):
+        (visual,) = [x for x in robot.robot.links if x.name == link][0].visuals
+        pose = robot.get_transform(link, 'base_link') @ visual.origin
+        start = (pose @ np.array([0.0, 0.0, -visual.geometry.cylinder.length / 2.0, 1.0]))[:3]
+        p = np.array([pins[base][0][k], 0.0, pins[base][1][k]])
+        q = np.array([pins[end][0][k], 0.0, pins[end][1][k]])
+        assert np.linalg.norm(start - p) < TOLERANCE, link
+        direction = pose[:3, 2]
+        assert np.allclose(direction, (q - p) / np.linalg.norm(q - p), atol=1e-9), link
+
+
+def test_urdf_comment_names_the_cut_pins():
+    text = urdf.urdf_xml(load_linkage('loader_5t'))
+    comment = text[text.index('<!--'):text.index('-->')]
+    for pin, (_, side, other) in urdf.CUT_PINS.items():
+        assert f'at pin {pin} ({side} / {other}' in comment
+    for name in ('lift_arm_joint', 'bellcrank_joint', 'link_joint', 'bucket_joint',
+                 'lift_cylinder_joint', 'lift_cylinder_rod_joint', 'bucket_cylinder_joint',
+                 'bucket_cylinder_rod_joint'):
+        assert f'<joint name="{name}"' in text
+
+
+# --------------------------------------------------------------------------
+# check_urdf and xacro
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+def test_check_urdf_accepts_the_generated_urdf(name, tmp_path):
+    tool = shutil.which('check_urdf')
+    if tool is None:
+        pytest.skip('check_urdf is not on PATH (Debian package liburdfdom-tools; '
+                    'scripts/setup.sh installs it where apt-get is available)')
+    path = tmp_path / f'{name}.urdf'
+    path.write_text(urdf.urdf_xml(load_linkage(name)), encoding='utf-8')
+    done = subprocess.run([tool, str(path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert 'Successfully Parsed XML' in done.stdout
+    assert 'root Link: base_link' in done.stdout
+
+
+def test_check_urdf_refuses_a_broken_urdf(tmp_path):
+    """The check above can fail: a joint whose child link does not exist is refused."""
+    tool = shutil.which('check_urdf')
+    if tool is None:
+        pytest.skip('check_urdf is not on PATH (Debian package liburdfdom-tools)')
+    text = urdf.urdf_xml(load_linkage('loader_5t')).replace('<child link="bucket_tip"',
+                                                          '<child link="no_such_link"')
+    path = tmp_path / 'broken.urdf'
+    path.write_text(text, encoding='utf-8')
+    done = subprocess.run([tool, str(path)], capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+def test_shipped_xacro_macro_is_the_generators(name):
+    shipped = (REPO / 'urdf' / f'{name}.urdf.xacro').read_text(encoding='utf-8')
+    assert shipped == urdf.xacro_macro(load_linkage(name)), \
+        f'urdf/{name}.urdf.xacro is stale: wheel-loader-kinematics urdf {name} --xacro -o ...'
+
+
+def _xacro(path, **mappings):
+    import xacro
+
+    return xacro.process_file(str(path), mappings=mappings).toprettyxml(indent='  ')
+
+
+def _same_model(a, b, prefix=''):
+    """Compare two parsed URDFs: names, joint types, origins, axes, limits, inertials."""
+    ja = {j.name: j for j in a.robot.joints}
+    jb = {j.name: j for j in b.robot.joints}
+    assert {prefix + name for name in ja} <= set(jb)
+    for name, j in ja.items():
+        other = jb[prefix + name]
+        assert (other.type, other.parent, other.child) == (
+            j.type, prefix + j.parent, prefix + j.child)
+        assert np.allclose(other.origin, j.origin, atol=1e-15)
+        if j.type != 'fixed':
+            assert np.allclose(other.axis, j.axis, atol=1e-15)
+            assert (other.limit.lower, other.limit.upper) == (j.limit.lower, j.limit.upper)
+    la = {link.name: link for link in a.robot.links}
+    lb = {link.name: link for link in b.robot.links}
+    for name, link in la.items():
+        other = lb[prefix + name]
+        assert len(other.visuals) == len(link.visuals)
+        assert (other.inertial is None) == (link.inertial is None)
+        if link.inertial is not None:
+            assert other.inertial.mass == link.inertial.mass
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+def test_xacro_expands_to_the_generated_urdf(name):
+    expanded = _robot(_xacro(REPO / 'urdf' / 'loader.urdf.xacro', mechanism=name))
+    generated = _robot(urdf.urdf_xml(load_linkage(name)))
+    _same_model(generated, expanded)
+    _same_model(expanded, generated)
+    assert expanded.robot.name == name
+
+
+def test_xacro_macro_with_prefix_and_parent(tmp_path):
+    """The macro attaches the front end to a robot's link, every name prefixed."""
+    (tmp_path / 'robot.urdf.xacro').write_text(f"""<?xml version="1.0"?>
+<robot name="carrier" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:include filename="{REPO / 'urdf' / 'loader_5t.urdf.xacro'}"/>
+  <link name="chassis"/>
+  <xacro:wheel_loader_front_end prefix="loader_" parent="chassis" xyz="1.5 0 0.25"/>
+</robot>
+""", encoding='utf-8')
+    robot = _robot(_xacro(tmp_path / 'robot.urdf.xacro'))
+    linkage = load_linkage('loader_5t')
+    _same_model(_robot(urdf.urdf_xml(linkage)), robot, prefix='loader_')
+    robot.update_cfg(np.zeros(len(robot.actuated_joint_names)))
+    tip = robot.get_transform('loader_bucket_tip', 'chassis')[:3, 3]
+    t = linkage.pins['T']
+    assert np.allclose(tip, [t[0] + 1.5, 0.0, t[1] + 0.25], atol=1e-12)
+
+
+# --------------------------------------------------------------------------
+# Command line
+
+
+def _cli(*args, cwd=None):
+    exe = Path(sys.executable).with_name('wheel-loader-kinematics')
+    command = [str(exe)] if exe.exists() else [sys.executable, '-m', 'wheel_loader_kinematics.cli']
+    return subprocess.run([*command, 'urdf', *args], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+def test_cli_writes_the_urdf(tmp_path):
+    out = tmp_path / 'loader_5t.urdf'
+    done = _cli('loader_5t', '-o', str(out))
+    assert done.returncode == 0, done.stderr
+    robot = _robot(out.read_text(encoding='utf-8'))
+    assert robot.robot.name == 'loader_5t'
+    _same_model(_robot(urdf.urdf_xml(load_linkage('loader_5t'))), robot)
+    to_stdout = _cli(str(builtin_loader_path()))
+    assert to_stdout.returncode == 0, to_stdout.stderr
+    assert to_stdout.stdout == out.read_text(encoding='utf-8')
+
+
+def _broken_description(tmp_path):
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    del data['hinge_points']['G']
+    path = tmp_path / 'broken.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    return path
+
+
+@pytest.mark.parametrize('bad', ['no_such_loader', 'broken', 'not_yaml', 'nan'])
+def test_cli_refuses_a_bad_description_before_writing(bad, tmp_path):
+    if bad == 'broken':
+        description = str(_broken_description(tmp_path))
+    elif bad == 'not_yaml':
+        (tmp_path / 'x.yaml').write_text('hinge_points: [unclosed', encoding='utf-8')
+        description = str(tmp_path / 'x.yaml')
+    elif bad == 'nan':
+        text = builtin_loader_path().read_text(encoding='utf-8').replace(
+            'O5: [1.972, 0.455]', 'O5: [.nan, 0.455]')
+        assert '.nan' in text
+        (tmp_path / 'nan.yaml').write_text(text, encoding='utf-8')
+        description = str(tmp_path / 'nan.yaml')
+    else:
+        description = bad
+    out = tmp_path / 'out.urdf'
+    fresh = _cli(description, '-o', str(out))
+    assert fresh.returncode == 2
+    assert not out.exists()
+    out.write_text('kept', encoding='utf-8')
+    again = _cli(description, '-o', str(out))
+    assert again.returncode == 2
+    assert out.read_text(encoding='utf-8') == 'kept'
+    lines = again.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith('wheel-loader-kinematics urdf: error: '), \
+        again.stderr
+    assert 'Traceback' not in again.stderr and again.stdout == ''
+
+
+def test_cli_unwritable_output_is_one_line(tmp_path):
+    done = _cli('li2015', '-o', str(tmp_path / 'missing' / 'x.urdf'))
+    assert done.returncode == 1
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
