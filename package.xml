@@ -19,6 +19,14 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- the robot model: launch/loader.launch.py and urdf/*.xacro -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz2</exec_depend>
+  <exec_depend>xacro</exec_depend>
+  <test_depend>liburdfdom-tools</test_depend>
   <!--
     rosbags (pure-Python rosbag2 reader/writer) is also a runtime dependency,
     but rosdistro has no rosdep key for it (neither python3-rosbags nor
@@ -27,6 +35,8 @@
     The same holds for mcap (reindex checks repaired bags with its reader) and
     dask / distributed (replay of many bags on a cluster): rosdistro has no
     keys for them; `pip install mcap dask distributed`.
+    The tests compute the URDF's forward kinematics with yourdfpy (no rosdep
+    key either; `pip install yourdfpy`).
   -->
 
   <!--

@@ -31,6 +31,23 @@ fi
 
 sha() { sha256sum | cut -d' ' -f1; }
 
+# check_urdf (Debian's liburdfdom-tools) for test/test_urdf.py: installed when
+# it is missing and apt-get can install it (as root); otherwise the tests that
+# need it are skipped with the reason, and setup goes on.
+apt_install() {
+    DEBIAN_FRONTEND=noninteractive apt-get install -y -qq -o DPkg::Lock::Timeout=120 \
+        "$@" >/dev/null 2>&1
+}
+if ! command -v check_urdf >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 \
+        && [[ $(id -u) == 0 ]]; then
+    if ! apt_install liburdfdom-tools; then
+        if ! { apt-get update -qq >/dev/null 2>&1 && apt_install liburdfdom-tools; }; then
+            echo "setup.sh: note: could not install liburdfdom-tools (check_urdf);" \
+                "its tests will be skipped" >&2
+        fi
+    fi
+fi
+
 # Run a command with its output in .venv/setup.log, shown only if it fails.
 logged() {
     if ! "$@" >"$venv/setup.log" 2>&1; then

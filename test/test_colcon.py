@@ -60,6 +60,9 @@ def test_colcon_install_layout(workspace):
         assert (prefix / 'lib' / PACKAGE / script).is_file()
     assert (prefix / 'share' / PACKAGE / 'package.xml').is_file()
     assert (prefix / 'share' / PACKAGE / 'config' / 'kinematics.yaml').is_file()
+    for shared in ('launch/loader.launch.py', 'urdf/loader.urdf.xacro',
+                   'urdf/loader_5t.urdf.xacro', 'rviz/loader.rviz'):
+        assert (prefix / 'share' / PACKAGE / shared).is_file(), shared
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / PACKAGE).is_file()
 
 

@@ -214,8 +214,8 @@ def test_check_urdf_refuses_a_broken_urdf(tmp_path):
     tool = shutil.which('check_urdf')
     if tool is None:
         pytest.skip('check_urdf is not on PATH (Debian package liburdfdom-tools)')
-    text = urdf.urdf_xml(load_linkage('loader_5t')).replace('<child link="bucket_tip"',
-                                                          '<child link="no_such_link"')
+    text = urdf.urdf_xml(load_linkage('loader_5t'))
+    text = text.replace('<child link="bucket_tip"', '<child link="no_such_link"')
     path = tmp_path / 'broken.urdf'
     path.write_text(text, encoding='utf-8')
     done = subprocess.run([tool, str(path)], capture_output=True, text=True, timeout=60)
