@@ -9,9 +9,11 @@ vectors, Eq. 3), the two frames of each cut pin with each other, and
 parser) and xacro check the files as a ROS install reads them.
 """
 
+import ast
 import io
 import math
 from pathlib import Path
+import re
 import shutil
 import subprocess
 import sys
@@ -350,3 +352,100 @@ def test_cli_unwritable_output_is_one_line(tmp_path):
     assert done.returncode == 1
     assert len(done.stderr.strip().splitlines()) == 1
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------
+# The README's tables
+
+
+def _section(text, title):
+    match = re.search(rf'^(#+) {re.escape(title)}\s*$', text, flags=re.M)
+    assert match, f'README has no section {title!r}'
+    rest = text[match.end():]
+    end = re.search(rf'^#{{1,{len(match.group(1))}}} ', rest, flags=re.M)
+    return rest[:end.start()] if end else rest
+
+
+def _tables(text):
+    """Return every table of a text as a list of rows of cells (header row dropped)."""
+    tables, rows = [], None
+    for line in text.splitlines():
+        if line.startswith('|'):
+            if rows is None:
+                rows = []
+                tables.append(rows)
+            if not set(line) <= set('|-: '):
+                rows.append([cell.strip() for cell in line.strip('|').split('|')])
+        else:
+            rows = None
+    return [t[1:] for t in tables]
+
+
+def _ticked(cell):
+    return re.findall(r'`([^`]+)`', cell)
+
+
+def _readme_tables():
+    text = (REPO / 'README.md').read_text(encoding='utf-8')
+    tables = _tables(_section(text, 'The robot model (URDF)'))
+    by_header = {}
+    for table, header in zip(tables, ('option', 'cut', 'joint', 'link', 'launch'), strict=True):
+        by_header[header] = table
+    return by_header
+
+
+def test_readme_joint_and_cut_pin_tables_match_the_model():
+    tables = _readme_tables()
+    model = urdf.robot_model(load_linkage('loader_5t'))
+    joints = {j.name: j for j in model.joints}
+    rows = tables['joint']
+    assert [_ticked(r[0])[0] for r in rows] == list(urdf.JOINTS)
+    for row in rows:
+        j = joints[_ticked(row[0])[0]]
+        assert (row[1], _ticked(row[2])[0], _ticked(row[3])[0], _ticked(row[4])[0]) == (
+            j.kind, j.parent, j.child, urdf.JOINTS[j.name][3])
+    arm = {j.name: j for j in urdf.robot_model(_arm_based()).joints}
+    assert arm['bucket_cylinder_joint'].parent == 'lift_arm'
+    cuts = tables['cut']
+    assert [_ticked(r[1])[0] for r in cuts] == list(urdf.CUT_PINS)
+    for row in cuts:
+        pin = _ticked(row[1])[0]
+        loop, side, other = urdf.CUT_PINS[pin]
+        assert row[0] == loop
+        assert _ticked(row[2]) == [f'pin_{pin}', side]
+        assert _ticked(row[3]) == [f'pin_{pin}_{other}', other]
+
+
+def test_readme_link_table_matches_the_model():
+    rows = _readme_tables()['link']
+    model = urdf.robot_model(load_linkage('loader_5t'))
+    frames = {j.child: j.parent for j in model.joints if j.kind == 'fixed'}
+    bodies = [link.name for link in model.links if link.name not in frames]
+    assert [_ticked(r[0])[0] for r in rows] == bodies
+    for row in rows:
+        body = _ticked(row[0])[0]
+        assert set(_ticked(row[1])) == {f for f, parent in frames.items() if parent == body}
+        link = next(x for x in model.links if x.name == body)
+        assert (link.inertial is not None) == (body != 'base_link')
+        if link.inertial is not None:
+            assert _ticked(row[3]) == [body]
+
+
+def test_readme_option_and_launch_tables_match_the_code():
+    tables = _readme_tables()
+    parser = urdf._parser()
+    options = [a for a in parser._actions if a.dest != 'help']
+    documented = [_ticked(r[0]) for r in tables['option']]
+    assert documented == [list(a.option_strings) or [a.metavar] for a in options]
+    for row, action in zip(tables['option'], options, strict=True):
+        if action.default not in (None, False, ''):
+            assert _ticked(row[1]) == [action.default]
+    launch = tables['launch']
+    arguments = ast.literal_eval(next(
+        node.value for node in ast.walk(ast.parse(
+            (REPO / 'launch' / 'loader.launch.py').read_text(encoding='utf-8')))
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], 'id', '') == 'ARGUMENTS'))
+    assert [_ticked(r[0])[0] for r in launch] == list(arguments)
+    for row in launch:
+        default = arguments[_ticked(row[0])[0]][0]
+        assert (_ticked(row[1]) or [''])[0] == default or (row[1] == 'empty' and default == '')
