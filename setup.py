@@ -22,6 +22,8 @@ setup(
             glob(os.path.join('urdf', '*.xacro'))),
         (os.path.join('share', package_name, 'rviz'),
             glob(os.path.join('rviz', '*.rviz'))),
+        (os.path.join('share', package_name, 'foxglove'),
+            glob(os.path.join('foxglove', '*.json'))),
     ],
     install_requires=['setuptools'],
     python_requires='>=3.10',

@@ -1,5 +1,5 @@
 """
-launch/loader.launch.py and rviz/loader.rviz name things that exist.
+launch/loader.launch.py, rviz/loader.rviz and foxglove/loader.json name things that exist.
 
 ``launch`` and ``launch_ros`` are not on PyPI: where they are importable (a
 Jazzy install) the launch description is built and its actions checked;
@@ -11,17 +11,22 @@ and the node.
 import ast
 import glob
 import importlib.util
+import json
 import os
 from pathlib import Path
 import re
 
+from mcap.reader import make_reader
 import pytest
+from wheel_loader_kinematics.messages import JOINT_FIELDS
 from wheel_loader_kinematics.node import PARAMETERS
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH = REPO / 'launch' / 'loader.launch.py'
 RVIZ = REPO / 'rviz' / 'loader.rviz'
+FOXGLOVE = REPO / 'foxglove' / 'loader.json'
+BAGS = sorted((REPO / 'test' / 'data').glob('*.mcap'))
 PACKAGE = 'wheel_loader_kinematics'
 
 
@@ -110,8 +115,8 @@ def test_setup_installs_launch_urdf_and_rviz_files():
         if isinstance(node, ast.Call) and getattr(node.func, 'id', None) == 'glob':
             parts = [a.value for a in node.args[0].args]
             installed.update(glob.glob(os.path.join(REPO, *parts)))
-    shipped = [LAUNCH, RVIZ, *(REPO / 'urdf').glob('*.xacro')]
-    assert len(shipped) >= 5
+    shipped = [LAUNCH, RVIZ, FOXGLOVE, *(REPO / 'urdf').glob('*.xacro')]
+    assert len(shipped) >= 6
     for path in shipped:
         assert str(path) in installed, f'{path.relative_to(REPO)} is not in data_files'
 
@@ -157,3 +162,50 @@ def test_launch_description_where_launch_is_importable():
     except Exception as exc:  # noqa: BLE001 - the package's share directory may be missing
         pytest.skip(f'the launch file needs the installed package: {exc}')
     assert len(nodes) == 3
+
+
+def _panels(tree):
+    if isinstance(tree, str):
+        return [tree]
+    return _panels(tree['first']) + _panels(tree['second'])
+
+
+def _bag_topics(path):
+    with open(path, 'rb') as handle:
+        return {channel.topic for channel in make_reader(handle).get_summary().channels.values()}
+
+
+def test_foxglove_layout_reads_the_recorded_bags():
+    layout = json.loads(FOXGLOVE.read_text(encoding='utf-8'))
+    configs = layout['configById']
+    assert sorted(_panels(layout['layout'])) == sorted(configs)
+    kinds = {panel.split('!')[0] for panel in configs}
+    assert {'3D', 'Plot', 'DiagnosticSummary', 'DiagnosticStatusPanel'} <= kinds
+    topics = set()
+    for config in configs.values():
+        topics.update(config.get('topics', {}))
+        topics.update(layer['topic'] for layer in config.get('layers', {}).values()
+                      if 'topic' in layer)
+        if 'topicToRender' in config:
+            topics.add(config['topicToRender'])
+        for path in config.get('paths', []):
+            topics.add(re.match(r'(/[a-z_]+)', path['value']).group(1))
+    (urdf_layer,) = [layer for layer in configs['3D!loader']['layers'].values()
+                     if layer['layerId'] == 'foxglove.Urdf']
+    assert urdf_layer['topic'] == '/robot_description'
+    assert BAGS
+    for bag in BAGS:
+        missing = topics - _bag_topics(bag) - {'/robot_description'}
+        assert not missing, f'{bag.name} has no {sorted(missing)}'
+
+
+def test_foxglove_cylinder_plot_indexes_the_cylinder_joints():
+    configs = json.loads(FOXGLOVE.read_text(encoding='utf-8'))['configById']
+    paths = configs['Plot!cylinders']['paths']
+    fields = []
+    for path in paths:
+        index = int(re.fullmatch(r'/joint_states\.position\[(\d+)\]', path['value']).group(1))
+        name, field = JOINT_FIELDS[index][:2]
+        assert name in path['label'].replace(' ', '_') and field in path['label'], path
+        fields.append(field)
+    assert fields == ['r3', 'r8']
