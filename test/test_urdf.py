@@ -449,3 +449,12 @@ def test_readme_option_and_launch_tables_match_the_code():
     for row in launch:
         default = arguments[_ticked(row[0])[0]][0]
         assert (_ticked(row[1]) or [''])[0] == default or (row[1] == 'empty' and default == '')
+
+
+def test_cli_bad_option_is_one_line(tmp_path):
+    done = _cli('loader_5t', '--no-such-option', '-o', str(tmp_path / 'x.urdf'))
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert '--no-such-option' in done.stderr
+    assert list(tmp_path.iterdir()) == []
+    assert _cli('--help').returncode == 0
