@@ -458,3 +458,41 @@ def test_cli_bad_option_is_one_line(tmp_path):
     assert '--no-such-option' in done.stderr
     assert list(tmp_path.iterdir()) == []
     assert _cli('--help').returncode == 0
+
+
+# --------------------------------------------------------------------------
+# The recorded bags: the node's joint_states of a tick put the URDF's bucket_tip
+# frame on the node's bucket_tip of the same tick.
+
+
+@pytest.mark.parametrize('bag', sorted(p.name for p in (REPO / 'test' / 'data').glob('*.mcap')))
+def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
+    from types import SimpleNamespace
+
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import get_typestore, Stores
+    from wheel_loader_kinematics.messages import JOINT_FIELDS
+
+    joints, tips = {}, {}
+    with AnyReader([REPO / 'test' / 'data' / bag],
+                   default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        wanted = [c for c in reader.connections if c.topic in ('/joint_states', '/bucket_tip')]
+        for connection, _, raw in reader.messages(connections=wanted):
+            msg = reader.deserialize(raw, connection.msgtype)
+            stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+            if connection.topic == '/joint_states':
+                joints[stamp] = dict(zip(msg.name, msg.position, strict=True))
+            else:
+                tips[stamp] = (msg.point.x, msg.point.y, msg.point.z)
+    ticks = sorted(set(joints) & set(tips))
+    assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
+    linkage = load_linkage('li2015')
+    robot = _robot(urdf.urdf_xml(linkage))
+    worst = 0.0
+    for stamp in ticks:
+        state = SimpleNamespace(**{field: joints[stamp][name]
+                                   for name, field, _, _ in JOINT_FIELDS})
+        robot.update_cfg(urdf.joint_positions(linkage, state))
+        frame = robot.get_transform('bucket_tip', 'base_link')[:3, 3]
+        worst = max(worst, float(np.max(np.abs(frame - np.array(tips[stamp])))))
+    assert worst < TOLERANCE, worst
