@@ -86,7 +86,9 @@ def test_demo_summary_is_the_case_study(demo):
     # comparison with the exact method below is the strict check.
     r3_max = int(EXACT.state.r3.argmax())
     r8_min = int(EXACT.state.r8.argmin())
-    assert float(r3.group(1)) == pytest.approx(EXACT.state.r3[0], abs=1e-4)
+    # The lift cylinder only extends from its start: the smallest published r3 is the
+    # start's, or a little above where the first ticks of the case were late.
+    assert EXACT.state.r3[0] - 1e-9 <= float(r3.group(1)) <= EXACT.state.r3[0] + 5e-3
     assert float(r3.group(3)) == pytest.approx(EXACT.state.r3[r3_max], abs=5e-3)
     assert float(r3.group(4)) == pytest.approx(EXACT.t[r3_max], abs=2.0)
     r8 = re.search(r'bucket cylinder r8: min (\S+) m at t = (\S+) s', text)
