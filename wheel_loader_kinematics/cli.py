@@ -14,9 +14,10 @@ Subcommands:
 * ``inverse --mechanism NAME_OR_YAML --input IN.csv --output OUT.csv``:
   lift-arm and bucket angles ``t, theta2, theta14`` (optional ``omega2,
   omega14, alpha2, alpha14``) -> cylinder lengths and everything else;
-* ``demo``, ``report``, ``cycle``, ``hydraulic``, ``replay``: hand over
-  to the ROS pipeline, the loader report, the hydraulic cycle times, the
-  valve-driven hydraulic simulation and the offline bag replay.
+* ``demo``, ``report``, ``cycle``, ``hydraulic``, ``replay``, ``urdf``:
+  hand over to the ROS pipeline, the loader report, the hydraulic cycle
+  times, the valve-driven hydraulic simulation, the offline bag replay and
+  the URDF generator.
 
 Exit status: 0 success, 1 unusable data (CSV content, a pose the mechanism
 cannot take, an output that cannot be written), 2 unusable command line
@@ -60,6 +61,8 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                "replay a recorded bag offline through the node's per-tick solver"),
     'reindex': ('wheel_loader_kinematics.bag.reindex', 'reindex_main',
                 'turn an unfinished recording (killed recorder) into a complete bag'),
+    'urdf': ('wheel_loader_kinematics.urdf', 'main',
+             'write the URDF robot model generated from the hinge points'),
 }
 
 #: The State field each KinematicsError reason is about, per direction.
