@@ -1,0 +1,123 @@
+"""Edge cases of the mechanism description that the mutation run showed untested."""
+
+import copy
+import math
+import re
+
+import pytest
+from wheel_loader_kinematics.mechanism import (
+    close_initial,
+    li2015,
+    mechanism_from_dict,
+    MechanismError,
+    read_yaml,
+)
+
+# Table 1 of Li, Liu & Frimpong (2015) as printed (lengths m, angles deg).
+TABLE1 = {
+    'name': 'table1', 'angle_unit': 'deg',
+    'r1': 1.994, 'theta1': -180.0, 'r2': 0.925,
+    'r9': 1.0, 'r10': 2.6, 'r11': 0.0, 'theta11': -180.0,
+    'r12': 1.0, 'r13': 1.1, 'r14': 0.521, 'r15': 1.258, 'theta15': -180.0,
+    'r3_min': 1.90, 'r3_max': 2.90, 'r8_min': 1.90, 'r8_max': 2.60,
+    'initial': {
+        'r3': 2.177, 'theta2': 88.57, 'theta3': 334.86,
+        'r8': 2.4, 'theta8': 90.0, 'theta9': 180.0, 'theta10': -67.38,
+        'theta12': 38.318, 'theta13': -78.254, 'theta14': 61.347,
+    },
+}
+
+
+def _table1(**initial: float) -> dict:
+    data = copy.deepcopy(TABLE1)
+    data['initial'].update(initial)
+    return data
+
+
+def _wrapped_difference(a: float, b: float) -> float:
+    return abs(math.remainder(a - b, 2.0 * math.pi))
+
+
+def test_unreadable_yaml_names_the_file(tmp_path):
+    missing = tmp_path / 'missing.yaml'
+    with pytest.raises(MechanismError) as error:
+        read_yaml(missing)
+    assert str(error.value).startswith(f'{missing}: cannot read YAML: ')
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('r1: [1.0\n', encoding='utf-8')
+    with pytest.raises(MechanismError) as error:
+        read_yaml(broken)
+    assert str(error.value).startswith(f'{broken}: cannot read YAML: ')
+
+
+def test_a_typo_in_the_cylinder_length_is_refused_with_its_residual():
+    # r3 printed 0.5 m too long: loop 1's residual is the 0.5 m error itself, give or
+    # take the table's own rounding (below 1e-3 m), wherever r3 points.
+    with pytest.raises(MechanismError) as error:
+        mechanism_from_dict(_table1(r3=2.677), source='typo')
+    text = str(error.value)
+    match = re.fullmatch(r'typo: loop 1 of the initial configuration does not close: '
+                         r'residual (\S+) m > 0\.01 m \(check its lengths and angles\)', text)
+    assert match, text
+    assert float(match.group(1)) == pytest.approx(0.5, abs=1e-3)
+
+
+@pytest.mark.parametrize('limits, name', [({'r3_max': 2.1}, 'r3'), ({'r8_min': 2.45}, 'r8')])
+def test_an_initial_length_outside_its_stroke_is_refused_with_the_length(limits, name):
+    data = _table1()
+    data.update(limits)
+    # Closed lengths by hand: r3 closes loop 1 with the printed th2 (|r1 e^(i th1) + r2
+    # e^(i th2)|); loop 2 is a 1 : 2.4 : 2.6 right triangle, so r8 = 2.4 m exactly.
+    th2 = math.radians(88.57)
+    r3 = math.hypot(-1.994 + 0.925 * math.cos(th2), 0.925 * math.sin(th2))
+    value = {'r3': r3, 'r8': 2.4}[name]
+    low, high = {'r3': (1.9, 2.1), 'r8': (2.45, 2.6)}[name]
+    with pytest.raises(MechanismError) as error:
+        mechanism_from_dict(data, source='strokes')
+    assert str(error.value) == (f'strokes: initial {name} = {value:.6g} m lies outside its '
+                                f'stroke [{low:g}, {high:g}] m')
+
+
+def test_the_mirror_image_closes_like_the_original():
+    # Mirror every angle about the x axis: the same machine assembled on the other side,
+    # so every dyad's side flips and the closure must keep the same values.
+    data = _table1()
+    for key in ('theta1', 'theta11', 'theta15'):
+        data[key] = -data[key]
+    data['initial'] = {key: -value if key.startswith('theta') else value
+                       for key, value in data['initial'].items()}
+    original, mirrored = close_initial(li2015()), close_initial(mechanism_from_dict(data))
+    assert mirrored.kept == original.kept
+    assert mirrored.departure == pytest.approx(original.departure, abs=1e-12)
+    assert _wrapped_difference(mirrored.lift_arm_offset, -original.lift_arm_offset) < 1e-12
+    assert _wrapped_difference(mirrored.bellcrank_offset, -original.bellcrank_offset) < 1e-12
+
+
+def test_angles_given_with_extra_turns_describe_the_same_machine():
+    turned = mechanism_from_dict(_table1(theta8=450.0, theta9=540.0, theta10=-67.38 + 720.0))
+    original, closure = close_initial(li2015()), close_initial(turned)
+    assert closure.kept == original.kept
+    assert closure.departure == pytest.approx(original.departure, abs=1e-12)
+    # The rigid-body offsets are angles in (-pi, pi]: 53.12 deg and -155.95 deg again.
+    assert closure.bellcrank_offset == pytest.approx(original.bellcrank_offset, abs=1e-12)
+    assert closure.lift_arm_offset == pytest.approx(original.lift_arm_offset, abs=1e-12)
+
+
+@pytest.mark.parametrize('turn', [0.0, 17.0])
+def test_a_slip_in_the_printed_bucket_cylinder_length_is_closed_away(turn):
+    # The machine drawn turned by `turn` degrees (every angle, the frame links too) is the
+    # same machine and closes the same way. r8 printed 2.405 instead of 2.4 (within the
+    # closure tolerance). Keeping the printed th8 = 90 deg and th9 = 180 deg (plus the
+    # turn), loop 2 is the right triangle r9 = 1, r10 = 2.6, so r8 = sqrt(2.6^2 - 1) = 2.4 m
+    # and th10 = -atan(2.4): the closure departs from the print by the 5 mm slip plus r10
+    # times th10's rounding, less than keeping r8 would.
+    data = _table1(r8=2.405)
+    for key in ('theta1', 'theta11', 'theta15'):
+        data[key] += turn
+    data['initial'] = {key: value + turn if key.startswith('theta') else value
+                       for key, value in data['initial'].items()}
+    closure = close_initial(mechanism_from_dict(data))
+    assert closure.kept == ('theta2', 'theta14', 'theta8', 'theta9')
+    slip = 2.405 - math.sqrt(2.6**2 - 1.0)
+    rounding = 2.6 * abs(-math.atan(2.4) - math.radians(-67.38))
+    assert closure.departure == pytest.approx(slip + rounding, abs=1e-12)
