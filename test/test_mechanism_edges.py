@@ -121,3 +121,26 @@ def test_a_slip_in_the_printed_bucket_cylinder_length_is_closed_away(turn):
     slip = 2.405 - math.sqrt(2.6**2 - 1.0)
     rounding = 2.6 * abs(-math.atan(2.4) - math.radians(-67.38))
     assert closure.departure == pytest.approx(slip + rounding, abs=1e-12)
+
+
+@pytest.mark.parametrize('c, direction, r_other, near, expected', [
+    # c = (3, 0) along +x, the other link 1 m: r = 2 (other link along +x) or 4 (along -x).
+    ((3.0, 0.0), 0.0, 1.0, 2.1, (2.0, 0.0)),
+    ((3.0, 0.0), 0.0, 1.0, 3.9, (4.0, math.pi)),
+    # Both roots below 1 m: r = 0.2 or 0.8.
+    ((0.5, 0.0), 0.0, 0.3, 0.1, (0.2, 0.0)),
+    ((0.5, 0.0), 0.0, 0.3, 0.9, (0.8, math.pi)),
+    # A root at r = 0 is no solution (r > 0): the other one, r = 2, whatever `near` says.
+    ((1.0, 0.0), 0.0, 1.0, 0.1, (2.0, math.pi)),
+    # Tangent: the line along +y touches the circle of radius 1 about (1, 1) at r = 1.
+    ((1.0, 1.0), math.pi / 2, 1.0, 5.0, (1.0, 0.0)),
+])
+def test_a_length_along_a_direction_closing_on_a_circle(c, direction, r_other, near, expected):
+    # r u + r_other e^(i th) = c: the roots of |c - r u| = r_other, by hand, nearest `near`.
+    from wheel_loader_kinematics.mechanism import _along
+
+    r, th = _along(c[0], c[1], direction, r_other, near)
+    assert r == pytest.approx(expected[0], abs=1e-12)
+    assert _wrapped_difference(th, expected[1]) < 1e-9
+    assert math.hypot(c[0] - r * math.cos(direction) - r_other * math.cos(th),
+                      c[1] - r * math.sin(direction) - r_other * math.sin(th)) < 1e-12
