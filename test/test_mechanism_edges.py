@@ -34,6 +34,18 @@ def _table1(**initial: float) -> dict:
     return data
 
 
+def _turned(data: dict, turn: float) -> dict:
+    """Return the description of the same machine drawn turned by ``turn`` degrees."""
+    # Loops 1 and 2 are written in the front frame and turn with it; loop 3 is written in
+    # the lift-arm frame (th12 ... th15 relative to the lift arm) and does not.
+    data = copy.deepcopy(data)
+    for key in ('theta1', 'theta11'):
+        data[key] += turn
+    for key in ('theta2', 'theta3', 'theta8', 'theta9', 'theta10'):
+        data['initial'][key] += turn
+    return data
+
+
 def _wrapped_difference(a: float, b: float) -> float:
     return abs(math.remainder(a - b, 2.0 * math.pi))
 
@@ -105,18 +117,13 @@ def test_angles_given_with_extra_turns_describe_the_same_machine():
 
 @pytest.mark.parametrize('turn', [0.0, 17.0])
 def test_a_slip_in_the_printed_bucket_cylinder_length_is_closed_away(turn):
-    # The machine drawn turned by `turn` degrees (every angle, the frame links too) is the
-    # same machine and closes the same way. r8 printed 2.405 instead of 2.4 (within the
+    # The machine drawn turned by `turn` degrees is the same machine and closes the same
+    # way. r8 printed 2.405 instead of 2.4 (within the
     # closure tolerance). Keeping the printed th8 = 90 deg and th9 = 180 deg (plus the
     # turn), loop 2 is the right triangle r9 = 1, r10 = 2.6, so r8 = sqrt(2.6^2 - 1) = 2.4 m
     # and th10 = -atan(2.4): the closure departs from the print by the 5 mm slip plus r10
     # times th10's rounding, less than keeping r8 would.
-    data = _table1(r8=2.405)
-    for key in ('theta1', 'theta11', 'theta15'):
-        data[key] += turn
-    data['initial'] = {key: value + turn if key.startswith('theta') else value
-                       for key, value in data['initial'].items()}
-    closure = close_initial(mechanism_from_dict(data))
+    closure = close_initial(mechanism_from_dict(_turned(_table1(r8=2.405), turn)))
     assert closure.kept == ('theta2', 'theta14', 'theta8', 'theta9')
     slip = 2.405 - math.sqrt(2.6**2 - 1.0)
     rounding = 2.6 * abs(-math.atan(2.4) - math.radians(-67.38))
@@ -144,3 +151,14 @@ def test_a_length_along_a_direction_closing_on_a_circle(c, direction, r_other, n
     assert _wrapped_difference(th, expected[1]) < 1e-9
     assert math.hypot(c[0] - r * math.cos(direction) - r_other * math.cos(th),
                       c[1] - r * math.sin(direction) - r_other * math.sin(th)) < 1e-12
+
+
+def test_the_table_turned_closes_like_the_original():
+    # The machine drawn turned by 17 deg: the same machine, closed by
+    # keeping the same values with the same departure and the same rigid-body offsets.
+    original = close_initial(li2015())
+    turned = close_initial(mechanism_from_dict(_turned(_table1(), 17.0)))
+    assert turned.kept == original.kept
+    assert turned.departure == pytest.approx(original.departure, abs=1e-12)
+    assert turned.lift_arm_offset == pytest.approx(original.lift_arm_offset, abs=1e-12)
+    assert turned.bellcrank_offset == pytest.approx(original.bellcrank_offset, abs=1e-12)
