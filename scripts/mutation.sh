@@ -8,8 +8,8 @@
 # subprocess or linter tests). Each mutant runs only the tests that call the
 # mutated function. Arguments are mutant-name globs, e.g.
 # 'wheel_loader_kinematics.loops.*' for one module; without arguments every
-# mutant of every listed module. Results are kept in mutants/ and a re-run
-# tests only what changed; `rm -rf mutants` starts afresh. Prints the score
+# mutant of every listed module. Results are kept in .mutants/ and a re-run
+# tests only what changed; `rm -rf .mutants` starts afresh. Prints the score
 # per module at the end. MUTATION_JOBS sets the number of parallel mutant
 # runs (default 2, the cores of this machine).
 set -euo pipefail

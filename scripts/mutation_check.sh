@@ -3,7 +3,7 @@
 #
 # For every mutant that `mutmut results` lists as survived and whose name matches
 # the grep PATTERN (e.g. 'motion' or 'loops.x_dyad'), runs the given test files
-# against that mutant in mutants/ (where scripts/mutation.sh left the mutated
+# against that mutant in .mutants/ (where scripts/mutation.sh left the mutated
 # copy) and prints `killed NAME` or `SURVIVES NAME`. Runs the test files only,
 # not the whole selection, and records nothing: the next scripts/mutation.sh
 # run records the verdicts.
@@ -11,7 +11,7 @@ set -euo pipefail
 
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$top"
-if [[ $# -lt 2 || ! -d mutants/test ]]; then
+if [[ $# -lt 2 || ! -d .mutants/test ]]; then
     echo "usage: bash scripts/mutation_check.sh PATTERN TEST_FILE... (after scripts/mutation.sh)" >&2
     exit 2
 fi
@@ -19,7 +19,7 @@ pattern=$1
 shift
 tests=()
 for f in "$@"; do
-    cp "$f" mutants/test/
+    cp "$f" .mutants/test/
     tests+=("test/$(basename "$f")")
 done
 
@@ -31,7 +31,7 @@ export MPLBACKEND=Agg
 
 .venv/bin/mutmut results | sed -n 's/^ *\(.*\): survived$/\1/p' | { grep -- "$pattern" || true; } |
 while read -r mutant; do
-    if (cd mutants && MUTANT_UNDER_TEST="$mutant" ../.venv/bin/python -m pytest -x -q \
+    if (cd .mutants && MUTANT_UNDER_TEST="$mutant" ../.venv/bin/python -m pytest -x -q \
             -p no:cacheprovider "${tests[@]}" >/dev/null 2>&1); then
         echo "SURVIVES $mutant"
     else

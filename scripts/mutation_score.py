@@ -1,5 +1,5 @@
 """
-Print the mutation score per module from the results mutmut keeps in mutants/.
+Print the mutation score per module from the results mutmut keeps in .mutants/.
 
 Usage: ``python scripts/mutation_score.py [MUTANT_GLOB...]`` (the globs of
 ``mutmut run``; none: every module). Reads ``mutmut results --all true``.

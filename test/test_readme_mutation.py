@@ -1,0 +1,36 @@
+"""The README's mutation-testing section stays true to the [mutmut] section of setup.cfg."""
+
+import configparser
+from pathlib import Path
+import re
+
+TOP = Path(__file__).resolve().parents[1]
+README = (TOP / 'README.md').read_text(encoding='utf-8')
+
+
+def _mutmut(key: str) -> list[str]:
+    config = configparser.ConfigParser()
+    config.read(TOP / 'setup.cfg', encoding='utf-8')
+    return [line for line in config.get('mutmut', key).splitlines() if line]
+
+
+def _section() -> str:
+    start = README.index('## Mutation testing')
+    end = README.find('\n## ', start + 1)
+    return README[start:end if end >= 0 else None]
+
+
+def test_score_table_lists_the_mutated_modules():
+    rows = [line for line in _section().splitlines() if line.startswith('| `')]
+    modules = [re.match(r'\| `([^`]+)`', row).group(1) for row in rows
+               if re.match(r'\| `[^`]+\.py`', row)]
+    mutated = [path.removeprefix('wheel_loader_kinematics/') for path in _mutmut('only_mutate')]
+    assert sorted(modules) == sorted(mutated)
+
+
+def test_selected_tests_exist_and_stay_off_dds():
+    for name in _mutmut('pytest_add_cli_args_test_selection'):
+        path = TOP / name
+        assert path.is_file(), name
+        text = path.read_text(encoding='utf-8')
+        assert 'ros_helpers' not in text and 'subprocess' not in text, name
