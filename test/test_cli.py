@@ -419,3 +419,18 @@ def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path,
         assert status in (1, 2)
         printed.append(err.strip())
     assert printed == quoted
+
+
+@pytest.mark.parametrize('command', [['forward', '--input', 'c.csv', '--output', 'o.csv',
+                                      '--mechanism', 'broken.yaml'],
+                                     ['report', 'broken.yaml'],
+                                     ['urdf', 'broken.yaml']])
+def test_a_broken_yaml_description_is_one_line(capsys, tmp_path, monkeypatch, command):
+    # The YAML parser's own message spans several lines (the mark and a caret).
+    monkeypatch.chdir(tmp_path)
+    Path('broken.yaml').write_text('name: [unclosed\n  r1: 1.0\n', encoding='utf-8')
+    Path('c.csv').write_text('t,r3,r8\n0,2.2,2.4\n', encoding='utf-8')
+    status, _, err = _run(capsys, *command)
+    assert status == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and 'broken.yaml: cannot read YAML:' in lines[0], err

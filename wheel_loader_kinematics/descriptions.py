@@ -34,8 +34,8 @@ from wheel_loader_kinematics.mechanism import (
     Mechanism,
     mechanism_from_dict,
     MechanismError,
+    read_yaml,
 )
-import yaml
 
 __all__ = ['builtin_names', 'description_data', 'load_linkage', 'load_mechanism']
 
@@ -51,13 +51,6 @@ def builtin_names() -> list[str]:
     return sorted(_BUILTINS)
 
 
-def _read_yaml(path: Path) -> Any:
-    try:
-        return yaml.safe_load(path.read_text(encoding='utf-8'))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
-
-
 def _load(name_or_path: str | Path) -> Mechanism | Linkage:
     key = str(name_or_path)
     factory = _BUILTINS.get(key)
@@ -68,7 +61,7 @@ def _load(name_or_path: str | Path) -> Mechanism | Linkage:
         raise MechanismError(
             f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
             'nor a readable YAML file')
-    data = _read_yaml(path)
+    data = read_yaml(path)
     if isinstance(data, dict) and 'hinge_points' in data:
         return linkage_from_hinge_dict(data, source=str(path))
     return mechanism_from_dict(data, source=str(path))
@@ -87,7 +80,7 @@ def description_data(name_or_path: str | Path) -> Any:
     """
     key = str(name_or_path)
     if key in _BUILTIN_FILES:
-        return _read_yaml(_BUILTIN_FILES[key]())
+        return read_yaml(_BUILTIN_FILES[key]())
     if key in _BUILTINS:
         return None
     path = Path(key)
@@ -95,7 +88,7 @@ def description_data(name_or_path: str | Path) -> Any:
         raise MechanismError(
             f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
             'nor a readable YAML file')
-    return _read_yaml(path)
+    return read_yaml(path)
 
 
 def load_mechanism(name_or_path: str | Path) -> Mechanism:

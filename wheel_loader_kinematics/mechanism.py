@@ -186,7 +186,8 @@ def read_yaml(path: Path) -> Any:
     try:
         return yaml.safe_load(path.read_text(encoding='utf-8'))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise MechanismError(f'{path}: cannot read YAML: {exc}') from None
+        reason = ' '.join(str(exc).split())  # one line: the parser's message spans several
+        raise MechanismError(f'{path}: cannot read YAML: {reason}') from None
 
 
 def _number(data: dict[str, Any], key: str, where: str) -> float:
