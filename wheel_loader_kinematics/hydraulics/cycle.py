@@ -60,6 +60,7 @@ from wheel_loader_kinematics.hydraulics.coupling import (
 from wheel_loader_kinematics.loader.dynamics import DynamicsError
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
+from wheel_loader_kinematics.subcommand import run_subcommand
 
 __all__ = ['CycleResult', 'hydraulic_main', 'main', 'run_cycle']
 
@@ -261,17 +262,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the cycle subcommand; return the exit status (0 ok, 2 bad input)."""
-    parser = _parser()
-    try:
-        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
-    except SystemExit as exc:
-        return int(exc.code or 0) if exc.code in (0, None) else 2
-    try:
-        return _run(args)
-    except (MechanismError, KinematicsError, DynamicsError, ValueError, OSError,
-            RuntimeError) as exc:
-        print(f'wheel-loader-kinematics cycle: error: {exc}', file=sys.stderr)
-        return 2
+    return run_subcommand('cycle', _parser(), _run,
+                          (MechanismError, KinematicsError, DynamicsError, ValueError, OSError,
+                           RuntimeError), argv)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -24,6 +24,7 @@ from typing import Any
 from wheel_loader_kinematics.compound import KinematicsError
 from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.mechanism import MechanismError
+from wheel_loader_kinematics.subcommand import run_subcommand
 
 __all__ = ['format_report', 'main']
 
@@ -253,16 +254,8 @@ class _Fail(Exception):
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the report subcommand; return the exit status (0 ok, 2 bad input)."""
-    parser = _parser()
-    try:
-        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
-    except SystemExit as exc:
-        return int(exc.code or 0) if exc.code in (0, None) else 2
-    try:
-        return _run(args)
-    except (MechanismError, KinematicsError, ValueError, OSError) as exc:
-        print(f'wheel-loader-kinematics report: error: {exc}', file=sys.stderr)
-        return 2
+    return run_subcommand('report', _parser(), _run,
+                          (MechanismError, KinematicsError, ValueError, OSError), argv)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -1,0 +1,37 @@
+"""
+The shape every ``wheel-loader-kinematics`` subcommand module shares.
+
+Parse the arguments, run, and turn an expected error into one line on
+stderr with exit status 2 (never a traceback): :func:`run_subcommand`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+import sys
+
+__all__ = ['run_subcommand']
+
+
+def run_subcommand(name: str, parser: argparse.ArgumentParser,
+                   run: Callable[[argparse.Namespace], int],
+                   errors: tuple[type[BaseException], ...],
+                   argv: Sequence[str] | None = None) -> int:
+    """
+    Run ``run(parser.parse_args(argv))``; return its exit status.
+
+    A bad command line exits 2 (argparse has printed why; ``--help`` exits
+    0); any of ``errors`` prints ``wheel-loader-kinematics NAME: error:``
+    and its message on one line and exits 2.
+    """
+    try:
+        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as exc:
+        return int(exc.code or 0) if exc.code in (0, None) else 2
+    try:
+        return run(args)
+    except errors as exc:
+        reason = ' '.join(str(exc).split())
+        print(f'wheel-loader-kinematics {name}: error: {reason}', file=sys.stderr)
+        return 2
