@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import argparse
 from bisect import bisect_left, bisect_right
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 import copy
 from dataclasses import dataclass, field
 import gc
@@ -607,6 +607,17 @@ class _Comparison:
         return note
 
 
+def _described_ticks(log_time: int, until: int, ticks: list[_Tick], times: list[int],
+                     mode: str) -> Iterator[_Tick]:
+    """Ticks from ``log_time`` up to ``until`` whose diagnostics report ``mode``, in order."""
+    for i in range(bisect_left(times, log_time), len(ticks)):
+        tick = ticks[i]
+        if tick.time >= until:
+            return
+        if tick.values is not None and tick.values.get('mode') == mode:
+            yield tick
+
+
 def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tick],
                            times: list[int], time_scale: float) -> int:
     """
@@ -618,12 +629,7 @@ def _trajectory_receive_ns(msg: Any, log_time: int, until: int, ticks: list[_Tic
     """
     if _stamp(msg.header) > 0:
         return log_time
-    for i in range(bisect_left(times, log_time), len(ticks)):
-        tick = ticks[i]
-        if tick.time >= until:
-            break
-        if tick.values is None or tick.values.get('mode') != 'trajectory':
-            continue
+    for tick in _described_ticks(log_time, until, ticks, times, 'trajectory'):
         elapsed = _float(tick.values.get('trajectory_time'))
         if elapsed is not None:
             return tick.diagnostics_time - round(elapsed / time_scale * 1e9)
@@ -643,12 +649,7 @@ def _cylinder_receive_ns(log_time: int, until: int, ticks: list[_Tick],
     receive time.
     """
     found = log_time
-    for i in range(bisect_left(times, log_time), len(ticks)):
-        tick = ticks[i]
-        if tick.time >= until:
-            break
-        if tick.values is None or tick.values.get('mode') != 'cylinder':
-            continue
+    for tick in _described_ticks(log_time, until, ticks, times, 'cylinder'):
         age = _float(tick.values.get('input_age'))
         if age is not None and tick.diagnostics_time < until:
             found = tick.diagnostics_time - round(age * 1e9)
