@@ -1,11 +1,17 @@
 """
 Print the mutation score per module from the results mutmut keeps in .mutants/.
 
-Usage: ``python scripts/mutation_score.py [MUTANT_GLOB...]`` (the globs of
-``mutmut run``; none: every module). Reads ``mutmut results --all true``.
-A module's score is (killed + timeout) / mutants run, where a mutant no test
-calls ("no tests") counts as run and not killed; mutants not yet run are
-counted apart and left out of the score.
+Usage: ``python scripts/mutation_score.py [--pending] [MUTANT_GLOB...]`` (the
+globs of ``mutmut run``; none: every module). Reads ``mutmut results --all
+true``. A module's score is (killed + timeout) / mutants run, where a mutant
+no test calls ("no tests") counts as run and not killed; mutants not yet run
+are counted apart and left out of the score.
+
+With ``--pending``, prints instead the names of the mutants matching the
+globs that have no verdict yet (never run, or reset by mutmut after a change
+of their function or of the tests that cover it), one a line: given names or
+globs, ``mutmut run`` runs every match again, verdict or not, so
+scripts/mutation.sh passes it these names only.
 """
 
 from collections import Counter, defaultdict
@@ -16,18 +22,36 @@ import sys
 
 MUTMUT = Path(sys.executable).with_name('mutmut')
 
+#: mutmut's statuses of a mutant that has no verdict (left out of the score).
+NOT_RUN = ('not checked', 'skipped', 'check was interrupted by user')
 
-def main(globs: list[str]) -> int:
-    """Print one line per mutated module: killed, survived, timeout, not run, score."""
+
+def _results(globs: list[str]) -> list[tuple[str, str]]:
+    """Return (mutant name, status) of every mutant matching ``globs`` (all if none)."""
     listing = subprocess.run([str(MUTMUT), 'results', '--all', 'true'], capture_output=True,
                              text=True, check=False)
-    counts: dict[str, Counter] = defaultdict(Counter)
+    results = []
     for line in listing.stdout.splitlines():
         name, sep, status = line.strip().rpartition(': ')
         if not sep or '__mutmut_' not in name:
             continue
         if globs and not any(fnmatch.fnmatch(name, g) for g in globs):
             continue
+        results.append((name, status))
+    return results
+
+
+def main(args: list[str]) -> int:
+    """Print one line per mutated module (killed, survived, timeout, not run, score)."""
+    pending = args[:1] == ['--pending']
+    results = _results(args[1:] if pending else args)
+    if pending:
+        for name, status in results:
+            if status in NOT_RUN:
+                print(name)
+        return 0
+    counts: dict[str, Counter] = defaultdict(Counter)
+    for name, status in results:
         module = name.split('__mutmut_')[0].rpartition('.')[0]
         counts[module][status] += 1
     if not counts:
@@ -37,7 +61,7 @@ def main(globs: list[str]) -> int:
           f'{"not run":>7} {"score":>7}')
     for module in sorted(counts):
         c = counts[module]
-        rest = c['not checked'] + c['skipped']
+        rest = sum(c[status] for status in NOT_RUN)
         tried = sum(c.values()) - rest
         killed = c['killed'] + c['timeout']
         score = f'{100.0 * killed / tried:.1f} %' if tried else '-'

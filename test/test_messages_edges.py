@@ -1,0 +1,453 @@
+"""Edge cases of messages.Solver that the mutation run showed untested, by independent truth."""
+
+import math
+import re
+import warnings
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticStatus
+import numpy as np
+import pytest
+from sensor_msgs.msg import JointState
+from test_messages import _point, _traj, case_message, cylinder, dur, joint, values
+from trajectory_msgs.msg import JointTrajectoryPoint
+from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.mechanism import li2015
+from wheel_loader_kinematics.messages import (
+    JOINT_NAMES,
+    MAX_CHECK_SAMPLES,
+    Rejection,
+    REJECTION_KINDS,
+    Solver,
+    SolverParams,
+)
+from wheel_loader_kinematics.motion import li2015_case
+
+MECH = li2015()
+INIT = compound.initial_state(MECH)
+Q = (INIT.theta2, INIT.theta14)
+T0 = 1_000_000_000_000
+MS = 1_000_000
+S = 1_000_000_000
+
+
+def _only(solver, kind):
+    """Assert that exactly one input was rejected, of ``kind``."""
+    assert solver.rejection_counts == {k: int(k == kind) for k in REJECTION_KINDS}
+    assert solver.rejections == 1
+
+
+def test_lost_messages_add_up_per_topic_and_warn():
+    solver = Solver(MECH)
+    solver.count_lost('cylinder_command', 3)
+    solver.count_lost('cylinder_command', 2.0)
+    solver.count_lost('bucket_trajectory', 1)
+    solver.count_lost('other_topic', 4)
+    assert solver.messages_lost == {'cylinder_command': 5, 'bucket_trajectory': 1,
+                                    'other_topic': 4}
+    out = solver.tick(T0)
+    kv = values(out.diagnostics)
+    assert kv['messages_lost.cylinder_command'] == '5'
+    assert kv['messages_lost.bucket_trajectory'] == '1'
+    assert kv['messages_lost.other_topic'] == '4'
+    status = out.diagnostics.status[0]
+    assert status.level == DiagnosticStatus.WARN
+    assert status.message == '10 input message(s) lost'
+
+
+@pytest.mark.parametrize('msg, kind, text', [
+    (_traj([]), 'empty_trajectory', 'trajectory has no points'),
+    # 2e4 s at the 100 Hz tick: 2e6 ticks to check.
+    (_traj([_point(Q, 2e4)]), 'too_large',
+     f'trajectory lasts 20000 s: more than {MAX_CHECK_SAMPLES} ticks to check'),
+])
+def test_a_refused_trajectory_is_recorded_whole(msg, kind, text):
+    solver = Solver(MECH)
+    now = T0 + 5 * MS
+    solver.on_bucket_trajectory(msg, now)
+    assert solver.last_rejection == Rejection(kind, text, 'bucket_trajectory', now)
+    _only(solver, kind)
+    out = solver.tick(now + MS)
+    kv = values(out.diagnostics)
+    assert kv['last_rejection'] == f'bucket_trajectory: {kind}: {text}'
+    assert kv['last_rejection_kind'] == kind
+    assert out.diagnostics.status[0].message == (
+        f'input rejected: bucket_trajectory: {kind}: {text}')
+
+
+def test_an_unreadable_trajectory_is_recorded_as_malformed():
+    solver = Solver(MECH)
+    try:
+        object().joint_names  # noqa: B018 - the error a reader of the message meets
+    except AttributeError as exc:
+        reason = f'cannot read message: {exc}'
+    solver.on_bucket_trajectory(object(), T0)
+    assert solver.last_rejection == Rejection('malformed', reason, 'bucket_trajectory', T0)
+    _only(solver, 'malformed')
+
+
+def test_a_refused_tick_is_held_at_rest_with_its_reason():
+    # A bound lowered under a held cylinder command: the next tick's output breaks it.
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
+    moving = solver.tick(T0)
+    solver.set_params(SolverParams(max_cylinder_speed=0.01))
+    out = solver.tick(T0 + MS)
+    assert solver.refused_ticks == 1
+    assert solver.last_refusal == 'output: |r3_dot| = 0.05 m/s exceeds the bound 0.01 m/s'
+    assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
+    assert out.diagnostics.status[0].message == (
+        'tick refused: output: |r3_dot| = 0.05 m/s exceeds the bound 0.01 m/s')
+    assert list(out.joint_state.position) == list(moving.joint_state.position)
+    assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert values(out.diagnostics)['refused_ticks'] == '1'
+
+
+def test_a_trajectory_stopped_by_a_bound_records_where_and_why():
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    solver.tick(T0 + 3 * S)
+    solver.set_params(SolverParams(max_joint_speed=0.01), T0 + 3 * S)
+    now = T0 + 3 * S + 10 * MS
+    solver.tick(now)
+    last = solver.last_rejection
+    assert (last.kind, last.topic, last.time_ns) == ('speed_limit', 'bucket_trajectory', now)
+    match = re.fullmatch(r'trajectory at t = 3\.010 s: \|omega2\| = (\S+) rad/s exceeds the '
+                         r'bound 0\.01 rad/s', last.message)
+    assert match, last.message
+    # The lift arm's speed of the case study at 3.01 s in closed form (0.077 rad/s^2 ramped
+    # to -0.078 over 9 s), to the 0.1 s waypoints' interpolation error.
+    omega2 = float(li2015_case(3.01, Q[0], Q[1]).q1_dot)
+    assert float(match.group(1)) == pytest.approx(abs(omega2), rel=1e-4)
+    _only(solver, 'speed_limit')
+
+
+# A lift-arm motion whose speed peaks between the waypoints and the points the check takes
+# inside a segment (k/8 of it): v(t) = V (1 + t/8 - t^2) on [0, 1] s, the largest at
+# t = 1/16 s (V (1 + 1/256)), V at t = 0 and 1/8 s, V/8 at 1 s.
+V = 0.1
+
+
+def _peak_between_fractions():
+    p1 = Q[0] + V * (1.0 + 1.0 / 16.0 - 1.0 / 3.0)
+    return _traj([_point(Q, 0.0, (V, 0.0)), _point((p1, Q[1]), 1.0, (V / 8.0, 0.0))])
+
+
+def test_the_path_check_samples_every_tick():
+    # Bound between V and the peak: only the 100 Hz tick grid (0.06, 0.07 s) sees it.
+    bound = V * (1.0 + 1.0 / 512.0)
+    ticks = np.arange(0.0, 1.0, 0.01)
+    samples = np.union1d(np.linspace(0.0, 1.0, 9), [0.0, 1.0])
+    speed = V * (1.0 + ticks / 8.0 - ticks ** 2)
+    assert np.max(V * (1.0 + samples / 8.0 - samples ** 2)) <= bound < np.max(speed)
+    # The other joints turn no faster than the lift arm on this motion.
+    exact = compound.inverse(MECH, Q[0] + V * (ticks + ticks ** 2 / 16 - ticks ** 3 / 3),
+                             np.full_like(ticks, Q[1]), speed)
+    for name in ('omega3', 'omega8', 'omega9', 'omega10', 'omega12', 'omega13', 'omega14'):
+        assert np.all(np.abs(getattr(exact, name)) <= np.abs(exact.omega2) + 1e-12), name
+    solver = Solver(MECH, SolverParams(max_joint_speed=bound))
+    solver.on_bucket_trajectory(_peak_between_fractions(), T0)
+    assert solver.last_rejection.message == (
+        f'trajectory: |omega2| = {np.max(speed):.6g} rad/s exceeds the bound {bound:g} rad/s')
+    _only(solver, 'speed_limit')
+    # A bound above the peak takes it.
+    solver = Solver(MECH, SolverParams(max_joint_speed=V * 1.004))
+    solver.on_bucket_trajectory(_peak_between_fractions(), T0)
+    assert solver.rejections == 0 and solver.mode == 'trajectory'
+
+
+def test_the_path_check_looks_inside_every_segment():
+    # A tick every 1 s: the check sees t = 0, 1, 2 s (ticks and waypoints) and k/8 of each
+    # segment. The lift arm turns at V for 1 s, then at V (1 + e (1 - (2u - 1)^2)), u = t - 1:
+    # V at the waypoints, V (1 + e) halfway through the second segment.
+    e = 0.01
+    p1, p2 = Q[0] + V, Q[0] + V + V * (1.0 + 2.0 * e / 3.0)
+    msg = _traj([_point(Q, 0.0, (V, 0.0)), _point((p1, Q[1]), 1.0, (V, 0.0)),
+                 _point((p2, Q[1]), 2.0, (V, 0.0))])
+    bound = V * (1.0 + e / 2.0)
+    solver = Solver(MECH, SolverParams(rate_hz=1, max_joint_speed=bound))
+    solver.on_bucket_trajectory(msg, T0)
+    peak = V * (1.0 + e * (1.0 - (2.0 * 4.0 / 8.0 - 1.0) ** 2))
+    assert solver.last_rejection.message == (
+        f'trajectory: |omega2| = {peak:.6g} rad/s exceeds the bound {bound:g} rad/s')
+    _only(solver, 'speed_limit')
+
+
+def test_an_overflowing_path_is_refused_without_a_numpy_warning():
+    # Finite waypoints whose cubic overflows: refused as not finite, quietly.
+    solver = Solver(MECH)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        solver.on_bucket_trajectory(_traj([_point((1e308, Q[1]), 1.0)]), T0)
+    assert solver.last_rejection.kind == 'not_finite'
+    _only(solver, 'not_finite')
+
+
+def _tick_rates(solver, now):
+    out = solver.tick(now, diagnostics=False)
+    return (np.array(out.joint_state.position), np.array(out.joint_state.velocity),
+            np.array(out.accelerations.points[0].accelerations))
+
+
+def test_trajectory_accelerations_are_the_rates_of_the_velocities():
+    # Every joint's published acceleration is the time derivative of its published
+    # velocity (central differences over +-1 ms of the tick clock).
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    for t in (2.03, 7.51, 12.27):
+        now = T0 + round(t * S)
+        _, before, _ = _tick_rates(solver, now - MS)
+        _, after, _ = _tick_rates(solver, now + MS)
+        _, _, acc = _tick_rates(solver, now)
+        np.testing.assert_allclose(acc, (after - before) / 2e-3, rtol=1e-4, atol=1e-6)
+
+
+def test_a_trajectory_prepared_beside_the_ticks_continues_the_motion_reached():
+    # Prepared at 3 s, applied 50 ms later: it starts from the state of the later tick.
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    solver.tick(T0 + 3 * S)
+    goal = (Q[0] + 0.2, Q[1])
+    prepared = solver.prepare(_traj([_point(goal, 5.0, (0.0, 0.0))]), T0 + 3 * S)
+    later = T0 + 3 * S + 50 * MS
+    solver.step_to(later)
+    reached = solver.state
+    solver.apply(prepared, later)
+    assert solver.rejections == 0 and solver.mode == 'trajectory'
+    pos, vel, acc = _tick_rates(solver, later)
+    for k, name in enumerate(('theta2', 'theta14')):
+        assert pos[JOINT_NAMES.index(('lift_arm', 'bucket')[k])] == pytest.approx(
+            getattr(reached, name), abs=1e-12)
+    assert vel[JOINT_NAMES.index('lift_arm')] == pytest.approx(reached.omega2, abs=1e-12)
+    assert abs(reached.omega2) > 0.1
+
+
+def test_a_trajectory_stamped_ahead_starts_at_rest_from_the_pose_reached():
+    # While the case study runs, a trajectory stamped 1 s ahead with its first point at
+    # 1 s: the motion is held where it is until the stamp, then starts from rest.
+    solver = Solver(MECH)
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    now = T0 + 3 * S
+    moving = solver.tick(now)
+    assert abs(joint(moving, 'lift_arm')[1]) > 0.1
+    goal = (joint(moving, 'lift_arm')[0] + 0.1, joint(moving, 'bucket')[0])
+    solver.on_bucket_trajectory(_stamped(_traj([_point(goal, 1.0, (0.0, 0.0), (0.0, 0.0))]),
+                                         now + S), now)
+    assert solver.rejections == 0
+    for t in (0, S // 2, S):
+        pos, vel, acc = _tick_rates(solver, now + t)
+        assert pos[0] == pytest.approx(joint(moving, 'lift_arm')[0], abs=1e-12)
+        np.testing.assert_array_equal(vel, 0.0)
+        np.testing.assert_array_equal(acc, 0.0)
+    # Then the quintic from rest to rest: halfway there at half the time.
+    pos, _, _ = _tick_rates(solver, now + S + S // 2)
+    assert pos[0] == pytest.approx(joint(moving, 'lift_arm')[0] + 0.05, abs=1e-12)
+
+
+def _stamped(msg, stamp_ns):
+    from wheel_loader_kinematics.messages import ns_to_stamp
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    return msg
+
+
+def test_a_trajectory_stamped_long_ago_is_over_on_arrival():
+    # Stamped 1 ns after the epoch with a 1 s motion: at T0 it is long over, its last
+    # point held at rest.
+    solver = Solver(MECH)
+    goal = (Q[0] + 0.1, Q[1] - 0.05)
+    solver.on_bucket_trajectory(_stamped(_traj([_point(goal, 1.0)]), 1), T0)
+    pos, vel, _ = _tick_rates(solver, T0)
+    assert pos[0] == pytest.approx(goal[0], abs=1e-12)
+    assert pos[1] == pytest.approx(goal[1], abs=1e-12)
+    np.testing.assert_array_equal(vel, 0.0)
+
+
+def test_waypoint_velocities_are_those_given():
+    # A trajectory with velocities (no accelerations) starting later than 0 s: at each
+    # inner waypoint the lift arm and bucket turn at the given speeds.
+    solver = Solver(MECH)
+    points = [((Q[0] + 0.05, Q[1] - 0.04), 1.0, (0.07, -0.03)),
+              ((Q[0] + 0.1, Q[1] - 0.02), 2.0, (0.02, 0.05)),
+              ((Q[0] + 0.12, Q[1]), 3.0, (0.0, 0.0))]
+    solver.on_bucket_trajectory(_traj([_point(q, t, v) for q, t, v in points]), T0)
+    assert solver.rejections == 0
+    for q, t, v in points[:2]:
+        pos, vel, _ = _tick_rates(solver, T0 + round(t * S))
+        np.testing.assert_allclose(pos[:2], q, atol=1e-12)
+        np.testing.assert_allclose(vel[:2], v, atol=1e-12)
+
+
+def test_changing_the_time_scale_keeps_the_trajectory_clock_continuous():
+    # Clock 2x, then 0.5x at 1 s of tick time: 2 s of trajectory time, then 0.5 s per s.
+    solver = Solver(MECH, SolverParams(time_scale=2.0))
+    _, _, case = case_message()
+    solver.on_bucket_trajectory(case, T0)
+    solver.tick(T0 + S)
+    assert solver.trajectory_time == pytest.approx(2.0, abs=1e-9)
+    solver.set_params(SolverParams(time_scale=0.5), T0 + S)
+    solver.tick(T0 + S)
+    assert solver.trajectory_time == pytest.approx(2.0, abs=1e-9)
+    solver.tick(T0 + 3 * S)
+    assert solver.trajectory_time == pytest.approx(3.0, abs=1e-9)
+
+
+def test_a_cylinder_stream_after_the_bucket_dead_point_stays_on_its_branch():
+    # The case study as cylinder commands to 15 s (past the bucket's dead point at
+    # 14.56 s), then a trajectory holding that pose: the bucket cylinder stays where the
+    # commands left it (the other bucket branch would need another r8).
+    t = np.arange(0.0, 15.0 + 1e-9, 0.01)
+    m = li2015_case(t, Q[0], Q[1])
+    exact = compound.inverse(MECH, m.q1, m.q2, m.q1_dot, m.q2_dot)
+    solver = Solver(MECH)
+    for k in range(t.size):
+        solver.on_cylinder_command(cylinder(float(exact.r3[k]), float(exact.r8[k])),
+                                   T0 + k * 10 * MS)
+    now = T0 + t.size * 10 * MS
+    here = solver.tick(now)
+    pose = (joint(here, 'lift_arm')[0], joint(here, 'bucket')[0])
+    solver.on_bucket_trajectory(_traj([_point(pose, 0.5, (0.0, 0.0))]), now)
+    assert solver.rejections == 0
+    for dt in (0, 250 * MS, 600 * MS):
+        out = solver.tick(now + dt)
+        assert joint(out, 'bucket_cylinder')[0] == pytest.approx(float(exact.r8[-1]), abs=1e-9)
+        assert joint(out, 'bucket')[0] == pytest.approx(float(exact.theta14[-1]), abs=1e-9)
+
+
+def _negative_time():
+    return _traj([JointTrajectoryPoint(positions=list(Q), time_from_start=Duration(sec=-1))])
+
+
+def _both(positions, velocities=(), accelerations=(), effort=()):
+    return JointState(name=['lift_cylinder', 'bucket_cylinder'], position=list(positions),
+                      velocity=list(velocities), effort=list(effort))
+
+
+# Every refusal of an input message, with its whole text (the numbers are the inputs').
+REFUSED_COMMANDS = [
+    (cylinder(math.nan, 2.3), 'not_finite', 'position is not finite: nan'),
+    (cylinder(2.4, 2.3, 0.0, -math.inf), 'not_finite', 'velocity is not finite: -inf'),
+    (_both([2.4, 2.3], effort=[0.0, math.nan]), 'not_finite', 'effort is not finite: nan'),
+    (cylinder(2.5, 2.3, 2.5, 0.0), 'speed_limit',
+     'cylinder velocity 2.5 m/s exceeds the bound 2 m/s'),
+    (cylinder(2.5, 2.3, 0.0, -2.25), 'speed_limit',
+     'cylinder velocity -2.25 m/s exceeds the bound 2 m/s'),
+    (cylinder(2.4, 2.3, names=('lift_cylinder', 'boom')), 'unknown_joint',
+     "unknown joint name 'boom' (expected lift_cylinder, bucket_cylinder)"),
+    (JointState(name=['lift_cylinder'], position=[2.4]), 'missing_joint',
+     "joint 'bucket_cylinder' missing"),
+    (JointState(name=['bucket_cylinder'], position=[2.4]), 'missing_joint',
+     "joint 'lift_cylinder' missing"),
+    (cylinder(2.4, 2.3, names=('bucket_cylinder', 'bucket_cylinder')), 'duplicate_joint',
+     "joint 'bucket_cylinder' given twice"),
+    (_both([2.4]), 'length_mismatch', 'position has 1 values for 2 joint names'),
+    (_both([]), 'length_mismatch', 'position has 0 values for 2 joint names'),
+    (_both([2.4, 2.3], [0.0]), 'length_mismatch', 'velocity has 1 values for 2 joint names'),
+    (_both([2.4, 2.3], effort=[0.0]), 'length_mismatch',
+     'effort has 1 values for 2 joint names'),
+    (cylinder(3.5, 2.3), 'lift_out_of_stroke',
+     'lift cylinder length r3 outside its stroke [1.9, 2.9] m'),
+    (cylinder(2.4, 2.7), 'bucket_out_of_stroke',
+     'bucket cylinder length r8 outside its stroke [1.9, 2.6] m'),
+]
+
+REFUSED_TRAJECTORIES = [
+    (_traj([_point(Q, 1.0, (0.0, 11.0))]), 'speed_limit',
+     'point 0 velocity 11 rad/s exceeds the bound 10 rad/s'),
+    (_traj([_point(Q, 1.0), _point(Q, 2.0, (-10.5, 0.0))]), 'length_mismatch',
+     'point 1: velocities/accelerations given for some points only'),
+    (_traj([_point(Q, 1.0, (0.0, 0.0), (0.0, 0.0)), _point(Q, 2.0, (0.0, 0.0), (101.0, 0.0))]),
+     'acceleration_limit', 'point 1 acceleration 101 rad/s^2 exceeds the bound 100 rad/s^2'),
+    (_traj([_point(Q, 1.0, (), (0.0, 0.0))]), 'length_mismatch',
+     'accelerations given without velocities'),
+    (_traj([_point(Q, 1.0, (0.0, 0.0)), _point(Q, 2.0, (0.0, 0.0), (0.0, 0.0))]),
+     'length_mismatch', 'point 1: velocities/accelerations given for some points only'),
+    (_traj([_point(Q[:1], 1.0)]), 'length_mismatch',
+     'point 0 positions has 1 values for 2 joint names'),
+    (_traj([_point(Q[:0], 1.0)]), 'length_mismatch',
+     'point 0 positions has 0 values for 2 joint names'),
+    (_traj([_point(Q, 1.0), _point(Q, 2.0, (0.0,))]), 'length_mismatch',
+     'point 1 velocities has 1 values for 2 joint names'),
+    (_traj([_point(Q, 1.0, (0.0, 0.0), (0.0,))]), 'length_mismatch',
+     'point 0 accelerations has 1 values for 2 joint names'),
+    (_traj([_point((math.nan, Q[1]), 1.0)]), 'not_finite',
+     'point 0 positions is not finite: nan'),
+    (_traj([_point(Q, 1.0), _point(Q, 2.0, (0.0, math.inf))]), 'not_finite',
+     'point 1 velocities is not finite: inf'),
+    (_traj([_point(Q, 1.0, (0.0, 0.0), (math.nan, 0.0))]), 'not_finite',
+     'point 0 accelerations is not finite: nan'),
+    (_traj([JointTrajectoryPoint(positions=list(Q), effort=[0.0, math.inf],
+                                 time_from_start=dur(1.0))]), 'not_finite',
+     'point 0 effort is not finite: inf'),
+    (_traj([JointTrajectoryPoint(positions=list(Q), effort=[0.0],
+                                 time_from_start=dur(1.0))]), 'length_mismatch',
+     'point 0 effort has 1 values for 2 joint names'),
+    (_negative_time(), 'non_increasing_time', 'first point has a negative time_from_start'),
+    (_traj([_point(Q, 1.0), _point(Q, 2.5), _point(Q, 2.5)]), 'non_increasing_time',
+     'time_from_start of point 2 (2.5 s) is not after point 1 (2.5 s)'),
+    (_traj([_point(Q, 1.0)], names=('lift_arm', 'stick')), 'unknown_joint',
+     "unknown joint name 'stick' (expected lift_arm, bucket)"),
+    (_traj([_point(Q[:1], 1.0)], names=('bucket',)), 'missing_joint', "joint 'lift_arm' missing"),
+    (_traj([_point(Q, 1.0)], names=('lift_arm', 'lift_arm')), 'duplicate_joint',
+     "joint 'lift_arm' given twice"),
+]
+
+
+@pytest.mark.parametrize('msg, kind, text', REFUSED_COMMANDS)
+def test_a_refused_cylinder_command_is_recorded_whole(msg, kind, text):
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    solver.on_cylinder_command(msg, T0 + MS)
+    assert solver.last_rejection == Rejection(kind, text, 'cylinder_command', T0 + MS)
+    assert str(solver.last_rejection) == f'cylinder_command: {kind}: {text}'
+    _only(solver, kind)
+
+
+@pytest.mark.parametrize('msg, kind, text', REFUSED_TRAJECTORIES)
+def test_every_field_of_a_refused_trajectory_is_named(msg, kind, text):
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(msg, T0 + MS)
+    assert solver.last_rejection == Rejection(kind, text, 'bucket_trajectory', T0 + MS)
+    _only(solver, kind)
+
+
+def test_an_unreadable_cylinder_command_is_recorded_as_malformed():
+    solver = Solver(MECH)
+    try:
+        len(None)
+    except TypeError as exc:
+        reason = f'cannot read message: {exc}'
+    solver.on_cylinder_command(JointState(name=['lift_cylinder', 'bucket_cylinder']), T0)
+    solver.on_cylinder_command(type('Broken', (), {'name': None})(), T0 + MS)
+    assert solver.last_rejection == Rejection('malformed', reason, 'cylinder_command', T0 + MS)
+
+
+def test_rates_at_their_bounds_are_taken():
+    # "Within the bounds": a cylinder speed or a waypoint rate equal to its bound is taken.
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.0, 2.0), T0)
+    assert solver.rejections == 0 and solver.state.r8_dot == 2.0
+    solver = Solver(MECH, SolverParams(max_trajectory_points=3))
+    solver.on_bucket_trajectory(_traj([_point(Q, 1.0 + k) for k in range(3)]), T0)
+    assert solver.rejections == 0 and solver.mode == 'trajectory'
+    solver.on_bucket_trajectory(_traj([_point(Q, 1.0 + k) for k in range(4)]), T0)
+    assert solver.last_rejection.message == ('trajectory has 4 points, more than '
+                                             'max_trajectory_points = 3')
+
+
+def test_a_solved_motion_beyond_a_joint_speed_bound_is_refused_with_the_speed():
+    # 0.05 m/s of the lift cylinder turns the lift arm at dth2/dr3 * 0.05 (central
+    # differences of the forward solution).
+    solver = Solver(MECH, SolverParams(max_joint_speed=0.01))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, 0.0), T0)
+    h = 1e-6
+    rate = (compound.forward(MECH, 2.5 + h, 2.3).theta2
+            - compound.forward(MECH, 2.5 - h, 2.3).theta2) / (2 * h) * 0.05
+    match = re.fullmatch(r'solved motion: \|omega2\| = (\S+) rad/s exceeds the bound '
+                         r'0\.01 rad/s', solver.last_rejection.message)
+    assert match, solver.last_rejection.message
+    assert float(match.group(1)) == pytest.approx(abs(rate), rel=1e-5)
+    _only(solver, 'speed_limit')
