@@ -12,6 +12,7 @@ import subprocess
 import sys
 import types
 
+from manual import section
 import numpy as np
 import pytest
 from wheel_loader_kinematics import cli
@@ -402,9 +403,8 @@ def test_console_script(tmp_path):
 
 
 def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path, monkeypatch):
-    """Every error line the README quotes, printed whole (file, data row, file line, column)."""
-    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
-    quoted = [line for line in readme.splitlines()
+    """Every error line the manual quotes, printed whole (file, data row, file line, column)."""
+    quoted = [line for line in section('Errors and exit status').splitlines()
               if line.startswith('wheel-loader-kinematics: error: ')]
     assert len(quoted) == 3
     monkeypatch.chdir(tmp_path)

@@ -557,7 +557,7 @@ def test_loops_without_a_dead_point_in_the_strokes_never_change_branch(mech):
 @pytest.mark.parametrize('step', [0.01, 0.05, 0.1, 0.2, 0.4])
 @pytest.mark.parametrize('offset', [0.0, 0.005, 1 / 3, 1 / 2, 0.9])
 def test_case_study_followed_through_the_dead_point_at_other_grids(mech, step, offset):
-    """The README's claim: every step up to 0.4 s, any offset of the grid."""
+    """The manual's claim (doc/kinematics.md): every step up to 0.4 s, any offset of the grid."""
     t = np.arange(offset * step, 18.0, step)
     exact = simulate_exact(mech, t).state
     assert np.min(exact.transmission_bucket) < DEAD_POINT_ANGLE  # the grid passes one

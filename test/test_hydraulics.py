@@ -3,9 +3,9 @@
 from dataclasses import replace
 import json
 import math
-from pathlib import Path
 import re
 
+from manual import section
 import numpy as np
 import pytest
 from wheel_loader_kinematics.cli import main as cli_main
@@ -156,8 +156,8 @@ def test_cycle_times_lie_in_the_5t_class_range(cycle, loader):
     # The raise is pump-limited: stroke x piston area / pump flow, plus the spool's start.
     ideal = result['raise_stroke_m'] * linkage.cylinders()[0].piston_area / circuit.pump.flow
     assert ideal < result['raise_s'] < ideal + 0.3
-    # The README shows these figures beside the class range.
-    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
+    # The manual shows these figures beside the class range.
+    readme = section("loader_5t's circuit and its ISO 7131 cycle times")
     for phase in ('raise', 'dump', 'lower'):
         row = re.search(rf'^\| {phase} \|[^|]*\| ([0-9.]+) s \|', readme, flags=re.M)
         assert row, phase

@@ -16,6 +16,7 @@ import os
 from pathlib import Path
 import re
 
+from manual import section
 from mcap.reader import make_reader
 import pytest
 from wheel_loader_kinematics.messages import JOINT_FIELDS
@@ -128,7 +129,7 @@ def test_rviz_config_shows_the_robot_model_and_the_node_topics():
     model = displays['rviz_default_plugins/RobotModel']
     assert model['Description Topic']['Value'] == 'robot_description'
     assert model['Description Topic']['Durability Policy'] == 'Transient Local'
-    readme = (REPO / 'README.md').read_text(encoding='utf-8')
+    readme = section('Topics')
     for cls in ('rviz_default_plugins/MarkerArray', 'rviz_default_plugins/PointStamped'):
         topic = displays[cls]['Topic']['Value']
         assert f'| `{topic}` |' in readme, f'{topic} is not a documented topic'

@@ -1,9 +1,10 @@
-"""The README's tables stay true to the code: joints, parameters, diagnostics keys."""
+"""The manual's tables stay true to the code: joints, parameters, diagnostics keys."""
 
 import importlib
 from pathlib import Path
 import re
 
+from manual import section as _section
 import pytest
 from wheel_loader_kinematics.compound import State
 from wheel_loader_kinematics.descriptions import load_mechanism
@@ -12,17 +13,6 @@ from wheel_loader_kinematics.node import PARAMETERS
 import yaml
 
 TOP = Path(__file__).resolve().parents[1]
-README = (TOP / 'README.md').read_text(encoding='utf-8')
-
-
-def _section(title: str) -> str:
-    """Return the README text from a heading to the next heading of the same level."""
-    match = re.search(rf'^(#+) {re.escape(title)}\s*$', README, flags=re.M)
-    assert match, f'README has no section {title!r}'
-    level = len(match.group(1))
-    rest = README[match.end():]
-    end = re.search(rf'^#{{1,{level}}} ', rest, flags=re.M)
-    return rest[:end.start()] if end else rest
 
 
 def _rows(text: str) -> list[list[str]]:
@@ -47,7 +37,7 @@ def test_joint_table_matches_the_published_joints():
     for row in rows:
         for name in _ticked(row[1]):
             if not name.startswith('Mechanism.'):
-                assert name in state_fields, f'README names {name!r}, not a State field'
+                assert name in state_fields, f'the manual names {name!r}, not a State field'
 
 
 def test_parameter_table_matches_the_node_and_the_config():
@@ -75,7 +65,7 @@ def test_diagnostics_table_lists_every_key_the_node_publishes(mechanism):
     assert keys, 'the solver published no diagnostics keys'
     for key in keys:
         pattern = re.sub(r'\..*', '.<key>', key)
-        assert key in documented or pattern in documented, f'{key!r} is not in the README'
+        assert key in documented or pattern in documented, f'{key!r} is not in the manual'
 
 
 def test_loader_5t_table_matches_the_report():

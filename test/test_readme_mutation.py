@@ -1,11 +1,12 @@
-"""The README's mutation-testing section stays true to the [mutmut] section of setup.cfg."""
+"""The manual's mutation-testing section stays true to the [mutmut] section of setup.cfg."""
 
 import configparser
 from pathlib import Path
 import re
 
+from manual import section
+
 TOP = Path(__file__).resolve().parents[1]
-README = (TOP / 'README.md').read_text(encoding='utf-8')
 
 
 def _mutmut(key: str) -> list[str]:
@@ -15,9 +16,7 @@ def _mutmut(key: str) -> list[str]:
 
 
 def _section() -> str:
-    start = README.index('## Mutation testing')
-    end = README.find('\n## ', start + 1)
-    return README[start:end if end >= 0 else None]
+    return section('Mutation testing')
 
 
 def test_score_table_lists_the_mutated_modules():

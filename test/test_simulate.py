@@ -7,8 +7,8 @@ to 2.82 m over 0-9 s; r8 stays at 2.4 m over 0-9 s, falls to a minimum of
 error is nearly constant, 6.19e-3 m, below the 1e-2 m tolerance.  With the
 accelerations exactly as printed, our r8 minimum falls at 14.56 s: the test
 asserts what the prose supports (a minimum after the bucket starts at 9 s
-and before the last quarter of the motion) and the README documents the
-difference.
+and before the last quarter of the motion) and the manual (doc/validation.md,
+"Comparison with the paper") documents the difference.
 """
 
 import math

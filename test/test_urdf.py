@@ -18,6 +18,7 @@ import shutil
 import subprocess
 import sys
 
+from manual import section
 import numpy as np
 import pytest
 from wheel_loader_kinematics import urdf
@@ -355,15 +356,7 @@ def test_cli_unwritable_output_is_one_line(tmp_path):
 
 
 # --------------------------------------------------------------------------
-# The README's tables
-
-
-def _section(text, title):
-    match = re.search(rf'^(#+) {re.escape(title)}\s*$', text, flags=re.M)
-    assert match, f'README has no section {title!r}'
-    rest = text[match.end():]
-    end = re.search(rf'^#{{1,{len(match.group(1))}}} ', rest, flags=re.M)
-    return rest[:end.start()] if end else rest
+# The manual's tables
 
 
 def _tables(text):
@@ -386,8 +379,7 @@ def _ticked(cell):
 
 
 def _readme_tables():
-    text = (REPO / 'README.md').read_text(encoding='utf-8')
-    tables = _tables(_section(text, 'The robot model (URDF)'))
+    tables = _tables(section('The robot model (URDF)'))
     by_header = {}
     for table, header in zip(tables, ('option', 'cut', 'joint', 'link', 'launch'), strict=True):
         by_header[header] = table

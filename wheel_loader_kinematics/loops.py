@@ -143,7 +143,7 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     """
     Find two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
 
-    Law of cosines: with d = |c| and phi = arg(c),
+    Law of cosines: with d = abs(c) and phi = arg(c),
     cos(th_a - phi) = (ra^2 + d^2 - rb^2) / (2 ra d) = cos(gamma).
     ``cross_sign`` (+1 or -1, scalar or array) is the sign of the cross
     product a x b, which picks the assembly branch: th_a = phi - cross_sign *

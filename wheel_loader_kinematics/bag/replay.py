@@ -76,7 +76,8 @@ __all__ = ['BagOutcome', 'DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'find_bags', 'junit
            'replay', 'replay_main', 'replay_many', 'ReplayOptions', 'ReplayReport',
            'summary_table']
 
-#: Relative tolerance on every compared value: |replayed - recorded| <= tol * max(1, |recorded|).
+#: Relative tolerance on every compared value:
+#: abs(replayed - recorded) <= tol * max(1, abs(recorded)).
 #: The replay runs the same code on the same bytes, so on the recording machine the
 #: difference is exactly 0; 1e-9 leaves room for another platform's libm (a few ulp,
 #: amplified near the dead point) and is still six orders of magnitude below a 1 mm
@@ -118,9 +119,9 @@ class ReplayReport:
     ticks: int = 0
     inputs: dict[str, int] = field(default_factory=dict)
     diagnostics: int = 0
-    #: joint -> {'position': max |d|, 'velocity': ..., 'acceleration': ...}
+    #: joint -> {'position': max abs(d), 'velocity': ..., 'acceleration': ...}
     joints: dict[str, dict[str, float]] = field(default_factory=dict)
-    #: loop-error key -> max |d| (m)
+    #: loop-error key -> max abs(d) (m)
     loops: dict[str, float] = field(default_factory=dict)
     reassigned: int = 0
     failed_ticks: int = 0

@@ -6,8 +6,8 @@ near dp = 0 so that the model stays smooth)::
 
     Q = Cd A sqrt(2 / rho) dp / (dp^2 + dp_l^2)^(1/4)
 
-which is Cd A sqrt(2 |dp| / rho) sign(dp) for |dp| >> dp_l and linear in
-dp (laminar) for |dp| << dp_l.
+which is Cd A sqrt(2 abs(dp) / rho) sign(dp) for abs(dp) >> dp_l and linear in
+dp (laminar) for abs(dp) << dp_l.
 
 Spools: the position s is normalised to [-1, 1] (+1: the section's
 cylinder extends, -1: it retracts; like a joystick command).  Second-order
@@ -24,7 +24,7 @@ Metering edges open linearly beyond an ``overlap``: A_PA = A_max clip((s -
 s0) / (1 - s0), 0, 1) for the edges that open with s > 0 (P->A, B->T) and
 the same in -s for P->B and A->T.  The open-centre passage (neutral flow
 of the fixed-displacement pump to the next section) closes linearly:
-A_c = A_c,max clip(1 - |s| / s_c, 0, 1).
+A_c = A_c,max clip(1 - abs(s) / s_c, 0, 1).
 
 Valve block: tilt priority (tandem).  The pump feeds the tilt (bucket)
 section; the lift section is fed only through the tilt section's open
@@ -89,7 +89,7 @@ class Spool:
     annulus side, s < 0), ``return_a`` (A->T, s < 0), ``return_b`` (B->T,
     s > 0), ``centre`` (open-centre passage in neutral), ``overlap`` (the
     dead band of the metering edges, fraction of the stroke) and
-    ``centre_closed`` (|s| at which the open centre is closed).
+    ``centre_closed`` (abs(s) at which the open centre is closed).
     """
 
     supply_a: float

@@ -184,7 +184,7 @@ def energy(mech_or_linkage: Mechanism | Linkage, state: State, payload_mass: flo
     """
     Return (kinetic, potential) energy of the front end and payload (J).
 
-    Kinetic: sum of m |v_c|^2 / 2 + I phi'^2 / 2 over the bodies; potential:
+    Kinetic: sum of m abs(v_c)^2 / 2 + I phi'^2 / 2 over the bodies; potential:
     sum of m g z_c, z in the machine frame (zero at its origin).
     """
     linkage = linkage_of(mech_or_linkage)

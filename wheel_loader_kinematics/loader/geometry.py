@@ -10,7 +10,7 @@ velocity and acceleration follow from a
 * F = A - r10 e^(i th10); X4 direction phi4 = th2 + x4_offset;
   O5 = F - r15 e^(i (th15 + phi4));
 * with the bucket cylinder based on the lift arm (loop 2 r10 = D - F,
-  r11 = 0): F = A + |F - A| e^(i (th2 + const)) from the layout, and
+  r11 = 0): F = A + abs(F - A) e^(i (th2 + const)) from the layout, and
   D = F + r10 e^(i th10);
 * E = F - r9 e^(i th9) (= D + r8 e^(i th8)); G = F + r12 e^(i (th12 + phi4));
   H = G + r13 e^(i (th13 + phi4));

@@ -182,7 +182,7 @@ class PinForces:
 
     ``lift_force``/``bucket_force`` are the cylinders' total forces (+ push),
     ``link_force`` the link's (+ tension).  ``residuals[body]`` is
-    (|sum of forces|, |sum of moments|) divided by the largest force (and
+    (abs(sum of forces), abs(sum of moments)) divided by the largest force (and
     that times the largest lever) acting on the body.
     """
 
