@@ -1,5 +1,5 @@
 # Built-in 5-tonne-class wheel loader front end (Z-bar linkage), hinge-point description.
-# Rationale: the package README, section "The built-in 5-t loader"; every number below is a
+# Rationale: the manual, doc/machine.md, "The built-in 5-t loader"; every number below is a
 # design choice of the 5-t (ZL50) class, verified by `wheel-loader-kinematics report loader_5t`.
 #
 # Machine frame (REP 103): x forward, z up, linkage in the x-z plane, metres.
@@ -52,7 +52,7 @@ bucket:
     - [1.920, 0.750]
     - [2.020, 1.000]
     - [2.300, 1.120]
-bodies:                # mass properties at the layout (basis: README, "Dynamics", loader_5t)
+bodies:                # mass properties at the layout (basis: doc/machine.md, "Dynamics")
   lift_arm:               {mass: 1900.0, com: [0.690, 1.230], inertia: 1500.0}  # both arms + cross tube
   bellcrank:              {mass: 300.0, com: [1.180, 1.100], inertia: 75.0}
   link:                   {mass: 60.0, com: [1.518, 0.500], inertia: 1.5}
@@ -71,7 +71,7 @@ machine:               # whole machine, empty bucket in the carry pose (ISO 1439
   articulation_angle: 0.6632   # rad (38 deg each way)
   front_mass: 7600.0   # front frame, front axle and tyres, the whole front end
   front_com: [0.564, 1.064]   # front frame and axle 3300 kg at (-0.35, 0.90) + the bodies
-hydraulics:            # 5-t class working circuit (basis: README, "Hydraulic circuit and cycle times")
+hydraulics:            # 5-t class working circuit (basis: doc/hydraulics.md)
   pump_displacement: 1.6e-4    # m3/rev: 160 cm3/rev working pump (steering flow not merged)
   engine_speed_rpm: 2200.0     # rated engine speed, rev/min (pump on the engine's speed)
   volumetric_efficiency: 0.95

@@ -1,7 +1,7 @@
 """
 The ``hydraulics:`` section of a hinge-point description.
 
-Schema (SI units; README, "Hydraulic circuit and cycle times")::
+Schema (SI units; manual: doc/hydraulics.md, "Hydraulic circuit and cycle times")::
 
     hydraulics:
       pump_displacement: 1.6e-4      # m^3/rev

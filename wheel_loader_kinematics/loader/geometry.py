@@ -355,7 +355,7 @@ def assumed_linkage(mech: Mechanism) -> Linkage:
     """
     Place a loop-only Mechanism (e.g. Table 1) in the machine frame by assumption.
 
-    Assumptions (documented in the README): A at the origin; the loop 1 and
+    Assumptions (documented in doc/machine.md): A at the origin; the loop 1 and
     2 angles of the closed initial configuration, in the machine frame; the
     bucket pivot O5 on the
     line A -> F extended (a straight lift arm, X4 along -r10); the tip at

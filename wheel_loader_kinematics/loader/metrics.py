@@ -4,7 +4,7 @@ Design metrics of a loader front end, with ISO 7131 terms where they exist.
 All metrics are computed from the kinematics (closed form, no integration)
 of a :class:`~wheel_loader_kinematics.loader.hinge.Linkage`; angles are
 returned in radians, lengths in metres, forces in newtons.  The definitions
-(see the README, "Design metrics"):
+(see the manual, doc/machine.md, "Design metrics"):
 
 * *hinge pin height* (ISO 7131): bucket pivot O5 above the ground, at
   maximum lift;

@@ -10,7 +10,7 @@ reach of the load centre).  It is given straight ahead and at full
 articulation; the rated operating capacity of a loader with a bucket is at
 most 50 % of the full-articulation static tipping load.
 
-Model (the README lists the simplifications):
+Model (doc/machine.md lists the simplifications):
 
 * the machine is rigid on rigid tyres; the two front tyres touch the ground
   below the front axle at +/- ``track_width`` / 2; the rear axle swings on
