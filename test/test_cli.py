@@ -3,6 +3,7 @@
 import contextlib
 import csv
 import dataclasses
+import importlib
 import io
 import math
 import os
@@ -323,7 +324,39 @@ def test_output_not_writable(capsys, tmp_path):
 def test_usage_errors(capsys, argv):
     status, _, err = _run(capsys, *argv)
     assert status == 2
-    assert 'usage:' in err
+    assert err.count('\n') == 1 and err.startswith('wheel-loader-kinematics')
+    assert err.endswith('--help)\n') and 'usage:' not in err
+
+
+@pytest.mark.parametrize('prog, module, function, argv', [
+    ('wheel-loader-kinematics simulate', 'wheel_loader_kinematics.cli', 'main',
+     ['simulate', 'li2015', '--out', 'x', '--step', '-1']),
+    ('wheel-loader-kinematics demo', 'wheel_loader_kinematics.pipeline', 'main', ['--bogus']),
+    ('wheel-loader-kinematics report', 'wheel_loader_kinematics.loader.report', 'main',
+     ['--bogus']),
+    ('wheel-loader-kinematics cycle', 'wheel_loader_kinematics.hydraulics.cycle', 'main',
+     ['--payload', 'heavy']),
+    ('wheel-loader-kinematics hydraulic', 'wheel_loader_kinematics.hydraulics.cycle',
+     'hydraulic_main', ['--bogus']),
+    ('wheel-loader-kinematics replay', 'wheel_loader_kinematics.bag.replay', 'replay_main',
+     ['--jobs']),
+    ('wheel-loader-kinematics reindex', 'wheel_loader_kinematics.bag.reindex', 'reindex_main',
+     []),
+    ('wheel-loader-kinematics urdf', 'wheel_loader_kinematics.urdf', 'main', ['--bogus']),
+    ('commander', 'wheel_loader_kinematics.commander', 'main', ['--bogus']),
+    ('bag_recorder', 'wheel_loader_kinematics.bag.recorder', 'recorder_main', ['--bogus']),
+    ('bag_player', 'wheel_loader_kinematics.bag.player', 'player_main', []),
+])
+def test_every_command_gives_a_bad_command_line_one_line(capsys, prog, module, function, argv):
+    entry = getattr(importlib.import_module(module), function)
+    try:
+        status = entry(argv)
+    except SystemExit as exc:  # the console-script mains that let argparse exit
+        status = exc.code
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert err == err.splitlines()[0] + '\n', err
+    assert err.startswith(f'{prog}: error: ') and err.endswith(f'(see {prog} --help)\n')
 
 
 def test_help(capsys):

@@ -41,6 +41,7 @@ from wheel_loader_kinematics import csvio
 from wheel_loader_kinematics.compound import KinematicsError, State
 from wheel_loader_kinematics.descriptions import builtin_names, load_mechanism
 from wheel_loader_kinematics.mechanism import li2015, MechanismError
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = ['build_parser', 'main', 'PROG']
 
@@ -84,8 +85,8 @@ class CliError(Exception):
         self.status = status
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser that raises instead of exiting, for ``main(argv)``."""
+class _Parser(ArgumentParser):
+    """The one-line-error parser, raising instead of exiting, for ``main(argv)``."""
 
     def exit(self, status: int = 0, message: str | None = None) -> Any:  # noqa: A003
         if message:

@@ -51,6 +51,7 @@ from wheel_loader_kinematics.descriptions import load_mechanism
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import CYLINDER_JOINTS, TRAJECTORY_JOINTS
 from wheel_loader_kinematics.motion import LI2015_CASE, li2015_case
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 
 def duration(seconds: float) -> Duration:
@@ -116,7 +117,7 @@ def case_trajectory(mechanism: str = 'li2015', step: float = 0.1) -> JointTrajec
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog='commander', description=__doc__.split('\n')[1])
+    parser = ArgumentParser(prog='commander', description=__doc__.split('\n')[1])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument('--case', choices=['li2015'], help="play the paper's case study")
     source.add_argument('--csv', metavar='FILE', help='play a CSV file')

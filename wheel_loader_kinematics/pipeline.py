@@ -43,6 +43,7 @@ import time
 from typing import Any
 
 import numpy as np
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = ['BagRun', 'case_ticks', 'figure_runs', 'main', 'Processes', 'read_run',
            'summarize_run']
@@ -56,7 +57,7 @@ DISCOVERY_S = 3.5
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='wheel-loader-kinematics demo',
         description="Run the paper's case study through kinematics_node, record it to "
                     'OUT/run (MCAP) and make the figures and a summary from the bag.')

@@ -3,6 +3,8 @@ The shape every ``wheel-loader-kinematics`` subcommand module shares.
 
 Parse the arguments, run, and turn an expected error into one line on
 stderr with exit status 2 (never a traceback): :func:`run_subcommand`.
+:class:`ArgumentParser` is the parser of every command of the package: a bad
+command line is one line too (argparse's own prints the usage first).
 """
 
 from __future__ import annotations
@@ -10,8 +12,18 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 import sys
+from typing import NoReturn
 
-__all__ = ['run_subcommand']
+__all__ = ['ArgumentParser', 'run_subcommand']
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose usage errors are one line on stderr."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` and exit with status 2."""
+        reason = ' '.join(message.split())
+        self.exit(2, f'{self.prog}: error: {reason} (see {self.prog} --help)\n')
 
 
 def run_subcommand(name: str, parser: argparse.ArgumentParser,

@@ -49,6 +49,7 @@ from wheel_loader_kinematics.descriptions import builtin_names, load_linkage
 from wheel_loader_kinematics.loader.geometry import pin_positions
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = [
     'CUT_PINS',
@@ -564,16 +565,8 @@ def robot_description(description: str | Path) -> str:
 PROG = 'wheel-loader-kinematics urdf'
 
 
-class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose usage errors are one line on stderr (exit 2)."""
-
-    def error(self, message: str) -> Any:
-        """Print the reason on one line and exit with status 2."""
-        self.exit(2, f'{PROG}: error: {message} (try --help)\n')
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = ArgumentParser(
         prog=PROG,
         description='Write the URDF robot model of a loader front end, generated from its '
                     'hinge points (a loop-only description such as li2015 is placed by the '

@@ -24,12 +24,13 @@ from wheel_loader_kinematics.bag.common import (
     read_bag,
     resolve_topic,
 )
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = ['player_main', 'select_topics']
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_player', description='Publish the messages of a rosbag2 bag on their topics.')
     parser.add_argument('bag', help='bag directory, .mcap or .db3 file')
     parser.add_argument('--rate', type=float, default=1.0, metavar='FACTOR',

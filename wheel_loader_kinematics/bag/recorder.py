@@ -42,6 +42,7 @@ from wheel_loader_kinematics.bag.common import (
     message_class,
     resolve_topic,
 )
+from wheel_loader_kinematics.subcommand import ArgumentParser
 import yaml
 
 __all__ = ['Recorder', 'recorder_main']
@@ -57,7 +58,7 @@ _SQLITE_COMPANIONS = ('-journal', '-wal', '-shm')
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_recorder',
         description='Record topics into a rosbag2 bag (exact bytes, receive time as log time).')
     parser.add_argument('topics', nargs='*', metavar='TOPIC',

@@ -33,6 +33,7 @@ import tempfile
 from typing import Any
 
 from wheel_loader_kinematics.bag.common import BagError
+from wheel_loader_kinematics.subcommand import ArgumentParser
 import yaml
 
 __all__ = ['reindex', 'reindex_main', 'ReindexReport']
@@ -324,7 +325,7 @@ def reindex(path: str | os.PathLike[str]) -> ReindexReport:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='wheel-loader-kinematics reindex',
         description='Turn an unfinished recording (an MCAP file without footer, a bag '
                     'without metadata.yaml) into a complete bag; a complete bag is left as '

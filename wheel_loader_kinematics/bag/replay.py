@@ -71,6 +71,7 @@ from wheel_loader_kinematics.bag.common import (
     TOPIC_JOINT_ACCELERATIONS,
     TOPIC_JOINT_STATES,
 )
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = ['BagOutcome', 'DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'find_bags', 'junit_xml',
            'replay', 'replay_main', 'replay_many', 'ReplayOptions', 'ReplayReport',
@@ -1015,7 +1016,7 @@ def junit_xml(outcomes: Sequence[BagOutcome]) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='wheel-loader-kinematics replay',
         description="Replay recorded bags offline through the node's per-tick solver and "
                     'compare every tick with the recorded outputs. Exit 0 within tolerance, '

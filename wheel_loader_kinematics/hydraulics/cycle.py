@@ -60,7 +60,7 @@ from wheel_loader_kinematics.hydraulics.coupling import (
 from wheel_loader_kinematics.loader.dynamics import DynamicsError
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.subcommand import run_subcommand
+from wheel_loader_kinematics.subcommand import ArgumentParser, run_subcommand
 
 __all__ = ['CycleResult', 'hydraulic_main', 'main', 'run_cycle']
 
@@ -243,7 +243,7 @@ def write_outputs(result: CycleResult, out: Path) -> list[Path]:
 # Command line.
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog='wheel-loader-kinematics cycle',
         description='ISO 7131 hydraulic cycle times (raise, dump, lower) of a loader with a '
                     'hydraulics: section, spools fully open.')
@@ -296,7 +296,7 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _hydraulic_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog='wheel-loader-kinematics hydraulic',
         description='Drive the hydraulic circuit with valve commands; write every state '
                     'variable, kinematic and hydraulic.')

@@ -24,7 +24,7 @@ from typing import Any
 from wheel_loader_kinematics.compound import KinematicsError
 from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.subcommand import run_subcommand
+from wheel_loader_kinematics.subcommand import ArgumentParser, run_subcommand
 
 __all__ = ['format_report', 'main']
 
@@ -230,7 +230,7 @@ def _mass_lines(r: dict[str, Any]) -> list[str]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog='wheel-loader-kinematics report',
         description='Design metrics of a wheel-loader front end (ISO 7131 terms).')
     p.add_argument('description', nargs='?', default='loader_5t',
