@@ -3,6 +3,7 @@
 import numpy as np
 from PIL import Image
 import pytest
+from wheel_loader_kinematics.compound import forward, KinematicsError
 from wheel_loader_kinematics.loader import drawing
 from wheel_loader_kinematics.loader.geometry import li2015_linkage, pin_positions, tip_kinematics
 from wheel_loader_kinematics.loader.hinge import loader_5t_linkage
@@ -66,3 +67,20 @@ def test_lift_report_plot_and_report_figures(tmp_path, capsys):
     for name in ('linkage.png', 'tip_path.png', 'lift_report.png', 'lift_tip_path.png',
                  'case_study_tip_path.png'):
         assert _is_png(tmp_path / 'fig' / name)
+
+
+def test_li2015_work_cycle_stops_where_the_bucket_four_bar_closes(tmp_path):
+    # li2015's bucket four-bar opens past its dead point at full lift before the
+    # bucket cylinder is fully in: the dump stops at the last length that closes.
+    linkage = li2015_linkage()
+    m = linkage.mechanism
+    cycle = drawing.work_cycle(linkage, samples=80)
+    assert np.max(cycle.r3) == pytest.approx(m.r3_max)
+    assert np.all(np.asarray(cycle.e_total) < 1e-12)
+    dumped = float(np.min(cycle.r8[np.asarray(cycle.r3) == m.r3_max]))
+    assert m.r8_min < dumped < m.r8_max
+    step = (m.r8_max - m.r8_min) / 200
+    with pytest.raises(KinematicsError):
+        forward(m, m.r3_max, dumped - step)
+    assert main(['li2015', '--figures', str(tmp_path)]) == 0
+    assert _is_png(tmp_path / 'tip_path.png')

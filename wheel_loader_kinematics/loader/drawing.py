@@ -27,7 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 import numpy as np
-from wheel_loader_kinematics.compound import State, track_forward
+from wheel_loader_kinematics.compound import KinematicsError, State, track_forward
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     li2015_linkage,
@@ -223,7 +223,10 @@ def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> Stat
     Piecewise linear in the cylinder lengths: from the dig pose (floor on the
     ground; the layout if its pose is unknown), roll back to full bucket
     extension, lift to full height, dump to the bucket cylinder's shortest
-    length, then lower and level back to the start.
+    length, then lower and level back to the start. Where a loop cannot close
+    at a stroke end (li2015's bucket four-bar opens past its dead point at
+    full lift), the rollback and dump stop at the last bucket-cylinder length
+    that closes at both lift-cylinder lengths of the segment.
     """
     from wheel_loader_kinematics.loader.geometry import pose_inverse
     linkage = linkage_of(mech_or_linkage)
@@ -235,7 +238,10 @@ def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> Stat
         r3_0, r8_0 = m.initial.r3, m.initial.r8
     r3_0 = min(max(r3_0, m.r3_min), m.r3_max)
     r8_0 = min(max(r8_0, m.r8_min), m.r8_max)
-    knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
+    low_0, high_0 = _closing_r8(m, r3_0)
+    low_1, high_1 = _closing_r8(m, m.r3_max)
+    rolled, dumped = min(high_0, high_1), low_1
+    knots = [(r3_0, r8_0), (r3_0, rolled), (m.r3_max, rolled), (m.r3_max, dumped),
              (r3_0, r8_0)]
     per = max(samples // (len(knots) - 1), 2)
     r3, r8 = [], []
@@ -246,6 +252,17 @@ def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> Stat
     r3.append([knots[-1][0]])
     r8.append([knots[-1][1]])
     return track_forward(m, np.concatenate(r3), np.concatenate(r8))
+
+
+def _closing_r8(m: Mechanism, r3: float, samples: int = 201) -> tuple[float, float]:
+    """Shortest and longest bucket-cylinder lengths, on a grid over the stroke, that close."""
+    from wheel_loader_kinematics.loader.metrics import forward_where_closed
+    r8 = np.linspace(m.r8_min, m.r8_max, samples)
+    _, closes = forward_where_closed(m, np.full_like(r8, r3), r8)
+    if not closes.any():
+        raise KinematicsError('loop3_open', f'no bucket-cylinder length closes the loops at '
+                                            f'lift-cylinder length {r3:.6g} m')
+    return float(r8[closes][0]), float(r8[closes][-1])
 
 
 def case_study_run(step: float = 0.05) -> tuple[Linkage, State]:
