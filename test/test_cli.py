@@ -452,6 +452,10 @@ def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path,
         assert status in (1, 2)
         printed.append(err.strip())
     assert printed == quoted
+    usage = [line for line in section('Errors and exit status').splitlines()
+             if line.startswith('wheel-loader-kinematics forward: error: ')]
+    status, _, err = _run(capsys, 'forward')
+    assert status == 2 and [err.strip()] == usage
 
 
 @pytest.mark.parametrize('command', [['forward', '--input', 'c.csv', '--output', 'o.csv',
