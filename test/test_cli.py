@@ -3,6 +3,7 @@
 import contextlib
 import csv
 import dataclasses
+import importlib
 import io
 import math
 import os
@@ -12,6 +13,7 @@ import subprocess
 import sys
 import types
 
+from manual import section
 import numpy as np
 import pytest
 from wheel_loader_kinematics import cli
@@ -323,7 +325,39 @@ def test_output_not_writable(capsys, tmp_path):
 def test_usage_errors(capsys, argv):
     status, _, err = _run(capsys, *argv)
     assert status == 2
-    assert 'usage:' in err
+    assert err.count('\n') == 1 and err.startswith('wheel-loader-kinematics')
+    assert err.endswith('--help)\n') and 'usage:' not in err
+
+
+@pytest.mark.parametrize('prog, module, function, argv', [
+    ('wheel-loader-kinematics simulate', 'wheel_loader_kinematics.cli', 'main',
+     ['simulate', 'li2015', '--out', 'x', '--step', '-1']),
+    ('wheel-loader-kinematics demo', 'wheel_loader_kinematics.pipeline', 'main', ['--bogus']),
+    ('wheel-loader-kinematics report', 'wheel_loader_kinematics.loader.report', 'main',
+     ['--bogus']),
+    ('wheel-loader-kinematics cycle', 'wheel_loader_kinematics.hydraulics.cycle', 'main',
+     ['--payload', 'heavy']),
+    ('wheel-loader-kinematics hydraulic', 'wheel_loader_kinematics.hydraulics.cycle',
+     'hydraulic_main', ['--bogus']),
+    ('wheel-loader-kinematics replay', 'wheel_loader_kinematics.bag.replay', 'replay_main',
+     ['--jobs']),
+    ('wheel-loader-kinematics reindex', 'wheel_loader_kinematics.bag.reindex', 'reindex_main',
+     []),
+    ('wheel-loader-kinematics urdf', 'wheel_loader_kinematics.urdf', 'main', ['--bogus']),
+    ('commander', 'wheel_loader_kinematics.commander', 'main', ['--bogus']),
+    ('bag_recorder', 'wheel_loader_kinematics.bag.recorder', 'recorder_main', ['--bogus']),
+    ('bag_player', 'wheel_loader_kinematics.bag.player', 'player_main', []),
+])
+def test_every_command_gives_a_bad_command_line_one_line(capsys, prog, module, function, argv):
+    entry = getattr(importlib.import_module(module), function)
+    try:
+        status = entry(argv)
+    except SystemExit as exc:  # the console-script mains that let argparse exit
+        status = exc.code
+    _, err = capsys.readouterr()
+    assert status == 2
+    assert err == err.splitlines()[0] + '\n', err
+    assert err.startswith(f'{prog}: error: ') and err.endswith(f'(see {prog} --help)\n')
 
 
 def test_help(capsys):
@@ -402,9 +436,8 @@ def test_console_script(tmp_path):
 
 
 def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path, monkeypatch):
-    """Every error line the README quotes, printed whole (file, data row, file line, column)."""
-    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
-    quoted = [line for line in readme.splitlines()
+    """Every error line the manual quotes, printed whole (file, data row, file line, column)."""
+    quoted = [line for line in section('Errors and exit status').splitlines()
               if line.startswith('wheel-loader-kinematics: error: ')]
     assert len(quoted) == 3
     monkeypatch.chdir(tmp_path)
@@ -419,6 +452,10 @@ def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path,
         assert status in (1, 2)
         printed.append(err.strip())
     assert printed == quoted
+    usage = [line for line in section('Errors and exit status').splitlines()
+             if line.startswith('wheel-loader-kinematics forward: error: ')]
+    status, _, err = _run(capsys, 'forward')
+    assert status == 2 and [err.strip()] == usage
 
 
 @pytest.mark.parametrize('command', [['forward', '--input', 'c.csv', '--output', 'o.csv',
