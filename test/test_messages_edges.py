@@ -101,6 +101,10 @@ def test_a_refused_tick_is_held_at_rest_with_its_reason():
     assert list(out.joint_state.position) == list(moving.joint_state.position)
     assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
     assert values(out.diagnostics)['refused_ticks'] == '1'
+    # Held at rest after it, with nothing left to follow.
+    again = solver.tick(T0 + 2 * MS)
+    assert list(again.joint_state.position) == list(moving.joint_state.position)
+    assert list(again.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
 
 
 def test_a_trajectory_stopped_by_a_bound_records_where_and_why():
@@ -451,3 +455,189 @@ def test_a_solved_motion_beyond_a_joint_speed_bound_is_refused_with_the_speed():
     assert match, solver.last_rejection.message
     assert float(match.group(1)) == pytest.approx(abs(rate), rel=1e-5)
     _only(solver, 'speed_limit')
+
+
+def test_a_command_taken_at_the_clock_start_goes_stale_like_any_other():
+    # A simulated clock starts at 0 ns: a command taken then is stale 0.5 s later.
+    solver = Solver(MECH, SolverParams(input_timeout=0.5))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), 0)
+    assert joint(solver.tick(400 * MS), 'lift_cylinder')[1] == 0.05
+    stale = solver.tick(600 * MS)
+    assert list(stale.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert stale.diagnostics.status[0].level == DiagnosticStatus.WARN
+
+
+def test_a_command_exactly_input_timeout_old_is_not_stale():
+    # "Older than input_timeout": 0.5 s after a command with input_timeout = 0.5 s it is
+    # still followed (5e8 ns * 1e-9 is 0.5 exactly).
+    solver = Solver(MECH, SolverParams(input_timeout=0.5))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
+    out = solver.tick(T0 + 500 * MS)
+    assert joint(out, 'lift_cylinder')[1] == 0.05
+    assert out.diagnostics.status[0].level == DiagnosticStatus.OK
+    assert values(out.diagnostics)['input_age'] == '0.500000'
+
+
+def _diagnostic_values(solver, now):
+    return values(solver.diagnostics(now))
+
+
+def test_the_diagnostics_before_any_input_hold_every_key():
+    solver = Solver(MECH)
+    diag = solver.diagnostics(T0)  # before the first tick as well
+    assert diag.header.stamp.sec == T0 // S and diag.header.stamp.nanosec == T0 % S
+    kv = values(diag)
+    fixed = {
+        'tolerance': '1.000000e-02', 'mode': 'initial', 'input_age': 'none',
+        'trajectory_time': 'none', 'dead_point': 'false', 'last_rejection': '',
+        'last_rejection_kind': '', 'rejections': '0', 'refused_ticks': '0',
+        'messages_lost.cylinder_command': '0', 'messages_lost.bucket_trajectory': '0',
+        'r3_stroke_margin': f'{min(INIT.r3 - 1.9, 2.9 - INIT.r3):.6f}',
+        'r8_stroke_margin': f'{min(INIT.r8 - 1.9, 2.6 - INIT.r8):.6f}',
+        **{f'rejections.{kind}': '0' for kind in REJECTION_KINDS}}
+    assert {key: kv[key] for key in fixed} == fixed
+    # Table 1's printed pose: lift arm on the -1 side of the lift cylinder (th3 - th2 in
+    # (-pi, 0)), bellcrank and bucket on +1.
+    signs = {name: '+1' if math.sin(b - a) >= 0.0 else '-1'
+             for name, (a, b) in {'lift': (INIT.theta2, INIT.theta3),
+                                  'bellcrank': (INIT.theta8, INIT.theta9),
+                                  'bucket': (INIT.theta13, INIT.theta14)}.items()}
+    assert kv['branch'] == (f'lift={signs["lift"]} bellcrank={signs["bellcrank"]} '
+                            f'bucket={signs["bucket"]}')
+    for key in ('e_loop1', 'e_loop2', 'e_loop3', 'e_total'):
+        assert float(kv[key]) == pytest.approx(getattr(INIT, key), rel=1e-6)
+    assert set(kv) == set(fixed) | {'branch', 'e_loop1', 'e_loop2', 'e_loop3', 'e_total',
+                                    'min_transmission_angle'}
+    status = diag.status[0]
+    assert (status.level, status.message) == (DiagnosticStatus.OK,
+                                              'no input yet: initial configuration')
+
+
+@pytest.mark.parametrize('r3, r8', [(2.85, 2.3), (1.95, 2.55), (2.4, 2.2)])
+def test_stroke_margins_are_to_the_nearer_end(r3, r8):
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(r3, r8), T0)
+    assert solver.rejections == 0
+    kv = _diagnostic_values(solver, T0)
+    assert kv['r3_stroke_margin'] == f'{min(r3 - 1.9, 2.9 - r3):.6f}'
+    assert kv['r8_stroke_margin'] == f'{min(r8 - 1.9, 2.6 - r8):.6f}'
+    assert kv['mode'] == 'cylinder'
+
+
+def test_the_smallest_transmission_angle_is_of_whichever_loop():
+    # The smallest of the three loops' transmission angles is reported, over poses where
+    # the lift loop or the bucket loop has it.
+    found = set()
+    for r3 in np.linspace(1.95, 2.85, 7):
+        for r8 in np.linspace(1.95, 2.55, 7):
+            solver = Solver(MECH)
+            solver.on_cylinder_command(cylinder(float(r3), float(r8)), T0)
+            if solver.rejections:
+                continue
+            s = solver.state
+            mus = {'lift': s.transmission_lift, 'bellcrank': s.transmission_bellcrank,
+                   'bucket': s.transmission_bucket}
+            found.add(min(mus, key=mus.get))
+            assert _diagnostic_values(solver, T0)['min_transmission_angle'] == \
+                f'{min(mus.values()):.6f}'
+    assert found == {'lift', 'bucket'}
+
+
+def test_errors_and_warnings_are_joined_in_one_message():
+    solver = Solver(MECH, SolverParams(input_timeout=0.5))
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    assert solver.status(T0)[:2] == (DiagnosticStatus.OK, 'ok: following cylinder_command')
+    solver.count_lost('cylinder_command', 3)
+    level, message, _ = solver.status(T0 + S)
+    assert level == DiagnosticStatus.WARN
+    assert message == ('stale input: no cylinder_command for 1.00 s (input_timeout 0.5 s), '
+                       'holding; 3 input message(s) lost')
+    solver.on_cylinder_command(cylinder(3.5, 2.3), T0 + S)
+    level, message, _ = solver.status(T0 + S)
+    assert level == DiagnosticStatus.ERROR
+    assert message == ('input rejected: cylinder_command: lift_out_of_stroke: lift cylinder '
+                       'length r3 outside its stroke [1.9, 2.9] m; stale input: no '
+                       'cylinder_command for 1.00 s (input_timeout 0.5 s), holding; '
+                       '3 input message(s) lost')
+
+
+def test_the_trajectory_clock_is_reported_at_the_diagnostics_time():
+    # Stamped at T0 + 1 s, clock 2x: at T0 + 1.75 s the trajectory time is 1.5 s even
+    # without a tick since; after the trajectory is stopped, the time it stopped at.
+    solver = Solver(MECH, SolverParams(time_scale=2.0))
+    _, _, case = case_message(stamp_ns=T0 + S)
+    solver.on_bucket_trajectory(case, T0)
+    solver.tick(T0 + S)
+    kv = _diagnostic_values(solver, T0 + S + 750 * MS)
+    assert kv['trajectory_time'] == '1.500000000'
+    assert kv['mode'] == 'trajectory'
+    assert solver.status(T0 + S)[1] == 'ok: following bucket_trajectory'
+    solver.set_params(SolverParams(time_scale=2.0, max_joint_speed=1e-3), T0 + 2 * S)
+    solver.tick(T0 + 2 * S)
+    kv = _diagnostic_values(solver, T0 + 5 * S)
+    assert kv['trajectory_time'] == '2.000000000'
+    assert kv['last_rejection_kind'] == 'speed_limit'
+
+
+def test_a_path_beyond_the_acceleration_bound_is_refused_with_it():
+    # A 0.2 rad lift from rest to rest in 0.5 s (the clamped cubic, positions only):
+    # the largest acceleration is 6 * 0.2 / 0.5^2 = 4.8 rad/s^2, at the start and end.
+    solver = Solver(MECH, SolverParams(max_joint_acceleration=1.0))
+    solver.on_bucket_trajectory(_traj([_point(Q, 0.0), _point((Q[0] + 0.2, Q[1]), 0.5)]), T0)
+    assert solver.last_rejection.message == (
+        f'trajectory: |alpha2| = {6 * 0.2 / 0.25:.6g} rad/s^2 exceeds the bound 1 rad/s^2')
+    _only(solver, 'acceleration_limit')
+
+
+@pytest.mark.parametrize('changes, reason', [
+    ({'tolerance': 'x'}, "tolerance must be a number, got 'x'"),
+    ({'payload_mass': True}, 'payload_mass must be a number, got True'),
+    ({'tolerance': -1.0}, 'tolerance must be finite and >= 0, got -1.0'),
+    ({'time_scale': 0.0}, 'time_scale must be finite and > 0, got 0.0'),
+    ({'max_joint_speed': math.inf}, 'max_joint_speed must be finite and > 0, got inf'),
+    ({'rate_hz': 0}, 'rate_hz must be an integer >= 1, got 0'),
+    ({'rate_hz': 1.5}, 'rate_hz must be an integer >= 1, got 1.5'),
+    ({'max_trajectory_points': True}, 'max_trajectory_points must be an integer >= 1, got True'),
+    ({'frame_id': 3}, 'frame_id must be a string without white space'),
+    ({'joint_prefix': 'a b'}, 'joint_prefix must be a string without white space'),
+])
+def test_every_bad_setting_is_refused_by_name(changes, reason):
+    from wheel_loader_kinematics.messages import params_from_dict
+    with pytest.raises(ValueError) as error:
+        params_from_dict(changes)
+    assert str(error.value) == reason
+
+
+def test_settings_from_a_dict_keep_the_rest():
+    from wheel_loader_kinematics.messages import params_from_dict
+    base = SolverParams(rate_hz=50, frame_id='chassis')
+    params = params_from_dict({'rate_hz': 1, 'tolerance': 0.0, 'node_name': 'ignored'}, base)
+    assert params == SolverParams(rate_hz=1, tolerance=0.0, frame_id='chassis')
+    assert params_from_dict({}) == SolverParams()
+    assert params_from_dict({'time_scale': 2.0}) == SolverParams(time_scale=2.0)
+
+
+def test_the_efforts_at_rest_are_the_statics_of_the_weights_and_payload():
+    # A held command on the 5 t loader: the cylinder efforts are the virtual-work statics
+    # of the member weights and the payload (loader.statics), published and diagnosed.
+    from wheel_loader_kinematics.descriptions import load_linkage
+    from wheel_loader_kinematics.loader.statics import (
+        cylinder_forces,
+        member_weight_forces,
+        payload_force,
+    )
+    linkage = load_linkage('loader_5t')
+    solver = Solver(linkage.mechanism, SolverParams(payload_mass=2000.0))
+    solver.on_cylinder_command(cylinder(1.8, 1.6, names=('lift_cylinder', 'bucket_cylinder')),
+                               T0)
+    out = solver.tick(T0)
+    weights = member_weight_forces(linkage, solver.state)
+    load = cylinder_forces(linkage, solver.state, payload_force(linkage, 2000.0), 'load')
+    kv = values(out.diagnostics)
+    for k, cyl in enumerate(('lift_cylinder', 'bucket_cylinder')):
+        force = float(weights[k] + load[k])
+        assert out.joint_state.effort[JOINT_NAMES.index(cyl)] == pytest.approx(force, rel=1e-9)
+        assert float(kv[f'{cyl}_force']) == pytest.approx(force, rel=1e-5)
+        assert kv[f'{cyl}_pressure_side'] == ('piston' if force >= 0.0 else 'annulus')
+    assert kv['payload_mass'] == '2000'
+    assert out.joint_state.effort[JOINT_NAMES.index('lift_arm')] == 0.0

@@ -677,7 +677,9 @@ class Solver:
         if self.mode == 'trajectory':
             self._solve_trajectory(now_ns)
         elif self.mode == 'cylinder' and self._command is not None:
-            age = (now_ns - self._last_input_ns) * 1e-9 if self._last_input_ns else 0.0
+            # A command taken at 0 ns (a simulated clock's start) ages like any other.
+            age = (0.0 if self._last_input_ns is None
+                   else (now_ns - self._last_input_ns) * 1e-9)
             if age > self.params.input_timeout:  # stale: held at rest
                 if self._held_command is None:
                     self._held_command = at_rest(self.mech, self._command)
