@@ -58,7 +58,7 @@ def test_lost_messages_add_up_per_topic_and_warn():
 @pytest.mark.parametrize('msg, kind, text', [
     (_traj([]), 'empty_trajectory', 'trajectory has no points'),
     # 2e4 s at the 100 Hz tick: 2e6 ticks to check.
-    (_traj([_point(Q, 2e4)]), 'too_large',
+    (_traj([_point(Q, 1.0), _point(Q, 2e4)]), 'too_large',
      f'trajectory lasts 20000 s: more than {MAX_CHECK_SAMPLES} ticks to check'),
 ])
 def test_a_refused_trajectory_is_recorded_whole(msg, kind, text):
@@ -184,7 +184,7 @@ def test_an_overflowing_path_is_refused_without_a_numpy_warning():
     with warnings.catch_warnings():
         warnings.simplefilter('error')
         solver.on_bucket_trajectory(_traj([_point((1e308, Q[1]), 1.0)]), T0)
-    assert solver.last_rejection.kind == 'not_finite'
+    assert solver.last_rejection.message == 'trajectory at t = 0.000 s: theta2 is not finite'
     _only(solver, 'not_finite')
 
 
@@ -319,6 +319,10 @@ def test_a_cylinder_stream_after_the_bucket_dead_point_stays_on_its_branch():
         out = solver.tick(now + dt)
         assert joint(out, 'bucket_cylinder')[0] == pytest.approx(float(exact.r8[-1]), abs=1e-9)
         assert joint(out, 'bucket')[0] == pytest.approx(float(exact.theta14[-1]), abs=1e-9)
+    # Back to cylinder commands: followed on from the branch the trajectory held.
+    solver.on_cylinder_command(cylinder(float(exact.r3[-1]), float(exact.r8[-1])), now + S)
+    out = solver.tick(now + S)
+    assert joint(out, 'bucket')[0] == pytest.approx(float(exact.theta14[-1]), abs=1e-9)
 
 
 def _negative_time():
@@ -390,8 +394,8 @@ REFUSED_TRAJECTORIES = [
                                  time_from_start=dur(1.0))]), 'length_mismatch',
      'point 0 effort has 1 values for 2 joint names'),
     (_negative_time(), 'non_increasing_time', 'first point has a negative time_from_start'),
-    (_traj([_point(Q, 1.0), _point(Q, 2.5), _point(Q, 2.5)]), 'non_increasing_time',
-     'time_from_start of point 2 (2.5 s) is not after point 1 (2.5 s)'),
+    (_traj([_point(Q, 0.2), _point(Q, 0.5), _point(Q, 0.5)]), 'non_increasing_time',
+     'time_from_start of point 2 (0.5 s) is not after point 1 (0.5 s)'),
     (_traj([_point(Q, 1.0)], names=('lift_arm', 'stick')), 'unknown_joint',
      "unknown joint name 'stick' (expected lift_arm, bucket)"),
     (_traj([_point(Q[:1], 1.0)], names=('bucket',)), 'missing_joint', "joint 'lift_arm' missing"),
@@ -570,6 +574,7 @@ def test_the_trajectory_clock_is_reported_at_the_diagnostics_time():
     solver.tick(T0 + S)
     kv = _diagnostic_values(solver, T0 + S + 750 * MS)
     assert kv['trajectory_time'] == '1.500000000'
+    assert kv['input_age'] == '1.750000'  # the trajectory was taken at T0
     assert kv['mode'] == 'trajectory'
     assert solver.status(T0 + S)[1] == 'ok: following bucket_trajectory'
     solver.set_params(SolverParams(time_scale=2.0, max_joint_speed=1e-3), T0 + 2 * S)
@@ -641,3 +646,101 @@ def test_the_efforts_at_rest_are_the_statics_of_the_weights_and_payload():
         assert kv[f'{cyl}_pressure_side'] == ('piston' if force >= 0.0 else 'annulus')
     assert kv['payload_mass'] == '2000'
     assert out.joint_state.effort[JOINT_NAMES.index('lift_arm')] == 0.0
+    # A refused tick holds the pose at rest: the same efforts.
+    solver.set_params(SolverParams(payload_mass=2000.0, max_cylinder_speed=1e-9))
+    solver.on_cylinder_command(cylinder(1.8, 1.6, 0.01, 0.0), T0 + MS)
+    solver.set_params(SolverParams(payload_mass=2000.0))
+    held = solver.tick(T0 + 2 * MS)
+    np.testing.assert_allclose(held.joint_state.effort, out.joint_state.effort, rtol=1e-12)
+
+
+def test_the_acceleration_message_carries_the_published_state():
+    solver = Solver(MECH, SolverParams(frame_id='chassis', joint_prefix='wl/'))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
+    out = solver.tick(T0 + MS)
+    acc = out.accelerations
+    assert (acc.header.stamp.sec, acc.header.stamp.nanosec) == ((T0 + MS) // S, (T0 + MS) % S)
+    assert acc.header.frame_id == 'chassis'
+    assert list(acc.joint_names) == ['wl/' + name for name in JOINT_NAMES]
+    (point,) = acc.points
+    assert list(point.positions) == list(out.joint_state.position)
+    assert list(point.velocities) == list(out.joint_state.velocity)
+
+
+def test_a_bucket_path_beyond_the_acceleration_bound_is_refused():
+    # The bucket alone turns 0.2 rad from rest to rest in 0.5 s: 4.8 rad/s^2 at the
+    # start, beyond a 1 rad/s^2 bound; taken under the default 100 rad/s^2.
+    msg = _traj([_point(Q, 0.0), _point((Q[0], Q[1] - 0.2), 0.5)])
+    solver = Solver(MECH, SolverParams(max_joint_acceleration=1.0))
+    solver.on_bucket_trajectory(msg, T0)
+    _only(solver, 'acceleration_limit')
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(msg, T0)
+    assert solver.rejections == 0
+
+
+def test_a_trajectory_refused_on_the_other_lift_branch_names_both():
+    # Table 1's lift loop: th3 - th2 in (-pi, 0), branch -1; half a turn of the lift arm
+    # puts it on +1.
+    assert math.sin(INIT.theta3 - INIT.theta2) < 0.0
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(_traj([_point((Q[0] + 2.0, Q[1]), 0.0)]), T0)
+    assert solver.last_rejection.message == (
+        'trajectory at t = 0.000 s: the lift loop would be on branch +1, the mechanism is on '
+        '-1 and cannot get there within the strokes')
+
+
+def test_a_path_leaving_the_stroke_is_refused_at_the_first_tick_beyond():
+    # The bucket from th14(0) to 0 in 1 s (clamped cubic th14(0) (1 - 3 s^2 + 2 s^3)); the
+    # lift arm held, so r8 reaches the end of its stroke where th14 passes the angle
+    # forward() gives for that length; refused at the first checked time beyond.
+    from scipy.optimize import brentq
+    solver = Solver(MECH)
+    solver.on_bucket_trajectory(_traj([_point((Q[0], 0.0), 1.0)]), T0)
+    last = solver.last_rejection
+    ends = {'bucket_out_of_stroke': (MECH.r8_min, MECH.r8_max)}[last.kind]
+    crossings = []
+    for r8 in ends:
+        try:
+            limit = compound.forward(MECH, INIT.r3, r8).theta14
+        except compound.KinematicsError:
+            continue
+        path = lambda t, lim=limit: Q[1] * (1 - 3 * t**2 + 2 * t**3) - lim  # noqa: E731
+        if path(0.0) * path(1.0) < 0.0:
+            crossings.append(brentq(path, 0.0, 1.0, xtol=1e-14))
+    grid = np.union1d(np.arange(0.0, 1.0, 0.01), np.linspace(0.0, 1.0, 9))
+    first = grid[grid > min(crossings)][0]
+    assert last.message == (f'trajectory at t = {first:.3f} s: bucket cylinder length r8 '
+                            'outside its stroke [1.9, 2.6] m')
+
+
+def test_a_tick_beyond_the_stroke_between_checked_points_stops_the_trajectory():
+    # Checked at 1 Hz (t = 0, k/8 s), then ticked at 100 Hz: the lift arm's bump at
+    # t = 1/16 s (th2 = a + d k (t^3/3 - 17 t^2/32 + t/16), d k 0.0019 above a) passes the
+    # end of the lift stroke between the checked points; the tick at 0.05 s meets it,
+    # stops the trajectory and holds the pose of the tick before, at rest.
+    limit = compound.forward(MECH, MECH.r3_max, INIT.r8).theta2
+    d = math.copysign(1.0, limit - Q[0])
+    k = 1.0
+    a = limit - d * k * 0.001
+
+    def lift(t):
+        return a + d * k * (t**3 / 3 - 17 * t**2 / 32 + t / 16)
+
+    checked = np.linspace(0.0, 1.0, 9)
+    assert np.all(d * (lift(checked) - limit) < 0.0) and d * (lift(0.01) - limit) < 0.0
+    assert d * (lift(0.05) - limit) > 0.0
+    msg = _traj([_point((a, Q[1]), 0.0, (d * k / 16, 0.0)), _point((lift(1.0), Q[1]), 1.0,
+                                                                   (0.0, 0.0))])
+    solver = Solver(MECH, SolverParams(rate_hz=1))
+    solver.on_bucket_trajectory(msg, T0)
+    assert solver.rejections == 0
+    solver.set_params(SolverParams())
+    before = solver.tick(T0 + 10 * MS)
+    solver.tick(T0 + 50 * MS)
+    assert solver.last_rejection == Rejection(
+        'lift_out_of_stroke', 'trajectory at t = 0.050 s: lift cylinder length r3 outside its '
+        'stroke [1.9, 2.9] m', 'bucket_trajectory', T0 + 50 * MS)
+    held = solver.tick(T0 + 70 * MS)
+    assert list(held.joint_state.position) == list(before.joint_state.position)
+    assert list(held.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
