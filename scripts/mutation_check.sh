@@ -2,11 +2,12 @@
 # Check that new tests kill surviving mutants: `bash scripts/mutation_check.sh PATTERN TEST...`.
 #
 # For every mutant that `mutmut results` lists as survived and whose name matches
-# the grep PATTERN (e.g. 'motion' or 'loops.x_dyad'), runs the given test files
-# against that mutant in .mutants/ (where scripts/mutation.sh left the mutated
-# copy) and prints `killed NAME` or `SURVIVES NAME`. Runs the test files only,
-# not the whole selection, and records nothing: the next scripts/mutation.sh
-# run records the verdicts.
+# the PATTERN (a regular expression, e.g. 'motion' or 'loops.x_dyad'), runs the
+# given test files against that mutant in .mutants/ (where scripts/mutation.sh
+# left the mutated copy) and prints `killed NAME` or `SURVIVES NAME`. Runs the
+# test files only, not the whole selection, in a fork of one process that has
+# imported them (scripts/mutation_check.py), and records nothing: the next
+# scripts/mutation.sh run records the verdicts.
 set -euo pipefail
 
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -29,12 +30,5 @@ ROS_LOG_DIR="$(mktemp -d "${TMPDIR:-/tmp}/wheel_loader_kinematics_roslog.XXXXXX"
 export ROS_LOG_DIR
 export MPLBACKEND=Agg
 
-.venv/bin/mutmut results | sed -n 's/^ *\(.*\): survived$/\1/p' | { grep -- "$pattern" || true; } |
-while read -r mutant; do
-    if (cd .mutants && MUTANT_UNDER_TEST="$mutant" ../.venv/bin/python -m pytest -x -q \
-            -p no:cacheprovider "${tests[@]}" >/dev/null 2>&1); then
-        echo "SURVIVES $mutant"
-    else
-        echo "killed $mutant"
-    fi
-done
+cd .mutants
+exec ../.venv/bin/python ../scripts/mutation_check.py "$pattern" "${tests[@]}"

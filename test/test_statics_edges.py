@@ -1,1 +1,83 @@
 """Edge cases of loader.statics that the mutation run showed untested, by independent truth."""
+
+import numpy as np
+import pytest
+from wheel_loader_kinematics.compound import forward
+from wheel_loader_kinematics.loader.geometry import bucket_point
+from wheel_loader_kinematics.loader.hinge import linkage_from_hinge_dict, loader_5t_linkage
+from wheel_loader_kinematics.loader.statics import (
+    breakout_force,
+    payload_force,
+    pin_forces,
+    pin_forces_with_weights,
+    virtual_power,
+)
+
+H = 1e-6
+
+
+def _parallelogram():
+    from test_hinge import parallelogram_description
+    return linkage_from_hinge_dict(parallelogram_description())
+
+
+def _height_rates(linkage, state, local):
+    """Return dz/dr3 (r8 held) and dz/dr8 (r3 held) of a bucket point (central differences)."""
+    m = linkage.mechanism
+    r3, r8 = float(state.r3), float(state.r8)
+
+    def z(a, b):
+        return float(bucket_point(linkage, forward(m, a, b), local).position[1])
+
+    return ((z(r3 + H, r8) - z(r3 - H, r8)) / (2 * H), (z(r3, r8 + H) - z(r3, r8 - H)) / (2 * H))
+
+
+def test_the_default_load_point_is_the_load_centre():
+    # Without a point, the payload acts at the description's load centre: the cylinder
+    # forces are -W dz/dr of that point (energy, from positions only).
+    linkage = loader_5t_linkage()
+    state = forward(linkage.mechanism, 1.8, 1.6, 0.05, -0.03)
+    w = payload_force(linkage)
+    result = pin_forces(linkage, state, w)
+    dz3, dz8 = _height_rates(linkage, state, linkage.bucket.load_point)
+    assert result.lift_force == pytest.approx(-w[1] * dz3, rel=1e-7)
+    assert result.bucket_force == pytest.approx(-w[1] * dz8, rel=1e-7)
+    assert abs(virtual_power(linkage, state, w)) < 1e-9 * abs(w[1])
+
+
+@pytest.mark.parametrize('linkage', [loader_5t_linkage(), _parallelogram()],
+                         ids=['z_bar', 'parallelogram'])
+def test_breakout_by_energy_on_both_circuits_at_the_relief_pressure(linkage):
+    # Each circuit at the description's relief pressure on the side that holds the edge
+    # force (piston when pushing, annulus when pulling) does the work of the breakout force
+    # on the height of its point: F |dz/dr| = p A.
+    lift, bucket = linkage.cylinders()
+    brk = breakout_force(linkage)
+    dz3, dz8 = _height_rates(linkage, brk.state, brk.local)
+    p = linkage.relief_pressure
+    for force, rate, cylinder in ((brk.by_lift_cylinders, dz3, lift),
+                                  (brk.by_bucket_cylinder, dz8, bucket)):
+        area = cylinder.piston_area if rate > 0.0 else cylinder.annulus_area
+        assert force * abs(rate) == pytest.approx(p * area, rel=1e-8)
+    assert brk.effective == min(brk.by_lift_cylinders, brk.by_bucket_cylinder)
+
+
+def test_the_parallelogram_breaks_out_pulling_its_bucket_cylinder():
+    # Its rollback shortens the bucket cylinder: the annulus side holds the edge force.
+    linkage = _parallelogram()
+    brk = breakout_force(linkage)
+    assert _height_rates(linkage, brk.state, brk.local)[1] < 0.0
+
+
+def test_pin_forces_with_weights_of_massless_bodies_are_the_statics():
+    # The 5 t loader at rest with a payload: the pin forces with the member weights less
+    # those of the weights alone are the weightless statics of the payload (linearity).
+    linkage = loader_5t_linkage()
+    state = forward(linkage.mechanism, 1.7, 1.55)
+    w = payload_force(linkage, 3000.0)
+    both = pin_forces_with_weights(linkage, state, w, 'tip')
+    alone = pin_forces_with_weights(linkage, state, (0.0, 0.0), 'tip')
+    payload = pin_forces(linkage, state, w, 'tip')
+    for name in ('A', 'F', 'O5', 'G', 'H'):
+        total = np.subtract(both.pins[name], alone.pins[name])
+        np.testing.assert_allclose(total, np.ravel(payload.pins[name]), rtol=1e-9, atol=1e-6)

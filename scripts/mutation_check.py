@@ -1,0 +1,64 @@
+"""
+Run test files against surviving mutants: ``python scripts/mutation_check.py PATTERN TEST...``.
+
+Called by scripts/mutation_check.sh from inside ``.mutants/`` (the mutated
+copy scripts/mutation.sh left there). Imports the package and the test
+modules once, then for every survivor whose name matches PATTERN (a regular
+expression, as grep reads it) forks, makes it the active mutant and runs the
+test files in the child with ``pytest -x``, the way mutmut's own workers do:
+the imports are paid once, not once per mutant. Prints ``killed NAME`` or
+``SURVIVES NAME``; records nothing.
+"""
+
+import os
+from pathlib import Path
+import re
+import subprocess
+import sys
+
+import pytest
+
+
+def _survivors(pattern: str) -> list[str]:
+    """Return the names of the survived mutants matching ``pattern``."""
+    mutmut = Path(sys.executable).with_name('mutmut')
+    listing = subprocess.run([str(mutmut), 'results'], capture_output=True, text=True,
+                             check=False, cwd='..')
+    names = []
+    for line in listing.stdout.splitlines():
+        name, _, status = line.strip().rpartition(': ')
+        if status == 'survived' and re.search(pattern, name):
+            names.append(name)
+    return names
+
+
+def main(pattern: str, tests: list[str]) -> int:
+    """Print the verdict of ``tests`` on every matching survivor."""
+    from mutmut.mutation.trampoline import set_mutant_under_test
+
+    # The mutated copy in the working folder (.mutants/), not the installed package.
+    sys.path[:0] = [os.getcwd(), str(Path('test').resolve())]
+    import wheel_loader_kinematics
+    if Path(wheel_loader_kinematics.__file__).parents[1] != Path.cwd():
+        print(f'mutation_check: imports {wheel_loader_kinematics.__file__}, not the mutated '
+              'copy', file=sys.stderr)
+        return 1
+    for test in tests:  # import the test modules (and the package) once, unmutated
+        __import__(Path(test).stem)
+    for name in _survivors(pattern):
+        pid = os.fork()
+        if pid == 0:
+            set_mutant_under_test(name)
+            with open(os.devnull, 'w') as devnull:
+                os.dup2(devnull.fileno(), 1)
+                os.dup2(devnull.fileno(), 2)
+                code = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *tests])
+            os._exit(int(code))
+        _, status = os.waitpid(pid, 0)
+        print(f'{"SURVIVES" if os.waitstatus_to_exitcode(status) == 0 else "killed"} {name}',
+              flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1], sys.argv[2:]))
