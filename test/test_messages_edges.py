@@ -105,6 +105,11 @@ def test_a_refused_tick_is_held_at_rest_with_its_reason():
     again = solver.tick(T0 + 2 * MS)
     assert list(again.joint_state.position) == list(moving.joint_state.position)
     assert list(again.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    # A second refusal is counted on.
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.005, 0.0), T0 + 3 * MS)
+    solver.set_params(SolverParams(max_cylinder_speed=0.001))
+    solver.tick(T0 + 4 * MS)
+    assert solver.refused_ticks == 2
 
 
 def test_a_trajectory_stopped_by_a_bound_records_where_and_why():
@@ -647,10 +652,10 @@ def test_the_efforts_at_rest_are_the_statics_of_the_weights_and_payload():
     assert kv['payload_mass'] == '2000'
     assert out.joint_state.effort[JOINT_NAMES.index('lift_arm')] == 0.0
     # A refused tick holds the pose at rest: the same efforts.
-    solver.set_params(SolverParams(payload_mass=2000.0, max_cylinder_speed=1e-9))
     solver.on_cylinder_command(cylinder(1.8, 1.6, 0.01, 0.0), T0 + MS)
-    solver.set_params(SolverParams(payload_mass=2000.0))
+    solver.set_params(SolverParams(payload_mass=2000.0, max_cylinder_speed=0.005))
     held = solver.tick(T0 + 2 * MS)
+    assert solver.refused_ticks == 1
     np.testing.assert_allclose(held.joint_state.effort, out.joint_state.effort, rtol=1e-12)
 
 
