@@ -81,3 +81,10 @@ def test_pin_forces_with_weights_of_massless_bodies_are_the_statics():
     for name in ('A', 'F', 'O5', 'G', 'H'):
         total = np.subtract(both.pins[name], alone.pins[name])
         np.testing.assert_allclose(total, np.ravel(payload.pins[name]), rtol=1e-9, atol=1e-6)
+
+
+def test_every_body_has_its_equilibrium_residuals():
+    # The residuals name the bodies whose balances they are, as PinForces documents them.
+    linkage = loader_5t_linkage()
+    result = pin_forces(linkage, forward(linkage.mechanism, 1.8, 1.6), (0.0, -40000.0), 'tip')
+    assert set(result.residuals) == {'bucket', 'bellcrank', 'lift_arm', 'front_end'}
