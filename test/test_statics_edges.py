@@ -1,5 +1,8 @@
 """Edge cases of loader.statics that the mutation run showed untested, by independent truth."""
 
+import math
+import warnings
+
 import numpy as np
 import pytest
 from wheel_loader_kinematics.compound import forward
@@ -88,3 +91,51 @@ def test_every_body_has_its_equilibrium_residuals():
     linkage = loader_5t_linkage()
     result = pin_forces(linkage, forward(linkage.mechanism, 1.8, 1.6), (0.0, -40000.0), 'tip')
     assert set(result.residuals) == {'bucket', 'bellcrank', 'lift_arm', 'front_end'}
+
+
+@pytest.mark.parametrize('unit, held, expected', [
+    (2.0, 100.0, 450.0),        # pushing: 100 + 2 L = 1000
+    (0.5, 100.0, 1800.0),       # less than a newton per newton of load
+    (1.0, 100.0, 900.0),
+    (-2.0, 100.0, 300.0),       # pulling: 100 - 2 L = -500
+    (2.0, 1200.0, 0.0),         # the weights alone exceed the push
+    (0.0, 1200.0, math.inf),    # the cylinders carry none of the load
+    (0.0, 0.0, math.inf),
+])
+def test_capacity_is_the_largest_load_within_the_available_forces(unit, held, expected):
+    # The largest L >= 0 with held + L unit within [-pull, push], push 1000 N, pull 500 N.
+    from wheel_loader_kinematics.loader.statics import _capacity
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')  # no division warning from the branch not taken
+        cap = _capacity(unit, held, 1000.0, 500.0)
+        both = _capacity(np.array([unit, 2.0]), held, 1000.0, 500.0)
+    assert isinstance(cap, float) and cap == expected
+    assert isinstance(both, np.ndarray) and both[0] == expected
+
+
+def test_breakout_is_proportional_to_the_pressure():
+    linkage = loader_5t_linkage()
+    full, half = breakout_force(linkage), breakout_force(linkage, pressure=9e6)
+    assert linkage.relief_pressure == 18e6
+    assert half.by_bucket_cylinder == pytest.approx(full.by_bucket_cylinder / 2, rel=1e-12)
+    assert half.by_lift_cylinders == pytest.approx(full.by_lift_cylinders / 2, rel=1e-12)
+
+
+def test_named_load_points_in_the_bucket_frame():
+    from dataclasses import replace
+
+    from wheel_loader_kinematics.loader.statics import load_local
+    linkage = loader_5t_linkage()
+    assert load_local(linkage, 'heel') == linkage.heel
+    assert load_local(linkage, 'tip') == linkage.tip
+    assert load_local(linkage, (0.25, -0.5)) == (0.25, -0.5)
+    # Without a load centre or a centre of mass given (and no bodies): midway between O5
+    # (the bucket frame's origin) and the tip, for both.
+    bare = replace(linkage, bodies=None,
+                   bucket=replace(linkage.bucket, load_point=None, mass_point=None))
+    middle = (0.5 * linkage.tip[0], 0.5 * linkage.tip[1])
+    assert load_local(bare, 'load') == pytest.approx(middle, abs=1e-15)
+    assert load_local(bare, 'mass') == pytest.approx(middle, abs=1e-15)
+    with pytest.raises(ValueError) as error:
+        load_local(linkage, 'lip')
+    assert str(error.value) == "unknown load point 'lip' (tip, load, mass, heel or (u, w))"
