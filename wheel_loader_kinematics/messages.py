@@ -22,6 +22,20 @@ it is received) and its time runs ``SolverParams.time_scale`` times faster
 than the tick clock: ``trajectory_time = (now - start) * time_scale``
 (reported in the diagnostics as ``trajectory_time``).
 
+Hydraulic mode (``valve_command``: spool commands of the lift and bucket
+sections in [-1, 1], a description with masses and a ``hydraulics:``
+section): the circuit and the linkage are integrated from tick to tick by
+:class:`~wheel_loader_kinematics.hydraulics.plant.Plant` with the latest
+valid command held over the interval; each tick publishes the plant's pose
+(q from the integration, every other position, rate and acceleration from
+the closed-form kinematics) through the same check as the other modes,
+``effort`` = the cylinder forces p_a A_a - p_b A_b - friction + end stop,
+and the chamber pressures in the diagnostics.  A stale valve stream centres
+the spools: the machine is held at rest where it is, its chambers at the
+holding pressures.  Entering the mode starts the plant from the pose and
+rates being published, the spools centred and the chambers at the holding
+pressures of the pose.
+
 The input guard: every number of every input message must be finite, every
 rate within the bounds of :class:`SolverParams`; a trajectory is checked
 whole on arrival (every waypoint and its sampled path at the tick
@@ -51,6 +65,7 @@ from wheel_loader_kinematics.compound import (
     Branch,
     branch_of,
     branch_signs,
+    forward,
     ForwardTracker,
     initial_state,
     inverse,
@@ -58,6 +73,8 @@ from wheel_loader_kinematics.compound import (
     State,
     verify_state,
 )
+from wheel_loader_kinematics.hydraulics.circuit import Circuit
+from wheel_loader_kinematics.hydraulics.plant import Plant, PlantError, PlantOutput
 from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
 from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.mechanism import Mechanism
@@ -74,6 +91,7 @@ __all__ = [
     'SolverParams',
     'TickOutput',
     'TRAJECTORY_JOINTS',
+    'VALVE_JOINTS',
     'stamp_to_ns',
     'ns_to_stamp',
 ]
@@ -97,6 +115,8 @@ JOINT_NAMES: tuple[str, ...] = tuple(j[0] for j in JOINT_FIELDS)
 #: Joints of the two inputs, in the order the solver uses them.
 CYLINDER_JOINTS: tuple[str, str] = ('lift_cylinder', 'bucket_cylinder')
 TRAJECTORY_JOINTS: tuple[str, str] = ('lift_arm', 'bucket')
+#: Names of a ``valve_command`` (spool commands in [-1, 1]).
+VALVE_JOINTS: tuple[str, str] = ('lift_valve', 'bucket_valve')
 
 #: Name of the DiagnosticStatus the solver publishes.
 DIAGNOSTIC_NAME = 'wheel_loader_kinematics: kinematics'
@@ -120,6 +140,8 @@ REJECTION_KINDS: tuple[str, ...] = (
     'acceleration_limit',
     'wrong_branch',
     'too_large',
+    'out_of_range',
+    'no_hydraulics',
 )
 
 _OK = DiagnosticStatus.OK
@@ -128,6 +150,13 @@ _ERROR = DiagnosticStatus.ERROR
 
 #: Where a trajectory's path check looks inside every segment, besides the ticks.
 _SEGMENT_FRACTIONS = np.linspace(0.0, 1.0, 9)[1:-1]
+
+#: Longest step (s) of the hydraulic plant between ticks.
+PLANT_STEP = 0.01
+
+#: Largest end-stop penetration (m) published as the stroke end (the stop's
+#: elastic compression under load, a fraction of a millimetre).
+STOP_PENETRATION = 5e-3
 
 #: Most samples a trajectory's path check may take (a trajectory longer than
 #: this many ticks is refused as ``too_large``).
@@ -150,7 +179,9 @@ class SolverParams:
     ``max_joint_acceleration`` (rad/s^2): bounds of every input and output
     rate, far above what a loader does.  ``max_trajectory_points``: largest
     trajectory taken.  ``payload_mass`` (kg): payload at the load centre for
-    the cylinder efforts (descriptions with masses).
+    the cylinder efforts (descriptions with masses).  ``engine_speed_rpm``
+    (rev/min): the pump's speed in hydraulic mode (0: the description's
+    ``hydraulics.engine_speed_rpm``).
     """
 
     tolerance: float = 1e-2
@@ -165,10 +196,12 @@ class SolverParams:
     max_joint_acceleration: float = 100.0
     max_trajectory_points: int = 10000
     payload_mass: float = 0.0
+    engine_speed_rpm: float = 0.0
 
     def validate(self) -> None:
         """Raise ValueError naming the first invalid setting."""
         for name, low in (('tolerance', 0.0), ('payload_mass', 0.0), ('input_timeout', None),
+                          ('engine_speed_rpm', 0.0),
                           ('time_scale', None),
                           ('max_cylinder_speed', None), ('max_joint_speed', None),
                           ('max_cylinder_acceleration', None),
@@ -323,8 +356,15 @@ class Solver:
     and :meth:`apply` instead of :meth:`on_bucket_trajectory`.
     """
 
-    def __init__(self, mech: Mechanism, params: SolverParams | None = None) -> None:
-        """Start at the mechanism's initial configuration (mode ``initial``)."""
+    def __init__(self, mech: Mechanism, params: SolverParams | None = None,
+                 circuit: Circuit | None = None) -> None:
+        """
+        Start at the mechanism's initial configuration (mode ``initial``).
+
+        ``circuit``: the hydraulic circuit of a description with masses
+        (:func:`~wheel_loader_kinematics.hydraulics.circuit.load_circuit`);
+        without it every ``valve_command`` is refused (``no_hydraulics``).
+        """
         self.mech = mech
         self.params = SolverParams() if params is None else params
         self.params.validate()
@@ -336,7 +376,7 @@ class Solver:
         self.refused_ticks = 0
         self.last_refusal = ''
         self.messages_lost: dict[str, int] = {
-            'cylinder_command': 0, 'bucket_trajectory': 0}
+            'cylinder_command': 0, 'bucket_trajectory': 0, 'valve_command': 0}
         self._counts = _Counts()
         self._tracker = ForwardTracker(mech)
         self._trajectory: PreparedTrajectory | None = None
@@ -348,6 +388,11 @@ class Solver:
         self._apply_names()
         self._linkage = linkage_of(mech)
         self.efforts: dict[str, float] | None = None
+        self._circuit = circuit
+        self._plant: Plant | None = None
+        self._plant_ns = 0  # the plant's time on the tick clock
+        self._valves: tuple[float, float] | None = None  # (bucket, lift) commands
+        self._plant_output: PlantOutput | None = None
 
     # ------------------------------------------------------------------
     # Settings.
@@ -367,6 +412,15 @@ class Solver:
             traj.start_ns = now_ns - round(elapsed / params.time_scale * 1e9)
         self.params = params
         self._apply_names()
+        if self._plant is not None:
+            self._plant.set_circuit(self._hydraulic_circuit())
+            self._plant.set_payload(params.payload_mass)
+
+    def _hydraulic_circuit(self) -> Circuit:
+        """Return the circuit at the ``engine_speed_rpm`` setting (0: the description's)."""
+        assert self._circuit is not None
+        rpm = self.params.engine_speed_rpm
+        return self._circuit.with_engine_speed(rpm) if rpm > 0.0 else self._circuit
 
     def _apply_names(self) -> None:
         prefix = self.params.joint_prefix
@@ -375,7 +429,7 @@ class Solver:
         self._index = {
             joints: {**{n: i for i, n in enumerate(joints)},
                      **{prefix + n: i for i, n in enumerate(joints)}}
-            for joints in (CYLINDER_JOINTS, TRAJECTORY_JOINTS)}
+            for joints in (CYLINDER_JOINTS, TRAJECTORY_JOINTS, VALVE_JOINTS)}
 
     # ------------------------------------------------------------------
     # Status.
@@ -461,6 +515,7 @@ class Solver:
         self._tracker.commit(state)
         self.state = self._command = state
         self._held_command = None
+        self._stop_plant()
         self.mode = 'cylinder'
         self._trajectory = None
         self.trajectory_time = None
@@ -521,8 +576,126 @@ class Solver:
             return
         self._trajectory = prepared
         self._command = None
+        self._stop_plant()
         self.mode = 'trajectory'
         self._accept(now_ns)
+
+    def on_valve_command(self, msg: JointState, now_ns: int) -> None:
+        """
+        Take a ``valve_command`` (lift_valve, bucket_valve: spool commands in [-1, 1]).
+
+        Selects hydraulic mode: the plant is brought to ``now_ns`` with the
+        previous command (or, entering the mode, started from the state
+        published now), then follows this one until the next.  Rejects the
+        message (nothing changes) if malformed, not finite, outside [-1, 1]
+        or if the description has no circuit.  Never raises.
+        """
+        valves = self._read(self._read_valve_command, msg, 'valve_command', now_ns)
+        if valves is None:
+            return
+        self.step_to(now_ns)
+        if self.mode != 'hydraulic' or self._plant is None:
+            s = self.state
+            try:
+                self._plant = Plant(self._linkage, self._hydraulic_circuit(),
+                                    (float(s.theta2), float(s.theta14)),
+                                    (float(s.omega2), float(s.omega14)),
+                                    payload=self.params.payload_mass, max_step=PLANT_STEP)
+            except (PlantError, ValueError, KinematicsError) as exc:
+                self._reject('not_finite', f'cannot start the hydraulic plant: {exc}',
+                             'valve_command', now_ns)
+                return
+            self._plant_ns = now_ns
+            self._plant_output = None
+        self._valves = valves
+        self.mode = 'hydraulic'
+        self._trajectory = None
+        self._command = None
+        self.trajectory_time = None
+        self._accept(now_ns)
+
+    def _read_valve_command(self, msg: JointState) -> tuple[float, float]:
+        """Check a valve_command; return the (bucket, lift) spool commands."""
+        if self._circuit is None or self._linkage.bodies is None:
+            raise _Rejected('no_hydraulics', f'mechanism {self.mech.name!r} has no hydraulic '
+                            'circuit (a description with bodies: and hydraulics:, e.g. '
+                            'loader_5t)')
+        names = msg.name
+        n = len(names)
+        order = self._order(names, VALVE_JOINTS)
+        position = self._values(msg.position, n, 'position', optional=False)
+        self._values(msg.velocity, n, 'velocity', optional=True)
+        self._values(msg.effort, n, 'effort', optional=True)
+        lift, bucket = float(position[order[0]]), float(position[order[1]])
+        for name, value in zip(VALVE_JOINTS, (lift, bucket), strict=True):
+            if abs(value) > 1.0:
+                raise _Rejected('out_of_range', f'{name} command {value:.6g} outside [-1, 1]')
+        return bucket, lift
+
+    def _stop_plant(self) -> None:
+        """Leave hydraulic mode: forget the plant (a later valve_command starts a new one)."""
+        self._plant = None
+        self._valves = None
+        self._plant_output = None
+
+    def _step_plant(self, now_ns: int) -> None:
+        """
+        Integrate the plant to ``now_ns``; publish its pose; hold once the stream is stale.
+
+        The command is held until the stream goes stale (``input_timeout``
+        after the last valid one); from then on the spools are centred and
+        the machine held at rest where it was (not integrated: zero rates).
+        A plant step that fails is a refused tick: the pose is held at rest
+        and a new valve_command starts a new plant.
+        """
+        plant = self._plant
+        assert plant is not None
+        try:
+            if self._valves is not None:
+                last = self._last_input_ns if self._last_input_ns is not None else now_ns
+                stale_ns = last + round(self.params.input_timeout * 1e9)
+                target = min(now_ns, stale_ns)
+                if target > self._plant_ns:
+                    plant.advance((target - self._plant_ns) * 1e-9, self._valves)
+                    self._plant_ns = target
+                if now_ns > stale_ns:
+                    plant.hold()  # spools centred: the machine holds
+                    self._valves = None
+            self._plant_ns = max(self._plant_ns, now_ns)
+            out = plant.output()
+        except PlantError as exc:
+            self.refused_ticks += 1
+            self.last_refusal = f'{exc}'
+            self._stop_plant()
+            self.state = at_rest(self.mech, self.state)
+            return
+        self._plant_output = out
+        state = self._plant_pose(out.state)
+        self.state = state if self._valves is not None else at_rest(self.mech, state)
+
+    def _plant_pose(self, state: State) -> State:
+        """
+        Return the plant's State, a cylinder pressed into its end stop at the stroke end.
+
+        The stop is a stiff spring beyond the stroke: under load the
+        cylinder compresses it by F / k (a fraction of a millimetre).  A
+        length beyond its stroke by at most :data:`STOP_PENETRATION` is
+        published at the stroke end (forward kinematics at the clamped
+        lengths, the plant's cylinder rates); further beyond, the tick's
+        check refuses it.
+        """
+        m = self.mech
+        r3 = min(max(float(state.r3), m.r3_min), m.r3_max)
+        r8 = min(max(float(state.r8), m.r8_min), m.r8_max)
+        if r3 == state.r3 and r8 == state.r8:
+            return state
+        if max(abs(r3 - state.r3), abs(r8 - state.r8)) > STOP_PENETRATION:
+            return state
+        try:
+            return forward(m, r3, r8, float(state.r3_dot), float(state.r8_dot),
+                           branch=branch_of(state))
+        except KinematicsError:
+            return state
 
     def _read(self, read: Any, msg: Any, topic: str, now_ns: int) -> Any:
         """Return ``read(msg)``, or None with the rejection recorded: never raises."""
@@ -676,6 +849,8 @@ class Solver:
         """Bring the state to time ``now_ns`` (sample the trajectory; hold a stale stream)."""
         if self.mode == 'trajectory':
             self._solve_trajectory(now_ns)
+        elif self.mode == 'hydraulic' and self._plant is not None:
+            self._step_plant(now_ns)
         elif self.mode == 'cylinder' and self._command is not None:
             age = (now_ns - self._last_input_ns) * 1e-9 if self._last_input_ns else 0.0
             if age > self.params.input_timeout:  # stale: held at rest
@@ -738,13 +913,14 @@ class Solver:
         try:
             verify_state(self.mech, self.state)
             _check_bounds(self.params, self.state, 'output',
-                          accelerations=self.mode != 'cylinder')
+                          accelerations=self.mode not in ('cylinder', 'hydraulic'))
             efforts = self._efforts(self.state)
         except (KinematicsError, _Rejected) as exc:
             self.refused_ticks += 1
             self.last_refusal = f'{exc}'
             self._trajectory = None
             self._command = None
+            self._stop_plant()
             self.state = at_rest(self.mech, held)
             efforts = self._efforts(self.state)
         self.efforts = efforts
@@ -781,7 +957,15 @@ class Solver:
         """Inverse-dynamics cylinder forces of ``state`` (descriptions with masses), checked."""
         if self._linkage.bodies is None:
             return None
-        efforts = cylinder_efforts(self._linkage, state, self.params.payload_mass)
+        out = self._plant_output if self.mode == 'hydraulic' and self._plant else None
+        if out is not None:  # the plant's cylinder forces (they drive its motion)
+            lift, bucket = self._linkage.cylinders()
+            f3, f8 = out.forces
+            efforts = {'lift_cylinder_force': f3, 'bucket_cylinder_force': f8,
+                       'lift_cylinder_pressure': float(lift.pressure(f3)),
+                       'bucket_cylinder_pressure': float(bucket.pressure(f8))}
+        else:
+            efforts = cylinder_efforts(self._linkage, state, self.params.payload_mass)
         for cylinder in ('lift_cylinder', 'bucket_cylinder'):
             force = efforts[f'{cylinder}_force']
             if not math.isfinite(force):
@@ -807,6 +991,9 @@ class Solver:
         if self.mode == 'cylinder' and age is not None and age > p.input_timeout:
             warnings.append(f'stale input: no cylinder_command for {age:.2f} s '
                             f'(input_timeout {p.input_timeout:g} s), holding')
+        if self.mode == 'hydraulic' and age is not None and age > p.input_timeout:
+            warnings.append(f'stale input: no valve_command for {age:.2f} s '
+                            f'(input_timeout {p.input_timeout:g} s), spools centred, holding')
         lost = sum(self.messages_lost.values())
         if lost:
             warnings.append(f'{lost} input message(s) lost')
@@ -822,7 +1009,8 @@ class Solver:
             level = _OK
             message = {'initial': 'no input yet: initial configuration',
                        'cylinder': 'ok: following cylinder_command',
-                       'trajectory': 'ok: following bucket_trajectory'}[self.mode]
+                       'trajectory': 'ok: following bucket_trajectory',
+                       'hydraulic': 'ok: following valve_command'}[self.mode]
         last = self.last_rejection
         b = branch_of(s)
         traj = self._trajectory
@@ -856,6 +1044,18 @@ class Solver:
             values[f'messages_lost.{topic}'] = str(count)
         if self.efforts is not None:
             values.update(effort_diagnostics(self.efforts, p.payload_mass))
+        out = self._plant_output
+        if self.mode == 'hydraulic' and self._plant is not None and out is not None:
+            values.update({f'hydraulic.{name}': f'{value:.9g}'
+                           for name, value in out.pressures.items()})
+            values['hydraulic.bucket_spool'] = f'{out.spools[0]:.9g}'
+            values['hydraulic.lift_spool'] = f'{out.spools[1]:.9g}'
+            values['hydraulic.bucket_valve'] = f'{out.commands[0]:.9g}'
+            values['hydraulic.lift_valve'] = f'{out.commands[1]:.9g}'
+            values['hydraulic.pump_flow'] = f'{out.flows["pump"]:.9g}'
+            values['hydraulic.relief_flow'] = f'{out.flows["relief"]:.9g}'
+            values['hydraulic.engine_speed_rpm'] = \
+                f'{self._plant.circuit.pump.engine_speed_rpm:.9g}'
         return level, message, values
 
     def diagnostics(self, now_ns: int) -> DiagnosticArray:

@@ -1,8 +1,10 @@
 """
 The ``kinematics_node``: a thin rclpy adapter over :class:`messages.Solver`.
 
-Subscribes ``cylinder_command`` (sensor_msgs/JointState) and
-``bucket_trajectory`` (trajectory_msgs/JointTrajectory); a timer at
+Subscribes ``cylinder_command`` (sensor_msgs/JointState),
+``bucket_trajectory`` (trajectory_msgs/JointTrajectory) and ``valve_command``
+(sensor_msgs/JointState: spool commands, hydraulic mode for a description
+with a ``hydraulics:`` section); a timer at
 ``rate_hz`` calls :meth:`Solver.tick` and publishes ``joint_states``,
 ``joint_accelerations``, ``bucket_tip`` (the cutting-edge tip in the machine
 frame) and, at ``diagnostics_rate_hz``, ``/diagnostics`` and, at
@@ -49,7 +51,8 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
-from wheel_loader_kinematics.descriptions import load_mechanism
+from wheel_loader_kinematics.descriptions import description_data, load_mechanism
+from wheel_loader_kinematics.hydraulics.circuit import Circuit, load_circuit
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Rejection, Solver, SolverParams
@@ -93,12 +96,14 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
                           'only', (1, 100000), True),
     'payload_mass': (0.0, 'payload at the load centre (kg) in the cylinder efforts of a '
                      'description with masses', (0.0, 1e5), False),
+    'engine_speed_rpm': (0.0, "engine (pump) speed in hydraulic mode (rev/min); 0: the "
+                         "description's hydraulics.engine_speed_rpm", (0.0, 10000.0), False),
 }
 
 _SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',
                 'rate_hz', 'max_cylinder_speed', 'max_joint_speed',
                 'max_cylinder_acceleration', 'max_joint_acceleration', 'max_trajectory_points',
-                'payload_mass')
+                'payload_mass', 'engine_speed_rpm')
 
 
 def _descriptor(name: str) -> ParameterDescriptor:
@@ -129,6 +134,14 @@ def _period_ns(rate_hz: float) -> int | None:
     return None if rate_hz == 0.0 else round(1e9 / rate_hz)
 
 
+def _circuit_of(mechanism: str) -> Circuit | None:
+    """Return the circuit of a description with a ``hydraulics:`` section, else None."""
+    data = description_data(mechanism)
+    if not isinstance(data, dict) or 'hydraulics' not in data:
+        return None
+    return load_circuit(mechanism)[1]
+
+
 class KinematicsNode(Node):
     """
     Forward/reverse kinematics of the wheel-loader front end as a ROS 2 node.
@@ -150,7 +163,8 @@ class KinematicsNode(Node):
             _check_range(name, value)
         self.mechanism = load_mechanism(values['mechanism'])
         self.solver = Solver(self.mechanism,
-                             SolverParams(**{k: values[k] for k in _SOLVER_KEYS}))
+                             SolverParams(**{k: values[k] for k in _SOLVER_KEYS}),
+                             _circuit_of(values['mechanism']))
         self._lock = threading.Lock()
         self._rejections = 0
         self._last_sequence: dict[str, int | None] = {}
@@ -172,7 +186,8 @@ class KinematicsNode(Node):
         self._subscriptions_by_topic: dict[str, Subscription] = {}
         for topic, kind, callback in (
                 ('cylinder_command', JointState, self._on_cylinder_command),
-                ('bucket_trajectory', JointTrajectory, self._on_bucket_trajectory)):
+                ('bucket_trajectory', JointTrajectory, self._on_bucket_trajectory),
+                ('valve_command', JointState, self._on_valve_command)):
             self._subscriptions_by_topic[topic] = self.create_subscription(
                 kind, topic, callback, depth, event_callbacks=SubscriptionEventCallbacks(
                     message_lost=self._lost_counter(topic)))
@@ -272,6 +287,13 @@ class KinematicsNode(Node):
             self._inputs_taken += 1
             self._count_gaps('cylinder_command', info)
             self.solver.on_cylinder_command(msg, self.get_clock().now().nanoseconds)
+            self._log_rejections()
+
+    def _on_valve_command(self, msg: JointState, info: dict[str, Any]) -> None:
+        with self._lock:
+            self._inputs_taken += 1
+            self._count_gaps('valve_command', info)
+            self.solver.on_valve_command(msg, self.get_clock().now().nanoseconds)
             self._log_rejections()
 
     def _on_bucket_trajectory(self, msg: JointTrajectory, info: dict[str, Any]) -> None:

@@ -24,13 +24,15 @@ TOPIC_JOINT_ACCELERATIONS = 'joint_accelerations'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: What `bag_recorder` records when no topics are given (relative to --namespace).
-DEFAULT_TOPICS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY, TOPIC_JOINT_STATES,
+DEFAULT_TOPICS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY, 'valve_command',
+                  TOPIC_JOINT_STATES,
                   TOPIC_JOINT_ACCELERATIONS, TOPIC_DIAGNOSTICS, 'bucket_tip', 'linkage_markers')
 
 #: Message types of the package's topics, by the topic's last name segment.
 KNOWN_TYPES = {
     'cylinder_command': 'sensor_msgs/msg/JointState',
     'bucket_trajectory': 'trajectory_msgs/msg/JointTrajectory',
+    'valve_command': 'sensor_msgs/msg/JointState',
     'joint_states': 'sensor_msgs/msg/JointState',
     'joint_accelerations': 'trajectory_msgs/msg/JointTrajectory',
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',

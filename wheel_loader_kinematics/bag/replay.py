@@ -412,6 +412,11 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     """Read, check and decode what the replay needs; raise BagError if unusable."""
     path = Path(path)
     types, by_topic = _read(path)
+    valves = [t for t in types if t.rstrip('/').rsplit('/', 1)[-1] == 'valve_command']
+    if valves:
+        raise BagError(f'{path}: {valves[0]} was recorded: the hydraulic mode cannot be '
+                       'replayed (the ticks integrate the circuit from state the recording '
+                       'does not hold: spools, chamber pressures, plant steps)')
     topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
     js_topic = topics[TOPIC_JOINT_STATES]
     if js_topic is None or not by_topic.get(js_topic):
