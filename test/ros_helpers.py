@@ -40,7 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: machine (two checkouts, CI beside a developer) stay apart: give each copy its
 #: own base (0-90).
 DOMAIN_OFFSETS = {'node': 0, 'colcon': 1, 'markers': 2, 'bag': 3, 'replay': 4,
-                  'pipeline': 5, 'efforts': 6, 'guard': 7, 'recovery': 8}
+                  'pipeline': 5, 'efforts': 6, 'guard': 7, 'recovery': 8, 'hydraulic': 12}
 
 
 def domain_for(module: str) -> int:

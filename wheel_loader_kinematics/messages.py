@@ -658,8 +658,9 @@ class Solver:
                 if target > self._plant_ns:
                     plant.advance((target - self._plant_ns) * 1e-9, self._valves)
                     self._plant_ns = target
-                if now_ns > stale_ns:
-                    plant.hold()  # spools centred: the machine holds
+                if now_ns > stale_ns:  # spools centred: the machine holds where it is shown
+                    shown = self._plant_pose(plant.output().state)
+                    plant.hold((float(shown.theta2), float(shown.theta14)))
                     self._valves = None
             self._plant_ns = max(self._plant_ns, now_ns)
             out = plant.output()
@@ -680,9 +681,9 @@ class Solver:
         The stop is a stiff spring beyond the stroke: under load the
         cylinder compresses it by F / k (a fraction of a millimetre).  A
         length beyond its stroke by at most :data:`STOP_PENETRATION` is
-        published at the stroke end (forward kinematics at the clamped
-        lengths, the plant's cylinder rates); further beyond, the tick's
-        check refuses it.
+        published at the stroke end, that cylinder's rate zero (forward
+        kinematics at the clamped lengths, the other cylinder's rate the
+        plant's); further beyond, the tick's check refuses it.
         """
         m = self.mech
         r3 = min(max(float(state.r3), m.r3_min), m.r3_max)
@@ -691,9 +692,10 @@ class Solver:
             return state
         if max(abs(r3 - state.r3), abs(r8 - state.r8)) > STOP_PENETRATION:
             return state
+        v3 = 0.0 if r3 != state.r3 else float(state.r3_dot)  # held by its stop
+        v8 = 0.0 if r8 != state.r8 else float(state.r8_dot)
         try:
-            return forward(m, r3, r8, float(state.r3_dot), float(state.r8_dot),
-                           branch=branch_of(state))
+            return forward(m, r3, r8, v3, v8, branch=branch_of(state))
         except KinematicsError:
             return state
 
@@ -1052,6 +1054,9 @@ class Solver:
             values['hydraulic.lift_spool'] = f'{out.spools[1]:.9g}'
             values['hydraulic.bucket_valve'] = f'{out.commands[0]:.9g}'
             values['hydraulic.lift_valve'] = f'{out.commands[1]:.9g}'
+            for k, cylinder in enumerate(('lift_cylinder', 'bucket_cylinder')):
+                values[f'hydraulic.{cylinder}_friction'] = f'{out.friction[k]:.9g}'
+                values[f'hydraulic.{cylinder}_stop'] = f'{out.stop_forces[k]:.9g}'
             values['hydraulic.pump_flow'] = f'{out.flows["pump"]:.9g}'
             values['hydraulic.relief_flow'] = f'{out.flows["relief"]:.9g}'
             values['hydraulic.engine_speed_rpm'] = \

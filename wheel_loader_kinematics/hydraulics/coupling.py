@@ -69,12 +69,55 @@ _N = len(STATE)
 Commands = Callable[[float], tuple[float, float]]
 
 
-def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any],
+@dataclass(frozen=True)
+class Geometry:
+    """
+    The linkage's part of the right-hand side at one q, q'.
+
+    Cylinder lengths ``r`` (r3, r8; m) and rates ``v`` (m/s) from the
+    closed-form kinematics, and the equations of motion M q'' + h = J^T F
+    (:func:`~wheel_loader_kinematics.loader.dynamics.equations_of_motion`):
+    ``mass`` (..., 2, 2), ``h`` (..., 2), ``jac`` (..., 2, 2) = d(r3, r8)/dq.
+    """
+
+    state: State
+    r: tuple[Any, Any]
+    v: tuple[Any, Any]
+    mass: Any
+    h: Any
+    jac: Any
+
+
+def geometry(linkage: Linkage, y: Any, payload: float, g: float) -> Geometry:
+    """Return the :class:`Geometry` at states y (th2, th14, th2', th14' first)."""
+    th2, th14, w2, w14 = y[:4]
+    state = inverse(linkage.mechanism, th2, th14, w2, w14, check_stroke=False)
+    mass, h, jac, _ = equations_of_motion(linkage, state, payload, g=g)
+    return Geometry(state, (state.r3, state.r8), (state.r3_dot, state.r8_dot), mass, h, jac)
+
+
+def _eval(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
           payload: float, g: float) -> dict[str, Any]:
     """Every rate and flow at states y (n, k): the right-hand side and the record."""
+    geo = geometry(linkage, y, payload, g)
+    out = circuit_rates(linkage, c, y, commands, geo.r, geo.v, geo.mass, geo.h, geo.jac)
+    out['state'] = geo.state
+    return out
+
+
+def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
+                  r: tuple[Any, Any], v: tuple[Any, Any], mass: Any, h: Any, jac: Any
+                  ) -> dict[str, Any]:
+    """
+    Return the rates, powers and flows of states y given lengths, rates and M, h, J.
+
+    The hydraulic part of the right-hand side: the six pressure rates, the
+    spools, the cylinder forces and q'' = M^-1 (J^T F - h).  One state of
+    plain floats (``mass``, ``h``, ``jac`` as nested pairs or arrays) takes
+    scalar arithmetic; arrays broadcast over columns of states.
+    """
     m = linkage.mechanism
     th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = y[:_N]
-    state = inverse(m, th2, th14, w2, w14, check_stroke=False)
     lift, bucket = linkage.cylinders()
     rho, cd, dpl = c.oil_density, c.discharge_coefficient, c.laminar_pressure
     pt = c.tank_pressure
@@ -85,7 +128,7 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
     def one_way(area: Any, dp: Any) -> Any:
         return check_valve(area, dp, cd, rho, dpl)
 
-    out: dict[str, Any] = {'state': state}
+    out: dict[str, Any] = {}
     qp = c.pump.flow
     qr = c.relief.flow(ps - pt)
     # Tilt (bucket) section, fed from the supply gallery.
@@ -110,7 +153,7 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
     leak_l = c.lift_cylinder.leakage * (pla - plb)
     leak_b = c.bucket_cylinder.leakage * (pba - pbb)
 
-    r3, r8, v3, v8 = state.r3, state.r8, state.r3_dot, state.r8_dot
+    (r3, r8), (v3, v8) = r, v
     fr3 = c.lift_cylinder.friction(v3)
     fr8 = c.bucket_cylinder.friction(v8)
     st3, el3, ds3 = c.lift_cylinder.stop(r3, v3, m.r3_min, m.r3_max)
@@ -133,10 +176,18 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
     rates = [pressure_rate(p, v, n, c.bulk_modulus, c.vapour_pressure)
              for p, v, n in zip(pressures, volumes, net, strict=True)]
 
-    mass, h, jac, _ = equations_of_motion(linkage, state, payload, g=g)
-    forces = np.stack(np.broadcast_arrays(f3, f8), -1)
-    gen = np.einsum('...ji,...j->...i', jac, forces) - h
-    qdd = np.linalg.solve(mass, gen[..., None])[..., 0]
+    if type(ps) is float:  # one state: q'' of the 2 x 2 system by Cramer's rule
+        (j11, j12), (j21, j22) = jac
+        (m11, m12), (m21, m22) = mass
+        g1 = j11 * f3 + j21 * f8 - h[0]
+        g2 = j12 * f3 + j22 * f8 - h[1]
+        det = m11 * m22 - m12 * m21
+        qdd = ((m22 * g1 - m12 * g2) / det, (m11 * g2 - m21 * g1) / det)
+    else:
+        forces = np.stack(np.broadcast_arrays(f3, f8), -1)
+        gen = np.einsum('...ji,...j->...i', jac, forces) - h
+        solved = np.linalg.solve(mass, gen[..., None])[..., 0]
+        qdd = (solved[..., 0], solved[..., 1])
     ub, ul = commands
     accel_b = spool_acceleration(ub, sb, vb, c.spool_frequency, c.spool_damping)
     accel_l = spool_acceleration(ul, sl, vl, c.spool_frequency, c.spool_damping)
@@ -156,7 +207,7 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
               + leak_b * (pba - pbb), fr3 * v3 + fr8 * v8, ds3 + ds8, compression, cavitation,
               pt * (to_tank - from_tank))
     out.update(
-        rates=(w2, w14, qdd[..., 0], qdd[..., 1], vb, accel_b, vl, accel_l, *rates),
+        rates=(w2, w14, qdd[0], qdd[1], vb, accel_b, vl, accel_l, *rates),
         powers=powers, forces=(f3, f8), stop_forces=(st3, st8), stop_energy=el3 + el8,
         friction=(fr3, fr8), volumes=volumes,
         flows={'pump': qp + 0.0 * ps, 'relief': qr, 'bucket_supply': q_s_ba + q_s_bb,

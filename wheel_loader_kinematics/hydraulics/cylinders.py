@@ -23,6 +23,7 @@ stroke end, elastic energy k d^2 / 2 and dissipated power lambda d v^2.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Any
 
 import numpy as np
@@ -56,7 +57,8 @@ class Chambers:
 
     def friction(self, v: Any) -> Any:
         """Friction force (N) opposing a length rate v (m/s); F_f v >= 0."""
-        return self.coulomb_friction * np.tanh(v / self.friction_velocity) \
+        tanh = math.tanh if type(v) is float else np.tanh
+        return self.coulomb_friction * tanh(v / self.friction_velocity) \
             + self.viscous_friction * v
 
     def stop(self, r: Any, v: Any, r_min: float, r_max: float) -> tuple[Any, Any, Any]:
@@ -66,8 +68,11 @@ class Chambers:
         Zero within the stroke; beyond an end, F = k d + lambda d d' pushing
         back (d the penetration, d' its rate).
         """
-        over = np.maximum(r - r_max, 0.0)
-        under = np.maximum(r_min - r, 0.0)
+        if type(r) is float:
+            over, under = max(r - r_max, 0.0), max(r_min - r, 0.0)
+        else:
+            over = np.maximum(r - r_max, 0.0)
+            under = np.maximum(r_min - r, 0.0)
         k, lam = self.stop_stiffness, self.stop_damping
         force = -over * (k + lam * v) + under * (k - lam * v)
         elastic = 0.5 * k * (over * over + under * under)
@@ -78,5 +83,8 @@ class Chambers:
 def pressure_rate(p: Any, volume: Any, net_flow: Any, bulk_modulus: float,
                   vapour_pressure: float) -> Any:
     """dp/dt = beta / V Q_net, a falling pressure floored at the vapour pressure."""
+    if type(p) is float and type(net_flow) is float:
+        floor = min(max((p - vapour_pressure) / CAVITATION_BAND, 0.0), 1.0)
+        return bulk_modulus / volume * net_flow * (floor if net_flow < 0.0 else 1.0)
     floor = np.clip((p - vapour_pressure) / CAVITATION_BAND, 0.0, 1.0)
     return bulk_modulus / volume * net_flow * np.where(net_flow < 0.0, floor, 1.0)

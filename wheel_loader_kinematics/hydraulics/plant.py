@@ -35,11 +35,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 import math
+from typing import Any, NamedTuple
 
 import numpy as np
 from wheel_loader_kinematics.compound import inverse, State
 from wheel_loader_kinematics.hydraulics import coupling
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
+from wheel_loader_kinematics.hydraulics.valves import orifice
 from wheel_loader_kinematics.loader.dynamics import require_bodies
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
@@ -50,17 +52,30 @@ GAMMA = 1.0 - math.sqrt(0.5)
 #: Most halvings of a step whose Newton iteration fails.
 MAX_HALVINGS = 6
 #: Most Newton iterations per stage.
-MAX_ITERATIONS = 12
+MAX_ITERATIONS = 40
 
 _N = len(coupling.STATE)
 _E = len(coupling.ENERGY_TERMS)
 # Newton tolerances per state variable (rad, rad/s, spool, spool/s, Pa).
-_ATOL = np.array([1e-9, 1e-9, 1e-6, 1e-6, 1e-8, 1e-6, 1e-8, 1e-6] + [1e2] * 6)
-_RTOL = 1e-7
+_ATOL = np.array([1e-8, 1e-8, 1e-4, 1e-4, 1e-6, 1e-4, 1e-6, 1e-4] + [1e4] * 6)
+_RTOL = 1e-6
 # Forward-difference increments of the Jacobian (the same units).
 _DELTA = np.array([1e-7, 1e-7, 1e-6, 1e-6, 1e-6, 1e-4, 1e-6, 1e-4] + [1e2] * 6)
 
 Commands = Callable[[float], tuple[float, float]]
+
+
+class _Frozen(NamedTuple):
+    """The linkage's terms of the right-hand side at one pose, as plain floats."""
+
+    theta2: float
+    theta14: float
+    r3: float
+    r8: float
+    jac: tuple[tuple[float, float], tuple[float, float]]
+    mass: tuple[tuple[float, float], tuple[float, float]]
+    h: tuple[float, float]
+    state: State
 
 
 class PlantError(RuntimeError):
@@ -91,14 +106,49 @@ class PlantOutput:
     stop_forces: tuple[float, float]
 
 
+def open_centre_pressures(circuit: Circuit) -> tuple[float, float]:
+    """
+    Return the supply-gallery and carry-over pressures (Pa) with both spools centred.
+
+    The pump's whole flow passes the two open centres in series to tank
+    (tilt section, then lift section): each pressure drop solves the
+    metering-edge law Q_pump = Cd A_c sqrt(2 / rho) dp / (dp^2 + dp_l^2)^(1/4)
+    (monotonic in dp; bisection to round-off), stopped at the relief
+    setting if the centres cannot pass the flow.
+    """
+    c = circuit
+    q = c.pump.flow
+
+    def drop(area: float) -> float:
+        low, high = 0.0, c.relief.pressure
+        if area <= 0.0 or orifice(area, high, c.discharge_coefficient, c.oil_density,
+                                  c.laminar_pressure) < q:
+            return high
+        for _ in range(200):
+            mid = 0.5 * (low + high)
+            if orifice(area, mid, c.discharge_coefficient, c.oil_density,
+                       c.laminar_pressure) < q:
+                low = mid
+            else:
+                high = mid
+            if high - low <= 1e-9 * high:
+                break
+        return 0.5 * (low + high)
+
+    carry = c.tank_pressure + drop(c.lift_spool.centre)
+    return min(carry + drop(c.bucket_spool.centre), c.relief.pressure), carry
+
+
 class Plant:
     """
     One loader's circuit and linkage, stepped by the L-stable SDIRK scheme.
 
     ``q`` (th2, th14; rad) and ``qd`` (rad/s) start the linkage; without
     ``pressures`` the chambers start at the holding pressures of q
-    (:func:`~wheel_loader_kinematics.hydraulics.coupling.holding_pressures`)
-    and the spools centred.  ``max_step`` (s) bounds the step:
+    (:func:`~wheel_loader_kinematics.hydraulics.coupling.holding_pressures`),
+    the gallery and carry-over passage at the pressures of the pump's flow
+    through the open centres (:func:`open_centre_pressures`), the spools
+    centred: the machine idling at rest.  ``max_step`` (s) bounds the step:
     :meth:`advance` takes equal steps no longer than it.
     """
 
@@ -120,13 +170,15 @@ class Plant:
         self.commands = (0.0, 0.0)
         self.energies = np.zeros(_E)
         self.steps = 0
-        self.evaluations = 0
+        self.evaluations = 0  # solutions of the kinematics and equations of motion
+        self.circuit_evaluations = 0
         self.jacobians = 0
         self._jac: np.ndarray | None = None
         self._iteration: tuple[float, np.ndarray] | None = None  # (h gamma, inverse matrix)
-        self._rate: tuple[np.ndarray, np.ndarray] | None = None  # f, P at self.y
+        self._rate: tuple[np.ndarray, np.ndarray, _Frozen] | None = None  # at self.y
         if pressures is None:
-            pressures = coupling.holding_pressures(linkage, circuit, q, self.payload, self.g)
+            pressures = (*open_centre_pressures(circuit), *coupling.holding_pressures(
+                linkage, circuit, q, self.payload, self.g)[2:])
         self.y = np.array([q[0], q[1], qd[0], qd[1], *spools, *pressures], dtype=float)
         if self.y.shape != (_N,) or not np.all(np.isfinite(self.y)):
             raise ValueError(f'plant state must be {_N} finite numbers, got {self.y!r}')
@@ -146,18 +198,18 @@ class Plant:
             self.payload = float(payload)
             self._forget()
 
-    def hold(self) -> None:
+    def hold(self, q: tuple[float, float] | None = None) -> None:
         """
-        Bring the machine to rest where it is: spools centred, rates zero.
+        Bring the machine to rest where it is (or at ``q``): spools centred, rates zero.
 
         The cylinder chambers take the holding pressures of the pose (the
-        gallery and the carry-over passage tank pressure): the closed ports
+        gallery and the carry-over passage those of the open centres): the closed ports
         of the centred spools hold the load, and stepping on with centred
         commands keeps it there (moved only by the modelled leakage).
         """
-        q = (float(self.y[0]), float(self.y[1]))
-        pressures = coupling.holding_pressures(self.linkage, self.circuit, q, self.payload,
-                                               self.g)
+        q = (float(self.y[0]), float(self.y[1])) if q is None else (float(q[0]), float(q[1]))
+        pressures = (*open_centre_pressures(self.circuit), *coupling.holding_pressures(
+            self.linkage, self.circuit, q, self.payload, self.g)[2:])
         self.y = np.array([q[0], q[1], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *pressures])
         self.commands = (0.0, 0.0)
         self._rate = None
@@ -170,20 +222,54 @@ class Plant:
     # ------------------------------------------------------------------
     # The right-hand side.
 
-    def _f(self, y: np.ndarray, u: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-        """Rates (14,) and powers (9,) at one state (the scalar path of the kinematics)."""
+    def _geometry(self, y: np.ndarray) -> _Frozen:
+        """Solve the closed-form kinematics and equations of motion at y (plain floats)."""
         self.evaluations += 1
-        res = coupling._eval(self.linkage, self.circuit, [float(v) for v in y], u,
-                             self.payload, self.g)
+        geo = coupling.geometry(self.linkage, [float(v) for v in y[:4]], self.payload, self.g)
+        mass, h, jac = (np.asarray(a, dtype=float) for a in (geo.mass, geo.h, geo.jac))
+        return _Frozen(float(y[0]), float(y[1]), float(geo.r[0]), float(geo.r[1]),
+                       ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]),
+                                                              float(jac[1, 1]))),
+                       ((float(mass[0, 0]), float(mass[0, 1])), (float(mass[1, 0]),
+                                                                 float(mass[1, 1]))),
+                       (float(h[0]), float(h[1])), geo.state)
+
+    def _circuit(self, y: Any, u: tuple[float, float], geo: _Frozen) -> dict[str, Any]:
+        """
+        Return the right-hand side at y with the linkage's terms of ``geo``.
+
+        Lengths r = r0 + J (q - q0) and rates v = J q' (exact at q = q0,
+        the Jacobian J = dr/dq of the frozen pose), M and h of the frozen
+        pose: exact at the pose ``geo`` was taken at, which every accepted
+        stage is (see :meth:`_stage`).
+        """
+        self.circuit_evaluations += 1
+        (j11, j12), (j21, j22) = geo.jac
+        d2, d14 = y[0] - geo.theta2, y[1] - geo.theta14
+        w2, w14 = y[2], y[3]
+        r = (geo.r3 + j11 * d2 + j12 * d14, geo.r8 + j21 * d2 + j22 * d14)
+        v = (j11 * w2 + j12 * w14, j21 * w2 + j22 * w14)
+        return coupling.circuit_rates(self.linkage, self.circuit, y, u, r, v, geo.mass,
+                                      geo.h, geo.jac)
+
+    def _f(self, y: np.ndarray, u: tuple[float, float], geo: _Frozen
+           ) -> tuple[np.ndarray, np.ndarray]:
+        """Rates (14,) and powers (9,) at one state with the linkage's terms of ``geo``."""
+        res = self._circuit([float(v) for v in y], u, geo)
         return (np.array([float(v) for v in res['rates']]),
                 np.array([float(v) for v in res['powers']]))
 
-    def _jacobian(self, y: np.ndarray, u: tuple[float, float]) -> np.ndarray:
-        """df/dy (14, 14) by forward differences, all columns in one vectorised call."""
+    def _jacobian(self, y: np.ndarray, u: tuple[float, float], geo: _Frozen) -> np.ndarray:
+        """
+        df/dy (14, 14) by forward differences of the circuit, all columns in one call.
+
+        The linkage's M, h and J are those of ``geo`` (their change with q
+        is left out: it only slows Newton, the residual is exact).
+        """
         self.jacobians += 1
         columns = np.repeat(y[:, None], _N + 1, axis=1)
         columns[np.arange(_N), np.arange(1, _N + 1)] += _DELTA
-        res = coupling._eval(self.linkage, self.circuit, columns, u, self.payload, self.g)
+        res = self._circuit(columns, u, geo)
         rates = np.stack(np.broadcast_arrays(*res['rates']), 0).reshape(_N, _N + 1)
         return (rates[:, 1:] - rates[:, :1]) / _DELTA
 
@@ -194,42 +280,67 @@ class Plant:
             self._iteration = (hg, np.linalg.inv(np.eye(_N) - hg * self._jac))
         return self._iteration[1]
 
-    def _stage(self, base: np.ndarray, hg: float, guess: np.ndarray, u: tuple[float, float]
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def _stage(self, base: np.ndarray, hg: float, guess: np.ndarray, u: tuple[float, float],
+               geo: _Frozen) -> tuple[np.ndarray, np.ndarray, np.ndarray, _Frozen] | None:
         """
         Solve Y = base + h gamma f(Y) by Newton; None if it does not converge.
 
-        The Jacobian is kept while the corrections shrink fast (by 3 or more
-        per iteration); otherwise it is rebuilt at the current iterate (at
-        most twice per stage), e.g. when an orifice leaves its laminar region.
+        Newton runs on the circuit with the linkage's terms frozen at the
+        last pose the kinematics were solved at (``geo``: the cheap part of
+        the right-hand side, a few tens of microseconds); once it has
+        converged the kinematics and the equations of motion are solved at
+        the result, and the stage is accepted when the Newton correction
+        with those exact terms is within tolerance (else Newton goes on
+        from there).  The Jacobian is kept while the corrections shrink
+        fast (by 4 or more per iteration); otherwise it is rebuilt at the
+        current iterate, and while a fresh one converges slowly the
+        corrections are damped (halved, down to 1/64; doubled again while
+        they shrink), which breaks the cycles Newton can fall into across
+        the kinks of the valve characteristics.
         """
         inv = self._matrix(hg)
         y = guess.copy()
         previous = math.inf
-        rebuilt = 0
+        refreshed = 0
+        since = 3  # iterations since the Jacobian was rebuilt
+        relax = 1.0
         for _ in range(MAX_ITERATIONS):
-            f, _p = self._f(y, u)
-            if not np.all(np.isfinite(f)):
-                return None
+            f, _p = self._f(y, u, geo)
             dy = inv @ (base + hg * f - y)
-            y = y + dy
-            norm = float(np.max(np.abs(dy) / (_ATOL + _RTOL * np.abs(y))))
+            norm = float(np.max(np.abs(dy) / (_ATOL + _RTOL * np.abs(y + dy))))
+            y = y + (dy if norm <= 1.0 else relax * dy)
             if not math.isfinite(norm):
                 return None
             if norm <= 1.0:
-                f, p = self._f(y, u)
+                # Converged on frozen terms: solve the linkage at y and check there.
+                geo = self._geometry(y)
+                f, p = self._f(y, u, geo)
                 if not (np.all(np.isfinite(f)) and np.all(np.isfinite(p))):
                     return None
-                return y, f, p
-            if norm > 0.5 * previous:
-                if rebuilt == 2:
+                dy = inv @ (base + hg * f - y)
+                if float(np.max(np.abs(dy) / (_ATOL + _RTOL * np.abs(y)))) <= 1.0:
+                    return y, f, p, geo
+                refreshed += 1
+                if refreshed > MAX_ITERATIONS // 2:
                     return None
-                rebuilt += 1
-                self._jac = self._jacobian(y, u)
+                previous = math.inf
+                continue
+            if norm > 0.25 * previous:
+                if since < 3:
+                    # Newton cycles across a kink of the valve laws (relief cracking,
+                    # a check valve opening): damp the corrections.
+                    relax = max(0.5 * relax, 1.0 / 64.0)
+                    since += 1
+                    previous = norm
+                    continue
+                self._jac = self._jacobian(y, u, geo)
                 self._iteration = None
                 inv = self._matrix(hg)
+                since = 0
                 previous = math.inf
             else:
+                relax = min(2.0 * relax, 1.0)
+                since += 1
                 previous = norm
         return None
 
@@ -239,26 +350,27 @@ class Plant:
     def _try_step(self, h: float, u: tuple[float, float]) -> bool:
         y0 = self.y
         if self._rate is None:
-            self._rate = self._f(y0, u)
+            geo = self._geometry(y0)
+            self._rate = (*self._f(y0, u, geo), geo)
             if not np.all(np.isfinite(self._rate[0])):
                 raise PlantError('hydraulic plant: the rates at the current state are not '
                                  'finite')
+        f0, _, geo0 = self._rate
         if self._jac is None:
-            self._jac = self._jacobian(y0, u)
+            self._jac = self._jacobian(y0, u, geo0)
             self._iteration = None
         hg = h * GAMMA
-        f0 = self._rate[0]
-        first = self._stage(y0, hg, y0 + hg * f0, u)
+        first = self._stage(y0, hg, y0 + hg * f0, u, geo0)
         if first is None:
             return False
-        y1, f1, p1 = first
+        y1, f1, p1, geo1 = first
         base = y0 + h * (1.0 - GAMMA) * f1
-        second = self._stage(base, hg, y1 + h * (1.0 - 2.0 * GAMMA) * f1, u)
+        second = self._stage(base, hg, y1 + h * (1.0 - 2.0 * GAMMA) * f1, u, geo1)
         if second is None:
             return False
-        y2, f2, p2 = second
+        y2, f2, p2, geo2 = second
         self.y = y2
-        self._rate = (f2, p2)
+        self._rate = (f2, p2, geo2)
         self.energies = self.energies + h * ((1.0 - GAMMA) * p1 + GAMMA * p2)
         self.time += h
         self.steps += 1
@@ -325,8 +437,10 @@ class Plant:
     def output(self) -> PlantOutput:
         """Return the plant now: closed-form State with its accelerations, forces, pressures."""
         y = self.y
-        res = coupling._eval(self.linkage, self.circuit, [float(v) for v in y], self.commands,
-                             self.payload, self.g)
+        if self._rate is None:
+            geo = self._geometry(y)
+            self._rate = (*self._f(y, self.commands, geo), geo)
+        res = self._circuit([float(v) for v in y], self.commands, self._rate[2])
         rates = [float(v) for v in res['rates']]
         if not all(math.isfinite(v) for v in rates):
             raise PlantError('hydraulic plant: the rates of the state are not finite')

@@ -61,8 +61,11 @@ class Relief:
 
     def flow(self, p: Any) -> Any:
         """Flow (m^3/s) through the valve at an inlet pressure p (Pa, tank at 0)."""
-        x = np.maximum(np.asarray(p, dtype=float) - self.pressure, 0.0)
         d = CRACKING_BAND
+        if type(p) is float:
+            x = max(p - self.pressure, 0.0)
+            return (x * x / (2.0 * d) if x < d else x - 0.5 * d) / self.override
+        x = np.maximum(np.asarray(p, dtype=float) - self.pressure, 0.0)
         return np.where(x < d, x * x / (2.0 * d), x - 0.5 * d) / self.override
 
     def full_flow_pressure(self, flow: float) -> float:

@@ -55,7 +55,8 @@ CRACKING_PRESSURE = 2.0e4
 
 def orifice(area: Any, dp: Any, cd: float, density: float, laminar_pressure: float) -> Any:
     """Flow (m^3/s) through a metering edge of ``area`` (m^2) under ``dp`` (Pa)."""
-    dp = np.asarray(dp, dtype=float)
+    if type(dp) is not float:  # arrays (floats take the same formula without numpy)
+        dp = np.asarray(dp, dtype=float)
     return cd * area * math.sqrt(2.0 / density) * dp / (dp * dp + laminar_pressure ** 2) ** 0.25
 
 
@@ -68,6 +69,11 @@ def check_valve(area: Any, dp: Any, cd: float, density: float,
     smoothstep 3 x^2 - 2 x^3 of x = dp / dp_c, so that the flow and its
     slope are continuous at dp = 0 (nothing flows backwards, ever).
     """
+    if type(dp) is float:
+        if dp <= 0.0:
+            return 0.0 * area
+        x = min(dp / CRACKING_PRESSURE, 1.0)
+        return orifice(area * x * x * (3.0 - 2.0 * x), dp, cd, density, laminar_pressure)
     x = np.clip(np.asarray(dp, dtype=float) / CRACKING_PRESSURE, 0.0, 1.0)
     return orifice(area * x * x * (3.0 - 2.0 * x), np.maximum(dp, 0.0), cd, density,
                    laminar_pressure)
@@ -102,8 +108,12 @@ class Spool:
 
     def openings(self, s: Any) -> tuple[Any, Any, Any]:
         """Return the opening fractions (extend edges, retract edges, open centre)."""
-        s = np.asarray(s, dtype=float)
         span = 1.0 - self.overlap
+        if type(s) is float:
+            return (min(max((s - self.overlap) / span, 0.0), 1.0),
+                    min(max((-s - self.overlap) / span, 0.0), 1.0),
+                    min(max(1.0 - abs(s) / self.centre_closed, 0.0), 1.0))
+        s = np.asarray(s, dtype=float)
         extend = np.clip((s - self.overlap) / span, 0.0, 1.0)
         retract = np.clip((-s - self.overlap) / span, 0.0, 1.0)
         centre = np.clip(1.0 - np.abs(s) / self.centre_closed, 0.0, 1.0)
