@@ -6,7 +6,13 @@ Run: ``python bench/bench_hydraulics.py``.  Measures, on loader_5t:
 * one evaluation of the coupled right-hand side (one state, floats) against
   one ``equations_of_motion`` call (ratio: what the hydraulics add);
 * the ISO 7131 cycle (``run_cycle``): simulated seconds per wall-clock
-  second, and the number of solver steps per simulated second.
+  second, and the number of solver steps per simulated second;
+* the same three motions (raise with the rated load, dump, lower empty,
+  spools fully open, for the cycle's phase times) by the node's fixed-step
+  plant (``hydraulics.plant``, L-stable SDIRK, 10 ms steps): simulated
+  seconds per wall-clock second, the kinematics/dynamics solutions and
+  circuit evaluations per step, and the ratio to the BDF path measured in
+  this run.
 
 Each single-call figure is the best of a few repeats (least disturbed by
 other load).
@@ -21,6 +27,7 @@ from wheel_loader_kinematics.compound import initial_state, inverse
 from wheel_loader_kinematics.hydraulics import coupling
 from wheel_loader_kinematics.hydraulics.circuit import load_circuit
 from wheel_loader_kinematics.hydraulics.cycle import run_cycle
+from wheel_loader_kinematics.hydraulics.plant import Plant
 from wheel_loader_kinematics.loader.dynamics import equations_of_motion
 
 
@@ -68,7 +75,32 @@ def main() -> None:
           f'{simulated / result.wall_time:.2f} simulated s per wall s (target 50); '
           f'{n_steps / simulated:.0f} steps and {n_fev / simulated:.0f} evaluations per '
           f'simulated s; energy residual {result.energy["relative_residual"]:.2e}')
-
+    bdf = simulated / result.wall_time
+    rated = linkage.bucket.rated_load or 0.0
+    plant = Plant(linkage, circuit, q0, payload=rated, max_step=0.01)
+    wall = 0.0
+    totals: dict[str, float] = {}
+    for name, command in (('raise', (0.0, 1.0)), ('dump', (-1.0, 0.0)),
+                          ('lower', (0.0, -1.0))):
+        payload = 0.0 if name == 'lower' else rated
+        plant.set_payload(payload)
+        rows = [np.concatenate([plant.y, plant.energies])]
+        began = time.perf_counter()
+        plant.advance(result.times[name], command)
+        wall += time.perf_counter() - began
+        rows.append(np.concatenate([plant.y, plant.energies]))
+        phase = coupling.record(linkage, circuit, np.array([0.0, result.times[name]]),
+                                np.array(rows).T, lambda t, u=command: u, payload)
+        for key, value in phase.energy_balance().items():
+            totals[key] = totals.get(key, 0.0) + value
+    fixed = plant.time / wall
+    print(f'fixed-step plant (SDIRK, 10 ms): {plant.time:.2f} s simulated in {wall:.1f} s '
+          f'wall: {fixed:.2f} simulated s per wall s, {fixed / bdf:.1f} times the BDF path; '
+          f'{plant.evaluations / plant.steps:.1f} kinematics + dynamics solutions, '
+          f'{plant.circuit_evaluations / plant.steps:.1f} circuit evaluations and '
+          f'{plant.jacobians / plant.steps:.2f} Jacobians per step; energy residual '
+          f'{totals["residual"] / totals["pump"]:.2e} of the pump work (the scheme\'s '
+          'truncation error)')
 
 if __name__ == '__main__':
     main()

@@ -242,8 +242,34 @@ def test_bad_trajectory_rejected(kind):
         assert solver.rejection_counts[kind] == n
 
 
+def _valve(lift, bucket):
+    return JointState(name=['lift_valve', 'bucket_valve'], position=[lift, bucket])
+
+
+#: valve_command's own reasons (the shared ones are those of the cylinder_command guard).
+BAD_VALVE = {'out_of_range': (True, [_valve(1.0 + 1e-12, 0.0), _valve(0.0, -2.0)]),
+             'no_hydraulics': (False, [_valve(0.5, 0.0)])}
+
+
+@pytest.mark.parametrize('kind', sorted(BAD_VALVE))
+def test_bad_valve_command_is_rejected_with_its_reason(kind):
+    from wheel_loader_kinematics.hydraulics.circuit import load_circuit
+
+    with_circuit, messages = BAD_VALVE[kind]
+    linkage, circuit = load_circuit('loader_5t')
+    solver = Solver(linkage.mechanism, SolverParams(), circuit if with_circuit else None)
+    for n, msg in enumerate(messages, start=1):
+        solver.on_valve_command(msg, n * 1_000_000)
+        assert solver.last_rejection.kind == kind
+        assert solver.last_rejection.topic == 'valve_command'
+        assert solver.rejection_counts[kind] == n
+        assert solver.mode == 'initial'
+    kv = {v.key: v.value for v in solver.tick(10**9).diagnostics.status[0].values}
+    assert kv['last_rejection_kind'] == kind
+
+
 def test_every_rejection_kind_is_exercised():
-    kinds = set(BAD_CYLINDER) | set(BAD_TRAJECTORY)
+    kinds = set(BAD_CYLINDER) | set(BAD_TRAJECTORY) | set(BAD_VALVE)
     assert kinds <= set(REJECTION_KINDS)
     assert set(REJECTION_KINDS) - kinds <= {'loop1_open', 'loop2_open', 'malformed'}
 
