@@ -34,3 +34,5 @@ wheel_loader_kinematics:
     input_queue_depth: 1000
     # Payload at the load centre (kg) for the cylinder efforts (descriptions with masses).
     payload_mass: 0.0
+    # Engine (pump) speed in hydraulic mode, rev/min (0: the description's hydraulics value).
+    engine_speed_rpm: 0.0

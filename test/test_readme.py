@@ -214,3 +214,25 @@ def test_hydraulic_option_table_matches_its_parser():
     from wheel_loader_kinematics.hydraulics import cycle
     assert _documented('`wheel-loader-kinematics hydraulic`') == _options(
         cycle._hydraulic_parser())
+
+
+def test_diagnostics_table_lists_the_hydraulic_mode_keys():
+    from sensor_msgs.msg import JointState
+    from wheel_loader_kinematics.hydraulics.circuit import load_circuit
+
+    rows = _rows(_section('Diagnostics'))
+    documented = {key for row in rows for key in _ticked(row[0])}
+    linkage, circuit = load_circuit('loader_5t')
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    solver.on_valve_command(JointState(name=['lift_valve', 'bucket_valve'],
+                                       position=[0.5, 0.0]), 0)
+    output = solver.tick(20_000_000)
+    keys = {kv.key for status in output.diagnostics.status for kv in status.values}
+    hydraulic = {key for key in keys if key.startswith('hydraulic.')}
+    assert len(hydraulic) == 17, sorted(hydraulic)
+    for key in keys:
+        assert key in documented or re.sub(r'\..*', '.<key>', key) in documented, key
+    # The hydraulic.<key> row names every one of them.
+    row = next(r for r in rows if '`hydraulic.<key>`' in r[0])
+    for key in hydraulic:
+        assert f'`{key}`' in row[1], key

@@ -73,8 +73,8 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
     'frame_id': ('base_link', 'header.frame_id of the output messages', None, False),
     'joint_prefix': ('', 'prefix of every output joint name (inputs accept names with '
                      'or without it)', None, False),
-    'input_timeout': (0.5, 'a cylinder_command stream older than this (s) is stale: '
-                      'diagnostics WARN, the pose held at rest', (1e-3, 3600.0), False),
+    'input_timeout': (0.5, 'a cylinder_command or valve_command stream older than this (s) '
+                      'is stale: diagnostics WARN, the pose held at rest', (1e-3, 3600.0), False),
     'diagnostics_rate_hz': (10.0, 'publish rate of /diagnostics (Hz), its own timer',
                             (0.1, 1000.0), False),
     'time_scale': (1.0, 'the trajectory clock runs this many times faster than the '
