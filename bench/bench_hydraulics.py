@@ -102,5 +102,6 @@ def main() -> None:
           f'{totals["residual"] / totals["pump"]:.2e} of the pump work (the scheme\'s '
           'truncation error)')
 
+
 if __name__ == '__main__':
     main()

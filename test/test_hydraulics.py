@@ -256,3 +256,61 @@ def test_hydraulic_command_rejects_bad_rows_with_one_line(tmp_path, capsys):
                          str(tmp_path / 'o.csv')]) == 1
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err
+
+
+def test_port_relief_limits_a_held_load_beyond_its_setting(loader):
+    linkage, circuit = loader
+    circuit = circuit.with_leakage(0.0)
+    port = circuit.port_relief
+    assert port is not None and port.pressure > circuit.relief.pressure
+    m = linkage.mechanism
+    q0 = _q(linkage, 1.8, m.r8_max)
+    heavy = 17000.0  # holding it takes 22.3 MPa in the lift's piston side, above 21 MPa
+    t = np.linspace(0.0, 1.0, 11)
+    run = simulate(linkage, circuit, lambda _: (0.0, 0.0), q0, (0.0, 1.0), payload=heavy,
+                   t_eval=t)
+    lift = linkage.cylinders()[0]
+    p = run.column('p_lift_piston')
+    # The load sinks through the port relief: the piston chamber's pressure is the relief's
+    # characteristic at the flow the sinking cylinder pushes out (its piston area x speed).
+    sinking = -run.state.r3_dot[-1]
+    assert sinking > 1e-3 and run.state.r3[-1] > m.r3_min + 0.05
+    flow = run.flows['port_relief'][-1]
+    assert flow == pytest.approx(lift.piston_area * sinking, rel=0.02)
+    assert p[-1] == pytest.approx(port.full_flow_pressure(flow), rel=1e-3)
+    assert np.max(p) < port.full_flow_pressure(lift.piston_area * 0.5)
+    # Without port reliefs the same load is held, its pressure trapped above the setting.
+    closed = simulate(linkage, replace(circuit, port_relief=None), lambda _: (0.0, 0.0), q0,
+                      (0.0, 1.0), payload=heavy, t_eval=t)
+    assert abs(closed.state.r3[-1] - closed.state.r3[0]) < 1e-6
+    assert closed.column('p_lift_piston')[-1] > port.pressure + 1e6
+    assert np.all(closed.flows['port_relief'] == 0.0)
+
+
+def test_cycle_pressures_stay_below_the_port_reliefs(cycle, loader):
+    result, _ = cycle
+    _, circuit = loader
+    pump = circuit.pump.flow
+    limit = circuit.port_relief.full_flow_pressure(pump)
+    assert all(value < limit for value in result['max_pressure'].values()), \
+        result['max_pressure']
+    assert result['stalled'] == []
+
+
+def test_a_load_beyond_the_relief_stalls_the_raise_and_ends_the_phase(loader):
+    from wheel_loader_kinematics.hydraulics.cycle import run_cycle, STALL_SPEED
+
+    linkage, circuit = loader
+    m = linkage.mechanism
+    result = run_cycle(linkage, circuit, payload=15000.0)
+    assert result.stalled == ('raise',)
+    raised = result.runs['raise']
+    # Stopped partway: the supply over the relief, the lift cylinder no longer moving.
+    assert 0.05 < result.raise_stroke < m.r3_max - raised.state.r3[0] - 0.1
+    assert raised.column('p_supply')[-1] >= circuit.relief.pressure
+    assert raised.state.r3_dot[-1] < STALL_SPEED
+    assert raised.flows['relief'][-1] == pytest.approx(circuit.pump.flow, rel=0.05)
+    assert result.times['raise'] < 30.0
+    # The dump and the lower go on from where the raise stopped.
+    assert result.runs['dump'].state.r3[0] == pytest.approx(raised.state.r3[-1], abs=1e-12)
+    assert abs(result.energy['relative_residual']) < 1e-6

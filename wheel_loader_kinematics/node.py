@@ -96,8 +96,9 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
                           'only', (1, 100000), True),
     'payload_mass': (0.0, 'payload at the load centre (kg) in the cylinder efforts of a '
                      'description with masses', (0.0, 1e5), False),
-    'engine_speed_rpm': (0.0, "engine (pump) speed in hydraulic mode (rev/min); 0: the "
-                         "description's hydraulics.engine_speed_rpm", (0.0, 10000.0), False),
+    'engine_speed_rpm': (0.0, 'engine (pump) speed in hydraulic mode (rev/min); 0: the '
+                         'value of the description (hydraulics.engine_speed_rpm)',
+                         (0.0, 10000.0), False),
 }
 
 _SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',

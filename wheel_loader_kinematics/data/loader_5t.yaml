@@ -87,6 +87,8 @@ hydraulics:            # 5-t class working circuit (basis: README, "Hydraulic ci
   supply_volume: 1.5e-3        # m3, pump outlet to the valve block
   carry_over_volume: 0.3e-3    # m3, bucket-section open centre to the lift section
   anti_cavitation_area: 3.0e-4 # m2, make-up valve on each cylinder port
+  port_relief_pressure: 21.0e+6  # Pa, port relief of each cylinder port (above the main relief)
+  port_relief_override: 1.8e+8   # Pa s/m3
   spool_frequency: 8.0         # Hz, pilot-operated spools
   spool_damping: 0.8
   bucket_spool:                # m2 at full stroke; + rolls back (extends), - dumps

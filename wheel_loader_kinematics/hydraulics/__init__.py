@@ -12,6 +12,8 @@ The working hydraulics of the front end: pump, valve block, cylinders, co-simula
 * :mod:`~wheel_loader_kinematics.hydraulics.coupling`: the circuit coupled
   to the forward dynamics of the linkage, integrated implicitly, with its
   energy balance;
+* :mod:`~wheel_loader_kinematics.hydraulics.plant`: the same model in
+  fixed steps of an L-stable SDIRK scheme, the node's hydraulic mode;
 * :mod:`~wheel_loader_kinematics.hydraulics.cycle`: ISO 7131 hydraulic
   cycle times and the ``cycle`` subcommand.
 """

@@ -19,6 +19,8 @@ Schema (SI units; README, "Hydraulic circuit and cycle times")::
       supply_volume: 1.5e-3          # m^3, pump to the tilt section
       carry_over_volume: 0.3e-3      # m^3, tilt open centre to the lift section
       anti_cavitation_area: 3.0e-4   # m^2, make-up valve of each cylinder port
+      port_relief_pressure: 21.0e+6  # Pa, relief valve of each cylinder port (0: none)
+      port_relief_override: 1.8e+8   # Pa s/m^3 (default: relief_override)
       spool_frequency: 8.0           # Hz
       spool_damping: 0.8
       bucket_spool: {supply_a, supply_b, return_a, return_b, centre, overlap, centre_closed}
@@ -70,6 +72,7 @@ class Circuit:
     supply_volume: float
     carry_over_volume: float
     anti_cavitation_area: float
+    port_relief: Relief | None
     spool_frequency: float
     spool_damping: float
     bucket_spool: Spool
@@ -92,7 +95,8 @@ _CHAMBER_FIELDS = tuple(f.name for f in fields(Chambers))
 _TOP = {'pump_displacement', 'engine_speed_rpm', 'volumetric_efficiency', 'relief_pressure',
         'relief_override', 'tank_pressure', 'oil_density', 'bulk_modulus', 'vapour_pressure',
         'discharge_coefficient', 'laminar_pressure', 'valve_block', 'supply_volume',
-        'carry_over_volume', 'anti_cavitation_area', 'spool_frequency', 'spool_damping',
+        'carry_over_volume', 'anti_cavitation_area', 'port_relief_pressure',
+        'port_relief_override', 'spool_frequency', 'spool_damping',
         'bucket_spool', 'lift_spool', 'lift_cylinder', 'bucket_cylinder'}
 
 
@@ -173,11 +177,17 @@ def circuit_from_dict(data: Any, linkage: Linkage, source: str = '<dict>') -> Ci
     if relief <= tank:
         raise HydraulicsError(f'{where}: relief_pressure = {relief:g} Pa must exceed '
                               f'tank_pressure = {tank:g} Pa')
+    override = _value(data, 'relief_override', where)
+    port = _value(data, 'port_relief_pressure', where, default=0.0, low=0.0, strict=False)
+    if 0.0 < port <= tank:
+        raise HydraulicsError(f'{where}: port_relief_pressure = {port:g} Pa must exceed '
+                              f'tank_pressure = {tank:g} Pa (or be 0: no port reliefs)')
+    port_override = _value(data, 'port_relief_override', where, default=override)
     return Circuit(
         pump=Pump(_value(data, 'pump_displacement', where),
                   _value(data, 'engine_speed_rpm', where),
                   _value(data, 'volumetric_efficiency', where, high=1.0)),
-        relief=Relief(relief, _value(data, 'relief_override', where)),
+        relief=Relief(relief, override),
         tank_pressure=tank,
         oil_density=_value(data, 'oil_density', where, default=870.0),
         bulk_modulus=_value(data, 'bulk_modulus', where, default=1.2e9),
@@ -190,6 +200,7 @@ def circuit_from_dict(data: Any, linkage: Linkage, source: str = '<dict>') -> Ci
         carry_over_volume=_value(data, 'carry_over_volume', where),
         anti_cavitation_area=_value(data, 'anti_cavitation_area', where, low=0.0,
                                     strict=False),
+        port_relief=Relief(port, port_override) if port > 0.0 else None,
         spool_frequency=_value(data, 'spool_frequency', where, default=8.0),
         spool_damping=_value(data, 'spool_damping', where, default=0.8),
         bucket_spool=_spool(data, 'bucket_spool', where),

@@ -150,6 +150,10 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     # Anti-cavitation (make-up) valves from tank and leakage across the pistons.
     mk = {name: one_way(c.anti_cavitation_area, pt - p)
           for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
+    # Port relief valves, each cylinder port to tank (the port's pressure above its setting).
+    port = c.port_relief
+    pr = {name: (0.0 * p if port is None else port.flow(p - pt))
+          for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
     leak_l = c.lift_cylinder.leakage * (pla - plb)
     leak_b = c.bucket_cylinder.leakage * (pba - pbb)
 
@@ -168,10 +172,10 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
                c.bucket_cylinder.dead_volume_annulus + bucket.annulus_area * (m.r8_max - r8))
     net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
            q_s_n - q_n_la - q_n_lb - q_n_t,
-           q_n_la - q_la_t + mk['la'] - leak_l - lift.piston_area * v3,
-           q_n_lb - q_lb_t + mk['lb'] + leak_l + lift.annulus_area * v3,
-           q_s_ba - q_ba_t + mk['ba'] - leak_b - bucket.piston_area * v8,
-           q_s_bb - q_bb_t + mk['bb'] + leak_b + bucket.annulus_area * v8)
+           q_n_la - q_la_t + mk['la'] - pr['la'] - leak_l - lift.piston_area * v3,
+           q_n_lb - q_lb_t + mk['lb'] - pr['lb'] + leak_l + lift.annulus_area * v3,
+           q_s_ba - q_ba_t + mk['ba'] - pr['ba'] - leak_b - bucket.piston_area * v8,
+           q_s_bb - q_bb_t + mk['bb'] - pr['bb'] + leak_b + bucket.annulus_area * v8)
     pressures = (ps, pn, pla, plb, pba, pbb)
     rates = [pressure_rate(p, v, n, c.bulk_modulus, c.vapour_pressure)
              for p, v, n in zip(pressures, volumes, net, strict=True)]
@@ -201,9 +205,12 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
                       for p, v, r in zip(pressures, volumes, rates, strict=True))
     cavitation = sum(p * (n - v / c.bulk_modulus * r)
                      for p, v, n, r in zip(pressures, volumes, net, rates, strict=True))
-    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t
+    q_port = pr['la'] + pr['lb'] + pr['ba'] + pr['bb']
+    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t + q_port
     from_tank = qp + mk['la'] + mk['lb'] + mk['ba'] + mk['bb']
-    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr, leak_l * (pla - plb)
+    port_loss = ((pla - pt) * pr['la'] + (plb - pt) * pr['lb'] + (pba - pt) * pr['ba']
+                 + (pbb - pt) * pr['bb'])
+    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr + port_loss, leak_l * (pla - plb)
               + leak_b * (pba - pbb), fr3 * v3 + fr8 * v8, ds3 + ds8, compression, cavitation,
               pt * (to_tank - from_tank))
     out.update(
@@ -214,6 +221,7 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
                'bucket_return': q_ba_t + q_bb_t, 'carry_over': q_s_n,
                'lift_supply': q_n_la + q_n_lb, 'lift_return': q_la_t + q_lb_t,
                'lift_centre': q_n_t, 'make_up': mk['la'] + mk['lb'] + mk['ba'] + mk['bb'],
+               'port_relief': q_port,
                'to_tank': to_tank})
     return out
 

@@ -28,7 +28,13 @@ at ``--engine-rpm``:
   modelled) until the lift cylinder is back at its ground-level length.
 
 Each time runs from the spool command to the moment the cylinder reaches
-its end (the contact with the end stop, or the ground-level length).
+its end (the contact with the end stop, or the ground-level length), or
+stalls: its speed in the commanded direction below :data:`STALL_SPEED`
+with the supply gallery above the main relief setting, later than
+:data:`STALL_AFTER` into the phase (the pump's flow
+over the relief: a load beyond the circuit's force, or a cylinder held
+against its stop).  A stalled phase ends there, is listed in ``stalled``,
+and the next phase starts from where it stopped.
 The energy balance of :mod:`~wheel_loader_kinematics.hydraulics.coupling`
 is summed over the phases; ``energy_residual`` is its residual relative to
 the pump work.  Exit status 0 on success, 2 on a bad description or bad
@@ -69,6 +75,13 @@ PHASES = (('raise', (0.0, 1.0), True), ('dump', (-1.0, 0.0), True),
           ('lower', (0.0, -1.0), False))
 _N = len(STATE)
 
+#: Cylinder speed (m/s) in the commanded direction below which, with the
+#: supply above the relief setting, a phase has stalled.
+STALL_SPEED = 1e-3
+#: Time (s) from a phase's spool command before a stall counts: the spools'
+#: travel (8 Hz) and the gallery's pressure from the phase before settle.
+STALL_AFTER = 0.5
+
 
 @dataclass(frozen=True)
 class CycleResult:
@@ -79,12 +92,14 @@ class CycleResult:
     raise_stroke: float
     energy: dict[str, float]
     wall_time: float
+    stalled: tuple[str, ...] = ()
 
     def summary(self) -> dict[str, Any]:
         """Return the figures of ``--json``."""
         simulated = sum(self.times.values())
         out: dict[str, Any] = {f'{k}_s': v for k, v in self.times.items()}
         out['raise_stroke_m'] = self.raise_stroke
+        out['stalled'] = list(self.stalled)
         out['energy_residual'] = self.energy['relative_residual']
         out['energy'] = self.energy
         out['max_pressure'] = {name: float(max(np.max(r.column(name)) for r in
@@ -112,6 +127,7 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
     y = None
     runs: dict[str, HydraulicRun] = {}
     times: dict[str, float] = {}
+    stalled: list[str] = []
     began = time.perf_counter()
     ends = {'raise': (0, m.r3_max, 1.0), 'dump': (1, m.r8_min, -1.0),
             'lower': (0, r3_ground, -1.0)}
@@ -122,19 +138,30 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
             return _lengths(linkage, yy)[k] - target
 
         reached.terminal, reached.direction = True, direction
+
+        def stall(t: float, yy: np.ndarray, k: int = k, direction: float = direction) -> float:
+            s = inverse(m, float(yy[0]), float(yy[1]), float(yy[2]), float(yy[3]),
+                        check_stroke=False)
+            speed = direction * float(s.r3_dot if k == 0 else s.r8_dot)
+            return max(speed - STALL_SPEED, circuit.relief.pressure - float(yy[8]),
+                       STALL_AFTER - t)
+
+        stall.terminal, stall.direction = True, -1
         kw: dict[str, Any] = {}
         if y is not None:
             kw = {'qd0': (y[2], y[3]), 'spools0': tuple(y[4:8]), 'pressures0': tuple(y[8:_N])}
             q = (y[0], y[1])
         run = simulate(linkage, circuit, lambda t, u=command: u, q, (0.0, 30.0),
-                       payload=payload if loaded else 0.0, events=[reached], rtol=rtol,
-                       **kw)
+                       payload=payload if loaded else 0.0, events=[reached, stall],
+                       rtol=rtol, **kw)
         if not run.events:
             raise DynamicsError(f'cycle: the {name} did not reach its end in 30 s '
                                 f'(cylinder stalled: pump flow or relief too low)')
         runs[name] = run
         times[name] = run.events[0]
         y = run.y[-1]
+        if abs(_lengths(linkage, y)[k] - target) > 1e-4:  # ended by the stall event
+            stalled.append(name)
     wall = time.perf_counter() - began
     stroke = float(runs['raise'].state.r3[-1] - runs['raise'].state.r3[0])
     total: dict[str, float] = {}
@@ -143,7 +170,7 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
             if key != 'relative_residual':
                 total[key] = total.get(key, 0.0) + value
     total['relative_residual'] = total['residual'] / total['pump']
-    return CycleResult(runs, times, stroke, total, wall)
+    return CycleResult(runs, times, stroke, total, wall, tuple(stalled))
 
 
 def linkage_layout_r3(linkage: Linkage) -> float:
@@ -286,6 +313,8 @@ def _run(args: argparse.Namespace) -> int:
               f'{summary["raise_stroke_m"]:.3f} m)')
         print(f'  dump   {summary["dump_s"]:.2f} s')
         print(f'  lower  {summary["lower_s"]:.2f} s')
+        if summary['stalled']:
+            print(f'  stalled: {", ".join(summary["stalled"])} (ended at the stall)')
         print(f'  energy residual {summary["energy_residual"]:.2e} of the pump work '
               f'{summary["energy"]["pump"] / 1e3:.1f} kJ')
     if args.out is not None:

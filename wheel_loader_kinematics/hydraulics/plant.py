@@ -4,8 +4,9 @@ The circuit and linkage stepped in fixed time steps: the node's hydraulic plant.
 The state is that of :mod:`~wheel_loader_kinematics.hydraulics.coupling`
 (:data:`~wheel_loader_kinematics.hydraulics.coupling.STATE`: q = th2, th14,
 q', the spools, the six pressures) with its energy accumulators, and the
-right-hand side is the same function (``coupling._eval``), so the plant and
-the variable-step reference (:func:`~wheel_loader_kinematics.hydraulics.
+right-hand side is the same model (``coupling.geometry`` and
+``coupling.circuit_rates``, the two halves of ``coupling._eval``), so the
+plant and the variable-step reference (:func:`~wheel_loader_kinematics.hydraulics.
 coupling.simulate`, BDF) integrate one model.  Positions and rates of every
 body come from the closed-form kinematics at every evaluation and at every
 output (:func:`~wheel_loader_kinematics.compound.inverse`).
@@ -19,20 +20,23 @@ the step::
     Y1 = y_n + h gamma f(t_n + gamma h, Y1)
     Y2 = y_n + h (1 - gamma) f(Y1) + h gamma f(t_n + h, Y2),    y_n+1 = Y2
 
-Each stage is solved by simplified Newton, (I - h gamma J) dY = -G(Y), J
-the Jacobian of f by forward differences taken in one vectorised call of
-the right-hand side (all 15 columns at once); J is kept from step to step
-and rebuilt only when Newton converges slowly or fails (then the step is
-repeated; a step that fails with a fresh J is halved, at most
-:data:`MAX_HALVINGS` times).  The energy accumulators take the same
-weights: E_n+1 = E_n + h ((1 - gamma) P(Y1) + gamma P(Y2)), so the balance
-of the coupling module holds to the scheme's truncation error (the
-reference integrator closes it to 1e-6 of the pump work).
+Each stage is solved by Newton on the circuit with the linkage's terms
+(cylinder lengths and rates, M, h, J) frozen at the last pose the
+kinematics were solved at, then checked with those terms solved again at
+the result (see :meth:`Plant._stage`): a circuit evaluation costs tens of
+microseconds, the kinematics and equations of motion most of a
+millisecond.  The Jacobian, by forward differences of the circuit in one
+vectorised call (all 15 columns at once), is kept from step to step and
+rebuilt when Newton converges slowly; a step that fails is repeated with
+a fresh Jacobian, then halved (at most :data:`MAX_HALVINGS` times).  The
+energy accumulators take the same weights: E_n+1 = E_n + h ((1 - gamma)
+P(Y1) + gamma P(Y2)), so the balance of the coupling module holds to the
+scheme's truncation error (the reference integrator closes it to 1e-6 of
+the pump work).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 import math
 from typing import Any, NamedTuple
@@ -61,8 +65,6 @@ _ATOL = np.array([1e-8, 1e-8, 1e-4, 1e-4, 1e-6, 1e-4, 1e-6, 1e-4] + [1e4] * 6)
 _RTOL = 1e-6
 # Forward-difference increments of the Jacobian (the same units).
 _DELTA = np.array([1e-7, 1e-7, 1e-6, 1e-6, 1e-6, 1e-4, 1e-6, 1e-4] + [1e2] * 6)
-
-Commands = Callable[[float], tuple[float, float]]
 
 
 class _Frozen(NamedTuple):
@@ -227,12 +229,11 @@ class Plant:
         self.evaluations += 1
         geo = coupling.geometry(self.linkage, [float(v) for v in y[:4]], self.payload, self.g)
         mass, h, jac = (np.asarray(a, dtype=float) for a in (geo.mass, geo.h, geo.jac))
+        jac_rows = ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]), float(jac[1, 1])))
+        mass_rows = ((float(mass[0, 0]), float(mass[0, 1])),
+                     (float(mass[1, 0]), float(mass[1, 1])))
         return _Frozen(float(y[0]), float(y[1]), float(geo.r[0]), float(geo.r[1]),
-                       ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]),
-                                                              float(jac[1, 1]))),
-                       ((float(mass[0, 0]), float(mass[0, 1])), (float(mass[1, 0]),
-                                                                 float(mass[1, 1]))),
-                       (float(h[0]), float(h[1])), geo.state)
+                       jac_rows, mass_rows, (float(h[0]), float(h[1])), geo.state)
 
     def _circuit(self, y: Any, u: tuple[float, float], geo: _Frozen) -> dict[str, Any]:
         """
@@ -413,24 +414,6 @@ class Plant:
         for _ in range(n):
             self.step(duration / n, commands)
 
-    def run(self, commands: Commands, t_end: float, step: float | None = None
-            ) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Step from the current time to ``t_end`` with ``commands(t)`` sampled per step.
-
-        Returns the times (n,) and the states with energies (n, 14 + 9),
-        the first row the current state (for :func:`coupling.record`).
-        """
-        h = self.max_step if step is None else float(step)
-        times, rows = [self.time], [np.concatenate([self.y, self.energies])]
-        n = max(1, math.ceil((t_end - self.time) / h - 1e-9))
-        h = (t_end - self.time) / n
-        for _ in range(n):
-            self.step(h, commands(self.time + h))
-            times.append(self.time)
-            rows.append(np.concatenate([self.y, self.energies]))
-        return np.array(times), np.array(rows)
-
     # ------------------------------------------------------------------
     # Output.
 
@@ -455,11 +438,3 @@ class Plant:
             flows={k: float(v) for k, v in res['flows'].items()},
             friction=(float(res['friction'][0]), float(res['friction'][1])),
             stop_forces=(float(res['stop_forces'][0]), float(res['stop_forces'][1])))
-
-
-def record_run(plant: Plant, times: np.ndarray, rows: np.ndarray,
-               commands: Commands) -> coupling.HydraulicRun:
-    """Return the :class:`~.coupling.HydraulicRun` of :meth:`Plant.run`'s samples."""
-    return coupling.record(plant.linkage, plant.circuit, times, rows.T, commands,
-                           plant.payload, (), plant.g)
-

@@ -35,8 +35,9 @@ pump: bucket levelling and dumping must not stall when the lift is heavily
 loaded, and the lift pressure cannot draw the flow away from the bucket.
 Each supply edge has a load check valve (no back-flow from a loaded
 cylinder into the supply); the cylinder ports have anti-cavitation (make-up)
-valves from tank.  Port relief valves and a lift float position are not
-modelled.
+valves from tank and port relief valves to tank (the characteristic of
+:class:`~wheel_loader_kinematics.hydraulics.pump.Relief` at the port's
+setting, above the main relief's).  A lift float position is not modelled.
 """
 
 from __future__ import annotations
