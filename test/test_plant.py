@@ -205,3 +205,18 @@ def test_replay_refuses_a_recording_of_the_hydraulic_mode(tmp_path):
         writer.finish()
     with pytest.raises(BagError, match='valve_command was recorded: the hydraulic mode'):
         replay(path)
+
+
+def test_plant_pressures_never_fall_below_the_vapour_pressure(loader):
+    linkage, circuit = loader
+    m = linkage.mechanism
+    from wheel_loader_kinematics.compound import forward
+    start = forward(m, 1.95, 1.6)
+    plant = Plant(linkage, circuit, (float(start.theta2), float(start.theta14)))
+    lowest = np.inf
+    for command in ((-1.0, -1.0), (1.0, 1.0), (0.0, -1.0)):
+        for _ in range(30):
+            plant.advance(0.02, command)
+            lowest = min(lowest, float(np.min(plant.y[8:14])))
+    assert lowest >= circuit.vapour_pressure
+    assert lowest < circuit.tank_pressure  # the lowering does draw a chamber below tank

@@ -370,6 +370,13 @@ class Plant:
         if second is None:
             return False
         y2, f2, p2, geo2 = second
+        # The cavitation floor on the step's result: the explicit part of the second stage
+        # can carry a fast-falling pressure below it (the missing oil is vapour).
+        floor = self.circuit.vapour_pressure
+        if np.any(y2[8:_N] < floor):
+            y2 = y2.copy()
+            y2[8:_N] = np.maximum(y2[8:_N], floor)
+            f2, p2 = self._f(y2, u, geo2)  # the same pose: geo2 holds
         self.y = y2
         self._rate = (f2, p2, geo2)
         self.energies = self.energies + h * ((1.0 - GAMMA) * p1 + GAMMA * p2)
