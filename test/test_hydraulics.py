@@ -308,7 +308,7 @@ def test_a_load_beyond_the_relief_stalls_the_raise_and_ends_the_phase(loader):
     # Stopped partway: the supply over the relief, the lift cylinder no longer moving.
     assert 0.05 < result.raise_stroke < m.r3_max - raised.state.r3[0] - 0.1
     assert raised.column('p_supply')[-1] >= circuit.relief.pressure
-    assert raised.state.r3_dot[-1] < STALL_SPEED
+    assert raised.state.r3_dot[-1] <= STALL_SPEED + 1e-12  # the event: at the threshold
     assert raised.flows['relief'][-1] == pytest.approx(circuit.pump.flow, rel=0.05)
     assert result.times['raise'] < 30.0
     # The dump and the lower go on from where the raise stopped.
