@@ -243,7 +243,7 @@ def _mcap_storage(path: Path) -> Path | None:
     return path / str(files[0])
 
 
-_WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'joint_states',
+_WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'valve_command', 'joint_states',
                      'joint_accelerations', 'diagnostics'))
 
 
@@ -414,8 +414,9 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     """Read, check and decode what the replay needs; raise BagError if unusable."""
     path = Path(path)
     types, by_topic = _read(path)
-    valves = [t for t in types if t.rstrip('/').rsplit('/', 1)[-1] == 'valve_command']
-    if valves:
+    valves = [t for t in types if t.rstrip('/').rsplit('/', 1)[-1] == 'valve_command'
+              and by_topic.get(t)]
+    if valves:  # (an empty channel, the recorder's default topic list, replays)
         raise BagError(f'{path}: {valves[0]} was recorded: the hydraulic mode cannot be '
                        'replayed (the ticks integrate the circuit from state the recording '
                        'does not hold: spools, chamber pressures, plant steps)')
