@@ -205,6 +205,18 @@ def test_replay_refuses_a_recording_of_the_hydraulic_mode(tmp_path):
         writer.finish()
     with pytest.raises(BagError, match='valve_command was recorded: the hydraulic mode'):
         replay(path)
+    # bag_recorder subscribes valve_command by default: an empty channel replays as before
+    # (this bag then fails for what it lacks, not for the valve channel).
+    empty = tmp_path / 'empty_valves.mcap'
+    with empty.open('wb') as stream:
+        writer = Writer(stream)
+        writer.start()
+        schema = writer.register_schema('sensor_msgs/msg/JointState', 'ros2msg', b'')
+        writer.register_channel('/valve_command', 'cdr', schema)
+        writer.finish()
+    with pytest.raises(BagError) as refused:
+        replay(empty)
+    assert 'valve_command' not in str(refused.value)
 
 
 def test_plant_pressures_never_fall_below_the_vapour_pressure(loader):
