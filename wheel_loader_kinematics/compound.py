@@ -27,16 +27,12 @@ from typing import Any
 
 import numpy as np
 from wheel_loader_kinematics.loops import (
-    acc_term,
-    add_terms,
     dyad,
+    dyad_rates,
     Real,
-    residual,
     SCALAR,
-    solve2,
-    unknown_acc_coefficient,
     VECTOR,
-    vel_term,
+    vector_rates,
     xp,
 )
 from wheel_loader_kinematics.mechanism import Branch, Mechanism
@@ -65,6 +61,7 @@ __all__ = [
 DEAD_POINT_ANGLE = math.radians(5.0)
 
 _TWO_PI = 2.0 * math.pi
+_PER_TURN = 1.0 / _TWO_PI
 
 
 class KinematicsError(ValueError):
@@ -164,7 +161,7 @@ _STATE_FIELDS = tuple(f.name for f in fields(State))
 
 def _near(m: Any, theta: Real, reference: float) -> Real:
     """Return theta shifted by whole turns to lie within pi of ``reference``."""
-    return theta - _TWO_PI * m.rint((theta - reference) / _TWO_PI)
+    return theta - _TWO_PI * m.rint((theta - reference) * _PER_TURN)
 
 
 def _fail_where(bad: Any, reason: str, message: str) -> None:
@@ -209,14 +206,17 @@ def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
         _fail_where(bad, f'loop{loop}_open', f'loop {loop} cannot close: {what}')
 
 
-def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
-    """Angle between two links folded into [0, pi/2]; 0 at a dead point."""
-    return m.asin(m.clip(m.absolute(m.sin(th_b - th_a)), 0.0, 1.0))
+def _transmission(m: Any, ca: Real, sa: Real, cb: Real, sb: Real) -> Real:
+    """Angle between two links from their cosines and sines, in [0, pi/2]; 0 at a dead point."""
+    return m.asin(m.minimum(m.absolute(ca * sb - sa * cb), 1.0))
 
 
 # --------------------------------------------------------------------------
-# The three loops, one stage each.  Each stage returns positions, rates and
-# accelerations of its unknowns.
+# The three loops, one stage each.  Positions by the dyad or the single
+# unknown vector; rates and accelerations in closed form from the same
+# cosines and sines (loops.dyad_rates, loops.vector_rates).  One kernel for
+# floats (m = SCALAR, the math module) and arrays (m = VECTOR, numpy): the
+# operators work on both.
 
 
 def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real) -> tuple[Real, ...]:
@@ -254,58 +254,61 @@ def _bellcrank_relative(mech: Mechanism, c2: Real, s2: Real, c9: Real,
     return c9 * cb + s9 * sb, s9 * cb - c9 * sb
 
 
-def _angular_pair(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
-                  vel_known: tuple[Real, Real]) -> tuple[Real, Real, Real, Any]:
-    """Coefficients of two unknown angular rates and their velocities."""
-    ax, ay = unknown_acc_coefficient(ra, ca, sa, True)
-    bx, by = unknown_acc_coefficient(rb, cb, sb, True)
-    wa, wb, det = solve2(ax, ay, bx, by, -vel_known[0], -vel_known[1])
-    return wa, wb, det, (ax, ay, bx, by)
-
-
 def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
-             r3_ddot: Real, r8_ddot: Real, b1: Real, b2: Real, b3: Real) -> State:
-    """Solve loops 1, 2, 3 in turn on branches b1, b2, b3 (+1/-1, scalars or arrays)."""
-    init = mech.initial
+             r3_ddot: Real, r8_ddot: Real, b1: Real, b2: Real, b3: Real) -> tuple[Real, ...]:
+    """
+    Solve loops 1, 2, 3 in turn on branches b1, b2, b3 (+1/-1, scalars or arrays).
 
-    # Loop 1 (Eqs. 4-7): unknowns th2, th3; w2, w3; a2, a3.
+    Returns the values of a State in field order.  Each acceleration stage
+    solves the velocity stage's equations with the known acceleration terms
+    of the loop: radial ``(r'' - r w^2) e^(i th)``, tangential ``(r a + 2 r'
+    w) i e^(i th)``.
+    """
+    init = mech.initial
+    r2, r9, r10, r12, r13, r14 = mech.r2, mech.r9, mech.r10, mech.r12, mech.r13, mech.r14
+
+    # Loop 1 (Eqs. 4-7): crank r2 and lift cylinder r3 (sliding); unknowns th2, th3.
     th2, th3, cos1, c2, s2, c3, s3 = _lift_positions(mech, m, r3, b1)
     _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
-    w2, w3, _, (ax, ay, bx, by) = _angular_pair(
-        mech.r2, c2, s2, r3, c3, s3, vel_term(r3, r3_dot, c3, s3, 0.0))
-    kx, ky = add_terms(acc_term(r3, r3_dot, r3_ddot, c3, s3, w3, 0.0),
-                       acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, 0.0))
-    a2, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    w2, w3 = dyad_rates(r2, c2, s2, r3, c3, s3, r3_dot * c3, r3_dot * s3)
+    radial3, tangential3, radial2 = r3_ddot - r3 * w3 * w3, 2.0 * r3_dot * w3, -r2 * w2 * w2
+    a2, a3 = dyad_rates(r2, c2, s2, r3, c3, s3,
+                        radial3 * c3 - tangential3 * s3 + radial2 * c2,
+                        radial3 * s3 + tangential3 * c3 + radial2 * s2)
 
     # Lift arm rigid: th10 = th2 + const.
     c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
 
-    # Loop 2 (Eqs. 8-11): unknowns th8, th9; w8, w9; a8, a9.
-    th8, th9, cos2, c8, s8, c9, s9 = _bellcrank_positions(
-        mech, m, r8, c10, s10, b2)
+    # Loop 2 (Eqs. 8-11): bucket cylinder r8 (sliding) and bellcrank r9; the
+    # lift-arm side r10 turns with w2, a2.
+    th8, th9, cos2, c8, s8, c9, s9 = _bellcrank_positions(mech, m, r8, c10, s10, b2)
     _check_dyad(m, cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
-    w8, w9, _, (ax, ay, bx, by) = _angular_pair(
-        r8, c8, s8, mech.r9, c9, s9,
-        add_terms(vel_term(r8, r8_dot, c8, s8, 0.0), vel_term(mech.r10, 0.0, c10, s10, w2)))
-    kx, ky = add_terms(acc_term(r8, r8_dot, r8_ddot, c8, s8, w8, 0.0),
-                       acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, 0.0),
-                       acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
-    a8, a9, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    v10 = r10 * w2
+    w8, w9 = dyad_rates(r8, c8, s8, r9, c9, s9, r8_dot * c8 - v10 * s10, r8_dot * s8 + v10 * c10)
+    radial8, tangential8 = r8_ddot - r8 * w8 * w8, 2.0 * r8_dot * w8
+    radial9, radial10, tangential10 = -r9 * w9 * w9, -v10 * w2, r10 * a2
+    a8, a9 = dyad_rates(r8, c8, s8, r9, c9, s9,
+                        radial8 * c8 - tangential8 * s8 + radial9 * c9
+                        + radial10 * c10 - tangential10 * s10,
+                        radial8 * s8 + tangential8 * c8 + radial9 * s9
+                        + radial10 * s10 + tangential10 * c10)
 
     # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
     w12 = w9 - w2
     a12 = a9 - a2
     c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
 
-    # Loop 3 (Eqs. 12-15), lift-arm frame: unknowns th13, th14.
+    # Loop 3 (Eqs. 12-15), lift-arm frame: link r13 and bucket crank r14; the
+    # bellcrank lower arm r12 turns with w12, a12.
     th13, th14, cos3, c13, s13, c14, s14 = _bucket_positions(mech, m, c12, s12, b3)
     _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
-    w13, w14, _, (ax, ay, bx, by) = _angular_pair(
-        mech.r13, c13, s13, mech.r14, c14, s14, vel_term(mech.r12, 0.0, c12, s12, w12))
-    kx, ky = add_terms(acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, a12),
-                       acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0),
-                       acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, 0.0))
-    a13, a14, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    v12 = r12 * w12
+    w13, w14 = dyad_rates(r13, c13, s13, r14, c14, s14, -v12 * s12, v12 * c12)
+    radial12, tangential12 = -v12 * w12, r12 * a12
+    radial13, radial14 = -r13 * w13 * w13, -r14 * w14 * w14
+    a13, a14 = dyad_rates(r13, c13, s13, r14, c14, s14,
+                          radial12 * c12 - tangential12 * s12 + radial13 * c13 + radial14 * c14,
+                          radial12 * s12 + tangential12 * c12 + radial13 * s13 + radial14 * s14)
 
     th2 = _near(m, th2, init.theta2)
     th9 = _near(m, th9, init.theta9)
@@ -315,7 +318,9 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
                  _near(m, th13, init.theta13), _near(m, th14, init.theta14))
     rates = (r3_dot, r8_dot, w2, w3, w8, w9, w2, w12, w13, w14)
     accelerations = (r3_ddot, r8_ddot, a2, a3, a8, a9, a2, a12, a13, a14)
-    return _assemble(mech, m, positions, rates, accelerations)
+    units = ((c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13),
+             (c14, s14))
+    return _assemble(mech, m, positions, rates, accelerations, units)
 
 
 #: The solved fields of a State, in order: positions, rates, accelerations.
@@ -331,26 +336,55 @@ def assemble_state(mech: Mechanism, m: Any = None, **values: Real) -> State:
     """Make a State from solved values: adds loop errors (Eqs. 17-23) and transmission angles."""
     if m is None:
         m = xp(*values.values())
-    return _assemble(mech, m, tuple(values[name] for name in _POSITIONS),
-                     tuple(values[name] for name in _RATES),
-                     tuple(values[name] for name in _ACCELERATIONS))
+    return State(*_assemble(mech, m, tuple(values[name] for name in _POSITIONS),
+                            tuple(values[name] for name in _RATES),
+                            tuple(values[name] for name in _ACCELERATIONS)))
 
 
 def _assemble(mech: Mechanism, m: Any, positions: tuple[Real, ...], rates: tuple[Real, ...],
-              accelerations: tuple[Real, ...]) -> State:
-    """Build a State from tuples ordered as ``_POSITIONS``, ``_RATES``, ``_ACCELERATIONS``."""
-    _, _, th2, th3, th8, th9, _, th12, th13, th14 = positions
-    e1, e2, e3, total = loop_errors(mech, *positions, m=m)
-    mu_lift = _transmission(m, th2, th3)
-    mu_bellcrank = _transmission(m, th8, th9)
-    mu_bucket = _transmission(m, th13, th14)
-    mu_link = _transmission(m, th12, th13)
+              accelerations: tuple[Real, ...],
+              units: tuple[tuple[Real, Real], ...] | None = None) -> tuple[Real, ...]:
+    """
+    Values of a State from tuples ordered as ``_POSITIONS``, ``_RATES``, ``_ACCELERATIONS``.
+
+    The loop errors (Eqs. 17-23) and the transmission angles come from the
+    unit vectors of th2, th3, th8, th9, th10, th12, th13, th14: ``units``
+    as the solver found them (the angles are their arguments) or, if None,
+    the cosines and sines of the angles.
+    """
+    if units is None:
+        units = tuple((m.cos(theta), m.sin(theta)) for theta in positions[2:])
+    e1, e2, e3 = _closure(mech, m, positions[0], positions[1], units)
+    (c2, s2), (c3, s3), (c8, s8), (c9, s9), _, (c12, s12), (c13, s13), (c14, s14) = units
+    mu_lift = _transmission(m, c2, s2, c3, s3)
+    mu_bellcrank = _transmission(m, c8, s8, c9, s9)
+    mu_bucket = _transmission(m, c13, s13, c14, s14)
+    mu_link = _transmission(m, c12, s12, c13, s13)
     dead = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket) < DEAD_POINT_ANGLE
     if not isinstance(dead, np.ndarray):
         dead = bool(dead)
-    # Positional: a frozen dataclass builds about twice as fast without keywords.
-    return State(*positions, *rates, *accelerations, e1, e2, e3, total,
-                 mu_lift, mu_bellcrank, mu_bucket, mu_link, dead)
+    return (*positions, *rates, *accelerations, e1, e2, e3, e1 + e2 + e3,
+            mu_lift, mu_bellcrank, mu_bucket, mu_link, dead)
+
+
+def _closure(mech: Mechanism, m: Any, r3: Real, r8: Real,
+             units: tuple[tuple[Real, Real], ...]) -> tuple[Real, Real, Real]:
+    """
+    Norms of the three loop residuals, Eqs. 17-22 (m).
+
+    ``units`` are the unit vectors (cos, sin) of th2, th3, th8, th9, th10,
+    th12, th13, th14; each residual is the sum of the loop's vectors.
+    """
+    (c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13), (c14, s14) = units
+    r1, r11, r15 = mech.r1, mech.r11, mech.r15
+    ex1 = r1 * math.cos(mech.theta1) + mech.r2 * c2 + r3 * c3
+    ey1 = r1 * math.sin(mech.theta1) + mech.r2 * s2 + r3 * s3
+    ex2 = r8 * c8 + mech.r9 * c9 + mech.r10 * c10 + r11 * math.cos(mech.theta11)
+    ey2 = r8 * s8 + mech.r9 * s9 + mech.r10 * s10 + r11 * math.sin(mech.theta11)
+    ex3 = mech.r13 * c13 + mech.r14 * c14 + mech.r12 * c12 + r15 * math.cos(mech.theta15)
+    ey3 = mech.r13 * s13 + mech.r14 * s14 + mech.r12 * s12 + r15 * math.sin(mech.theta15)
+    return (m.sqrt(ex1 * ex1 + ey1 * ey1), m.sqrt(ex2 * ex2 + ey2 * ey2),
+            m.sqrt(ex3 * ex3 + ey3 * ey3))
 
 
 def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
@@ -365,12 +399,9 @@ def loop_errors(mech: Mechanism, r3: Real, r8: Real, theta2: Real, theta3: Real,
     """
     if m is None:
         m = xp(r3, r8, theta2, theta3, theta8, theta9, theta10, theta12, theta13, theta14)
-    ex1, ey1 = residual([(mech.r1, mech.theta1), (mech.r2, theta2), (r3, theta3)], m)
-    ex2, ey2 = residual([(r8, theta8), (mech.r9, theta9), (mech.r10, theta10),
-                         (mech.r11, mech.theta11)], m)
-    ex3, ey3 = residual([(mech.r13, theta13), (mech.r14, theta14), (mech.r12, theta12),
-                         (mech.r15, mech.theta15)], m)
-    e1, e2, e3 = m.hypot(ex1, ey1), m.hypot(ex2, ey2), m.hypot(ex3, ey3)
+    e1, e2, e3 = _closure(mech, m, r3, r8, tuple(
+        (m.cos(theta), m.sin(theta))
+        for theta in (theta2, theta3, theta8, theta9, theta10, theta12, theta13, theta14)))
     return e1, e2, e3, e1 + e2 + e3
 
 
@@ -423,26 +454,26 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     b = mech.branch if branch is None else branch
     signs = (float(b.lift), float(b.bellcrank), float(b.bucket))
     if floats:
-        return _forward(mech, SCALAR, *args, *signs)
+        return State(*_forward(mech, SCALAR, *args, *signs))
     return _chunked(_forward, mech, *args, *signs)
 
 
 #: Arrays longer than this are solved block by block: the temporaries of a
 #: block stay in cache, which is faster than one pass over a long array.
-_CHUNK = 16384
+_CHUNK = 4096
 
 
 def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
-    """Run ``solve(mech, m, *args)`` on floats, or on arrays block by block."""
+    """Run ``solve(mech, m, *args)`` on floats, or on arrays block by block, into one State."""
     arrays = [a for a in args if isinstance(a, np.ndarray)]
     if not arrays:
-        return solve(mech, SCALAR, *args)
+        return State(*solve(mech, SCALAR, *args))
     shape, n = arrays[0].shape, arrays[0].size
     if n <= _CHUNK:
-        return solve(mech, VECTOR, *args)
+        return State(*solve(mech, VECTOR, *args))
     flat = [a.reshape(-1) if isinstance(a, np.ndarray) else a for a in args]
-    out = {name: np.empty(n, dtype=bool if name == 'dead_point' else float)
-           for name in _STATE_FIELDS}
+    columns: list[np.ndarray] = []
+    filled: list[tuple[int, np.ndarray]] = []  # (field, column) of the solved fields
     for start in range(0, n, _CHUNK):
         block = [a[start:start + _CHUNK] if isinstance(a, np.ndarray) else a for a in flat]
         try:
@@ -450,9 +481,34 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
         except KinematicsError as exc:
             index = None if exc.index is None else start + exc.index
             raise KinematicsError(exc.reason, exc.detail, index) from None
-        for name in _STATE_FIELDS:
-            out[name][start:start + _CHUNK] = getattr(part, name)
-    return State(**{name: value.reshape(shape) for name, value in out.items()})
+        if not columns:
+            columns, filled = _columns(part, block, flat, n)
+        for field, column in filled:
+            column[start:start + _CHUNK] = part[field]
+    return State(*(column.reshape(shape) for column in columns))
+
+
+def _columns(part: tuple[Real, ...], block: list[Real], inputs: list[Real],
+             n: int) -> tuple[list[np.ndarray], list[tuple[int, np.ndarray]]]:
+    """
+    The arrays of a State solved block by block, from the values of its first block.
+
+    A field that is an input is that input, a field that repeats an earlier
+    one (omega10 = omega2) is the same array, as when solved in one block;
+    the others are rows of one new array (fewer, larger allocations).
+    """
+    columns: list[Any] = [None] * len(part)
+    solved = []
+    for field, value in enumerate(part):
+        given = [a for a, b in zip(inputs, block, strict=True) if b is value]
+        repeated = [columns[k] for k in range(field) if part[k] is value]
+        columns[field] = given[0] if given else repeated[0] if repeated else None
+        if columns[field] is None:
+            solved.append(field)
+    rows = iter(np.empty((len(solved) - 1, n)))
+    for field in solved:
+        columns[field] = np.empty(n, dtype=bool) if field == len(part) - 1 else next(rows)
+    return columns, [(field, columns[field]) for field in solved]
 
 
 def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
@@ -477,7 +533,7 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
         args = tuple(_broadcast(*args))
     _check_finite(_INVERSE_INPUTS, args)
     link = float((mech.branch if branch is None else branch).link)
-    state = (_inverse(mech, SCALAR, *args, link) if floats
+    state = (State(*_inverse(mech, SCALAR, *args, link)) if floats
              else _chunked(_inverse, mech, *args, link))
     if check_stroke:
         _check_stroke(mech, state.r3, state.r8)
@@ -485,22 +541,29 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
 
 
 def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real,
-             a2: Real, a14: Real, link: float) -> State:
-    """Solve loops 3, 2, 1 in turn for the lift-arm and bucket motion."""
+             a2: Real, a14: Real, link: float) -> tuple[Real, ...]:
+    """
+    Solve loops 3, 2, 1 in turn for the lift-arm and bucket motion.
+
+    Returns the values of a State in field order; the known acceleration
+    terms of each loop as in :func:`_forward`.
+    """
     init = mech.initial
+    r2, r9, r10, r12, r13, r14 = mech.r2, mech.r9, mech.r10, mech.r12, mech.r13, mech.r14
 
     # Loop 3 (Eqs. 12-15): r12 e^(i th12) + r13 e^(i th13) = -(r14, r15 terms).
     c14, s14 = m.cos(th14), m.sin(th14)
-    cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
-    cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
-    th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, mech.r12, mech.r13, link, m)
+    cx = -(r14 * c14 + mech.r15 * math.cos(mech.theta15))
+    cy = -(r14 * s14 + mech.r15 * math.sin(mech.theta15))
+    th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, r12, r13, link, m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
-    w12, w13, _, (ax, ay, bx, by) = _angular_pair(
-        mech.r12, c12, s12, mech.r13, c13, s13, vel_term(mech.r14, 0.0, c14, s14, w14))
-    kx, ky = add_terms(acc_term(mech.r14, 0.0, 0.0, c14, s14, w14, a14),
-                       acc_term(mech.r12, 0.0, 0.0, c12, s12, w12, 0.0),
-                       acc_term(mech.r13, 0.0, 0.0, c13, s13, w13, 0.0))
-    a12, a13, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    v14 = r14 * w14
+    w12, w13 = dyad_rates(r12, c12, s12, r13, c13, s13, -v14 * s14, v14 * c14)
+    radial14, tangential14 = -v14 * w14, r14 * a14
+    radial12, radial13 = -r12 * w12 * w12, -r13 * w13 * w13
+    a12, a13 = dyad_rates(r12, c12, s12, r13, c13, s13,
+                          radial14 * c14 - tangential14 * s14 + radial12 * c12 + radial13 * c13,
+                          radial14 * s14 + tangential14 * c14 + radial12 * s12 + radial13 * s13)
 
     # Bellcrank and lift arm rigid.
     th9 = th12 + th2 + mech.bellcrank_offset
@@ -513,39 +576,45 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     c9, s9 = cb * c2 - sb * s2, sb * c2 + cb * s2
 
     # Loop 2 (Eqs. 8-11): r8 e^(i th8) = -(r9, r10, r11 terms); unknowns r8', w8.
-    px = -(mech.r9 * c9 + mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
-    py = -(mech.r9 * s9 + mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
-    r8 = m.hypot(px, py)
+    px = -(r9 * c9 + r10 * c10 + mech.r11 * math.cos(mech.theta11))
+    py = -(r9 * s9 + r10 * s10 + mech.r11 * math.sin(mech.theta11))
+    r8 = m.sqrt(px * px + py * py)
     th8 = m.atan2(py, px)
     c8, s8 = px / r8, py / r8
-    kx, ky = add_terms(vel_term(mech.r9, 0.0, c9, s9, w9), vel_term(mech.r10, 0.0, c10, s10, w2))
-    ax, ay = unknown_acc_coefficient(r8, c8, s8, False)
-    bx, by = unknown_acc_coefficient(r8, c8, s8, True)
-    r8_dot, w8, _ = solve2(ax, ay, bx, by, -kx, -ky)
-    kx, ky = add_terms(acc_term(r8, r8_dot, 0.0, c8, s8, w8, 0.0),
-                       acc_term(mech.r9, 0.0, 0.0, c9, s9, w9, a9),
-                       acc_term(mech.r10, 0.0, 0.0, c10, s10, w2, a2))
-    r8_ddot, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    v9, v10 = r9 * w9, r10 * w2
+    r8_dot, w8 = vector_rates(r8, c8, s8, -v9 * s9 - v10 * s10, v9 * c9 + v10 * c10)
+    radial8, tangential8 = -r8 * w8 * w8, 2.0 * r8_dot * w8
+    radial9, tangential9 = -v9 * w9, r9 * a9
+    radial10, tangential10 = -v10 * w2, r10 * a2
+    r8_ddot, a8 = vector_rates(
+        r8, c8, s8,
+        radial8 * c8 - tangential8 * s8 + radial9 * c9 - tangential9 * s9
+        + radial10 * c10 - tangential10 * s10,
+        radial8 * s8 + tangential8 * c8 + radial9 * s9 + tangential9 * c9
+        + radial10 * s10 + tangential10 * c10)
 
     # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
-    px = -(mech.r1 * math.cos(mech.theta1) + mech.r2 * c2)
-    py = -(mech.r1 * math.sin(mech.theta1) + mech.r2 * s2)
-    r3 = m.hypot(px, py)
+    px = -(mech.r1 * math.cos(mech.theta1) + r2 * c2)
+    py = -(mech.r1 * math.sin(mech.theta1) + r2 * s2)
+    r3 = m.sqrt(px * px + py * py)
     th3 = m.atan2(py, px)
     c3, s3 = px / r3, py / r3
-    ax, ay = unknown_acc_coefficient(r3, c3, s3, False)
-    bx, by = unknown_acc_coefficient(r3, c3, s3, True)
-    r3_dot, w3, _ = solve2(ax, ay, bx, by, *(-v for v in vel_term(mech.r2, 0.0, c2, s2, w2)))
-    kx, ky = add_terms(acc_term(r3, r3_dot, 0.0, c3, s3, w3, 0.0),
-                       acc_term(mech.r2, 0.0, 0.0, c2, s2, w2, a2))
-    r3_ddot, a3, _ = solve2(ax, ay, bx, by, -kx, -ky)
+    v2 = r2 * w2
+    r3_dot, w3 = vector_rates(r3, c3, s3, -v2 * s2, v2 * c2)
+    radial3, tangential3 = -r3 * w3 * w3, 2.0 * r3_dot * w3
+    radial2, tangential2 = -v2 * w2, r2 * a2
+    r3_ddot, a3 = vector_rates(r3, c3, s3,
+                               radial3 * c3 - tangential3 * s3 + radial2 * c2 - tangential2 * s2,
+                               radial3 * s3 + tangential3 * c3 + radial2 * s2 + tangential2 * c2)
 
     positions = (r3, r8, th2, _near(m, th3, init.theta3), _near(m, th8, init.theta8),
                  _near(m, th9, init.theta9), _near(m, th10, init.theta10),
                  _near(m, th12, init.theta12), _near(m, th13, init.theta13), th14)
     rates = (r3_dot, r8_dot, w2, w3, w8, w9, w2, w12, w13, w14)
     accelerations = (r3_ddot, r8_ddot, a2, a3, a8, a9, a2, a12, a13, a14)
-    return _assemble(mech, m, positions, rates, accelerations)
+    units = ((c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13),
+             (c14, s14))
+    return _assemble(mech, m, positions, rates, accelerations, units)
 
 
 def initial_state(mech: Mechanism) -> State:
@@ -587,7 +656,7 @@ def at_rest(mech: Mechanism, state: State) -> State:
         return state  # already still: the same object (a held pose is one State)
     positions = tuple(float(getattr(state, name)) for name in _POSITIONS)
     zeros = (0.0,) * len(_RATES)
-    return _assemble(mech, SCALAR, positions, zeros, zeros)
+    return State(*_assemble(mech, SCALAR, positions, zeros, zeros))
 
 
 #: Largest Eq. 23 loop-closure error (m) of a State that may be published:
@@ -761,7 +830,7 @@ class ForwardTracker:
         signs.append(b2)
         b3 = self._decide(2, _bucket_positions(mech, m, c12, s12, float(b.bucket)), b.bucket)
         signs.append(b3)
-        state = _forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
+        state = State(*_forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3))
         if commit:
             self.commit(state)
         return state

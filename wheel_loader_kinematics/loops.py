@@ -32,9 +32,11 @@ __all__ = [
     'acc_term',
     'add_terms',
     'dyad',
+    'dyad_rates',
     'residual',
     'solve2',
     'unknown_acc_coefficient',
+    'vector_rates',
     'vel_term',
     'xp',
 ]
@@ -149,7 +151,8 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     product a x b, which picks the assembly branch: th_a = phi - cross_sign *
     gamma.  The directions come from the vectors themselves (a = ra (cos
     th_a, sin th_a), b = c - a), so the trigonometric functions of the
-    angles need not be evaluated again.
+    angles need not be evaluated again; both are unit vectors, so that the
+    loop closed with them shows its gap where it cannot close.
 
     Returns ``(th_a, th_b, cos_gamma, cos_a, sin_a, cos_b, sin_b)``;
     ``|cos_gamma| > 1`` means the loop cannot close (the caller raises;
@@ -158,18 +161,50 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     """
     if m is None:
         m = xp(cx, cy, ra, rb, cross_sign)
-    d = m.hypot(cx, cy)
+    d2 = cx * cx + cy * cy
+    d = m.sqrt(d2)
     ux = cx / d
     uy = cy / d
-    cos_gamma = (ra * ra + d * d - rb * rb) / (2.0 * ra * d)
+    cos_gamma = (ra * ra + d2 - rb * rb) / (2.0 * ra * d)
     cg = m.clip(cos_gamma, -1.0, 1.0)
     sg = cross_sign * m.sqrt(1.0 - cg * cg)
     cos_a = ux * cg + uy * sg
     sin_a = uy * cg - ux * sg
     bx = cx - ra * cos_a
     by = cy - ra * sin_a
+    lb = m.sqrt(bx * bx + by * by)  # rb, unless the loop cannot close (cos_gamma clipped)
     return (m.atan2(sin_a, cos_a), m.atan2(by, bx), cos_gamma,
-            cos_a, sin_a, bx / rb, by / rb)
+            cos_a, sin_a, bx / lb, by / lb)
+
+
+def dyad_rates(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
+               vx: Real, vy: Real) -> tuple[Real, Real]:
+    """
+    Angular rates of the two links of a dyad: i (ra wa e^(i th_a) + rb wb e^(i th_b)) = -v.
+
+    The velocity equations of Eqs. 6, 10 and 14, solved in closed form by
+    projecting on the two link directions (``ca``... are their cosines and
+    sines, ``v = (vx, vy)`` the velocity of the other vectors of the loop):
+    ``wa = -(v . e_b) / (ra sin(th_b - th_a))``, ``wb = (v . e_a) / (rb
+    sin(th_b - th_a))``.  The angular accelerations (Eqs. 7, 11, 15) are the
+    same solution with ``v`` the known acceleration terms plus the links'
+    own centripetal terms ``-(ra wa^2 e_a + rb wb^2 e_b)``.  The sine is zero
+    at the dead point of the dyad (the rates are then infinite).
+    """
+    sine = ca * sb - sa * cb
+    return -(vx * cb + vy * sb) / (ra * sine), (vx * ca + vy * sa) / (rb * sine)
+
+
+def vector_rates(r: Real, c: Real, s: Real, vx: Real, vy: Real) -> tuple[Real, Real]:
+    """
+    Length rate and angular rate of one vector: r' e^(i th) + i r w e^(i th) = -v.
+
+    The velocity equations of a loop solved for its cylinder (Eqs. 6, 10 in
+    reverse): ``r' = -(v . e)``, ``w = (v x e) / r`` with ``e = (c, s)``.
+    The accelerations (Eqs. 7, 11) are the same solution with ``v`` the known
+    acceleration terms plus the vector's own ``-r w^2 e + 2 r' w i e``.
+    """
+    return -(vx * c + vy * s), (vx * s - vy * c) / r
 
 
 def add_terms(*terms: tuple[Real, Real]) -> tuple[Real, Real]:
