@@ -8,8 +8,10 @@ Run: ``python bench/bench_core.py [--batch 1000000]``.  Measures
 * the whole 18 s case study sampled at 1 kHz by the exact method (s);
 * the cost of the ODE method relative to the exact one on the same samples.
 
-Each figure is the best of a few repeats (least disturbed by other load),
-printed beside its target.
+Each figure is the best of a few repeats of the CPU time of this process
+(``time.process_time``: on a shared machine the wall-clock time also counts
+the time other processes hold the cores), printed beside its target and
+its ratio to the target.
 """
 
 from __future__ import annotations
@@ -26,19 +28,19 @@ from wheel_loader_kinematics.compound import forward, inverse
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.simulate import case_times, simulate_exact, simulate_ode
 
-TARGET_SINGLE_US = 20.0
+TARGET_SINGLE_US = 10.0
 TARGET_BATCH_POSES_PER_S = 5e6
 TARGET_CASE_S = 0.1
 
 
 def best_time(function: Callable[[], Any], repeat: int = 5, number: int = 1) -> float:
-    """Return the best wall-clock time of ``number`` calls, over ``repeat`` runs (s)."""
+    """Return the best CPU time of ``number`` calls, over ``repeat`` runs, per call (s)."""
     best = float('inf')
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         for _ in range(number):
             function()
-        best = min(best, (time.perf_counter() - start) / number)
+        best = min(best, (time.process_time() - start) / number)
     return best
 
 
@@ -62,9 +64,10 @@ def main(argv: list[str] | None = None) -> int:
                        repeat=5, number=n_single) * 1e6
     single_inv = best_time(lambda: inverse(mech, 1.8, 1.3, 0.1, 0.05, 0.01, -0.02),
                            repeat=5, number=n_single) * 1e6
-    print(f'single forward pose (pos+vel+acc, floats): {single:8.2f} us   '
-          f'target <= {TARGET_SINGLE_US:g} us   {_verdict(single <= TARGET_SINGLE_US)}')
-    print(f'single inverse pose (pos+vel+acc, floats): {single_inv:8.2f} us   (no target)')
+    for name, us in (('forward', single), ('inverse', single_inv)):
+        print(f'single {name} pose (pos+vel+acc, floats): {us:8.2f} us   '
+              f'target <= {TARGET_SINGLE_US:g} us (time / target {us / TARGET_SINGLE_US:4.2f})   '
+              f'{_verdict(us <= TARGET_SINGLE_US)}')
 
     # A vectorised batch over the case study's workspace.
     rng = np.random.default_rng(0)
@@ -80,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, seconds in (('forward', batch_fwd), ('inverse', batch_inv)):
         rate = n / seconds
         print(f'batch {name} ({n:.0e} poses, pos+vel+acc): {rate:10.3e} poses/s '
-              f'({seconds * 1e3:7.1f} ms)   target >= {TARGET_BATCH_POSES_PER_S:.0e}   '
+              f'({seconds * 1e3:7.1f} ms)   target >= {TARGET_BATCH_POSES_PER_S:.0e} '
+              f'(rate / target {rate / TARGET_BATCH_POSES_PER_S:4.2f})   '
               f'{_verdict(rate >= TARGET_BATCH_POSES_PER_S)}')
 
     # The case study at 1 kHz.

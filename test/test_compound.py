@@ -478,14 +478,92 @@ def test_array_in_arrays_out(mech):
         assert isinstance(one.r3, float) and one.r3 == s.r3[1]
 
 
-def test_scalar_and_vector_paths_agree(mech):
-    r3 = np.array([2.2, 2.5, 2.8])
-    r8 = np.array([2.3, 2.4, 2.5])
-    vec = forward(mech, r3, r8, 0.01, 0.02, -0.01, 0.03)
-    for i in range(3):
-        one = forward(mech, float(r3[i]), float(r8[i]), 0.01, 0.02, -0.01, 0.03)
-        for name, value in one.columns().items():
-            assert value == pytest.approx(vec.columns()[name][i], abs=1e-13), name
+def _assert_one_pose_equals_sample(one, many, i, what):
+    """Assert that a float State equals sample i of an array State to 1e-15 relative."""
+    for name, value in one.columns().items():
+        other = many.columns()[name][i]
+        if name == 'dead_point':
+            assert value == other, (what, name)
+            continue
+        # Angles carry the absolute round-off of atan2 on (-pi, pi]; the scalar and the
+        # vector path differ only in the libm and numpy versions of atan2, asin, cos, sin.
+        scale = max(abs(value), abs(other), math.pi if name.startswith('theta') else 0.0)
+        assert abs(value - other) <= 1e-15 * scale, (what, name, value, other)
+
+
+def _solve_each(solve, columns, n, **kwargs):
+    """Solve each sample of ``columns`` on its own, with floats; errors as their reasons."""
+    out = []
+    for i in range(n):
+        try:
+            out.append(solve(*(float(c[i]) for c in columns), **kwargs))
+        except KinematicsError as exc:
+            out.append(exc.reason)
+    return out
+
+
+def _assert_paths_agree(solve, columns, what, **kwargs):
+    """Assert that the array solve of ``columns`` and the float solve of each sample agree."""
+    n = len(columns[0])
+    singles = _solve_each(solve, columns, n, **kwargs)
+    solved = [i for i, s in enumerate(singles) if isinstance(s, State)]
+    assert solved, what
+    many = solve(*(np.asarray(c)[solved] for c in columns), **kwargs)
+    for k, i in enumerate(solved):
+        _assert_one_pose_equals_sample(singles[i], many, k, (what, i))
+    for i, reason in enumerate(singles):
+        if not isinstance(reason, State):  # the array path refuses the same pose, same reason
+            with pytest.raises(KinematicsError) as info:
+                solve(*(np.asarray(c)[[i]] for c in columns), **kwargs)
+            assert info.value.reason == reason, (what, i)
+    return len(solved)
+
+
+def test_scalar_and_vector_paths_agree(mech, case):
+    # One kernel serves floats (math) and arrays (numpy): random poses on both branches of
+    # the forward (bucket) and the reverse (link) problem, the case study's passage of the
+    # bucket dead point, and every corner of the two strokes.
+    poses = _workspace(mech, 300, seed=21, margin=0.0)
+    forward_in = [poses.r3, poses.r8, poses.r3_dot, poses.r8_dot, poses.r3_ddot, poses.r8_ddot]
+    inverse_in = [poses.theta2, poses.theta14, poses.omega2, poses.omega14, poses.alpha2,
+                  poses.alpha14]
+    s = case.state
+    near = np.flatnonzero(s.transmission_bucket < 2.0 * DEAD_POINT_ANGLE)
+    dead_in = [np.asarray(getattr(s, name))[near] for name in compound._FORWARD_INPUTS]
+    corners = np.array([(r3, r8) for r3 in (mech.r3_min, mech.r3_max)
+                        for r8 in (mech.r8_min, mech.r8_max)]).T
+    corner_in = [corners[0], corners[1], *np.full((4, 4), 0.05)]
+    for sign in (1, -1):
+        b = dataclasses.replace(mech.branch, bucket=sign, link=sign)
+        for what, columns in (('random', forward_in), ('dead point', dead_in)):
+            assert _assert_paths_agree(
+                lambda *a, **k: forward(mech, *a, **k), columns, what, branch=b) > 0
+        _assert_paths_agree(lambda *a, **k: forward(mech, *a, **k), corner_in, 'corners',
+                            branch=b)
+        assert _assert_paths_agree(lambda *a, **k: inverse(mech, *a, **k), inverse_in,
+                                   'inverse', branch=b, check_stroke=False) > 0
+    assert np.any(s.dead_point[near]) and not np.all(s.dead_point[near])
+
+
+def test_mechanism_parameters_broadcast_over_designs(mech):
+    # A population of designs as array-valued lengths solves like one design at a time.
+    n = 7
+    spread = np.linspace(-0.01, 0.01, n)
+    designs = dataclasses.replace(mech, r2=mech.r2 + spread, r9=mech.r9 - spread,
+                                  r13=mech.r13 + spread, r14=mech.r14 + spread / 2)
+    r3, r8 = np.full(n, 2.4), np.linspace(2.2, 2.5, n)
+    th2, th14 = np.linspace(1.6, 2.4, n), np.full(n, 1.3)
+    many_f = forward(designs, r3, r8, 0.01, -0.02, 0.001, 0.002)
+    many_i = inverse(designs, th2, th14, 0.1, 0.05, 0.01, -0.02, check_stroke=False)
+    for i in range(n):
+        one = dataclasses.replace(mech, r2=float(designs.r2[i]), r9=float(designs.r9[i]),
+                                  r13=float(designs.r13[i]), r14=float(designs.r14[i]))
+        _assert_one_pose_equals_sample(
+            forward(one, float(r3[i]), float(r8[i]), 0.01, -0.02, 0.001, 0.002), many_f, i, i)
+        _assert_one_pose_equals_sample(
+            inverse(one, float(th2[i]), float(th14[i]), 0.1, 0.05, 0.01, -0.02,
+                    check_stroke=False), many_i, i, i)
+    assert np.ptp(many_f.theta14) > 1e-3
 
 
 def test_forward_on_an_explicit_branch_is_the_mirror_pose(mech):

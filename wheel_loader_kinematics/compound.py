@@ -21,6 +21,7 @@ motion continuously and change branch where the motion passes a dead point
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, fields
 import math
 from typing import Any
@@ -82,7 +83,7 @@ class KinematicsError(ValueError):
         self.index = index
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True)
 class State:
     """
     Every angle and length of the compound mechanism with their rates.
@@ -159,6 +160,19 @@ class State:
 _STATE_FIELDS = tuple(f.name for f in fields(State))
 
 
+def _state(values: Iterable[Real]) -> State:
+    """
+    Make a State from its values in field order, equal to ``State(*values)``.
+
+    Fills the instance's attributes at once instead of one frozen-dataclass
+    ``__setattr__`` per field: a third of the cost, a large part of solving
+    one pose.
+    """
+    state = object.__new__(State)
+    state.__dict__.update(zip(_STATE_FIELDS, values, strict=True))
+    return state
+
+
 def _near(m: Any, theta: Real, reference: float) -> Real:
     """Return theta shifted by whole turns to lie within pi of ``reference``."""
     return theta - _TWO_PI * m.rint((theta - reference) * _PER_TURN)
@@ -174,6 +188,8 @@ def _fail_where(bad: Any, reason: str, message: str) -> None:
 
 
 def _check_finite(names: tuple[str, ...], values: tuple[Real, ...]) -> None:
+    if _all_floats(values) and math.isfinite(sum(values)):
+        return  # one pose, all finite (a sum that overflows is checked value by value)
     for name, value in zip(names, values, strict=True):
         if isinstance(value, np.ndarray):
             _fail_where(~np.isfinite(value), 'not_finite', f'{name} is not finite')
@@ -206,11 +222,6 @@ def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
         _fail_where(bad, f'loop{loop}_open', f'loop {loop} cannot close: {what}')
 
 
-def _transmission(m: Any, ca: Real, sa: Real, cb: Real, sb: Real) -> Real:
-    """Angle between two links from their cosines and sines, in [0, pi/2]; 0 at a dead point."""
-    return m.asin(m.minimum(m.absolute(ca * sb - sa * cb), 1.0))
-
-
 # --------------------------------------------------------------------------
 # The three loops, one stage each.  Positions by the dyad or the single
 # unknown vector; rates and accelerations in closed form from the same
@@ -221,36 +232,34 @@ def _transmission(m: Any, ca: Real, sa: Real, cb: Real, sb: Real) -> Real:
 
 def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real) -> tuple[Real, ...]:
     """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
-    cx, cy = -mech.r1 * math.cos(mech.theta1), -mech.r1 * math.sin(mech.theta1)
-    return dyad(cx, cy, mech.r2, r3, sign, m)
+    r1x, r1y = mech.fixed.r1
+    return dyad(-r1x, -r1y, mech.r2, r3, sign, m)
 
 
 def _bellcrank_positions(mech: Mechanism, m: Any, r8: Real, c10: Real, s10: Real,
                          sign: Real) -> tuple[Real, ...]:
     """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
-    cx = -(mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
-    cy = -(mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
-    return dyad(cx, cy, r8, mech.r9, sign, m)
+    r11x, r11y = mech.fixed.r11
+    return dyad(-(mech.r10 * c10 + r11x), -(mech.r10 * s10 + r11y), r8, mech.r9, sign, m)
 
 
 def _bucket_positions(mech: Mechanism, m: Any, c12: Real, s12: Real,
                       sign: Real) -> tuple[Real, ...]:
     """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
-    cx = -(mech.r12 * c12 + mech.r15 * math.cos(mech.theta15))
-    cy = -(mech.r12 * s12 + mech.r15 * math.sin(mech.theta15))
-    return dyad(cx, cy, mech.r13, mech.r14, sign, m)
+    r15x, r15y = mech.fixed.r15
+    return dyad(-(mech.r12 * c12 + r15x), -(mech.r12 * s12 + r15y), mech.r13, mech.r14, sign, m)
 
 
-def _rotate(c: Real, s: Real, angle: float) -> tuple[Real, Real]:
-    """Return cos and sin of (th + angle) from cos and sin of th."""
-    ca, sa = math.cos(angle), math.sin(angle)
+def _rotate(c: Real, s: Real, turn: tuple[float, float]) -> tuple[Real, Real]:
+    """Return cos and sin of (th + angle) from those of th and ``turn`` = (cos, sin) of angle."""
+    ca, sa = turn
     return c * ca - s * sa, s * ca + c * sa
 
 
 def _bellcrank_relative(mech: Mechanism, c2: Real, s2: Real, c9: Real,
                         s9: Real) -> tuple[Real, Real]:
     """Return cos and sin of th12 = th9 - th2 - bellcrank_offset (the bellcrank is rigid)."""
-    cb, sb = _rotate(c2, s2, mech.bellcrank_offset)
+    cb, sb = _rotate(c2, s2, mech.fixed.bellcrank)
     return c9 * cb + s9 * sb, s9 * cb - c9 * sb
 
 
@@ -277,7 +286,7 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
                         radial3 * s3 + tangential3 * c3 + radial2 * s2)
 
     # Lift arm rigid: th10 = th2 + const.
-    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
 
     # Loop 2 (Eqs. 8-11): bucket cylinder r8 (sliding) and bellcrank r9; the
     # lift-arm side r10 turns with w2, a2.
@@ -336,7 +345,7 @@ def assemble_state(mech: Mechanism, m: Any = None, **values: Real) -> State:
     """Make a State from solved values: adds loop errors (Eqs. 17-23) and transmission angles."""
     if m is None:
         m = xp(*values.values())
-    return State(*_assemble(mech, m, tuple(values[name] for name in _POSITIONS),
+    return _state(_assemble(mech, m, tuple(values[name] for name in _POSITIONS),
                             tuple(values[name] for name in _RATES),
                             tuple(values[name] for name in _ACCELERATIONS)))
 
@@ -355,11 +364,11 @@ def _assemble(mech: Mechanism, m: Any, positions: tuple[Real, ...], rates: tuple
     if units is None:
         units = tuple((m.cos(theta), m.sin(theta)) for theta in positions[2:])
     e1, e2, e3 = _closure(mech, m, positions[0], positions[1], units)
-    (c2, s2), (c3, s3), (c8, s8), (c9, s9), _, (c12, s12), (c13, s13), (c14, s14) = units
-    mu_lift = _transmission(m, c2, s2, c3, s3)
-    mu_bellcrank = _transmission(m, c8, s8, c9, s9)
-    mu_bucket = _transmission(m, c13, s13, c14, s14)
-    mu_link = _transmission(m, c12, s12, c13, s13)
+    u2, u3, u8, u9, _, u12, u13, u14 = units
+    # The angle between the links of each dyad, folded into [0, pi/2]: 0 at a dead point.
+    mu_lift, mu_bellcrank, mu_bucket, mu_link = (
+        m.asin(m.minimum(m.absolute(ca * sb - sa * cb), 1.0))
+        for (ca, sa), (cb, sb) in ((u2, u3), (u8, u9), (u13, u14), (u12, u13)))
     dead = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket) < DEAD_POINT_ANGLE
     if not isinstance(dead, np.ndarray):
         dead = bool(dead)
@@ -376,13 +385,13 @@ def _closure(mech: Mechanism, m: Any, r3: Real, r8: Real,
     th12, th13, th14; each residual is the sum of the loop's vectors.
     """
     (c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13), (c14, s14) = units
-    r1, r11, r15 = mech.r1, mech.r11, mech.r15
-    ex1 = r1 * math.cos(mech.theta1) + mech.r2 * c2 + r3 * c3
-    ey1 = r1 * math.sin(mech.theta1) + mech.r2 * s2 + r3 * s3
-    ex2 = r8 * c8 + mech.r9 * c9 + mech.r10 * c10 + r11 * math.cos(mech.theta11)
-    ey2 = r8 * s8 + mech.r9 * s9 + mech.r10 * s10 + r11 * math.sin(mech.theta11)
-    ex3 = mech.r13 * c13 + mech.r14 * c14 + mech.r12 * c12 + r15 * math.cos(mech.theta15)
-    ey3 = mech.r13 * s13 + mech.r14 * s14 + mech.r12 * s12 + r15 * math.sin(mech.theta15)
+    (r1x, r1y), (r11x, r11y), (r15x, r15y) = mech.fixed[:3]
+    ex1 = r1x + mech.r2 * c2 + r3 * c3
+    ey1 = r1y + mech.r2 * s2 + r3 * s3
+    ex2 = r8 * c8 + mech.r9 * c9 + mech.r10 * c10 + r11x
+    ey2 = r8 * s8 + mech.r9 * s9 + mech.r10 * s10 + r11y
+    ex3 = mech.r13 * c13 + mech.r14 * c14 + mech.r12 * c12 + r15x
+    ey3 = mech.r13 * s13 + mech.r14 * s14 + mech.r12 * s12 + r15y
     return (m.sqrt(ex1 * ex1 + ey1 * ey1), m.sqrt(ex2 * ex2 + ey2 * ey2),
             m.sqrt(ex3 * ex3 + ey3 * ey3))
 
@@ -454,23 +463,23 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     b = mech.branch if branch is None else branch
     signs = (float(b.lift), float(b.bellcrank), float(b.bucket))
     if floats:
-        return State(*_forward(mech, SCALAR, *args, *signs))
+        return _state(_forward(mech, SCALAR, *args, *signs))
     return _chunked(_forward, mech, *args, *signs)
 
 
 #: Arrays longer than this are solved block by block: the temporaries of a
 #: block stay in cache, which is faster than one pass over a long array.
-_CHUNK = 4096
+_CHUNK = 8192
 
 
 def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
     """Run ``solve(mech, m, *args)`` on floats, or on arrays block by block, into one State."""
     arrays = [a for a in args if isinstance(a, np.ndarray)]
     if not arrays:
-        return State(*solve(mech, SCALAR, *args))
+        return _state(solve(mech, SCALAR, *args))
     shape, n = arrays[0].shape, arrays[0].size
     if n <= _CHUNK:
-        return State(*solve(mech, VECTOR, *args))
+        return _state(solve(mech, VECTOR, *args))
     flat = [a.reshape(-1) if isinstance(a, np.ndarray) else a for a in args]
     columns: list[np.ndarray] = []
     filled: list[tuple[int, np.ndarray]] = []  # (field, column) of the solved fields
@@ -485,13 +494,13 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
             columns, filled = _columns(part, block, flat, n)
         for field, column in filled:
             column[start:start + _CHUNK] = part[field]
-    return State(*(column.reshape(shape) for column in columns))
+    return _state(column.reshape(shape) for column in columns)
 
 
 def _columns(part: tuple[Real, ...], block: list[Real], inputs: list[Real],
              n: int) -> tuple[list[np.ndarray], list[tuple[int, np.ndarray]]]:
     """
-    The arrays of a State solved block by block, from the values of its first block.
+    Return the arrays of a State solved block by block, from the values of its first block.
 
     A field that is an input is that input, a field that repeats an earlier
     one (omega10 = omega2) is the same array, as when solved in one block;
@@ -533,7 +542,7 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
         args = tuple(_broadcast(*args))
     _check_finite(_INVERSE_INPUTS, args)
     link = float((mech.branch if branch is None else branch).link)
-    state = (State(*_inverse(mech, SCALAR, *args, link)) if floats
+    state = (_state(_inverse(mech, SCALAR, *args, link)) if floats
              else _chunked(_inverse, mech, *args, link))
     if check_stroke:
         _check_stroke(mech, state.r3, state.r8)
@@ -553,8 +562,9 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
 
     # Loop 3 (Eqs. 12-15): r12 e^(i th12) + r13 e^(i th13) = -(r14, r15 terms).
     c14, s14 = m.cos(th14), m.sin(th14)
-    cx = -(r14 * c14 + mech.r15 * math.cos(mech.theta15))
-    cy = -(r14 * s14 + mech.r15 * math.sin(mech.theta15))
+    r15x, r15y = mech.fixed.r15
+    cx = -(r14 * c14 + r15x)
+    cy = -(r14 * s14 + r15y)
     th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, r12, r13, link, m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
     v14 = r14 * w14
@@ -571,13 +581,14 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     a9 = a12 + a2
     th10 = th2 + mech.lift_arm_offset
     c2, s2 = m.cos(th2), m.sin(th2)
-    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
-    cb, sb = _rotate(c12, s12, mech.bellcrank_offset)
+    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
+    cb, sb = _rotate(c12, s12, mech.fixed.bellcrank)
     c9, s9 = cb * c2 - sb * s2, sb * c2 + cb * s2
 
     # Loop 2 (Eqs. 8-11): r8 e^(i th8) = -(r9, r10, r11 terms); unknowns r8', w8.
-    px = -(r9 * c9 + r10 * c10 + mech.r11 * math.cos(mech.theta11))
-    py = -(r9 * s9 + r10 * s10 + mech.r11 * math.sin(mech.theta11))
+    r11x, r11y = mech.fixed.r11
+    px = -(r9 * c9 + r10 * c10 + r11x)
+    py = -(r9 * s9 + r10 * s10 + r11y)
     r8 = m.sqrt(px * px + py * py)
     th8 = m.atan2(py, px)
     c8, s8 = px / r8, py / r8
@@ -594,8 +605,9 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
         + radial10 * s10 + tangential10 * c10)
 
     # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
-    px = -(mech.r1 * math.cos(mech.theta1) + r2 * c2)
-    py = -(mech.r1 * math.sin(mech.theta1) + r2 * s2)
+    r1x, r1y = mech.fixed.r1
+    px = -(r1x + r2 * c2)
+    py = -(r1y + r2 * s2)
     r3 = m.sqrt(px * px + py * py)
     th3 = m.atan2(py, px)
     c3, s3 = px / r3, py / r3
@@ -656,7 +668,7 @@ def at_rest(mech: Mechanism, state: State) -> State:
         return state  # already still: the same object (a held pose is one State)
     positions = tuple(float(getattr(state, name)) for name in _POSITIONS)
     zeros = (0.0,) * len(_RATES)
-    return State(*_assemble(mech, SCALAR, positions, zeros, zeros))
+    return _state(_assemble(mech, SCALAR, positions, zeros, zeros))
 
 
 #: Largest Eq. 23 loop-closure error (m) of a State that may be published:
@@ -774,7 +786,7 @@ def track_forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: 
     # Loop by loop: loop 2 depends on loop 1's branch, loop 3 on loop 2's.
     b1 = _track_signs(_lift_positions(mech, m, r3, 1.0), float(b.lift))
     _, _, _, c2, s2, _, _ = _lift_positions(mech, m, r3, b1)
-    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
     b2 = _track_signs(_bellcrank_positions(mech, m, r8, c10, s10, 1.0), float(b.bellcrank))
     _, _, _, _, _, c9, s9 = _bellcrank_positions(mech, m, r8, c10, s10, b2)
     c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
@@ -820,7 +832,7 @@ class ForwardTracker:
         b1 = self._decide(0, solution, b.lift)
         solution = _lift_positions(mech, m, r3, b1)
         c2, s2 = solution[3], solution[4]
-        c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+        c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
         signs.append(b1)
         solution = _bellcrank_positions(mech, m, r8, c10, s10, float(b.bellcrank))
         b2 = self._decide(1, solution, b.bellcrank)
@@ -830,7 +842,7 @@ class ForwardTracker:
         signs.append(b2)
         b3 = self._decide(2, _bucket_positions(mech, m, c12, s12, float(b.bucket)), b.bucket)
         signs.append(b3)
-        state = State(*_forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3))
+        state = _state(_forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3))
         if commit:
             self.commit(state)
         return state

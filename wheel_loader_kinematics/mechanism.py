@@ -31,9 +31,10 @@ configuration.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
+from functools import cached_property
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from wheel_loader_kinematics.loops import dyad, residual, SCALAR
 import yaml
@@ -45,6 +46,7 @@ __all__ = [
     'PrintedConfiguration',
     'InitialClosure',
     'PRINTED_CLOSURE_TOLERANCE',
+    'FixedVectors',
     'close_initial',
     'li2015',
     'mechanism_from_dict',
@@ -101,6 +103,23 @@ class PrintedConfiguration:
     theta14: float
 
 
+class FixedVectors(NamedTuple):
+    """
+    The loop vectors of fixed direction and the rigid-body turns, as (x, y) pairs.
+
+    ``r1``, ``r11``, ``r15``: r e^(i th) of the frame (loop 1), the frame
+    (loop 2) and the lift arm O4O5 (loop 3, lift-arm frame), m;
+    ``lift_arm``, ``bellcrank``: (cos, sin) of ``lift_arm_offset`` and
+    ``bellcrank_offset``.
+    """
+
+    r1: tuple[Any, Any]
+    r11: tuple[Any, Any]
+    r15: tuple[Any, Any]
+    lift_arm: tuple[float, float]
+    bellcrank: tuple[float, float]
+
+
 @dataclass(frozen=True)
 class Mechanism:
     """A compound three-loop front-end mechanism (lengths in m, angles in rad)."""
@@ -131,6 +150,16 @@ class Mechanism:
     r8_max: float
     initial: PrintedConfiguration
     branch: Branch = Branch()
+
+    @cached_property
+    def fixed(self) -> FixedVectors:
+        """The fixed vectors and turns, evaluated once per mechanism (every pose uses them)."""
+        return FixedVectors(
+            r1=(self.r1 * math.cos(self.theta1), self.r1 * math.sin(self.theta1)),
+            r11=(self.r11 * math.cos(self.theta11), self.r11 * math.sin(self.theta11)),
+            r15=(self.r15 * math.cos(self.theta15), self.r15 * math.sin(self.theta15)),
+            lift_arm=(math.cos(self.lift_arm_offset), math.sin(self.lift_arm_offset)),
+            bellcrank=(math.cos(self.bellcrank_offset), math.sin(self.bellcrank_offset)))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the description as plain data (the YAML schema, radians)."""
