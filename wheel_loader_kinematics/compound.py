@@ -461,7 +461,7 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     _check_finite(_FORWARD_INPUTS, args)
     _check_stroke(mech, args[0], args[1])
     b = mech.branch if branch is None else branch
-    signs = (float(b.lift), float(b.bellcrank), float(b.bucket))
+    signs = (b.lift, b.bellcrank, b.bucket)
     if floats:
         return _state(_forward(mech, SCALAR, *args, *signs))
     return _chunked(_forward, mech, *args, *signs)

@@ -153,7 +153,7 @@ class Mechanism:
 
     @cached_property
     def fixed(self) -> FixedVectors:
-        """The fixed vectors and turns, evaluated once per mechanism (every pose uses them)."""
+        """Return the fixed vectors and turns, evaluated once (every pose uses them)."""
         return FixedVectors(
             r1=(self.r1 * math.cos(self.theta1), self.r1 * math.sin(self.theta1)),
             r11=(self.r11 * math.cos(self.theta11), self.r11 * math.sin(self.theta11)),
