@@ -8,9 +8,11 @@ from wheel_loader_kinematics.loops import (
     acc_term,
     add_terms,
     dyad,
+    dyad_rates,
     residual,
     solve2,
     unknown_acc_coefficient,
+    vector_rates,
     vel_term,
 )
 
@@ -64,6 +66,18 @@ def test_dyad_that_cannot_close_reports_cos_beyond_one():
     assert abs(dyad(0.1, 0.0, 3.0, 1.0, 1.0)[2]) > 1.0      # too close together
 
 
+def test_dyad_that_cannot_close_returns_unit_vectors_that_show_the_gap():
+    # 1 um too far apart: the links in line, and the loop closed with their unit vectors
+    # opens by that gap (what the loop errors of a State report).
+    for sign in (1.0, -1.0):
+        _, _, cos_gamma, ca, sa, cb, sb = dyad(2.000001, 0.0, 1.2, 0.8, sign)
+        assert cos_gamma > 1.0
+        assert math.hypot(ca, sa) == pytest.approx(1.0, abs=1e-15)
+        assert math.hypot(cb, sb) == pytest.approx(1.0, abs=1e-15)
+        gap = math.hypot(1.2 * ca + 0.8 * cb - 2.000001, 1.2 * sa + 0.8 * sb)
+        assert gap == pytest.approx(1e-6, rel=1e-6)
+
+
 def test_solve2_against_numpy():
     rng = np.random.default_rng(3)
     a = rng.normal(size=(200, 2, 2))
@@ -76,6 +90,32 @@ def test_solve2_against_numpy():
     # Scalars too.
     su, sv, _ = solve2(2.0, 0.0, 1.0, 3.0, 4.0, 6.0)   # 2u + v = 4, 3v = 6
     assert (su, sv) == pytest.approx((1.0, 2.0))
+
+
+def test_dyad_rates_and_vector_rates_solve_the_loop_equation():
+    # Against numpy's solve of the same 2x2 systems (the matrices of Eqs. 6/7, 10/11, 14/15),
+    # and the loop equation itself closed by the result.
+    rng = np.random.default_rng(4)
+    n = 200
+    ra, rb = rng.uniform(0.5, 2.0, (2, n))
+    tha, thb = rng.uniform(-math.pi, math.pi, (2, n))
+    vx, vy = rng.normal(size=(2, n))
+    ca, sa, cb, sb = np.cos(tha), np.sin(tha), np.cos(thb), np.sin(thb)
+    wa, wb = dyad_rates(ra, ca, sa, rb, cb, sb, vx, vy)
+    matrix = np.stack([np.stack([-ra * sa, -rb * sb], -1), np.stack([ra * ca, rb * cb], -1)], -2)
+    expected = np.linalg.solve(matrix, -np.stack([vx, vy], -1)[..., None])[..., 0]
+    np.testing.assert_allclose(np.stack([wa, wb], -1), expected, rtol=1e-9, atol=1e-12)
+    closure = 1j * (ra * wa * np.exp(1j * tha) + rb * wb * np.exp(1j * thb)) + (vx + 1j * vy)
+    assert np.max(np.abs(closure)) < 1e-12 * np.max(np.abs(expected))
+    # One vector with unknown length rate and angular rate.
+    r_dot, w = vector_rates(ra, ca, sa, vx, vy)
+    closure = (r_dot + 1j * ra * w) * np.exp(1j * tha) + (vx + 1j * vy)
+    assert np.max(np.abs(closure)) < 1e-14
+    # Floats give the same numbers (one formula for both).
+    assert dyad_rates(float(ra[0]), float(ca[0]), float(sa[0]), float(rb[0]), float(cb[0]),
+                      float(sb[0]), float(vx[0]), float(vy[0])) == (wa[0], wb[0])
+    assert vector_rates(float(ra[0]), float(ca[0]), float(sa[0]), float(vx[0]),
+                        float(vy[0])) == (r_dot[0], w[0])
 
 
 class _Smooth:
