@@ -545,6 +545,26 @@ def test_scalar_and_vector_paths_agree(mech, case):
     assert np.any(s.dead_point[near]) and not np.all(s.dead_point[near])
 
 
+def test_a_batch_solved_in_blocks_equals_its_blocks_solved_alone(mech):
+    # Longer than one block of the solver: the same numbers as each block on its own, and
+    # the same sharing (inputs copied once, omega10 = omega2 one array) as a short batch.
+    poses = _workspace(mech, 3 * compound._CHUNK // 2, seed=5)
+    inputs = [np.asarray(getattr(poses, name)) for name in compound._FORWARD_INPUTS]
+    long = forward(mech, *inputs)
+    for start in (0, compound._CHUNK):
+        part = forward(mech, *(a[start:start + compound._CHUNK] for a in inputs))
+        for name, value in part.columns().items():
+            np.testing.assert_array_equal(long.columns()[name][start:start + compound._CHUNK],
+                                          value, err_msg=name)
+    for state in (long, part):
+        assert state.omega10 is state.omega2 and state.alpha10 is state.alpha2
+        assert not np.shares_memory(state.r3, inputs[0])
+    back = inverse(mech, long.theta2, long.theta14, long.omega2, long.omega14, long.alpha2,
+                   long.alpha14)
+    assert back.omega10 is back.omega2 and not np.shares_memory(back.theta2, long.theta2)
+    np.testing.assert_allclose(back.r8, long.r8, rtol=0, atol=1e-12)
+
+
 def test_mechanism_parameters_broadcast_over_designs(mech):
     # A population of designs as array-valued lengths solves like one design at a time.
     n = 7

@@ -494,7 +494,8 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
             columns, filled = _columns(part, block, flat, n)
         for field, column in filled:
             column[start:start + _CHUNK] = part[field]
-    return _state(column.reshape(shape) for column in columns)
+    shaped: dict[int, np.ndarray] = {}  # one view per array: repeated fields stay one array
+    return _state(shaped.setdefault(id(column), column.reshape(shape)) for column in columns)
 
 
 def _columns(part: tuple[Real, ...], block: list[Real], inputs: list[Real],
@@ -510,13 +511,16 @@ def _columns(part: tuple[Real, ...], block: list[Real], inputs: list[Real],
     solved = []
     for field, value in enumerate(part):
         given = [a for a, b in zip(inputs, block, strict=True) if b is value]
-        repeated = [columns[k] for k in range(field) if part[k] is value]
-        columns[field] = given[0] if given else repeated[0] if repeated else None
-        if columns[field] is None:
+        if given:
+            columns[field] = given[0]
+        elif not any(part[k] is value for k in range(field)):
             solved.append(field)
     rows = iter(np.empty((len(solved) - 1, n)))
     for field in solved:
         columns[field] = np.empty(n, dtype=bool) if field == len(part) - 1 else next(rows)
+    for field, value in enumerate(part):
+        if columns[field] is None:  # a repeat: the array of the field it repeats
+            columns[field] = columns[next(k for k in range(field) if part[k] is value)]
     return columns, [(field, columns[field]) for field in solved]
 
 
