@@ -269,21 +269,21 @@
       <child link="${prefix}bellcrank" />
       <origin xyz="-1.0000000000000002 0 2.4" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.2035936976252479" upper="0.21873121970892037" effort="0" velocity="0" />
+      <limit lower="-0.20359369762524746" upper="0.21873121970892037" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}link_joint" type="revolute">
       <parent link="${prefix}bellcrank" />
       <child link="${prefix}link" />
       <origin xyz="-0.8739930205290687 0 0.485938473540092" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.2405326654050783" upper="0.9303716206831198" effort="0" velocity="0" />
+      <limit lower="-0.2405326654050783" upper="0.930371620683119" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_joint" type="revolute">
       <parent link="${prefix}lift_arm" />
       <child link="${prefix}bucket" />
       <origin xyz="-1.4838461538461543 0 3.561230769230769" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.4329781897811955" upper="2.785303973968942" effort="0" velocity="0" />
+      <limit lower="-0.43297818978119595" upper="2.785303973968942" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}lift_cylinder_joint" type="revolute">
       <parent link="${prefix}base_link" />
@@ -304,7 +304,7 @@
       <child link="${prefix}bucket_cylinder_barrel" />
       <origin xyz="0 0 0" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.3300289723545229" upper="1.375559335197559" effort="0" velocity="0" />
+      <limit lower="-0.3300289723545229" upper="1.3755593351975586" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_cylinder_rod_joint" type="prismatic">
       <parent link="${prefix}bucket_cylinder_barrel" />

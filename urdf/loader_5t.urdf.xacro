@@ -354,49 +354,49 @@
       <child link="${prefix}lift_arm" />
       <origin xyz="-0.6 0 2.0" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.056294126284998164" upper="1.370313911566028" effort="0" velocity="0" />
+      <limit lower="-0.056294126284998275" upper="1.3703139115660279" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bellcrank_joint" type="revolute">
       <parent link="${prefix}lift_arm" />
       <child link="${prefix}bellcrank" />
       <origin xyz="1.67 0 -0.9140000000000001" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.45247369662401593" upper="0.7742071394575056" effort="0" velocity="0" />
+      <limit lower="-0.45247369662401593" upper="0.7742071394575049" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}link_joint" type="revolute">
       <parent link="${prefix}bellcrank" />
       <child link="${prefix}link" />
       <origin xyz="0.33399999999999963 0 -0.8360000000000002" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-2.2125916649258373" upper="0.024999300608349293" effort="0" velocity="0" />
+      <limit lower="-2.212591664925836" upper="0.02499930060834885" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_joint" type="revolute">
       <parent link="${prefix}lift_arm" />
       <child link="${prefix}bucket" />
       <origin xyz="2.5719999999999996 0 -1.5450000000000004" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-2.237447669748035" upper="0.8405270199644881" effort="0" velocity="0" />
+      <limit lower="-2.2374476697480365" upper="0.8405270199644862" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}lift_cylinder_joint" type="revolute">
       <parent link="${prefix}base_link" />
       <child link="${prefix}lift_cylinder_barrel" />
       <origin xyz="-1.0999999999999999 0 0.55" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.018367756739698236" upper="0.32024465236151145" effort="0" velocity="0" />
+      <limit lower="-0.018367756739698236" upper="0.320244652361511" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}lift_cylinder_rod_joint" type="prismatic">
       <parent link="${prefix}lift_cylinder_barrel" />
       <child link="${prefix}lift_cylinder_rod" />
       <origin xyz="1.04 0 0.8919999999999999" />
       <axis xyz="0.7590504872441943 0 0.6510317640594435" />
-      <limit lower="-0.03013284027498586" upper="0.819867159725014" effort="723822.9473870883" velocity="0" />
+      <limit lower="-0.03013284027498564" upper="0.8198671597250142" effort="723822.9473870883" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_cylinder_joint" type="revolute">
       <parent link="${prefix}base_link" />
       <child link="${prefix}bucket_cylinder_barrel" />
       <origin xyz="-0.178 0 1.779" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.18949779424035904" upper="1.5226422266515542" effort="0" velocity="0" />
+      <limit lower="-0.18949779424035915" upper="1.5226422266515545" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_cylinder_rod_joint" type="prismatic">
       <parent link="${prefix}bucket_cylinder_barrel" />
