@@ -52,8 +52,8 @@ def start(kind: str, rate: int, probe: Probe) -> NodeProcess:
         command = [sys.executable, str(REPO / 'bench' / 'relay_node.py')]
         args = ['-p', f'rate_hz:={rate}']
     proc = NodeProcess(command, DOMAIN_ID, WORK / f'{kind}_{rate}', args, name=kind)
-    probe.joint_states.clear()
-    if not probe.wait_for(lambda: probe.joint_states, 30.0):
+    probe.loop_states.clear()
+    if not probe.wait_for(lambda: probe.loop_states, 30.0):
         raise RuntimeError(f'{kind} did not start:\n{proc.stderr()}')
     probe.wait_for(lambda: probe.cylinder_pub.get_subscription_count() > 0, 10.0)
     return proc
@@ -62,10 +62,10 @@ def start(kind: str, rate: int, probe: Probe) -> NodeProcess:
 def received_rate(probe: Probe, seconds: float) -> float:
     """Return joint_states per second over ``seconds`` (by their stamps)."""
     probe.spin(0.5)
-    probe.joint_states.clear()
+    probe.loop_states.clear()
     probe.spin(seconds)
     stamps = sorted(js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
-                    for js in probe.joint_states)
+                    for js in probe.loop_states)
     if len(stamps) < 2:
         return 0.0
     return (len(stamps) - 1) / (stamps[-1] - stamps[0])
@@ -97,12 +97,12 @@ def latency(kind: str, rate: int, probe: Probe, samples: int = 60) -> tuple[floa
         probe.spin(0.5)
         for k in range(samples):
             r3 = 2.3 + 1e-4 * k
-            probe.joint_states.clear()
+            probe.loop_states.clear()
             sent = time.perf_counter()
             probe.cylinder_pub.publish(JointState(name=['lift_cylinder', 'bucket_cylinder'],
                                                   position=[r3, 2.4]))
             if probe.wait_for(lambda r3=r3: any(js.position[0 if kind == 'relay' else 2] == r3
-                                                for js in probe.joint_states), 2.0):
+                                                for js in probe.loop_states), 2.0):
                 values.append((time.perf_counter() - sent) * 1e3)
             probe.spin(0.02 + random.uniform(0.0, 1.0 / rate))  # random phase to the tick
     finally:

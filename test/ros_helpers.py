@@ -40,7 +40,7 @@ REPO = Path(__file__).resolve().parents[1]
 #: machine (two checkouts, CI beside a developer) stay apart: give each copy its
 #: own base (0-90).
 DOMAIN_OFFSETS = {'node': 0, 'colcon': 1, 'markers': 2, 'bag': 3, 'replay': 4,
-                  'pipeline': 5, 'efforts': 6, 'guard': 7, 'recovery': 8}
+                  'pipeline': 5, 'efforts': 6, 'guard': 7, 'recovery': 8, 'robot': 10}
 
 
 def domain_for(module: str) -> int:
@@ -164,6 +164,7 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.joint_states: list[JointState] = []
+        self.loop_states: list[JointState] = []
         self.accelerations: list[JointTrajectory] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.namespace = namespace
@@ -176,10 +177,12 @@ class Probe:
             JointTrajectory, f'{namespace}/bucket_trajectory', qos)
 
     def subscribe(self, namespace: str) -> None:
-        """Record joint_states, joint_accelerations (under ``namespace``) and /diagnostics."""
+        """Record joint_states, loop_state, joint_accelerations (in ``namespace``), diagnostics."""
         node = self.node
         node.create_subscription(JointState, f'{namespace}/joint_states',
                                  self.joint_states.append, 1000)
+        node.create_subscription(JointState, f'{namespace}/loop_state',
+                                 self.loop_states.append, 1000)
         node.create_subscription(JointTrajectory, f'{namespace}/joint_accelerations',
                                  self.accelerations.append, 1000)
         node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
@@ -301,9 +304,9 @@ def cylinder_command(r3: float, r8: float, v3: float | None = None,
 
 
 def echo_of(probe: Probe, r3: float, r8: float) -> JointState | None:
-    """Wait for the joint_states that echo the commanded lengths exactly."""
+    """Wait for the loop_state that echoes the commanded lengths exactly."""
     def find() -> JointState | None:
-        for js in reversed(probe.joint_states):
+        for js in reversed(probe.loop_states):
             if js.position[2] == r3 and js.position[3] == r8:
                 return js
         return None

@@ -16,7 +16,7 @@ import sys
 
 import pytest
 from ros_helpers import domain_for, NodeProcess, Probe, REPO
-from wheel_loader_kinematics.messages import JOINT_NAMES
+from wheel_loader_kinematics.messages import LOOP_NAMES
 
 # Override to run two copies of the suite at once on one machine.
 DOMAIN_ID = domain_for('colcon')
@@ -83,9 +83,9 @@ def test_installed_node_publishes_joint_states(workspace, tmp_path):
         node = NodeProcess(command, DOMAIN_ID, tmp_path,
                            ['--params-file', str(params), '-p', 'joint_prefix:=colcon_'],
                            name='colcon_node', python_path=[str(site)])
-        assert probe.wait_for(lambda: len(probe.joint_states) >= 5, 30.0), node.stderr()
-        js = probe.joint_states[-1]
-        assert list(js.name) == [f'colcon_{n}' for n in JOINT_NAMES]
+        assert probe.wait_for(lambda: len(probe.loop_states) >= 5, 30.0), node.stderr()
+        js = probe.loop_states[-1]
+        assert list(js.name) == [f'colcon_{n}' for n in LOOP_NAMES]
         assert node.alive()
     finally:
         if node is not None:

@@ -18,7 +18,7 @@ import re
 
 from mcap.reader import make_reader
 import pytest
-from wheel_loader_kinematics.messages import JOINT_FIELDS
+from wheel_loader_kinematics.messages import LOOP_FIELDS
 from wheel_loader_kinematics.node import PARAMETERS
 import yaml
 
@@ -205,7 +205,7 @@ def test_foxglove_cylinder_plot_indexes_the_cylinder_joints():
     fields = []
     for path in paths:
         index = int(re.fullmatch(r'/joint_states\.position\[(\d+)\]', path['value']).group(1))
-        name, field = JOINT_FIELDS[index][:2]
+        name, field = LOOP_FIELDS[index][:2]
         assert name in path['label'].replace(' ', '_') and field in path['label'], path
         fields.append(field)
     assert fields == ['r3', 'r8']

@@ -12,8 +12,8 @@ from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.messages import (
     DIAGNOSTIC_NAME,
-    JOINT_FIELDS,
-    JOINT_NAMES,
+    LOOP_FIELDS,
+    LOOP_NAMES,
     ns_to_stamp,
     REJECTION_KINDS,
     Solver,
@@ -66,8 +66,8 @@ def values(diag):
 
 
 def joint(out, name):
-    i = JOINT_NAMES.index(name)
-    return out.joint_state.position[i], out.joint_state.velocity[i]
+    i = LOOP_NAMES.index(name)
+    return out.loop_state.position[i], out.loop_state.velocity[i]
 
 
 def test_stamp_round_trip():
@@ -80,12 +80,12 @@ def test_initial_configuration_before_any_input():
     solver = Solver(MECH)
     out = solver.tick(T0)
     init = compound.initial_state(MECH)
-    assert list(out.joint_state.name) == list(JOINT_NAMES)
-    assert stamp_to_ns(out.joint_state.header.stamp) == T0
-    assert out.joint_state.header.frame_id == 'base_link'
-    for k, (_, pos, vel, acc) in enumerate(JOINT_FIELDS):
-        assert out.joint_state.position[k] == getattr(init, pos)
-        assert out.joint_state.velocity[k] == getattr(init, vel)
+    assert list(out.loop_state.name) == list(LOOP_NAMES)
+    assert stamp_to_ns(out.loop_state.header.stamp) == T0
+    assert out.loop_state.header.frame_id == 'base_link'
+    for k, (_, pos, vel, acc) in enumerate(LOOP_FIELDS):
+        assert out.loop_state.position[k] == getattr(init, pos)
+        assert out.loop_state.velocity[k] == getattr(init, vel)
         assert out.accelerations.points[0].accelerations[k] == getattr(init, acc)
     status = out.diagnostics.status[0]
     assert status.name == DIAGNOSTIC_NAME
@@ -111,13 +111,13 @@ def test_cylinder_command_matches_forward_and_echoes_lengths():
     solver.on_cylinder_command(msg, T0)
     out = solver.tick(T0 + MS)
     ref = compound.forward(MECH, 2.55, 2.31, 0.05, -0.02)
-    assert out.joint_state.name[0] == 'wl/lift_arm'
-    assert out.joint_state.header.frame_id == 'chassis'
+    assert out.loop_state.name[0] == 'wl/lift_arm'
+    assert out.loop_state.header.frame_id == 'chassis'
     assert joint(out, 'lift_cylinder') == (2.55, 0.05)
     assert joint(out, 'bucket_cylinder') == (2.31, -0.02)
-    for k, (_, pos, vel, _) in enumerate(JOINT_FIELDS):
-        assert out.joint_state.position[k] == pytest.approx(getattr(ref, pos), abs=1e-12)
-        assert out.joint_state.velocity[k] == pytest.approx(getattr(ref, vel), abs=1e-12)
+    for k, (_, pos, vel, _) in enumerate(LOOP_FIELDS):
+        assert out.loop_state.position[k] == pytest.approx(getattr(ref, pos), abs=1e-12)
+        assert out.loop_state.velocity[k] == pytest.approx(getattr(ref, vel), abs=1e-12)
     assert values(out.diagnostics)['mode'] == 'cylinder'
     assert out.diagnostics.status[0].level == DiagnosticStatus.OK
 
@@ -130,9 +130,9 @@ def test_forward_velocity_by_finite_differences():
     poses = []
     for s in (-h, h):
         solver.on_cylinder_command(cylinder(r3 + v3 * s, r8 + v8 * s), T0)
-        poses.append(np.array(solver.tick(T0, diagnostics=False).joint_state.position))
+        poses.append(np.array(solver.tick(T0, diagnostics=False).loop_state.position))
     solver.on_cylinder_command(cylinder(r3, r8, v3, v8), T0)
-    vel = np.array(solver.tick(T0).joint_state.velocity)
+    vel = np.array(solver.tick(T0).loop_state.velocity)
     np.testing.assert_allclose(vel, (poses[1] - poses[0]) / (2 * h), atol=1e-6)
 
 
@@ -161,11 +161,11 @@ BAD_CYLINDER = {
 def test_bad_cylinder_command_rejected(kind):
     solver = Solver(MECH)
     solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
-    good = list(solver.tick(T0).joint_state.position)
+    good = list(solver.tick(T0).loop_state.position)
     for n, msg in enumerate(BAD_CYLINDER[kind], start=1):
         solver.on_cylinder_command(msg, T0 + n * MS)
         out = solver.tick(T0 + n * MS)
-        assert list(out.joint_state.position) == good  # last valid state kept
+        assert list(out.loop_state.position) == good  # last valid state kept
         assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
         kv = values(out.diagnostics)
         assert kv['last_rejection_kind'] == kind
@@ -230,11 +230,11 @@ BAD_TRAJECTORY = {
 def test_bad_trajectory_rejected(kind):
     solver = Solver(MECH)
     solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
-    good = list(solver.tick(T0).joint_state.position)
+    good = list(solver.tick(T0).loop_state.position)
     for n, msg in enumerate(BAD_TRAJECTORY[kind], start=1):
         solver.on_bucket_trajectory(msg, T0 + n * MS)
         out = solver.tick(T0 + n * MS)
-        assert list(out.joint_state.position) == good
+        assert list(out.loop_state.position) == good
         assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
         kv = values(out.diagnostics)
         assert kv['last_rejection_kind'] == kind
@@ -375,8 +375,8 @@ def test_trajectory_at_two_seconds_beyond_the_stroke_is_refused_on_arrival():
     assert solver.rejection_counts['lift_out_of_stroke'] == 1
     for k in range(0, 400, 7):
         out = solver.tick(T0 + k * 10 * MS)
-        assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
-        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+        assert list(out.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
+        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(LOOP_NAMES)
 
 
 def test_aborted_trajectory_holds_at_rest():
@@ -392,9 +392,9 @@ def test_aborted_trajectory_holds_at_rest():
     assert held.diagnostics.status[0].level == DiagnosticStatus.ERROR
     for later in (20, 500, 5000):
         out = solver.tick(T0 + 3 * 10**9 + later * MS)
-        assert list(out.joint_state.position) == list(held.joint_state.position)
-        assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
-        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+        assert list(out.loop_state.position) == list(held.loop_state.position)
+        assert list(out.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
+        assert list(out.accelerations.points[0].accelerations) == [0.0] * len(LOOP_NAMES)
     # The held pose is the last valid one (one tick of motion before the bound).
     assert joint(held, 'lift_arm')[0] == pytest.approx(joint(moving, 'lift_arm')[0], abs=1e-12)
 
@@ -447,7 +447,7 @@ def test_set_params_validates_and_keeps_trajectory_time_continuous():
     solver.tick(T0 + 3 * 10**9)
     assert solver.trajectory_time == pytest.approx(7.0)
     solver.set_params(SolverParams(joint_prefix='x_'))
-    assert solver.tick(T0).joint_state.name[0] == 'x_lift_arm'
+    assert solver.tick(T0).loop_state.name[0] == 'x_lift_arm'
 
 
 def test_malformed_message_objects_never_raise():
@@ -503,14 +503,14 @@ def test_a_replacing_trajectory_continues_the_motion_at_every_tick():
     np.testing.assert_allclose(same.accelerations.points[0].accelerations,
                                before.accelerations.points[0].accelerations, atol=1e-12)
     # Then every 10 ms tick moves on smoothly: steps no larger than the old motion's.
-    old_step = np.abs(np.subtract(before.joint_state.velocity, moving.joint_state.velocity))
+    old_step = np.abs(np.subtract(before.loop_state.velocity, moving.loop_state.velocity))
     previous = same
     for k in range(1, 50):
         out = solver.tick(at + k * 10 * MS)
-        dv = np.abs(np.subtract(out.joint_state.velocity, previous.joint_state.velocity))
-        dp = np.abs(np.subtract(out.joint_state.position, previous.joint_state.position))
+        dv = np.abs(np.subtract(out.loop_state.velocity, previous.loop_state.velocity))
+        dp = np.abs(np.subtract(out.loop_state.position, previous.loop_state.position))
         assert np.all(dv < 0.02), k
-        assert np.all(dp < 0.01 * (np.abs(previous.joint_state.velocity) + 0.05)), k
+        assert np.all(dp < 0.01 * (np.abs(previous.loop_state.velocity) + 0.05)), k
         previous = out
     assert np.all(old_step < 0.02)
 
@@ -520,9 +520,9 @@ def test_a_stale_cylinder_stream_is_held_at_rest():
     solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
     fresh = solver.tick(T0 + 100 * MS)
     assert joint(fresh, 'lift_cylinder')[1] == 0.05
-    assert any(abs(v) > 1e-3 for v in fresh.joint_state.velocity)
+    assert any(abs(v) > 1e-3 for v in fresh.loop_state.velocity)
     stale = solver.tick(T0 + 600 * MS)
-    assert list(stale.joint_state.position) == list(fresh.joint_state.position)
-    assert list(stale.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
-    assert list(stale.accelerations.points[0].accelerations) == [0.0] * len(JOINT_NAMES)
+    assert list(stale.loop_state.position) == list(fresh.loop_state.position)
+    assert list(stale.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
+    assert list(stale.accelerations.points[0].accelerations) == [0.0] * len(LOOP_NAMES)
     assert stale.diagnostics.status[0].level == DiagnosticStatus.WARN

@@ -35,7 +35,7 @@ from trajectory_msgs.msg import JointTrajectory
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.commander import case_trajectory
 from wheel_loader_kinematics.mechanism import li2015
-from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
+from wheel_loader_kinematics.messages import LOOP_FIELDS, LOOP_NAMES
 from wheel_loader_kinematics.motion import li2015_case, TrajectorySampler
 
 # Override to run two copies of the suite at once on one machine.
@@ -68,15 +68,15 @@ def stamp_ns(msg):
 
 def branch_of_joint_state(js):
     """Return the assembly branch of the configuration a JointState describes."""
-    angles = {pos: js.position[k] for k, (_, pos, _, _) in enumerate(JOINT_FIELDS)}
+    angles = {pos: js.position[k] for k, (_, pos, _, _) in enumerate(LOOP_FIELDS)}
     return compound.branch_of(SimpleNamespace(**angles))
 
 
 def test_initial_configuration_before_any_input(probe, kin_node):
-    js = probe.joint_states[0]
-    assert list(js.name) == list(JOINT_NAMES)
+    js = probe.loop_states[0]
+    assert list(js.name) == list(LOOP_NAMES)
     assert js.header.frame_id == 'base_link'
-    for k, (_, pos, _, _) in enumerate(JOINT_FIELDS):
+    for k, (_, pos, _, _) in enumerate(LOOP_FIELDS):
         assert js.position[k] == pytest.approx(getattr(INIT, pos), abs=1e-12)
         assert js.velocity[k] == 0.0
     found = probe.latest_diagnostic(predicate=lambda s, v: v['mode'] == 'initial')
@@ -101,7 +101,7 @@ def test_cylinder_commands_match_forward(probe, kin_node):
         assert js is not None, f'no JointState for r3={r3}, r8={r8}'
         ref = compound.forward(MECH, r3, r8, v3, v8)
         assert js.velocity[2] == v3 and js.velocity[3] == v8
-        for k, (name, pos, vel, _) in enumerate(JOINT_FIELDS):
+        for k, (name, pos, vel, _) in enumerate(LOOP_FIELDS):
             assert js.position[k] == pytest.approx(getattr(ref, pos), abs=1e-9), name
             assert js.velocity[k] == pytest.approx(getattr(ref, vel), abs=1e-9), name
     # joint_accelerations: same joints, same tick stamps, forward accelerations.
@@ -110,11 +110,11 @@ def test_cylinder_commands_match_forward(probe, kin_node):
     assert acc
     point = acc[-1].points[0]
     ref = compound.forward(MECH, *poses[-1])
-    assert list(acc[-1].joint_names) == list(JOINT_NAMES)
+    assert list(acc[-1].joint_names) == list(LOOP_NAMES)
     assert list(point.velocities)[3] == poses[-1][3]
-    for k, (name, _, _, alpha) in enumerate(JOINT_FIELDS):
+    for k, (name, _, _, alpha) in enumerate(LOOP_FIELDS):
         assert point.accelerations[k] == pytest.approx(getattr(ref, alpha), abs=1e-9), name
-    stamps = {stamp_ns(js) for js in probe.joint_states}
+    stamps = {stamp_ns(js) for js in probe.loop_states}
     assert stamp_ns(acc[-1]) in stamps
 
 
@@ -130,12 +130,12 @@ def test_case_study_trajectory_matches_inverse(probe, kin_node):
     sampler = TrajectorySampler(t, np.c_[motion.q1, motion.q2],
                                 np.c_[motion.q1_dot, motion.q2_dot],
                                 np.c_[motion.q1_ddot, motion.q2_ddot])
-    probe.joint_states.clear()
+    probe.loop_states.clear()
     probe.trajectory_pub.publish(msg)
     end = start + round(18.0 / TIME_SCALE * 1e9)
-    assert probe.wait_for(lambda: probe.joint_states and
-                          stamp_ns(probe.joint_states[-1]) > end + 100_000_000, 10.0)
-    during = [js for js in probe.joint_states if start <= stamp_ns(js) <= end]
+    assert probe.wait_for(lambda: probe.loop_states and
+                          stamp_ns(probe.loop_states[-1]) > end + 100_000_000, 10.0)
+    during = [js for js in probe.loop_states if start <= stamp_ns(js) <= end]
     assert len(during) > 100  # 2.25 s at 100 Hz
     worst_exact = worst_case = 0.0
     for js in during:
@@ -151,7 +151,7 @@ def test_case_study_trajectory_matches_inverse(probe, kin_node):
     assert worst_exact < 1e-9
     assert worst_case < 1e-4
     # Before the start the previous state is held; after the end the last point.
-    last = probe.joint_states[-1]
+    last = probe.loop_states[-1]
     assert last.position[2] == pytest.approx(CASE_END.r3, abs=1e-5)
     assert last.position[3] == pytest.approx(CASE_END.r8, abs=1e-5)
     found = probe.latest_diagnostic(after=end, predicate=lambda s, v: v['mode'] == 'trajectory')
@@ -174,7 +174,7 @@ def test_out_of_stroke_command_is_error_with_reason(probe, kin_node):
     status, values = found
     assert values['last_rejection_kind'] == 'lift_out_of_stroke'
     assert 'lift_out_of_stroke' in status.message
-    assert probe.joint_states[-1].position[2] == 2.5  # last valid state kept
+    assert probe.loop_states[-1].position[2] == 2.5  # last valid state kept
 
 
 def test_stale_input_warns(probe, kin_node):
@@ -228,7 +228,7 @@ def test_storm_of_malformed_messages(probe, kin_node):
     # The case study left the bucket on its other assembly branch (past the
     # dead point); the node stays on the branch the mechanism is on.
     ref = compound.forward(MECH, 2.55, 2.31, branch=branch_of_joint_state(js))
-    for k, (name, pos, _, _) in enumerate(JOINT_FIELDS):
+    for k, (name, pos, _, _) in enumerate(LOOP_FIELDS):
         assert js.position[k] == pytest.approx(getattr(ref, pos), abs=1e-9), name
     ok = probe.latest_diagnostic(after=after,
                                  predicate=lambda s, v: s.level == DiagnosticStatus.OK)
@@ -283,12 +283,12 @@ def test_parameter_changes_apply_atomically(probe, params):
     assert result.successful, result.reason
     after = probe.now_ns() + 200_000_000
     probe.spin(1.0)
-    stamps = [stamp_ns(js) for js in probe.joint_states if stamp_ns(js) > after]
+    stamps = [stamp_ns(js) for js in probe.loop_states if stamp_ns(js) > after]
     assert len(stamps) > 10
     assert statistics.median(np.diff(stamps)) == pytest.approx(20e6, rel=0.2)
     results = set_params(probe, params, rate_hz=100, frame_id='chassis')
     assert [r.successful for r in results] == [True, True]
-    assert probe.wait_for(lambda: probe.joint_states[-1].header.frame_id == 'chassis', 5.0)
+    assert probe.wait_for(lambda: probe.loop_states[-1].header.frame_id == 'chassis', 5.0)
 
 
 def run_commander(tmp_path, *args):
@@ -306,7 +306,7 @@ def test_commander_plays_the_case_study(probe, params, tmp_path):
     after = probe.now_ns()
     found = probe.latest_diagnostic(after=after, predicate=lambda s, v: v['mode'] == 'trajectory')
     assert found is not None and float(found[1]['trajectory_time']) >= 18.0
-    js = probe.wait_for(lambda: [j for j in probe.joint_states if stamp_ns(j) > after], 5.0)
+    js = probe.wait_for(lambda: [j for j in probe.loop_states if stamp_ns(j) > after], 5.0)
     assert js[-1].position[2] == pytest.approx(CASE_END.r3, abs=1e-5)
     assert js[-1].position[3] == pytest.approx(CASE_END.r8, abs=1e-5)
 

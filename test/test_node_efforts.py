@@ -18,7 +18,7 @@ from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.loader.dynamics import pin_forces_dynamic
 from wheel_loader_kinematics.loader.statics import cylinder_forces, payload_force
 from wheel_loader_kinematics.mechanism import li2015
-from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
+from wheel_loader_kinematics.messages import LOOP_NAMES, Solver, SolverParams, URDF_JOINTS
 
 DOMAIN_ID = domain_for('efforts')
 LINKAGE = load_linkage('loader_5t')
@@ -43,7 +43,7 @@ def kin_node(probe, tmp_path_factory):
 def _published(probe, r3, r8, count=3, after_ns=0):
     """Wait for joint_states echoing a command (stamped after ``after_ns``); return the last."""
     def find():
-        found = [js for js in probe.joint_states
+        found = [js for js in probe.loop_states
                  if js.position[2] == r3 and js.position[3] == r8
                  and js.header.stamp.sec * 10**9 + js.header.stamp.nanosec > after_ns]
         return found if len(found) >= count else None
@@ -67,11 +67,21 @@ def test_efforts_are_the_cylinder_forces_of_the_published_motion(probe, kin_node
     r3, r8, v3, v8 = 1.75, 1.62, 0.06, -0.04
     js = _command(probe, r3, r8, v3, v8)
     f3, f8, effort = _efforts(js)
-    assert len(js.effort) == len(JOINT_NAMES)
+    assert len(js.effort) == len(LOOP_NAMES)
     # The passive joints carry no actuator effort; nothing non-finite is published.
-    assert all(effort[name] == 0.0 for name in JOINT_NAMES
+    assert all(effort[name] == 0.0 for name in LOOP_NAMES
                if name not in ('lift_cylinder', 'bucket_cylinder'))
     assert all(math.isfinite(value) for value in js.effort)
+    # joint_states of the same tick: the same forces on the rods' prismatic joints.
+    stamp = (js.header.stamp.sec, js.header.stamp.nanosec)
+    urdf = probe.wait_for(lambda: next((m for m in probe.joint_states if (
+        m.header.stamp.sec, m.header.stamp.nanosec) == stamp), None), 5.0)
+    assert urdf is not None, 'no joint_states of the tick'
+    assert list(urdf.name) == list(URDF_JOINTS)
+    rods = dict(zip(urdf.name, urdf.effort, strict=True))
+    assert rods.pop('lift_cylinder_rod_joint') == f3
+    assert rods.pop('bucket_cylinder_rod_joint') == f8
+    assert set(rods.values()) == {0.0}
     # Rebuild the published motion (positions, rates; cylinder accelerations 0 in forward
     # mode) and solve it by Newton-Euler.
     state = forward(LINKAGE.mechanism, r3, r8, v3, v8)
@@ -112,9 +122,10 @@ def test_payload_mass_parameter(probe, kin_node):
 def test_a_description_without_masses_publishes_no_efforts():
     solver = Solver(li2015(), SolverParams(payload_mass=500.0))
     out = solver.tick(1_000_000_000)
+    assert list(out.loop_state.effort) == []
     assert list(out.joint_state.effort) == []
     keys = {kv.key for kv in out.diagnostics.status[0].values}
     assert 'lift_cylinder_force' not in keys
     with pytest.raises(ValueError, match='payload_mass'):
         SolverParams(payload_mass=-1.0).validate()
-    assert np.isfinite(Solver(LINKAGE.mechanism).tick(0).joint_state.effort[2])
+    assert np.isfinite(Solver(LINKAGE.mechanism).tick(0).loop_state.effort[2])

@@ -29,7 +29,7 @@ from test_messages import _point, _traj, dur
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.mechanism import li2015
-from wheel_loader_kinematics.messages import JOINT_FIELDS, JOINT_NAMES
+from wheel_loader_kinematics.messages import LOOP_FIELDS, LOOP_NAMES
 
 DOMAIN_ID = domain_for('guard')
 MECH = li2015()
@@ -58,7 +58,7 @@ def rejected(probe, kind, after):
 
 
 def assert_is(js, state):
-    for k, (name, pos, vel, _) in enumerate(JOINT_FIELDS):
+    for k, (name, pos, vel, _) in enumerate(LOOP_FIELDS):
         assert js.position[k] == pytest.approx(getattr(state, pos), abs=1e-9), name
         assert js.velocity[k] == pytest.approx(getattr(state, vel), abs=1e-9), name
 
@@ -97,11 +97,11 @@ def test_unreachable_trajectories_are_refused_and_the_node_holds(probe, kin_node
     assert found[1]['mode'] == 'cylinder'
     # Held: the last command at rest once stale (0.5 s), every rate zero, on its branch.
     probe.spin(0.8)
-    for js in probe.joint_states[-20:]:
+    for js in probe.loop_states[-20:]:
         assert js.position[2] == 2.5 and js.position[3] == 2.3
         assert all(math.isfinite(v) for v in (*js.position, *js.velocity))
-    held = probe.joint_states[-1]
-    assert list(held.velocity) == [0.0] * len(JOINT_NAMES)
+    held = probe.loop_states[-1]
+    assert list(held.velocity) == [0.0] * len(LOOP_NAMES)
     assert_is(held, compound.forward(MECH, 2.5, 2.3))
 
 
@@ -111,7 +111,7 @@ def test_absurd_rates_are_refused_and_nothing_non_finite_is_published(probe, kin
     after = probe.now_ns()
     probe.cylinder_pub.publish(cylinder_command(2.45, 2.3, *velocity))
     assert rejected(probe, 'speed_limit', after) is not None
-    for js in probe.joint_states:
+    for js in probe.loop_states:
         assert all(math.isfinite(v) for v in (*js.position, *js.velocity))
     for jt in probe.accelerations:
         assert all(math.isfinite(v) for v in jt.points[0].accelerations)
@@ -168,7 +168,7 @@ def test_diagnostics_keep_their_own_rate_when_the_ticks_are_slow(probe, kin_node
             return sum(start <= m.header.stamp.sec * 10**9 + m.header.stamp.nanosec < end
                        for m in messages)
 
-        ticks, diagnostics = count(probe.joint_states), count(probe.diagnostics)
+        ticks, diagnostics = count(probe.loop_states), count(probe.diagnostics)
         assert 1 <= ticks <= 4
         assert diagnostics >= 10 * ticks  # 20 Hz diagnostics against 1 Hz ticks
     finally:
@@ -210,7 +210,7 @@ def test_a_large_trajectory_is_checked_beside_the_ticks(probe, kin_node):
             break
     assert accepted > sent
     stamps = np.array([js.header.stamp.sec * 10**9 + js.header.stamp.nanosec
-                       for js in probe.joint_states])
+                       for js in probe.loop_states])
     during = np.sort(stamps[(stamps > sent) & (stamps < accepted)])
     # Preparing it took several ticks; the ticks went on meanwhile (100 Hz; a loaded
     # machine delivers fewer, but a stalled tick loop would deliver none).

@@ -44,16 +44,16 @@ NODE_ARGS = ['-p', 'rate_hz:=100', '-p', f'markers_rate_hz:={MARKERS_HZ}']
 
 
 class Outputs:
-    """The probe's recordings of one node's joint_states, bucket_tip and linkage_markers."""
+    """The probe's recordings of one node's loop_state, bucket_tip and linkage_markers."""
 
     def __init__(self, probe, namespace=''):
         qos = QoSProfile(depth=1000)
-        self.joint_states = []
+        self.loop_states = []
         self.tips = []
         self.markers = []
         node = probe.node
-        node.create_subscription(JointState, f'{namespace}/joint_states',
-                                 self.joint_states.append, qos)
+        node.create_subscription(JointState, f'{namespace}/loop_state',
+                                 self.loop_states.append, qos)
         node.create_subscription(PointStamped, f'{namespace}/bucket_tip', self.tips.append,
                                  qos)
         node.create_subscription(MarkerArray, f'{namespace}/linkage_markers',
@@ -97,13 +97,13 @@ def stamp_ns(msg):
 
 
 def echo_stamps(probe, out, r3, r8, count=1):
-    """Wait for ``count`` joint_states echoing the lengths; return their stamps."""
+    """Wait for ``count`` loop_state messages echoing the lengths; return their stamps."""
     def find():
-        stamps = [stamp_ns(js) for js in out.joint_states
+        stamps = [stamp_ns(js) for js in out.loop_states
                   if js.position[2] == r3 and js.position[3] == r8]
         return stamps if len(stamps) >= count else None
     stamps = probe.wait_for(find, 5.0)
-    assert stamps, f'no joint_states for r3={r3}, r8={r8}'
+    assert stamps, f'no loop_state for r3={r3}, r8={r8}'
     return set(stamps)
 
 
@@ -146,7 +146,7 @@ def test_bucket_tip_matches_forward(probe, out, kin_node, r3, r8, v3, v8):
     out.cylinder_pub.publish(cylinder(r3, r8, v3, v8))
     stamps = echo_stamps(probe, out, r3, r8)
     tip = first_with_stamp(probe, out.tips, stamps)
-    assert tip is not None, 'no bucket_tip stamped as the echoing joint_states'
+    assert tip is not None, 'no bucket_tip stamped as the echoing loop_state'
     ref = geometry.linkage_points(MECH, compound.forward(MECH, r3, r8, v3, v8))['T']
     assert tip.header.frame_id == 'base_link'
     assert tip.point.x == pytest.approx(ref[0], abs=1e-9)
@@ -155,9 +155,9 @@ def test_bucket_tip_matches_forward(probe, out, kin_node, r3, r8, v3, v8):
 
 
 def test_bucket_tip_every_tick(probe, out, kin_node):
-    probe.wait_for(lambda: len(out.joint_states) > 100, 5.0)
+    probe.wait_for(lambda: len(out.loop_states) > 100, 5.0)
     tips = {stamp_ns(t) for t in out.tips}
-    ticks = [stamp_ns(js) for js in out.joint_states]
+    ticks = [stamp_ns(js) for js in out.loop_states]
     window = set(ticks[-60:-10])  # both topics delivered by now
     assert len(window) == 50
     assert {s for s in tips if ticks[-60] <= s < ticks[-10]} == window
@@ -168,7 +168,7 @@ def test_markers_match_linkage_segments(probe, out, kin_node):
     out.cylinder_pub.publish(cylinder(r3, r8))
     stamps = echo_stamps(probe, out, r3, r8, count=15)  # > one marker period
     array = first_with_stamp(probe, out.markers, stamps)
-    assert array is not None, 'no linkage_markers stamped as the echoing joint_states'
+    assert array is not None, 'no linkage_markers stamped as the echoing loop_state'
     state = compound.forward(MECH, r3, r8)
     markers = by_id(array)
     assert sorted(markers) == list(range(len(BODIES) + 1))
@@ -208,7 +208,7 @@ def test_markers_match_linkage_segments(probe, out, kin_node):
 
 
 def test_markers_at_markers_rate_hz(probe, out, kin_node):
-    after = stamp_ns(out.joint_states[-1])
+    after = stamp_ns(out.loop_states[-1])
     probe.spin(1.0)
     stamps = [stamp_ns(m) for m in out.markers if stamp_ns(m) > after]
     assert len(stamps) >= 10
@@ -234,10 +234,10 @@ def test_markers_rate_zero_disables_and_clears(probe, out, params):
     assert cleared and len(cleared) == 1
     assert cleared[0].markers[0].ns == NAMESPACE
     count = len(out.markers)
-    ticks, tips = len(out.joint_states), len(out.tips)
+    ticks, tips = len(out.loop_states), len(out.tips)
     probe.spin(1.0)
     assert len(out.markers) == count, 'linkage_markers published with markers_rate_hz 0'
-    assert len(out.joint_states) > ticks + 50
+    assert len(out.loop_states) > ticks + 50
     assert len(out.tips) > tips + 50  # the tip keeps coming
     # Back on: markers again, in the new frame_id like the tip.
     results = set_params(probe, params, markers_rate_hz=MARKERS_HZ, frame_id='chassis')

@@ -7,7 +7,7 @@ import re
 import pytest
 from wheel_loader_kinematics.compound import State
 from wheel_loader_kinematics.descriptions import load_mechanism
-from wheel_loader_kinematics.messages import JOINT_FIELDS, Solver, SolverParams
+from wheel_loader_kinematics.messages import LOOP_FIELDS, Solver, SolverParams
 from wheel_loader_kinematics.node import PARAMETERS
 import yaml
 
@@ -42,7 +42,7 @@ def test_joint_table_matches_the_published_joints():
     rows = _rows(_section('Joints, variables and conventions'))
     published = [(_ticked(row[2])[0], _ticked(row[1])[0]) for row in rows
                  if _ticked(row[2]) and row[2] != 'diagnostics']
-    assert published == [(name, position) for name, position, _, _ in JOINT_FIELDS]
+    assert published == [(name, position) for name, position, _, _ in LOOP_FIELDS]
     state_fields = set(State.__dataclass_fields__)
     for row in rows:
         for name in _ticked(row[1]):

@@ -20,7 +20,7 @@ from test_messages import _point, _traj, dur
 from trajectory_msgs.msg import JointTrajectoryPoint
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.mechanism import Branch, li2015
-from wheel_loader_kinematics.messages import JOINT_FIELDS, Solver, SolverParams
+from wheel_loader_kinematics.messages import LOOP_FIELDS, Solver, SolverParams
 from wheel_loader_kinematics.simulate import simulate_exact
 
 MECH = li2015()
@@ -30,13 +30,13 @@ MS = 1_000_000
 SEQUENCES = 10_000
 #: The case study around its dead point (14.56 s), finely sampled: the slow streams.
 DEAD = simulate_exact(MECH, np.arange(13.0, 16.0, 0.005)).state
-FIELDS = [pos for _, pos, _, _ in JOINT_FIELDS]
-RATES = [vel for _, _, vel, _ in JOINT_FIELDS]
+FIELDS = [pos for _, pos, _, _ in LOOP_FIELDS]
+RATES = [vel for _, _, vel, _ in LOOP_FIELDS]
 
 
 def _published(out):
     """Return the published joint values by State field: positions, rates, accelerations."""
-    js = out.joint_state
+    js = out.loop_state
     acc = out.accelerations.points[0].accelerations
     pos = dict(zip(FIELDS, js.position, strict=True))
     vel = dict(zip(RATES, js.velocity, strict=True))

@@ -471,7 +471,7 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
 
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore, Stores
-    from wheel_loader_kinematics.messages import JOINT_FIELDS
+    from wheel_loader_kinematics.messages import LOOP_FIELDS
 
     joints, tips = {}, {}
     with AnyReader([REPO / 'test' / 'data' / bag],
@@ -491,7 +491,7 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
     worst = 0.0
     for stamp in ticks:
         state = SimpleNamespace(**{field: joints[stamp][name]
-                                   for name, field, _, _ in JOINT_FIELDS})
+                                   for name, field, _, _ in LOOP_FIELDS})
         robot.update_cfg(urdf.joint_positions(linkage, state))
         frame = robot.get_transform('bucket_tip', 'base_link')[:3, 3]
         worst = max(worst, float(np.max(np.abs(frame - np.array(tips[stamp])))))

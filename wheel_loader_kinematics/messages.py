@@ -5,7 +5,8 @@ ROS 2 message conversions and the per-tick kinematics solver.
 shared by the node and by offline replay: it validates the input messages
 (``cylinder_command``, ``bucket_trajectory``), keeps the last valid state,
 solves the mechanism once per tick and builds the output messages
-(``joint_states``, ``joint_accelerations``, ``/diagnostics``).  It imports
+(``joint_states``: the URDF's joints; ``loop_state`` and
+``joint_accelerations``: the paper's loop variables; ``/diagnostics``).  It imports
 message classes only (no rclpy node), so it runs without DDS.
 
 Modes: the latest valid command of either kind sets the mode.  ``cylinder``
@@ -60,14 +61,17 @@ from wheel_loader_kinematics.compound import (
 )
 from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
 from wheel_loader_kinematics.loader.geometry import linkage_of
+from wheel_loader_kinematics.loader.joints import JointMap, JOINTS
 from wheel_loader_kinematics.mechanism import Mechanism
 from wheel_loader_kinematics.motion import TrajectorySampler
 
 __all__ = [
     'CYLINDER_JOINTS',
     'DIAGNOSTIC_NAME',
-    'JOINT_NAMES',
-    'JOINT_FIELDS',
+    'LOOP_NAMES',
+    'LOOP_FIELDS',
+    'ROD_EFFORTS',
+    'URDF_JOINTS',
     'REJECTION_KINDS',
     'Rejection',
     'Solver',
@@ -78,9 +82,10 @@ __all__ = [
     'ns_to_stamp',
 ]
 
-#: Output joint names (before the prefix) and the State fields they carry:
-#: (position, velocity, acceleration).
-JOINT_FIELDS: tuple[tuple[str, str, str, str], ...] = (
+#: ``loop_state`` and ``joint_accelerations``: the paper's loop variables
+#: (names before the prefix) and the State fields they carry: (position,
+#: velocity, acceleration).
+LOOP_FIELDS: tuple[tuple[str, str, str, str], ...] = (
     ('lift_arm', 'theta2', 'omega2', 'alpha2'),
     ('bucket', 'theta14', 'omega14', 'alpha14'),
     ('lift_cylinder', 'r3', 'r3_dot', 'r3_ddot'),
@@ -92,7 +97,18 @@ JOINT_FIELDS: tuple[tuple[str, str, str, str], ...] = (
     ('link', 'theta13', 'omega13', 'alpha13'),
     ('lift_arm_side', 'theta10', 'omega10', 'alpha10'),
 )
-JOINT_NAMES: tuple[str, ...] = tuple(j[0] for j in JOINT_FIELDS)
+LOOP_NAMES: tuple[str, ...] = tuple(j[0] for j in LOOP_FIELDS)
+
+#: ``joint_states``: the URDF's non-fixed joints (before the prefix), in the
+#: order of :data:`~wheel_loader_kinematics.loader.joints.JOINTS`.
+URDF_JOINTS: tuple[str, ...] = tuple(JOINTS)
+
+#: The joints of ``joint_states`` whose effort is a cylinder force (N): the
+#: rods' prismatic joints, and the key of that force in ``cylinder_efforts``.
+ROD_EFFORTS: dict[str, str] = {
+    'lift_cylinder_rod_joint': 'lift_cylinder_force',
+    'bucket_cylinder_rod_joint': 'bucket_cylinder_force',
+}
 
 #: Joints of the two inputs, in the order the solver uses them.
 CYLINDER_JOINTS: tuple[str, str] = ('lift_cylinder', 'bucket_cylinder')
@@ -191,9 +207,16 @@ class SolverParams:
 
 @dataclass
 class TickOutput:
-    """The messages of one tick (diagnostics None when not requested)."""
+    """
+    The messages of one tick (diagnostics None when not requested).
+
+    ``joint_state`` (``joint_states``) carries the URDF's joints,
+    ``loop_state`` the paper's loop variables, ``accelerations``
+    (``joint_accelerations``) the loop variables with their accelerations.
+    """
 
     joint_state: JointState
+    loop_state: JointState
     accelerations: JointTrajectory
     diagnostics: DiagnosticArray | None
 
@@ -305,7 +328,7 @@ def _check_bounds(params: SolverParams, state: State, what: str, *,
 _ANGULAR_RATES = ('omega2', 'omega3', 'omega8', 'omega9', 'omega10', 'omega12', 'omega13',
                   'omega14')
 _ANGULAR_ACCELERATIONS = tuple('alpha' + name[5:] for name in _ANGULAR_RATES)
-_PATH_FIELDS = tuple(f[i] for f in JOINT_FIELDS for i in (1, 2, 3))
+_PATH_FIELDS = tuple(f[i] for f in LOOP_FIELDS for i in (1, 2, 3))
 
 
 class Solver:
@@ -344,9 +367,11 @@ class Solver:
         self._held_command: State | None = None  # the command at rest, once stale
         self._last_input_ns: int | None = None
         self._names: list[str] = []
+        self._urdf_names: list[str] = []
         self._index: dict[tuple[str, str], dict[str, int]] = {}
         self._apply_names()
         self._linkage = linkage_of(mech)
+        self._joint_map = JointMap(self._linkage)
         self.efforts: dict[str, float] | None = None
 
     # ------------------------------------------------------------------
@@ -370,7 +395,8 @@ class Solver:
 
     def _apply_names(self) -> None:
         prefix = self.params.joint_prefix
-        self._names = [prefix + n for n in JOINT_NAMES]
+        self._names = [prefix + n for n in LOOP_NAMES]
+        self._urdf_names = [prefix + n for n in URDF_JOINTS]
         # Inputs may name joints with or without the prefix.
         self._index = {
             joints: {**{n: i for i, n in enumerate(joints)},
@@ -754,28 +780,42 @@ class Solver:
         """
         Solve for time ``now_ns`` and build the output messages.
 
-        ``joint_state`` (stamp = ``now_ns``; position, velocity of every joint
-        of JOINT_NAMES), ``accelerations`` (one point: positions, velocities,
-        accelerations of the same joints) and, if ``diagnostics``, the
+        ``joint_state`` (stamp = ``now_ns``): name, position and velocity of
+        every joint of URDF_JOINTS (:class:`~wheel_loader_kinematics.loader.joints.JointMap`
+        of the State: each child's angle or slide relative to its parent and
+        its exact rate); effort, for a description with masses, the cylinder
+        forces on the rods' joints (ROD_EFFORTS) and 0 on the passive joints.
+        ``loop_state``: the same for the loop variables of LOOP_NAMES (State
+        fields of LOOP_FIELDS; effort the forces on ``lift_cylinder`` and
+        ``bucket_cylinder``).  ``accelerations`` (one point: positions,
+        velocities, accelerations of LOOP_NAMES) and, if ``diagnostics``, the
         DiagnosticArray.  The state is checked before it is published (see
         :meth:`advance`).  Never raises.
         """
         s = self.advance(now_ns)
-        pos = [getattr(s, f[1]) for f in JOINT_FIELDS]
-        vel = [getattr(s, f[2]) for f in JOINT_FIELDS]
-        acc = [getattr(s, f[3]) for f in JOINT_FIELDS]
+        pos = [getattr(s, f[1]) for f in LOOP_FIELDS]
+        vel = [getattr(s, f[2]) for f in LOOP_FIELDS]
+        acc = [getattr(s, f[3]) for f in LOOP_FIELDS]
+        joints = self._joint_map
+        joint_pos = [float(v) for v in joints.positions(s).values()]
+        joint_vel = [float(v) for v in joints.velocities(s).values()]
         # Efforts: the cylinder forces (N); the passive joints carry no actuator effort.
         effort = [] if self.efforts is None else [
-            self.efforts.get(f'{name}_force', 0.0) for name in JOINT_NAMES]
+            self.efforts.get(f'{name}_force', 0.0) for name in LOOP_NAMES]
+        joint_effort = [] if self.efforts is None else [
+            self.efforts[ROD_EFFORTS[name]] if name in ROD_EFFORTS else 0.0
+            for name in URDF_JOINTS]
         stamp = ns_to_stamp(now_ns)
         frame = self.params.frame_id
-        js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,
-                        position=pos, velocity=vel, effort=effort)
+        js = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._urdf_names,
+                        position=joint_pos, velocity=joint_vel, effort=joint_effort)
+        loop = JointState(header=Header(stamp=stamp, frame_id=frame), name=self._names,
+                          position=pos, velocity=vel, effort=effort)
         point = JointTrajectoryPoint(positions=pos, velocities=vel, accelerations=acc)
         jt = JointTrajectory(header=Header(stamp=stamp, frame_id=frame),
                              joint_names=self._names, points=[point])
         diag = self.diagnostics(now_ns) if diagnostics else None
-        return TickOutput(js, jt, diag)
+        return TickOutput(js, loop, jt, diag)
 
     def _efforts(self, state: State) -> dict[str, float] | None:
         """Inverse-dynamics cylinder forces of ``state`` (descriptions with masses), checked."""

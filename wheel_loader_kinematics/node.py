@@ -3,12 +3,17 @@ The ``kinematics_node``: a thin rclpy adapter over :class:`messages.Solver`.
 
 Subscribes ``cylinder_command`` (sensor_msgs/JointState) and
 ``bucket_trajectory`` (trajectory_msgs/JointTrajectory); a timer at
-``rate_hz`` calls :meth:`Solver.tick` and publishes ``joint_states``,
-``joint_accelerations``, ``bucket_tip`` (the cutting-edge tip in the machine
-frame) and, at ``diagnostics_rate_hz``, ``/diagnostics`` and, at
+``rate_hz`` calls :meth:`Solver.tick` and publishes ``joint_states`` (the
+URDF's joints, for robot_state_publisher), ``loop_state`` (the paper's loop
+variables), ``joint_accelerations``, ``bucket_tip`` (the cutting-edge tip in
+the machine frame) and, at ``diagnostics_rate_hz``, ``/diagnostics`` and, at
 ``markers_rate_hz``, ``linkage_markers`` (RViz; built by
-:mod:`wheel_loader_kinematics.markers`).  All topics but ``/diagnostics``
-are relative (remap or push a namespace as usual).
+:mod:`wheel_loader_kinematics.markers`).  ``robot_description`` (the URDF of
+the node's mechanism, :func:`wheel_loader_kinematics.urdf.urdf_xml`, with the
+``joint_prefix``) is published once, transient local and reliable, as
+robot_state_publisher does, and again when ``joint_prefix`` changes.  All
+topics but ``/diagnostics`` are relative (remap or push a namespace as
+usual).
 
 Time: the node's clock (ROS time, so ``use_sim_time`` with ``/clock`` works
 as for any node).  The trajectory clock runs ``time_scale`` times faster
@@ -43,18 +48,26 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 from wheel_loader_kinematics.descriptions import load_mechanism
+from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Rejection, Solver, SolverParams
+from wheel_loader_kinematics.urdf import urdf_xml
 
 NODE_NAME = 'wheel_loader_kinematics'
+
+#: QoS of ``robot_description``: as robot_state_publisher's (a late subscriber
+#: with transient-local durability gets the last URDF).
+DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
 
 #: Longest wait of the executor (s) before it checks for shutdown again.
 SPIN_TIMEOUT_S = 0.1
@@ -68,8 +81,9 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
     'tolerance': (1e-2, 'Eq. 23 loop-closure error (m) above which diagnostics report '
                   'ERROR', (0.0, 1.0), False),
     'frame_id': ('base_link', 'header.frame_id of the output messages', None, False),
-    'joint_prefix': ('', 'prefix of every output joint name (inputs accept names with '
-                     'or without it)', None, False),
+    'joint_prefix': ('', 'prefix of every output joint name and of the link and joint '
+                     'names of robot_description (inputs accept names with or without '
+                     'it)', None, False),
     'input_timeout': (0.5, 'a cylinder_command stream older than this (s) is stale: '
                       'diagnostics WARN, the pose held at rest', (1e-3, 3600.0), False),
     'diagnostics_rate_hz': (10.0, 'publish rate of /diagnostics (Hz), its own timer',
@@ -164,6 +178,10 @@ class KinematicsNode(Node):
         self._preparer = threading.Thread(target=self._prepare_trajectories,
                                           name='trajectory_check', daemon=True)
         self.joint_state_pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.loop_state_pub = self.create_publisher(JointState, 'loop_state', 10)
+        self.description_pub = self.create_publisher(String, 'robot_description',
+                                                     DESCRIPTION_QOS)
+        self._publish_description()
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.tip_pub = self.create_publisher(PointStamped, 'bucket_tip', 10)
@@ -230,6 +248,8 @@ class KinematicsNode(Node):
             if name in changes and hasattr(self, attribute):
                 self.destroy_timer(getattr(self, attribute))
                 setattr(self, attribute, self.create_timer(1.0 / changes[name], callback))
+        if 'joint_prefix' in changes:
+            self._publish_description()
         self.get_logger().info(f'parameters set: {changes}')
 
     # ------------------------------------------------------------------
@@ -339,12 +359,18 @@ class KinematicsNode(Node):
                 self._next_marker_ns = (following if following > now
                                         else now + self._marker_period_ns)
         self.joint_state_pub.publish(out.joint_state)
+        self.loop_state_pub.publish(out.loop_state)
         self.accel_pub.publish(out.accelerations)
         stamp = out.joint_state.header.stamp
         frame = out.joint_state.header.frame_id
         self.tip_pub.publish(self.linkage_messages.tip(state, stamp, frame))
         if markers_due:
             self.marker_pub.publish(self.linkage_messages.markers(state, stamp, frame))
+
+    def _publish_description(self) -> None:
+        """Publish the URDF of the mechanism with the current ``joint_prefix``."""
+        prefix = self.solver.params.joint_prefix
+        self.description_pub.publish(String(data=urdf_xml(linkage_of(self.mechanism), prefix)))
 
     def _on_diagnostics_timer(self) -> None:
         try:

@@ -48,6 +48,7 @@ from wheel_loader_kinematics.compound import (
 from wheel_loader_kinematics.descriptions import builtin_names, load_linkage
 from wheel_loader_kinematics.loader.geometry import pin_positions
 from wheel_loader_kinematics.loader.hinge import Linkage
+from wheel_loader_kinematics.loader.joints import body_angles, joint_positions, JOINTS, parent_of
 from wheel_loader_kinematics.mechanism import MechanismError
 
 __all__ = [
@@ -65,20 +66,6 @@ __all__ = [
 
 #: Axis of every revolute joint: counter-clockwise in the x-z plane (REP 103).
 REVOLUTE_AXIS = (0.0, -1.0, 0.0)
-
-#: Non-fixed joints: name -> (type, parent link, child link, pin of the joint).
-#: For the rods the pin is the rod-end pin, where the rod link's frame is.
-JOINTS: dict[str, tuple[str, str, str, str]] = {
-    'lift_arm_joint': ('revolute', 'base_link', 'lift_arm', 'A'),
-    'bellcrank_joint': ('revolute', 'lift_arm', 'bellcrank', 'F'),
-    'link_joint': ('revolute', 'bellcrank', 'link', 'G'),
-    'bucket_joint': ('revolute', 'lift_arm', 'bucket', 'O5'),
-    'lift_cylinder_joint': ('revolute', 'base_link', 'lift_cylinder_barrel', 'B'),
-    'lift_cylinder_rod_joint': ('prismatic', 'lift_cylinder_barrel', 'lift_cylinder_rod', 'C'),
-    'bucket_cylinder_joint': ('revolute', 'base_link', 'bucket_cylinder_barrel', 'D'),
-    'bucket_cylinder_rod_joint': ('prismatic', 'bucket_cylinder_barrel',
-                                  'bucket_cylinder_rod', 'E'),
-}
 
 #: Where each loop is cut: pin -> (loop, link of the frame ``pin_X``, link of the other side).
 CUT_PINS: dict[str, tuple[str, str, str]] = {
@@ -194,51 +181,6 @@ def _layout(linkage: Linkage) -> State:
     return initial_state(linkage.mechanism)
 
 
-def _absolute(linkage: Linkage, state: State) -> dict[str, Any]:
-    """Absolute angle (machine frame) of every rotating body, or the cylinder lengths."""
-    x4 = linkage.x4_offset
-    return {
-        'lift_arm': state.theta2,
-        'bellcrank': state.theta9,
-        'link': state.theta13 + state.theta2 + x4,
-        'bucket': state.theta14 + state.theta2 + x4,
-        'lift_cylinder_barrel': state.theta3,
-        'bucket_cylinder_barrel': state.theta8,
-        'lift_cylinder_rod': state.r3,
-        'bucket_cylinder_rod': state.r8,
-        'base_link': 0.0 * state.theta2,
-    }
-
-
-def _parent_of(linkage: Linkage, joint: str) -> str:
-    if joint == 'bucket_cylinder_joint' and linkage.bucket_cylinder_base == 'lift_arm':
-        return 'lift_arm'
-    return JOINTS[joint][1]
-
-
-def joint_positions(linkage: Linkage, state: State) -> dict[str, Any]:
-    """
-    Map a State to the URDF joint values: each child's angle relative to its parent.
-
-    Revolute joints (rad): the child body's absolute angle minus its
-    parent's, minus the same at the layout, so zero at the layout; the
-    bodies' angles are those of ``dynamics.BODY_FRAMES``: th2 (lift arm), th9
-    (bellcrank), th13 + th2 + x4_offset (link), th14 + th2 + x4_offset
-    (bucket, Eq. 3 in the lift-arm frame X4), th3 and th8 (cylinders).
-    Prismatic joints (m): r3 - r3(layout), r8 - r8(layout).  Floats in,
-    floats out; arrays in, arrays out.
-    """
-    now, then = _absolute(linkage, state), _absolute(linkage, _layout(linkage))
-    out = {}
-    for name, (kind, _, child, _) in JOINTS.items():
-        if kind == 'prismatic':
-            out[name] = now[child] - then[child]
-        else:
-            parent = _parent_of(linkage, name)
-            out[name] = (now[child] - now[parent]) - (then[child] - then[parent])
-    return out
-
-
 def _limits(linkage: Linkage) -> dict[str, tuple[float, float]]:
     """
     Joint limits from the strokes.
@@ -271,7 +213,7 @@ def _limits(linkage: Linkage) -> dict[str, tuple[float, float]]:
     out = {}
     for name, (kind, _, _, _) in JOINTS.items():
         if kind == 'prismatic':
-            r0 = float(_absolute(linkage, _layout(linkage))[JOINTS[name][2]])
+            r0 = float(body_angles(linkage, _layout(linkage))[JOINTS[name][2]])
             low, high = (m.r3_min, m.r3_max) if name.startswith('lift') else (m.r8_min, m.r8_max)
             out[name] = (low - r0, high - r0)
         else:
@@ -334,7 +276,7 @@ def _cylinder(start: Pair, direction: Pair, length: float, radius: float, origin
 def _bucket_shapes(linkage: Linkage, pins: dict[str, Pair]) -> list[Shape | None]:
     """Extrude the bucket section (outline, else O5-heel-tip-H) to the bucket's width."""
     o5 = pins['O5']
-    psi0 = float(_absolute(linkage, _layout(linkage))['bucket'])
+    psi0 = float(body_angles(linkage, _layout(linkage))['bucket'])
     c, s = math.cos(psi0), math.sin(psi0)
 
     def place(u: Pair) -> Pair:
@@ -416,7 +358,7 @@ def robot_model(linkage: Linkage) -> RobotModel:
     limits = _limits(linkage)
     joints = []
     for name, (kind, _, child, _) in JOINTS.items():
-        parent = _parent_of(linkage, name)
+        parent = parent_of(linkage, name)
         xyz = _xyz(_sub(origins[child], origins[parent]))
         axis = REVOLUTE_AXIS
         effort = 0.0

@@ -1,0 +1,238 @@
+"""
+kinematics_node as a ROS robot over DDS: joint_states drive the URDF, robot_description.
+
+Real nodes (li2015, and loader_5t in a namespace), a real probe node. The
+URDF comes from the node itself (``robot_description``, read by a
+subscriber that joins late, transient local) and is solved by yourdfpy, a
+URDF library of its own, with the node's published ``joint_states``; the
+pins it must reproduce are the package's (``geometry.pin_positions``) of the
+loop variables the node published on ``loop_state`` for the same tick.
+"""
+
+import io
+import subprocess
+import sys
+from types import SimpleNamespace
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PointStamped
+import numpy as np
+import pytest
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_helpers import domain_for, probe_in, REPO, running_node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from wheel_loader_kinematics import compound
+from wheel_loader_kinematics.descriptions import load_linkage
+from wheel_loader_kinematics.loader import drawing
+from wheel_loader_kinematics.loader.geometry import pin_positions
+from wheel_loader_kinematics.messages import ns_to_stamp
+from wheel_loader_kinematics.motion import li2015_case
+import yourdfpy
+
+DOMAIN_ID = domain_for('robot')
+TOLERANCE = 1e-9
+LOADER_NS = '/l5t'
+#: The loop variables of loop_state as documented (the old joint_states): name,
+#: State position field, State rate field.
+LOOP_STATE = [
+    ('lift_arm', 'theta2', 'omega2'), ('bucket', 'theta14', 'omega14'),
+    ('lift_cylinder', 'r3', 'r3_dot'), ('bucket_cylinder', 'r8', 'r8_dot'),
+    ('lift_cylinder_angle', 'theta3', 'omega3'), ('bellcrank', 'theta9', 'omega9'),
+    ('bucket_cylinder_angle', 'theta8', 'omega8'),
+    ('bellcrank_relative', 'theta12', 'omega12'), ('link', 'theta13', 'omega13'),
+    ('lift_arm_side', 'theta10', 'omega10')]
+PIN_FRAMES = {f'pin_{p}': p for p in ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')}
+SECOND_SIDES = {'pin_C_lift_cylinder_rod': 'C', 'pin_E_bucket_cylinder_rod': 'E',
+                'pin_H_link': 'H'}
+DESCRIPTION_QOS = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                             reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stamp_of(msg):
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+class Streams:
+    """joint_states, loop_state and bucket_tip of one node, by tick stamp."""
+
+    def __init__(self, probe, namespace=''):
+        self.joint_states, self.loop_states, self.tips = {}, {}, {}
+        node = probe.node
+        for topic, kind, store in (('joint_states', JointState, self.joint_states),
+                                   ('loop_state', JointState, self.loop_states),
+                                   ('bucket_tip', PointStamped, self.tips)):
+            node.create_subscription(kind, f'{namespace}/{topic}',
+                                     lambda msg, s=store: s.setdefault(stamp_of(msg), msg),
+                                     1000)
+        self.cylinder_pub = node.create_publisher(JointState, f'{namespace}/cylinder_command',
+                                                  1000)
+        self.trajectory_pub = node.create_publisher(
+            JointTrajectory, f'{namespace}/bucket_trajectory', 1000)
+
+    def ticks(self):
+        """Stamps with all three messages."""
+        return sorted(set(self.joint_states) & set(self.loop_states) & set(self.tips))
+
+
+@pytest.fixture(scope='module')
+def probe():
+    with probe_in(DOMAIN_ID) as p:
+        yield p
+
+
+@pytest.fixture(scope='module')
+def li_streams(probe):
+    return Streams(probe)
+
+
+@pytest.fixture(scope='module')
+def loader_streams(probe):
+    return Streams(probe, LOADER_NS)
+
+
+@pytest.fixture(scope='module')
+def li_node(probe, li_streams, tmp_path_factory):
+    with running_node(probe, tmp_path_factory.mktemp('li'), ['-p', 'time_scale:=6.0'],
+                      ready=lambda: li_streams.ticks()) as proc:
+        yield proc
+
+
+@pytest.fixture(scope='module')
+def loader_node(probe, loader_streams, tmp_path_factory):
+    with running_node(probe, tmp_path_factory.mktemp('l5t'),
+                      ['-p', 'mechanism:=loader_5t', '-r', f'__ns:={LOADER_NS}'],
+                      name='loader_node', ready=lambda: loader_streams.ticks(),
+                      matched=lambda: loader_streams.cylinder_pub.get_subscription_count()):
+        yield
+
+
+def late_description(probe, namespace=''):
+    """Return the URDFs a transient-local subscriber gets when it joins late."""
+    got = []
+    sub = probe.node.create_subscription(String, f'{namespace}/robot_description',
+                                         got.append, DESCRIPTION_QOS)
+    try:
+        assert probe.wait_for(lambda: got, 10.0), 'no robot_description for a late subscriber'
+        probe.spin(0.3)
+    finally:
+        probe.node.destroy_subscription(sub)
+    return got
+
+
+def urdf_command(name):
+    done = subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.cli', 'urdf', name],
+                          capture_output=True, text=True, timeout=120, cwd=REPO, check=True)
+    return done.stdout
+
+
+def robot_of(text):
+    return yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=True, load_meshes=False,
+                              build_collision_scene_graph=False)
+
+
+def loop_values(msg):
+    """Return the loop variables of a loop_state message as a State-like object."""
+    by_name = dict(zip(msg.name, msg.position, strict=True))
+    return SimpleNamespace(**{field: by_name[name] for name, field, _ in LOOP_STATE})
+
+
+def check_ticks(streams, stamps, linkage, robot):
+    """Worst pin, cut-pin and tip differences (m) of the ticks, FK by yourdfpy."""
+    actuated = {j.name for j in robot.robot.joints if j.type != 'fixed'}
+    worst = {'pin': 0.0, 'cut': 0.0, 'tip': 0.0}
+    for stamp in stamps:
+        js = streams.joint_states[stamp]
+        assert set(js.name) == actuated and len(js.name) == len(actuated)
+        assert np.all(np.isfinite(js.position)) and np.all(np.isfinite(js.velocity))
+        robot.update_cfg(dict(zip(js.name, js.position, strict=True)))
+        frames = {name: robot.get_transform(name, 'base_link')[:3, 3]
+                  for name in [*PIN_FRAMES, *SECOND_SIDES, 'bucket_tip']}
+        pins = pin_positions(linkage, loop_values(streams.loop_states[stamp]))
+        for frame, pin in PIN_FRAMES.items():
+            expected = np.array([float(pins[pin][0]), 0.0, float(pins[pin][1])])
+            worst['pin'] = max(worst['pin'], float(np.max(np.abs(frames[frame] - expected))))
+        for frame, pin in SECOND_SIDES.items():
+            worst['cut'] = max(worst['cut'], float(np.max(np.abs(
+                frames[frame] - frames[f'pin_{pin}']))))
+        tip = streams.tips[stamp].point
+        worst['tip'] = max(worst['tip'], float(np.max(np.abs(
+            frames['bucket_tip'] - np.array([tip.x, tip.y, tip.z])))))
+    return worst
+
+
+def test_robot_description_is_the_urdf_command_output(probe, li_node, loader_node):
+    for namespace, name in (('', 'li2015'), (LOADER_NS, 'loader_5t')):
+        got = late_description(probe, namespace)
+        assert len(got) == 1, f'{namespace or "/"}: {len(got)} robot_description messages'
+        assert got[0].data == urdf_command(name), name
+
+
+def test_li2015_case_study_joint_states_drive_the_urdf(probe, li_streams, li_node):
+    """The paper's case study (Fig. 8) as a bucket_trajectory, 6 x real time."""
+    linkage = load_linkage('li2015')
+    start = compound.initial_state(linkage.mechanism)
+    t = np.linspace(0.0, 18.0, 181)
+    m = li2015_case(t, start.theta2, start.theta14)
+    msg = JointTrajectory(joint_names=['lift_arm', 'bucket'])
+    for k, tk in enumerate(t):
+        ns = round(tk * 1e9)
+        msg.points.append(JointTrajectoryPoint(
+            positions=[m.q1[k], m.q2[k]], velocities=[m.q1_dot[k], m.q2_dot[k]],
+            accelerations=[m.q1_ddot[k], m.q2_ddot[k]],
+            time_from_start=Duration(sec=ns // 10**9, nanosec=ns % 10**9)))
+    msg.header.stamp = ns_to_stamp(probe.now_ns() + 300_000_000)
+    begin = probe.now_ns()
+    li_streams.trajectory_pub.publish(msg)
+    end = begin + 300_000_000 + 3_000_000_000
+    assert probe.wait_for(lambda: li_streams.ticks() and li_streams.ticks()[-1] > end + 1e8,
+                          15.0)
+    stamps = [s for s in li_streams.ticks() if begin + 300_000_000 <= s <= end]
+    assert len(stamps) > 200
+    moving = [s for s in stamps if any(v != 0.0 for v in li_streams.joint_states[s].velocity)]
+    assert len(moving) > 0.9 * len(stamps)
+    # The motion passes the four-bar's dead point: every URDF joint moves.
+    positions = np.array([li_streams.joint_states[s].position for s in stamps])
+    assert np.all(np.ptp(positions, axis=0) > 0.05)
+    robot = robot_of(late_description(probe)[0].data)
+    worst = check_ticks(li_streams, stamps[::4], linkage, robot)
+    assert max(worst.values()) < TOLERANCE, worst
+
+
+def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams, loader_node):
+    """A dig, rollback, lift, dump and lower cycle as cylinder_command, one pose at a time."""
+    linkage = load_linkage('loader_5t')
+    cycle = drawing.work_cycle(linkage, samples=30)
+    robot = robot_of(late_description(probe, LOADER_NS)[0].data)
+    stamps = []
+    worst_loop = 0.0
+    for r3, r8 in zip(cycle.r3, cycle.r8, strict=True):
+        v3, v8 = 0.02, -0.015
+        loader_streams.cylinder_pub.publish(JointState(
+            name=['lift_cylinder', 'bucket_cylinder'], position=[float(r3), float(r8)],
+            velocity=[v3, v8]))
+
+        def echo(r3=float(r3), r8=float(r8)):
+            for stamp in reversed(loader_streams.ticks()):
+                loop = loader_streams.loop_states[stamp]
+                if loop.position[2] == r3 and loop.position[3] == r8:
+                    return stamp
+            return None
+        stamp = probe.wait_for(echo, 5.0)
+        assert stamp is not None, f'no tick echoing r3={r3}, r8={r8}'
+        stamps.append(stamp)
+        # loop_state: the loop variables of compound.forward at the commanded lengths.
+        loop = loader_streams.loop_states[stamp]
+        assert list(loop.name) == [n for n, _, _ in LOOP_STATE]
+        branch = compound.branch_of(loop_values(loop))
+        ref = compound.forward(linkage.mechanism, float(r3), float(r8), v3, v8, branch=branch)
+        for k, (_, position, rate) in enumerate(LOOP_STATE):
+            worst_loop = max(worst_loop, abs(loop.position[k] - getattr(ref, position)),
+                             abs(loop.velocity[k] - getattr(ref, rate)))
+        assert len(loop.effort) == len(LOOP_STATE) and np.all(np.isfinite(loop.effort))
+    assert worst_loop < TOLERANCE
+    worst = check_ticks(loader_streams, stamps, linkage, robot)
+    assert max(worst.values()) < TOLERANCE, worst
+    positions = np.array([loader_streams.joint_states[s].position for s in stamps])
+    assert np.all(np.ptp(positions, axis=0) > 0.01)
