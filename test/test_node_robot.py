@@ -134,8 +134,14 @@ def robot_of(text):
 
 def loop_values(msg):
     """Return the loop variables of a loop_state message as a State-like object."""
-    by_name = dict(zip(msg.name, msg.position, strict=True))
-    return SimpleNamespace(**{field: by_name[name] for name, field, _ in LOOP_STATE})
+    position = dict(zip(msg.name, msg.position, strict=True))
+    velocity = dict(zip(msg.name, msg.velocity, strict=True))
+    values = {field: position[name] for name, field, _ in LOOP_STATE}
+    values.update({rate: velocity[name] for name, _, rate in LOOP_STATE})
+    # loop_state carries no accelerations; the pins' positions do not depend on them.
+    values.update({rate.replace('omega', 'alpha').replace('_dot', '_ddot'): 0.0
+                   for _, _, rate in LOOP_STATE})
+    return SimpleNamespace(**values)
 
 
 def check_ticks(streams, stamps, linkage, robot):
@@ -209,12 +215,16 @@ def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams,
     worst_loop = 0.0
     for r3, r8 in zip(cycle.r3, cycle.r8, strict=True):
         v3, v8 = 0.02, -0.015
+        sent = probe.now_ns()
         loader_streams.cylinder_pub.publish(JointState(
             name=['lift_cylinder', 'bucket_cylinder'], position=[float(r3), float(r8)],
             velocity=[v3, v8]))
 
-        def echo(r3=float(r3), r8=float(r8)):
-            for stamp in reversed(loader_streams.ticks()):
+        def echo(r3=float(r3), r8=float(r8), sent=sent):
+            # The first tick echoing it (a later one may hold it at rest, stale).
+            for stamp in loader_streams.ticks():
+                if stamp < sent:
+                    continue
                 loop = loader_streams.loop_states[stamp]
                 if loop.position[2] == r3 and loop.position[3] == r8:
                     return stamp
