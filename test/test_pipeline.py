@@ -162,7 +162,7 @@ def test_figure_data_of_the_committed_bag():
     assert any('alpha_2$, sampled by kinematics_node (joint_accelerations, bag)' in text
                for text in legends)
     assert any('alpha_{14}$, input as printed (Fig. 8)' in text for text in legends)
-    assert any('omega_2$, sampled by kinematics_node (joint_states, bag)' in text
+    assert any('omega_2$, sampled by kinematics_node (loop_state, bag)' in text
                for text in legends)
 
 

@@ -57,8 +57,8 @@ def rewrite(src: Path, dst: Path, change=None) -> Path:
 
 
 def final_values(bag: Path) -> dict[str, float]:
-    """Return the last recorded joint_states positions by joint name."""
-    msgs = read_bag(bag, ['/joint_states']).messages
+    """Return the last recorded loop_state positions by joint name."""
+    msgs = read_bag(bag, ['/loop_state']).messages
     last = STORE.deserialize_cdr(msgs[-1].data, msgs[-1].msgtype)
     return dict(zip(last.name, last.position, strict=True))
 
@@ -85,7 +85,7 @@ def test_case_bag_is_the_case_study():
     end = final_values(CASE_BAG)
     assert end['lift_cylinder'] == pytest.approx(exact.r3[-1], abs=2e-5)
     assert end['bucket_cylinder'] == pytest.approx(exact.r8[-1], abs=2e-5)
-    r8 = [m.position[3] for m in recorded(CASE_BAG, '/joint_states')]
+    r8 = [m.position[3] for m in recorded(CASE_BAG, '/loop_state')]
     assert min(r8) == pytest.approx(exact.r8.min(), abs=2e-4)  # 50 Hz ticks at 6x: 0.12 s apart
 
 
@@ -96,7 +96,7 @@ def test_forward_bag_passes_the_dead_point():
     modes = {kv.value for d in recorded(FORWARD_BAG, '/diagnostics') for s in d.status
              for kv in s.values if kv.key == 'mode'}
     assert modes == {'cylinder'} or modes == {'initial', 'cylinder'}
-    r8 = np.array([m.position[3] for m in recorded(FORWARD_BAG, '/joint_states')])
+    r8 = np.array([m.position[3] for m in recorded(FORWARD_BAG, '/loop_state')])
     i = int(np.argmin(r8))
     exact = simulate_exact(li2015(), case_times(0.01)).state
     assert 0 < i < len(r8) - 1 and r8[i] == pytest.approx(exact.r8.min(), abs=2e-4)
@@ -116,11 +116,11 @@ def test_a_link_one_millimetre_longer_fails(bag, tmp_path, capsys):
 
 def test_one_changed_output_value_fails(tmp_path):
     """A recorded tick changed by 1e-6 rad is caught (a race cannot explain it away)."""
-    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
+    msgs = read_bag(FORWARD_BAG, ['/loop_state']).messages
     target = msgs[len(msgs) // 2].log_time
 
     def change(topic, stamp, data):
-        if topic == '/joint_states' and stamp == target:
+        if topic == '/loop_state' and stamp == target:
             msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
             msg.position = msg.position.copy()
             msg.position[0] += 1e-6
@@ -132,6 +132,26 @@ def test_one_changed_output_value_fails(tmp_path):
     assert report.failed_ticks == 1
     assert report.joints['lift_arm']['position'] == pytest.approx(1e-6, rel=1e-6)
     assert replay(rewrite(FORWARD_BAG, tmp_path / 'unchanged')).ok
+
+
+def test_one_changed_urdf_joint_value_fails(tmp_path):
+    """joint_states (URDF joints) is checked too: one velocity changed by 1e-6 rad/s."""
+    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
+    target = msgs[len(msgs) // 2].log_time
+
+    def change(topic, stamp, data):
+        if topic == '/joint_states' and stamp == target:
+            msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
+            msg.velocity = msg.velocity.copy()
+            msg.velocity[2] += 1e-6
+            data = STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
+        return stamp, data
+
+    report = replay(rewrite(FORWARD_BAG, tmp_path / 'changed_urdf', change))
+    assert report.failed_ticks == 1
+    assert 'link_joint velocity' in report.first_failure
+    assert report.joints['link_joint']['velocity'] == pytest.approx(1e-6, rel=1e-6)
+    assert report.joints['link']['velocity'] == 0.0
 
 
 def test_a_late_recorder_is_a_race_not_a_failure(tmp_path):
@@ -172,11 +192,11 @@ def broken_bags(tmp_path: Path) -> dict[str, Path]:
     with Writer(wrong_type, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         writer.add_connection('/cylinder_command', 'sensor_msgs/msg/JointState',
                               typestore=STORE)
-        conn = writer.add_connection('/joint_states', 'std_msgs/msg/String', typestore=STORE)
+        conn = writer.add_connection('/loop_state', 'std_msgs/msg/String', typestore=STORE)
         writer.write(conn, 1, STORE.serialize_cdr(msg, 'std_msgs/msg/String'))
 
     def cut(topic, stamp, data):
-        return stamp, (data[:12] if topic == '/joint_states' else data)
+        return stamp, (data[:12] if topic == '/loop_state' else data)
 
     corrupt = rewrite(FORWARD_BAG, tmp_path / 'corrupt', cut)
     empty_dir = tmp_path / 'empty_dir'
@@ -189,17 +209,17 @@ def broken_bags(tmp_path: Path) -> dict[str, Path]:
             stamp=STORE.types['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id=''),
         name=[], position=np.array([]), velocity=np.array([]), effort=np.array([])),
         'sensor_msgs/msg/JointState')
-    empty_joint_states = rewrite(FORWARD_BAG, tmp_path / 'empty_joint_states',
-                                 lambda topic, stamp, data: (stamp, empty if
-                                                             topic == '/joint_states' else data))
+    empty_loop_state = rewrite(FORWARD_BAG, tmp_path / 'empty_loop_state',
+                               lambda topic, stamp, data: (stamp, empty if
+                                                           topic == '/loop_state' else data))
     return {'missing': tmp_path / 'missing.mcap', 'truncated': truncated, 'garbage': garbage,
             'no_topics': no_topics, 'wrong_type': wrong_type, 'corrupt_message': corrupt,
             'empty_dir': empty_dir, 'no_outputs': inputs_only,
-            'empty_joint_states': empty_joint_states}
+            'empty_loop_state': empty_loop_state}
 
 
 KINDS = ['missing', 'truncated', 'garbage', 'no_topics', 'wrong_type', 'corrupt_message',
-         'empty_dir', 'no_outputs', 'empty_joint_states']
+         'empty_dir', 'no_outputs', 'empty_loop_state']
 
 
 @pytest.mark.parametrize('kind', KINDS)
@@ -279,9 +299,9 @@ def test_forward_bag_through_the_node_over_dds(tmp_path):
     def key(msg):
         return msg.position[2], msg.position[3], not any(msg.velocity)
 
-    by_command = {key(msg): msg for msg in recorded(FORWARD_BAG, '/joint_states')}
+    by_command = {key(msg): msg for msg in recorded(FORWARD_BAG, '/loop_state')}
     matched = 0
-    new = recorded(rerun, '/joint_states')
+    new = recorded(rerun, '/loop_state')
     for msg in new:
         old = by_command.get(key(msg))
         if old is None:
@@ -306,7 +326,7 @@ def test_fast_output_readers_agree_with_rclpy(bag):
 
     checked = 0
     for msg in read_bag(bag).messages:
-        if msg.topic == '/joint_states':
+        if msg.topic == '/loop_state':
             ref, got = deserialize_message(msg.data, JointState), cdr.joint_state(msg.data)
             assert got.fields == {'name': list(ref.name), 'position': list(ref.position),
                                   'velocity': list(ref.velocity)}
@@ -327,7 +347,7 @@ def test_fast_output_readers_agree_with_rclpy(bag):
         checked += 1
         for cut in (len(msg.data) // 2, 7):
             with pytest.raises(cdr.CdrError):
-                {'/joint_states': cdr.joint_state, '/joint_accelerations': cdr.joint_trajectory,
+                {'/loop_state': cdr.joint_state, '/joint_accelerations': cdr.joint_trajectory,
                  '/diagnostics': cdr.diagnostic_array}[msg.topic](msg.data[:cut])
     assert checked > 500
     with pytest.raises(cdr.CdrError):
@@ -340,14 +360,15 @@ def test_replay_says_what_it_compared_and_what_was_absent(tmp_path, capsys):
                   else (stamp, data))
     report = replay(bag)
     assert report.ok
-    assert report.compared == ['/joint_states', '/diagnostics']
+    assert report.compared == ['/loop_state', '/joint_states', '/diagnostics']
     assert report.absent == ['joint_accelerations']
-    assert all(d['acceleration'] == 0.0 for d in report.joints.values())
+    assert all(d.get('acceleration', 0.0) == 0.0 for d in report.joints.values())
     assert replay_main([str(bag)]) == 0
     out = capsys.readouterr().out
-    assert 'compared: /joint_states, /diagnostics; absent: joint_accelerations' in out
+    assert ('compared: /loop_state, /joint_states, /diagnostics; absent: '
+            'joint_accelerations') in out
     full = replay(FORWARD_BAG)
-    assert full.absent == [] and len(full.compared) == 3
+    assert full.absent == [] and len(full.compared) == 4
 
 
 def fleet(tmp_path: Path) -> Path:
@@ -358,11 +379,11 @@ def fleet(tmp_path: Path) -> Path:
     shutil.copyfile(CASE_BAG, root / 'day1' / 'a_case.mcap')
     shutil.copyfile(FORWARD_BAG, root / 'day1' / 'b_forward.mcap')
     shutil.copytree(rewrite(FORWARD_BAG, tmp_path / 'dir_bag'), root / 'day2' / 'c_dir_bag')
-    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
+    msgs = read_bag(FORWARD_BAG, ['/loop_state']).messages
     target = msgs[len(msgs) // 3].log_time
 
     def change(topic, stamp, data):
-        if topic == '/joint_states' and stamp == target:
+        if topic == '/loop_state' and stamp == target:
             msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
             msg.position = msg.position.copy()
             msg.position[1] += 1e-3
@@ -434,7 +455,7 @@ def test_block_readers_and_key_lookup_agree_with_rclpy(bag):
     from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
 
     messages = read_bag(bag).messages
-    states = [m.data for m in messages if m.topic == '/joint_states']
+    states = [m.data for m in messages if m.topic == '/loop_state']
     block = cdr.joint_state_block(states)
     for k, data in enumerate(states):
         ref = deserialize_message(data, JointState)

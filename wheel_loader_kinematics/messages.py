@@ -796,9 +796,7 @@ class Solver:
         pos = [getattr(s, f[1]) for f in LOOP_FIELDS]
         vel = [getattr(s, f[2]) for f in LOOP_FIELDS]
         acc = [getattr(s, f[3]) for f in LOOP_FIELDS]
-        joints = self._joint_map
-        joint_pos = [float(v) for v in joints.positions(s).values()]
-        joint_vel = [float(v) for v in joints.velocities(s).values()]
+        joint_pos, joint_vel = self.joint_values(s)
         # Efforts: the cylinder forces (N); the passive joints carry no actuator effort.
         effort = [] if self.efforts is None else [
             self.efforts.get(f'{name}_force', 0.0) for name in LOOP_NAMES]
@@ -816,6 +814,18 @@ class Solver:
                              joint_names=self._names, points=[point])
         diag = self.diagnostics(now_ns) if diagnostics else None
         return TickOutput(js, loop, jt, diag)
+
+    def joint_values(self, state: State) -> tuple[list[float], list[float]]:
+        """
+        Return the ``joint_states`` positions and velocities of a State (URDF_JOINTS order).
+
+        Each revolute joint's angle relative to its parent (rad, zero at the
+        layout) and each rod's slide (m), and their exact time derivatives
+        (:class:`~wheel_loader_kinematics.loader.joints.JointMap`).
+        """
+        joints = self._joint_map
+        return ([float(v) for v in joints.positions(state).values()],
+                [float(v) for v in joints.velocities(state).values()])
 
     def _efforts(self, state: State) -> dict[str, float] | None:
         """Inverse-dynamics cylinder forces of ``state`` (descriptions with masses), checked."""

@@ -187,7 +187,7 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
     from rosbags.typesys import get_typestore, Stores
     from wheel_loader_kinematics.bag.common import BagError, read_bag
     from wheel_loader_kinematics.compound import assemble_state
-    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME, JOINT_FIELDS
+    from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME, LOOP_FIELDS
 
     store = get_typestore(Stores.ROS2_JAZZY)
     contents = read_bag(bag)
@@ -197,12 +197,12 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
     inputs = 0
     for msg in contents.messages:
         name = msg.topic.rsplit('/', 1)[-1]
-        if name not in ('joint_states', 'joint_accelerations', 'diagnostics',
+        if name not in ('loop_state', 'joint_accelerations', 'diagnostics',
                         'bucket_trajectory'):
             continue
         value = store.deserialize_cdr(msg.data, msg.msgtype)
         stamp = value.header.stamp.sec * 1_000_000_000 + value.header.stamp.nanosec
-        if name == 'joint_states':
+        if name == 'loop_state':
             joints[stamp] = value
         elif name == 'joint_accelerations' and value.points:
             accelerations[stamp] = value.points[0].accelerations
@@ -214,9 +214,9 @@ def read_run(bag: Path, mechanism: Any, time_scale: float) -> BagRun:
             inputs += 1
     stamps = np.array(sorted(s for s in joints if s in accelerations), dtype=np.int64)
     if len(stamps) == 0:
-        raise BagError(f'{bag}: no joint_states with joint_accelerations')
+        raise BagError(f'{bag}: no loop_state with joint_accelerations')
     values: dict[str, Any] = {}
-    for column, (_, pos, vel, acc) in enumerate(JOINT_FIELDS):
+    for column, (_, pos, vel, acc) in enumerate(LOOP_FIELDS):
         values[pos] = np.array([joints[s].position[column] for s in stamps])
         values[vel] = np.array([joints[s].velocity[column] for s in stamps])
         values[acc] = np.array([accelerations[s][column] for s in stamps])

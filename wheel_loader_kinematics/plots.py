@@ -95,7 +95,7 @@ def fig8_figure(run: CaseRun, printed: CaseRun | None = None) -> Any:
              **marker)
     top.plot(run.t, s.alpha14, color='tab:green',
              label=rf'bucket $\alpha_{{14}}$ (rel. lift arm), {source}', **marker)
-    source = _input_source(run, 'joint_states')
+    source = _input_source(run, 'loop_state')
     bottom.plot(run.t, s.omega2, color='tab:blue', label=rf'lift arm $\omega_2$, {source}',
                 **marker)
     bottom.plot(run.t, s.omega14, color='tab:green', label=rf'bucket $\omega_{{14}}$, {source}',

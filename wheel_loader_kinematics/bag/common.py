@@ -14,24 +14,34 @@ __all__ = [
     'ensure_local_ros_env',
     'message_class', 'read_bag', 'resolve_topic', 'TOPIC_CYLINDER_COMMAND',
     'TOPIC_BUCKET_TRAJECTORY', 'TOPIC_DIAGNOSTICS', 'TOPIC_JOINT_ACCELERATIONS',
-    'TOPIC_JOINT_STATES',
+    'TOPIC_JOINT_STATES', 'TOPIC_LOOP_STATE', 'TOPIC_ROBOT_DESCRIPTION', 'TRANSIENT_LOCAL',
+    'transient_local',
 ]
 
 TOPIC_CYLINDER_COMMAND = 'cylinder_command'
 TOPIC_BUCKET_TRAJECTORY = 'bucket_trajectory'
 TOPIC_JOINT_STATES = 'joint_states'
+TOPIC_LOOP_STATE = 'loop_state'
+TOPIC_ROBOT_DESCRIPTION = 'robot_description'
 TOPIC_JOINT_ACCELERATIONS = 'joint_accelerations'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
 #: What `bag_recorder` records when no topics are given (relative to --namespace).
 DEFAULT_TOPICS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY, TOPIC_JOINT_STATES,
-                  TOPIC_JOINT_ACCELERATIONS, TOPIC_DIAGNOSTICS, 'bucket_tip', 'linkage_markers')
+                  TOPIC_LOOP_STATE, TOPIC_JOINT_ACCELERATIONS, TOPIC_DIAGNOSTICS, 'bucket_tip',
+                  'linkage_markers', TOPIC_ROBOT_DESCRIPTION)
+
+#: Topics published transient local (by their last name segment): the recorder
+#: subscribes to them so, and gets the message published before it started.
+TRANSIENT_LOCAL = frozenset((TOPIC_ROBOT_DESCRIPTION,))
 
 #: Message types of the package's topics, by the topic's last name segment.
 KNOWN_TYPES = {
     'cylinder_command': 'sensor_msgs/msg/JointState',
     'bucket_trajectory': 'trajectory_msgs/msg/JointTrajectory',
     'joint_states': 'sensor_msgs/msg/JointState',
+    'loop_state': 'sensor_msgs/msg/JointState',
+    'robot_description': 'std_msgs/msg/String',
     'joint_accelerations': 'trajectory_msgs/msg/JointTrajectory',
     'diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
     'bucket_tip': 'geometry_msgs/msg/PointStamped',
@@ -50,6 +60,11 @@ def resolve_topic(name: str, namespace: str = '') -> str:
         return '/' + name.strip('/')
     parts = [p for p in namespace.strip('/').split('/') if p] + [name.strip('/')]
     return '/' + '/'.join(parts)
+
+
+def transient_local(topic: str) -> bool:
+    """Tell whether a topic is published transient local (TRANSIENT_LOCAL, by its last name)."""
+    return topic.rstrip('/').rsplit('/', 1)[-1] in TRANSIENT_LOCAL
 
 
 def known_type(topic: str) -> str | None:

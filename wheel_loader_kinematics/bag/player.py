@@ -23,6 +23,7 @@ from wheel_loader_kinematics.bag.common import (
     message_class,
     read_bag,
     resolve_topic,
+    transient_local,
 )
 
 __all__ = ['player_main', 'select_topics']
@@ -69,11 +70,14 @@ def select_topics(available: Sequence[str], wanted: Sequence[str] | None) -> lis
     return chosen
 
 
-def _qos() -> Any:
+def _qos(topic: str = '') -> Any:
+    """Reliable; transient local for the topics of TRANSIENT_LOCAL (robot_description)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    latched = transient_local(topic)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1 if latched else 1000,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
 
 
 def player_main(argv: Sequence[str] | None = None) -> int:
@@ -134,7 +138,7 @@ def player_main(argv: Sequence[str] | None = None) -> int:
     code = 0
     sent = 0
     try:
-        publishers = {t: node.create_publisher(message_class(types[t]), t, _qos())
+        publishers = {t: node.create_publisher(message_class(types[t]), t, _qos(t))
                       for t in played}
         if args.wait_for_subscribers:
             deadline = time.monotonic() + args.wait_timeout

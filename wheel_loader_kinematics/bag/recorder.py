@@ -41,6 +41,7 @@ from wheel_loader_kinematics.bag.common import (
     known_type,
     message_class,
     resolve_topic,
+    transient_local,
 )
 import yaml
 
@@ -84,11 +85,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _qos() -> Any:
+def _qos(topic: str = '') -> Any:
+    """Reliable; transient local for the topics of TRANSIENT_LOCAL (robot_description)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    latched = transient_local(topic)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
                       reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
 
 
 def bag_files(path: Path) -> list[str]:
@@ -207,7 +211,7 @@ class Recorder:
                 self.unflushed_since = self.last_receive
 
         self.subscriptions.append(
-            self.node.create_subscription(cls, topic, on_message, _qos(), raw=True))
+            self.node.create_subscription(cls, topic, on_message, _qos(topic), raw=True))
         if not self.quiet:
             print(f'bag_recorder: recording {topic} [{msgtype}]', file=sys.stderr)
 

@@ -4,12 +4,14 @@ Offline replay: run a recorded bag's inputs through the node's Solver and compar
 No DDS. The exact recorded bytes of the inputs (``cylinder_command``,
 ``bucket_trajectory``) are deserialized into the rclpy message classes and
 fed to :class:`~wheel_loader_kinematics.messages.Solver`, the per-tick code
-of ``kinematics_node``. The tick times are the recorded ``joint_states``
+of ``kinematics_node``. The tick times are the recorded ``loop_state``
 header stamps (the node stamps each tick with the time it solved for); an
 input is applied at its recorded receive time, before the first tick whose
 time is after it. Every replayed tick is compared with the recorded one:
-position and velocity of every joint (``joint_states``), acceleration
-(``joint_accelerations``) and the loop errors of Eqs. 17-23 (``/diagnostics``).
+position and velocity of every loop variable (``loop_state``), of every URDF
+joint (``joint_states``, :meth:`~wheel_loader_kinematics.messages.Solver.joint_values`
+of the replayed state), acceleration (``joint_accelerations``) and the loop
+errors of Eqs. 17-23 (``/diagnostics``).
 
 Races. The recorder and the node receive an input in two processes, not at
 the same moment: the node may apply an input after a tick that the recorder
@@ -25,7 +27,7 @@ command a tick shows, never the values computed from it, so a changed
 mechanism or solver still fails every tick.
 
 Solver settings come from the command line or else from the recorded data
-itself: joint prefix and frame from ``joint_states``, tolerance and the
+itself: joint prefix and frame from ``loop_state``, tolerance and the
 trajectory clock's ``time_scale`` from the diagnostics (``time_scale`` is the
 rate of the reported ``trajectory_time``, rounded to 6 significant digits). A trajectory with a
 zero header stamp starts when the node received it; its start is recovered
@@ -70,6 +72,7 @@ from wheel_loader_kinematics.bag.common import (
     TOPIC_DIAGNOSTICS,
     TOPIC_JOINT_ACCELERATIONS,
     TOPIC_JOINT_STATES,
+    TOPIC_LOOP_STATE,
 )
 
 __all__ = ['BagOutcome', 'DEFAULT_TOLERANCE', 'LOOP_ERRORS', 'find_bags', 'junit_xml',
@@ -96,6 +99,7 @@ _TYPES = {
     TOPIC_CYLINDER_COMMAND: 'sensor_msgs/msg/JointState',
     TOPIC_BUCKET_TRAJECTORY: 'trajectory_msgs/msg/JointTrajectory',
     TOPIC_JOINT_STATES: 'sensor_msgs/msg/JointState',
+    TOPIC_LOOP_STATE: 'sensor_msgs/msg/JointState',
     TOPIC_JOINT_ACCELERATIONS: 'trajectory_msgs/msg/JointTrajectory',
     TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
@@ -103,7 +107,8 @@ _TYPES = {
 _INPUTS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
 
 #: The node's outputs the replay compares, and what of them.
-_OUTPUTS = {TOPIC_JOINT_STATES: 'positions, velocities',
+_OUTPUTS = {TOPIC_LOOP_STATE: 'positions, velocities',
+            TOPIC_JOINT_STATES: 'URDF joint positions, velocities',
             TOPIC_JOINT_ACCELERATIONS: 'accelerations',
             TOPIC_DIAGNOSTICS: 'loop errors'}
 
@@ -151,12 +156,14 @@ class ReplayReport:
             + (', '.join(f'{t} ({_OUTPUTS[t]} not compared)' for t in self.absent)
                or 'none'),
             'solver: ' + ', '.join(f'{k} {v}' for k, v in self.params.items()),
-            f'{"joint":<24}{"max |d position|":>18}{"max |d velocity|":>18}'
+            f'{"joint":<27}{"max |d position|":>18}{"max |d velocity|":>18}'
             f'{"max |d acceleration|":>22}',
         ]
         for joint, d in self.joints.items():
-            lines.append(f'{joint:<24}{d["position"]:>18.3e}{d["velocity"]:>18.3e}'
-                         f'{d["acceleration"]:>22.3e}')
+            # joint_states (URDF joints) carries no accelerations: '-'.
+            acceleration = f'{d["acceleration"]:>22.3e}' if 'acceleration' in d else f'{"-":>22}'
+            lines.append(f'{joint:<27}{d["position"]:>18.3e}{d["velocity"]:>18.3e}'
+                         f'{acceleration}')
         if self.loops:
             lines.append('loop errors max |d| (m): ' + ', '.join(
                 f'{k} {v:.3e}' for k, v in self.loops.items()))
@@ -241,7 +248,7 @@ def _mcap_storage(path: Path) -> Path | None:
     return path / str(files[0])
 
 
-_WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'joint_states',
+_WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'joint_states', 'loop_state',
                      'joint_accelerations', 'diagnostics'))
 
 
@@ -305,11 +312,13 @@ class _Recorded:
     ticks: list[_Tick]
     frame_id: str
     diagnostics: int
+    #: The recorded joint_states (URDF joints) by stamp; empty if not recorded.
+    urdf: dict[int, _Tick] = field(default_factory=dict)
 
 
 def _joint_state_ticks(path: Path, topic: str, items: list[tuple[int, bytes]],
                        cls: Any) -> tuple[dict[int, _Tick], str]:
-    """Decode the recorded joint_states (all at once when they share a layout)."""
+    """Decode recorded JointStates (all at once when they share a layout)."""
     datas = [d for _, d in items]
     try:
         block = cdr.joint_state_block(datas)
@@ -413,10 +422,10 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     path = Path(path)
     types, by_topic = _read(path)
     topics = {name: _find_topic(types, name, namespace) for name in _TYPES}
-    js_topic = topics[TOPIC_JOINT_STATES]
+    js_topic = topics[TOPIC_LOOP_STATE]
     if js_topic is None or not by_topic.get(js_topic):
         present = [t for t in (topics[n] for n in _OUTPUTS) if t and by_topic.get(t)]
-        what = 'no joint_states topic' if js_topic is None else f'{js_topic} has no messages'
+        what = 'no loop_state topic' if js_topic is None else f'{js_topic} has no messages'
         raise BagError(f'{path}: {what} (topics: {", ".join(types) or "none"}): '
                        + ('nothing the node publishes to compare' if not present else
                           'no ticks to compare'))
@@ -436,7 +445,12 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
                    for t, d in items]
     inputs.sort(key=lambda item: item[0])
     ticks, frame_id = _joint_state_ticks(path, js_topic, by_topic[js_topic],
-                                         classes[TOPIC_JOINT_STATES])
+                                         classes[TOPIC_LOOP_STATE])
+    urdf: dict[int, _Tick] = {}
+    urdf_topic = topics[TOPIC_JOINT_STATES]
+    if urdf_topic and by_topic.get(urdf_topic):
+        urdf, _ = _joint_state_ticks(path, urdf_topic, by_topic[urdf_topic],
+                                     classes[TOPIC_JOINT_STATES])
     acc_topic = topics[TOPIC_JOINT_ACCELERATIONS]
     if acc_topic and by_topic.get(acc_topic):
         _add_accelerations(ticks, acc_topic, by_topic[acc_topic],
@@ -450,7 +464,7 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     out.update({n: (t if t and by_topic.get(t) else None) for n, t in out.items()})
     topics.update(out)
     return _Recorded(topics, inputs, counts, [ticks[k] for k in sorted(ticks)], frame_id,
-                     diagnostics)
+                     diagnostics, urdf)
 
 
 def _float(text: str | None) -> float | None:
@@ -478,13 +492,13 @@ def _infer_time_scale(ticks: list[_Tick]) -> float | None:
 
 def _params(recorded: _Recorded, overrides: dict[str, Any]) -> dict[str, Any]:
     """Solver settings: the command line's, else what the recorded data shows."""
-    from wheel_loader_kinematics.messages import JOINT_NAMES
+    from wheel_loader_kinematics.messages import LOOP_NAMES
 
     ticks = recorded.ticks
     inferred: dict[str, Any] = {}
     names = ticks[0].names
-    if names and names[0].endswith(JOINT_NAMES[0]):
-        inferred['joint_prefix'] = names[0][:-len(JOINT_NAMES[0])]
+    if names and names[0].endswith(LOOP_NAMES[0]):
+        inferred['joint_prefix'] = names[0][:-len(LOOP_NAMES[0])]
     inferred['frame_id'] = recorded.frame_id
     for tick in ticks:
         if tick.values is not None:
@@ -504,16 +518,16 @@ class _Comparison:
     """Running maxima of the differences and the failure count."""
 
     def __init__(self, joints: Sequence[str], tolerance: float) -> None:
-        from wheel_loader_kinematics.messages import JOINT_FIELDS
+        from wheel_loader_kinematics.messages import LOOP_FIELDS
 
         self.tolerance = tolerance
         self.names = list(joints)
         self.joints = {j: {'position': 0.0, 'velocity': 0.0, 'acceleration': 0.0}
                        for j in joints}
         self.loops = dict.fromkeys(LOOP_ERRORS, 0.0)
-        self.position = attrgetter(*(f[1] for f in JOINT_FIELDS))
-        self.velocity = attrgetter(*(f[2] for f in JOINT_FIELDS))
-        self.acceleration = attrgetter(*(f[3] for f in JOINT_FIELDS))
+        self.position = attrgetter(*(f[1] for f in LOOP_FIELDS))
+        self.velocity = attrgetter(*(f[2] for f in LOOP_FIELDS))
+        self.acceleration = attrgetter(*(f[3] for f in LOOP_FIELDS))
         self.loop_errors = attrgetter(*LOOP_ERRORS)
         self._state: Any = None
         self._cached: tuple[tuple, tuple, tuple, tuple] = ((), (), (), ())
@@ -565,6 +579,25 @@ class _Comparison:
                 if not d <= worst:
                     worst = d if d == d else math.inf  # NaN counts as infinite
         return worst
+
+    def record_urdf(self, tick: _Tick, names: list[str],
+                    values: tuple[list[float], list[float]]) -> str:
+        """Fold a recorded joint_states into the maxima (URDF joints); return a note or ''."""
+        if tick.names != names:
+            return f'joint_states names differ: recorded {tick.names}, replayed {names}'
+        note = ''
+        for what, replayed, recorded in (('position', values[0], tick.position),
+                                         ('velocity', values[1], tick.velocity)):
+            if list(recorded) == replayed:  # the usual case: bit-identical
+                continue
+            for name, a, b in zip(names, replayed, recorded, strict=True):
+                d = abs(a - b)
+                entry = self.joints.setdefault(name, {'position': 0.0, 'velocity': 0.0})
+                if not d <= entry[what]:
+                    entry[what] = d if d == d else math.inf
+                if not note and not d <= self.tolerance * max(1.0, abs(b)):
+                    note = f'{name} {what}: replayed {a!r}, recorded {b!r} (|d| {d:.3e})'
+        return note
 
     def record(self, tick: _Tick, state: Any) -> str:
         """Fold a chosen candidate into the maxima; return a failure note or ''."""
@@ -779,7 +812,7 @@ def replay(path: str | os.PathLike[str], mechanism: Any = 'li2015',
 def _replay(path: str | os.PathLike[str], mech: Any, tolerance: float,
             namespace: str | None, race_window: float,
             params: dict[str, Any]) -> ReplayReport:
-    from wheel_loader_kinematics.messages import JOINT_NAMES, Solver, SolverParams
+    from wheel_loader_kinematics.messages import LOOP_NAMES, Solver, SolverParams, URDF_JOINTS
 
     recorded = _load(path, namespace)
     ticks = recorded.ticks
@@ -798,7 +831,10 @@ def _replay(path: str | os.PathLike[str], mech: Any, tolerance: float,
                           params=settings,
                           compared=[topics[n] for n in _OUTPUTS if topics[n]],
                           absent=[n for n in _OUTPUTS if not topics[n]])
-    compare = _Comparison([solver_params.joint_prefix + n for n in JOINT_NAMES], tolerance)
+    compare = _Comparison([solver_params.joint_prefix + n for n in LOOP_NAMES], tolerance)
+    urdf_names = [solver_params.joint_prefix + n for n in URDF_JOINTS]
+    for name in urdf_names if recorded.urdf else ():
+        compare.joints[name] = {'position': 0.0, 'velocity': 0.0}
     if report.absent and TOPIC_DIAGNOSTICS in report.absent:
         compare.loops = {}
 
@@ -817,6 +853,10 @@ def _replay(path: str | os.PathLike[str], mech: Any, tolerance: float,
                                                    tolerance)
         report.reassigned += reassigned
         note = compare.record(tick, state) if score != 0.0 else ''  # 0: bit-identical
+        urdf = recorded.urdf.get(tick.time)
+        if urdf is not None:
+            urdf_note = compare.record_urdf(urdf, urdf_names, feeder.solver.joint_values(state))
+            note = note or urdf_note
         if note:
             report.failed_ticks += 1
             if not report.first_failure:
