@@ -7,9 +7,9 @@ Prints, asserts nothing.  Both run as separate processes over real DDS
 * CPU use (utime + stime from /proc/<pid>/stat, % of one core) at 100 Hz
   and 1000 Hz: kinematics_node following the case-study trajectory (one
   reverse solve per tick), the relay republishing the latest command;
-* the highest tick rate sustained without missed ticks (joint_states
+* the highest tick rate sustained without missed ticks (loop_state
   received per second vs the rate, from the header stamps);
-* latency from a cylinder_command to the first joint_states carrying it.
+* latency from a cylinder_command to the first loop_state carrying it.
 
 Run: ``.venv/bin/python bench/bench_node.py`` (about 2 minutes).
 """
@@ -60,7 +60,7 @@ def start(kind: str, rate: int, probe: Probe) -> NodeProcess:
 
 
 def received_rate(probe: Probe, seconds: float) -> float:
-    """Return joint_states per second over ``seconds`` (by their stamps)."""
+    """Return loop_state messages per second over ``seconds`` (by their stamps)."""
     probe.spin(0.5)
     probe.loop_states.clear()
     probe.spin(seconds)
@@ -90,7 +90,7 @@ def cpu_and_rate(kind: str, rate: int, probe: Probe, seconds: float = 4.0) -> tu
 
 
 def latency(kind: str, rate: int, probe: Probe, samples: int = 60) -> tuple[float, float]:
-    """Return the median and 95th percentile of the command-to-joint_states delay (ms)."""
+    """Return the median and 95th percentile of the command-to-loop_state delay (ms)."""
     proc = start(kind, rate, probe)
     values = []
     try:

@@ -2,7 +2,7 @@
 A bare rclpy relay: the baseline that bench_node.py compares kinematics_node with.
 
 Subscribes ``cylinder_command`` and, on a timer at ``rate_hz``, republishes
-the latest command as ``joint_states`` (same names and positions, stamped
+the latest command as ``loop_state`` (same names and positions, stamped
 with the tick time): the same topics, queue depths, timer and clean
 shutdown as kinematics_node, and no kinematics.
 """
@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 
 class RelayNode(Node):
-    """Republish the latest cylinder_command as joint_states at rate_hz."""
+    """Republish the latest cylinder_command as loop_state at rate_hz."""
 
     def __init__(self) -> None:
         """Create the subscription, publisher and timer."""
@@ -24,7 +24,7 @@ class RelayNode(Node):
         rate = self.declare_parameter('rate_hz', 100).value
         self.latest = JointState(name=['lift_cylinder', 'bucket_cylinder'],
                                  position=[0.0, 0.0])
-        self.pub = self.create_publisher(JointState, 'joint_states', 10)
+        self.pub = self.create_publisher(JointState, 'loop_state', 10)
         self.create_subscription(JointState, 'cylinder_command', self._on_command, 10)
         self.create_timer(1.0 / rate, self._on_timer)
 

@@ -7,8 +7,12 @@ The wheel loader as a ROS robot: kinematics_node, robot_state_publisher, RViz.
 Arguments: ``mechanism`` (a built-in description or a YAML file, given to
 kinematics_node's ``mechanism`` parameter and to the URDF generator),
 ``namespace`` (of both nodes) and ``rviz`` (start rviz2 with the shipped
-rviz/loader.rviz; off by default).  robot_state_publisher gets the URDF
-generated from the same description (wheel_loader_kinematics.urdf).
+rviz/loader.rviz; off by default).  kinematics_node publishes joint_states
+(the URDF's joints) and robot_description (the URDF, transient local);
+robot_state_publisher gets the URDF generated from the same description
+(wheel_loader_kinematics.urdf) as its parameter, turns joint_states into TF,
+and republishes the URDF on robot_state_publisher/robot_description (remapped:
+one publisher of robot_description, the same text).
 """
 
 import os
@@ -43,7 +47,8 @@ def _nodes(context, *args, **kwargs):
              parameters=[{'mechanism': mechanism}]),
         Node(package='robot_state_publisher', executable='robot_state_publisher',
              name='robot_state_publisher', namespace=namespace, output='screen',
-             parameters=[{'robot_description': robot_description(mechanism)}]),
+             parameters=[{'robot_description': robot_description(mechanism)}],
+             remappings=[('robot_description', 'robot_state_publisher/robot_description')]),
         Node(package='rviz2', executable='rviz2', name='rviz2', namespace=namespace,
              arguments=['-d', rviz_config], output='screen',
              condition=IfCondition(LaunchConfiguration('rviz'))),

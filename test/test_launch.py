@@ -108,6 +108,20 @@ def test_launch_arguments_and_parameters():
     assert callable(urdf.robot_description)
 
 
+def test_one_publisher_of_robot_description():
+    """kinematics_node publishes it; robot_state_publisher's copy is remapped aside."""
+    (state_publisher,) = [call for call in _node_calls()
+                          if _keywords(call).get('executable') == 'robot_state_publisher']
+    remappings = next(k.value for k in state_publisher.keywords if k.arg == 'remappings')
+    rules = dict(ast.literal_eval(remappings))
+    assert rules == {'robot_description': 'robot_state_publisher/robot_description'}
+    for call in _node_calls():  # joint_states and the rest: the same namespace, no remaps
+        namespace = next(k.value for k in call.keywords if k.arg == 'namespace')
+        assert isinstance(namespace, ast.Name) and namespace.id == 'namespace'
+    text = (REPO / 'wheel_loader_kinematics' / 'node.py').read_text(encoding='utf-8')
+    assert "'robot_description'," in text and "'joint_states'" in text
+
+
 def test_setup_installs_launch_urdf_and_rviz_files():
     tree = ast.parse((REPO / 'setup.py').read_text(encoding='utf-8'))
     installed = set()
@@ -195,7 +209,7 @@ def test_foxglove_layout_reads_the_recorded_bags():
     assert urdf_layer['topic'] == '/robot_description'
     assert BAGS
     for bag in BAGS:
-        missing = topics - _bag_topics(bag) - {'/robot_description'}
+        missing = topics - _bag_topics(bag)
         assert not missing, f'{bag.name} has no {sorted(missing)}'
 
 
@@ -204,7 +218,7 @@ def test_foxglove_cylinder_plot_indexes_the_cylinder_joints():
     paths = configs['Plot!cylinders']['paths']
     fields = []
     for path in paths:
-        index = int(re.fullmatch(r'/joint_states\.position\[(\d+)\]', path['value']).group(1))
+        index = int(re.fullmatch(r'/loop_state\.position\[(\d+)\]', path['value']).group(1))
         name, field = LOOP_FIELDS[index][:2]
         assert name in path['label'].replace(' ', '_') and field in path['label'], path
         fields.append(field)

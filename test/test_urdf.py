@@ -461,8 +461,8 @@ def test_cli_bad_option_is_one_line(tmp_path):
 
 
 # --------------------------------------------------------------------------
-# The recorded bags: the node's joint_states of a tick put the URDF's bucket_tip
-# frame on the node's bucket_tip of the same tick.
+# The recorded bags: the bag's robot_description with the joint_states of a tick puts
+# the bucket_tip frame on the node's bucket_tip of the same tick.
 
 
 @pytest.mark.parametrize('bag', sorted(p.name for p in (REPO / 'test' / 'data').glob('*.mcap')))
@@ -473,26 +473,41 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
     from rosbags.typesys import get_typestore, Stores
     from wheel_loader_kinematics.messages import LOOP_FIELDS
 
-    joints, tips = {}, {}
+    joints, loops, tips, descriptions = {}, {}, {}, []
+    topics = ('/joint_states', '/loop_state', '/bucket_tip', '/robot_description')
     with AnyReader([REPO / 'test' / 'data' / bag],
                    default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        wanted = [c for c in reader.connections if c.topic in ('/joint_states', '/bucket_tip')]
+        wanted = [c for c in reader.connections if c.topic in topics]
         for connection, _, raw in reader.messages(connections=wanted):
             msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == '/robot_description':
+                descriptions.append(msg.data)
+                continue
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            if connection.topic == '/joint_states':
-                joints[stamp] = dict(zip(msg.name, msg.position, strict=True))
-            else:
+            if connection.topic == '/bucket_tip':
                 tips[stamp] = (msg.point.x, msg.point.y, msg.point.z)
-    ticks = sorted(set(joints) & set(tips))
-    assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
+            else:
+                store = joints if connection.topic == '/joint_states' else loops
+                store[stamp] = (dict(zip(msg.name, msg.position, strict=True)),
+                                dict(zip(msg.name, msg.velocity, strict=True)))
     linkage = load_linkage('li2015')
-    robot = _robot(urdf.urdf_xml(linkage))
-    worst = 0.0
+    # The recording holds its robot model: the URDF of the node's mechanism.
+    assert descriptions == [urdf.urdf_xml(linkage)]
+    ticks = sorted(set(joints) & set(tips) & set(loops))
+    assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
+    robot = _robot(descriptions[0])
+    worst, worst_map = 0.0, 0.0
     for stamp in ticks:
-        state = SimpleNamespace(**{field: joints[stamp][name]
-                                   for name, field, _, _ in LOOP_FIELDS})
-        robot.update_cfg(urdf.joint_positions(linkage, state))
+        position, velocity = joints[stamp]
+        robot.update_cfg(position)
         frame = robot.get_transform('bucket_tip', 'base_link')[:3, 3]
         worst = max(worst, float(np.max(np.abs(frame - np.array(tips[stamp])))))
+        # The URDF joints are those of the loop variables of the same tick.
+        loop_position, loop_velocity = loops[stamp]
+        state = SimpleNamespace(**{field: loop_position[name]
+                                   for name, field, _, _ in LOOP_FIELDS})
+        for name, value in urdf.joint_positions(linkage, state).items():
+            worst_map = max(worst_map, abs(value - position[name]))
+        assert all(np.isfinite(list(velocity.values())))
     assert worst < TOLERANCE, worst
+    assert worst_map < 1e-12, worst_map
