@@ -4,7 +4,7 @@ wheel_loader_kinematics:
   ros__parameters:
     # Built-in mechanism name ('li2015') or path of a mechanism YAML file (read-only).
     mechanism: li2015
-    # Output rate of joint_states and joint_accelerations (Hz, integer 1..1000).
+    # Output rate of joint_states, loop_state and joint_accelerations (Hz, integer 1..1000).
     rate_hz: 100
     # Eq. 23 loop-closure error (m) above which /diagnostics reports ERROR.
     tolerance: 0.01

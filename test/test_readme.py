@@ -38,16 +38,73 @@ def _ticked(cell: str) -> list[str]:
     return re.findall(r'`([^`]+)`', cell)
 
 
+def _arm_based_loader_5t():
+    """Return loader_5t with the bucket cylinder's base D on the lift arm."""
+    from wheel_loader_kinematics.loader.hinge import builtin_loader_path, linkage_from_hinge_dict
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['hinge_points']['D'] = [0.100, 1.750]
+    data['bucket_cylinder'].update(min_length=1.0, max_length=1.45, base='lift_arm')
+    return linkage_from_hinge_dict(data)
+
+
 def test_joint_table_matches_the_published_joints():
-    rows = _rows(_section('Joints, variables and conventions'))
-    published = [(_ticked(row[2])[0], _ticked(row[1])[0]) for row in rows
-                 if _ticked(row[2]) and row[2] != 'diagnostics']
-    assert published == [(name, position) for name, position, _, _ in LOOP_FIELDS]
+    """One table: each name, the topic that carries it, the State fields it is made of."""
+    from wheel_loader_kinematics.descriptions import load_linkage
+    from wheel_loader_kinematics.loader.joints import JointMap, JOINTS
+
+    rows = [row for row in _rows(_section('Joints, variables and conventions'))
+            if len(row) == 7]  # the joint table, not those of the subsections
+    by_topic: dict[str, list[list[str]]] = {}
+    for row in rows:
+        by_topic.setdefault(row[3], []).append(row)
+    loop = [(_ticked(row[2])[0], _ticked(row[1])[0]) for row in by_topic['`loop_state`']]
+    assert loop == [(name, position) for name, position, _, _ in LOOP_FIELDS]
+    # The node publishes exactly these names on these topics.
+    out = Solver(load_mechanism('li2015')).tick(1_000_000_000)
+    assert [name for name, _ in loop] == list(out.loop_state.name)
+    assert list(out.accelerations.joint_names) == list(out.loop_state.name)
+    urdf_rows = by_topic['`joint_states`']
+    assert [_ticked(row[2])[0] for row in urdf_rows] == list(out.joint_state.name)
+    # The State fields of each URDF joint: those its value is a sum of (either base of D).
+    maps = [JointMap(load_linkage(name)) for name in ('li2015', 'loader_5t')]
+    maps.append(JointMap(_arm_based_loader_5t()))
+    for row in urdf_rows:
+        name = _ticked(row[2])[0]
+        kind, parent, child, pin = JOINTS[name]
+        assert f'({kind})' in row[2], row
+        fields = {field for joint_map in maps for _, field in joint_map.terms[name]}
+        assert set(_ticked(row[1])) == fields, row
+        what = _ticked(row[6])
+        assert what[:2] == [child, parent] and pin in what, row
+        assert _ticked(row[5]) == [parent], row
+    assert {row[3] for row in rows} == {'`loop_state`', '`joint_states`', '`/diagnostics`',
+                                        '-'}
     state_fields = set(State.__dataclass_fields__)
     for row in rows:
         for name in _ticked(row[1]):
             if not name.startswith('Mechanism.'):
                 assert name in state_fields, f'README names {name!r}, not a State field'
+
+
+def test_topic_table_lists_every_topic_of_the_node():
+    """Every publisher and subscription kinematics_node creates, with its type."""
+    import ast
+    rows = _rows(_section('Topics'))
+    documented = {_ticked(row[0])[0]: _ticked(row[1])[0] for row in rows}
+    tree = ast.parse((TOP / 'wheel_loader_kinematics' / 'node.py').read_text(encoding='utf-8'))
+    created = {}
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                and node.func.attr == 'create_publisher'):
+            kind, topic = node.args[0].id, node.args[1].value
+            created[topic] = kind
+        if isinstance(node, ast.Tuple) and len(node.elts) == 3 and isinstance(
+                node.elts[0], ast.Constant) and node.elts[0].value in (
+                    'cylinder_command', 'bucket_trajectory'):
+            created[node.elts[0].value] = node.elts[1].id
+    assert set(documented) == set(created)
+    for topic, kind in created.items():
+        assert documented[topic].endswith('/' + kind), topic
 
 
 def test_parameter_table_matches_the_node_and_the_config():

@@ -4,8 +4,8 @@ A seeded property test of the per-tick Solver: whatever comes in, what goes out 
 10,000 random sequences of inputs (jumping cylinder commands, slow cylinder
 streams through the bucket's dead point, trajectories near and far from the
 mechanism, absurd and non-finite values) and ticks.  Every published state
-must be finite, close its loops (recomputed here from the published joint
-values) to 1e-12 m, lie within the strokes, equal ``forward()`` and
+must be finite (loop_state and joint_states), close its loops (recomputed
+here from the published joint values) to 1e-12 m, lie within the strokes, equal ``forward()`` and
 ``inverse()`` on the branch the diagnostics report, hold still whenever the
 solver holds, and change branch only where the commanded path passes a dead
 point.
@@ -113,9 +113,15 @@ class _Checker:
         for name in RATES:
             scale = 1.0 + abs(vel[name])
             assert abs(getattr(back, name) - vel[name]) < 1e-9 * scale / max(mu, 1e-3), name
-        # Held: every rate and acceleration zero.
+        # joint_states (the URDF joints): finite, the same pose's joint values.
+        joints = out.joint_state
+        assert all(math.isfinite(v) for v in (*joints.position, *joints.velocity))
+        assert (list(joints.position), list(joints.velocity)) == \
+            solver.joint_values(solver.state)
+        # Held: every rate and acceleration zero, of the loops and of the URDF joints.
         if self._held(solver, values):
             assert not any(vel.values()) and not any(acc), values['mode']
+            assert not any(joints.velocity), values['mode']
         # The branch changes only where the commanded path meets a dead point.
         if self.previous is not None:
             before, moved_from = self.previous

@@ -116,15 +116,15 @@ class JointMap:
         return total
 
     def positions(self, state: State) -> dict[str, Any]:
-        """Joint values (rad, m): zero at the layout."""
+        """Return the joint values (rad, m): zero at the layout."""
         return {name: self._sum(state, name, 0) - self._zero[name] for name in self.names}
 
     def velocities(self, state: State) -> dict[str, Any]:
-        """Joint rates (rad/s, m/s): the time derivatives of :meth:`positions`."""
+        """Return the time derivatives of :meth:`positions` (rad/s, m/s)."""
         return {name: self._sum(state, name, 1) for name in self.names}
 
     def accelerations(self, state: State) -> dict[str, Any]:
-        """Joint accelerations (rad/s^2, m/s^2): the second time derivatives."""
+        """Return the second time derivatives of :meth:`positions` (rad/s^2, m/s^2)."""
         return {name: self._sum(state, name, 2) for name in self.names}
 
 
