@@ -277,13 +277,14 @@ def running_node(probe: Probe, log_dir: Path, args: Sequence[str] = (),
     """
     Start kinematics_node with ``--ros-args *args`` in the probe's domain.
 
-    Yields it once it publishes (``ready``, default: joint_states arrived) and
+    Yields it once it publishes (``ready``, default: joint_states and loop_state arrived) and
     listens (``matched``, default: both input publishers matched); stops it
     with SIGINT afterwards, which must exit 0 without a traceback.
     """
     proc = NodeProcess(node_command(), probe.domain_id, log_dir, list(args), name=name)
     try:
-        assert probe.wait_for(ready or (lambda: probe.joint_states), 20.0), \
+        assert probe.wait_for(ready or (lambda: probe.joint_states and probe.loop_states),
+                              20.0), \
             f'no output from {name}; stderr:\n{proc.stderr()}'
         assert (probe.wait_for(matched, 15.0) if matched else probe.wait_matched()), \
             f'{name} subscriptions not matched; stderr:\n{proc.stderr()}'
