@@ -389,8 +389,11 @@ def _readme_tables():
     text = (REPO / 'README.md').read_text(encoding='utf-8')
     tables = _tables(_section(text, 'The robot model (URDF)'))
     by_header = {}
-    for table, header in zip(tables, ('option', 'cut', 'joint', 'link', 'launch'), strict=True):
+    for table, header in zip(tables, ('option', 'cut', 'link', 'launch'), strict=True):
         by_header[header] = table
+    # The URDF's joints are rows of the one joint table (topic joint_states).
+    joints = _tables(_section(text, 'Joints, variables and conventions'))[0]
+    by_header['joint'] = [row for row in joints if row[3] == '`joint_states`']
     return by_header
 
 
@@ -399,11 +402,12 @@ def test_readme_joint_and_cut_pin_tables_match_the_model():
     model = urdf.robot_model(load_linkage('loader_5t'))
     joints = {j.name: j for j in model.joints}
     rows = tables['joint']
-    assert [_ticked(r[0])[0] for r in rows] == list(urdf.JOINTS)
+    assert [_ticked(r[2])[0] for r in rows] == list(urdf.JOINTS)
     for row in rows:
-        j = joints[_ticked(row[0])[0]]
-        assert (row[1], _ticked(row[2])[0], _ticked(row[3])[0], _ticked(row[4])[0]) == (
-            j.kind, j.parent, j.child, urdf.JOINTS[j.name][3])
+        j = joints[_ticked(row[2])[0]]
+        what = _ticked(row[6])
+        assert (row[2].split()[-1], _ticked(row[5])[0], what[0], what[-1]) == (
+            f'({j.kind})', j.parent, j.child, urdf.JOINTS[j.name][3])
     arm = {j.name: j for j in urdf.robot_model(_arm_based()).joints}
     assert arm['bucket_cylinder_joint'].parent == 'lift_arm'
     cuts = tables['cut']

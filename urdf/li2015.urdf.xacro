@@ -276,14 +276,14 @@
       <child link="${prefix}link" />
       <origin xyz="-0.8739930205290687 0 0.485938473540092" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.2405326654050783" upper="0.9303716206831198" effort="0" velocity="0" />
+      <limit lower="-0.24053266540507787" upper="0.9303716206831198" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_joint" type="revolute">
       <parent link="${prefix}lift_arm" />
       <child link="${prefix}bucket" />
       <origin xyz="-1.4838461538461543 0 3.561230769230769" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.4329781897811955" upper="2.785303973968942" effort="0" velocity="0" />
+      <limit lower="-0.4329781897811956" upper="2.785303973968942" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}lift_cylinder_joint" type="revolute">
       <parent link="${prefix}base_link" />
