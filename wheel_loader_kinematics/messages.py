@@ -824,8 +824,9 @@ class Solver:
         (:class:`~wheel_loader_kinematics.loader.joints.JointMap`).
         """
         joints = self._joint_map
-        return ([float(v) for v in joints.positions(state).values()],
-                [float(v) for v in joints.velocities(state).values()])
+        now = joints.values(state, 0)
+        return ([float(a - b) for a, b in zip(now, joints.zero, strict=True)],
+                [float(v) for v in joints.values(state, 1)])
 
     def _efforts(self, state: State) -> dict[str, float] | None:
         """Inverse-dynamics cylinder forces of ``state`` (descriptions with masses), checked."""

@@ -24,6 +24,7 @@ time derivatives, not differences.
 
 from __future__ import annotations
 
+from operator import attrgetter
 from typing import Any
 
 from wheel_loader_kinematics.compound import initial_state, State
@@ -105,27 +106,45 @@ class JointMap:
             minus = [] if kind == 'prismatic' else [
                 (-1, f) for f in BODY_ANGLES[parent_of(linkage, name)]]
             self.terms[name] = _cancel(plus + minus)
-        layout = initial_state(linkage.mechanism)
-        self._zero = {name: self._sum(layout, name, 0) for name in self.names}
+        #: The absolute sums at the layout (the zero of every joint).
+        self.zero: tuple[Any, ...] = ()
+        # Per order (0 position, 1 rate, 2 acceleration): one getter of every field used,
+        # and each joint's (index, sign) pairs into what it returns.
+        used = sorted({f for terms in self.terms.values() for _, f in terms})
+        self._getters = [attrgetter(*[f if order == 0 else _RATES[f][order - 1] for f in used])
+                         for order in range(3)]
+        self._plan = [tuple((used.index(f), sign) for sign, f in self.terms[name])
+                      for name in self.names]
+        self.zero = self.values(initial_state(linkage.mechanism), 0)
 
-    def _sum(self, state: State, name: str, order: int) -> Any:
-        total: Any = 0.0
-        for sign, position in self.terms[name]:
-            value = getattr(state, position if order == 0 else _RATES[position][order - 1])
-            total = total + value if sign > 0 else total - value
-        return total
+    def values(self, state: State, order: int) -> tuple[Any, ...]:
+        """
+        Return the sums of State fields of every joint, in :attr:`names` order.
+
+        ``order`` 0: the absolute sums (positions less :meth:`positions`'s
+        layout values); 1: rates; 2: accelerations.
+        """
+        got = self._getters[order](state)
+        out = []
+        for plan in self._plan:
+            total: Any = 0.0
+            for index, sign in plan:
+                total = total + got[index] if sign > 0 else total - got[index]
+            out.append(total)
+        return tuple(out)
 
     def positions(self, state: State) -> dict[str, Any]:
         """Return the joint values (rad, m): zero at the layout."""
-        return {name: self._sum(state, name, 0) - self._zero[name] for name in self.names}
+        now = self.values(state, 0)
+        return {name: now[k] - self.zero[k] for k, name in enumerate(self.names)}
 
     def velocities(self, state: State) -> dict[str, Any]:
         """Return the time derivatives of :meth:`positions` (rad/s, m/s)."""
-        return {name: self._sum(state, name, 1) for name in self.names}
+        return dict(zip(self.names, self.values(state, 1), strict=True))
 
     def accelerations(self, state: State) -> dict[str, Any]:
         """Return the second time derivatives of :meth:`positions` (rad/s^2, m/s^2)."""
-        return {name: self._sum(state, name, 2) for name in self.names}
+        return dict(zip(self.names, self.values(state, 2), strict=True))
 
 
 def _cancel(terms: list[tuple[int, str]]) -> tuple[tuple[int, str], ...]:
