@@ -25,12 +25,13 @@ from wheel_loader_kinematics.bag.common import (
     resolve_topic,
     transient_local,
 )
+from wheel_loader_kinematics.subcommand import ArgumentParser
 
 __all__ = ['player_main', 'select_topics']
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_player', description='Publish the messages of a rosbag2 bag on their topics.')
     parser.add_argument('bag', help='bag directory, .mcap or .db3 file')
     parser.add_argument('--rate', type=float, default=1.0, metavar='FACTOR',

@@ -43,6 +43,7 @@ from wheel_loader_kinematics.bag.common import (
     resolve_topic,
     transient_local,
 )
+from wheel_loader_kinematics.subcommand import ArgumentParser
 import yaml
 
 __all__ = ['Recorder', 'recorder_main']
@@ -58,7 +59,7 @@ _SQLITE_COMPANIONS = ('-journal', '-wal', '-shm')
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog='bag_recorder',
         description='Record topics into a rosbag2 bag (exact bytes, receive time as log time).')
     parser.add_argument('topics', nargs='*', metavar='TOPIC',
