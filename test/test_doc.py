@@ -52,7 +52,8 @@ def test_api_page_documents_the_public_modules(html):
     public = {f'wheel_loader_kinematics.{name}' for name in (
         'loops', 'mechanism', 'compound', 'motion', 'simulate', 'descriptions', 'messages',
         'urdf', 'loader.hinge', 'loader.geometry', 'loader.statics', 'loader.dynamics',
-        'loader.tipping', 'loader.metrics', 'hydraulics.circuit', 'hydraulics.coupling')}
+        'loader.tipping', 'loader.metrics', 'loader.joints', 'hydraulics.circuit',
+        'hydraulics.coupling')}
     assert public <= set(modules)
     for module in modules:
         assert f'id="module-{module}"' in api, module
