@@ -19,7 +19,7 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_helpers import domain_for, probe_in, REPO, running_node
+from ros_helpers import domain_for, parameter_client, probe_in, REPO, running_node, set_params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -121,9 +121,10 @@ def late_description(probe, namespace=''):
     return got
 
 
-def urdf_command(name):
-    done = subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.cli', 'urdf', name],
-                          capture_output=True, text=True, timeout=120, cwd=REPO, check=True)
+def urdf_command(name, *args):
+    done = subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.cli', 'urdf', name,
+                           *args], capture_output=True, text=True, timeout=120, cwd=REPO,
+                          check=True)
     return done.stdout
 
 
@@ -173,6 +174,27 @@ def test_robot_description_is_the_urdf_command_output(probe, li_node, loader_nod
         got = late_description(probe, namespace)
         assert len(got) == 1, f'{namespace or "/"}: {len(got)} robot_description messages'
         assert got[0].data == urdf_command(name), name
+
+
+def test_a_new_joint_prefix_republishes_the_description(probe, li_streams, li_node):
+    """joint_prefix renames the joints of joint_states and the URDF's links and joints."""
+    client = parameter_client(probe)
+    try:
+        (result,) = set_params(probe, client, joint_prefix='wl_')
+        assert result.successful, result.reason
+        after = probe.now_ns()
+        assert probe.wait_for(lambda: [s for s in li_streams.ticks() if s > after], 5.0)
+        stamp = [s for s in li_streams.ticks() if s > after][-1]
+        got = late_description(probe)
+        assert len(got) == 1 and got[0].data == urdf_command('li2015', '--prefix', 'wl_')
+        robot = robot_of(got[0].data)
+        assert set(li_streams.joint_states[stamp].name) == {
+            j.name for j in robot.robot.joints if j.type != 'fixed'}
+        assert list(li_streams.loop_states[stamp].name)[0] == 'wl_lift_arm'
+    finally:
+        (result,) = set_params(probe, client, joint_prefix='')
+        assert result.successful, result.reason
+    assert late_description(probe)[0].data == urdf_command('li2015')
 
 
 def test_li2015_case_study_joint_states_drive_the_urdf(probe, li_streams, li_node):
