@@ -60,7 +60,7 @@ from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Rejection, Solver, SolverParams
-from wheel_loader_kinematics.urdf import urdf_xml
+from wheel_loader_kinematics.urdf import model_xml, robot_model
 
 NODE_NAME = 'wheel_loader_kinematics'
 
@@ -181,6 +181,7 @@ class KinematicsNode(Node):
         self.loop_state_pub = self.create_publisher(JointState, 'loop_state', 10)
         self.description_pub = self.create_publisher(String, 'robot_description',
                                                      DESCRIPTION_QOS)
+        self.robot_model = robot_model(linkage_of(self.mechanism))  # built once: the slow part
         self._publish_description()
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -370,7 +371,7 @@ class KinematicsNode(Node):
     def _publish_description(self) -> None:
         """Publish the URDF of the mechanism with the current ``joint_prefix``."""
         prefix = self.solver.params.joint_prefix
-        self.description_pub.publish(String(data=urdf_xml(linkage_of(self.mechanism), prefix)))
+        self.description_pub.publish(String(data=model_xml(self.robot_model, prefix)))
 
     def _on_diagnostics_timer(self) -> None:
         try:

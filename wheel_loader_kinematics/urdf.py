@@ -59,6 +59,7 @@ __all__ = [
     'RobotModel',
     'joint_positions',
     'main',
+    'model_xml',
     'robot_description',
     'robot_model',
     'urdf_xml',
@@ -459,7 +460,18 @@ def _tree(model: RobotModel, prefix: str) -> ET.Element:
 
 def urdf_xml(linkage: Linkage, prefix: str = '') -> str:
     """Return the URDF of a Linkage as XML text; ``prefix`` goes before every name."""
-    robot = _tree(robot_model(linkage), prefix)
+    return model_xml(robot_model(linkage), prefix)
+
+
+def model_xml(model: RobotModel, prefix: str = '') -> str:
+    """
+    Return the URDF of a built robot model as XML text; ``prefix`` goes before every name.
+
+    Building the model (:func:`robot_model`: the joint limits sample the
+    strokes) is the slow part; a caller that writes one model with several
+    prefixes (the node when ``joint_prefix`` changes) builds it once.
+    """
+    robot = _tree(model, prefix)
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding='unicode') + '\n'
 
