@@ -94,7 +94,8 @@ def loader_streams(probe):
 
 @pytest.fixture(scope='module')
 def li_node(probe, li_streams, tmp_path_factory):
-    with running_node(probe, tmp_path_factory.mktemp('li'), ['-p', 'time_scale:=6.0'],
+    with running_node(probe, tmp_path_factory.mktemp('li'),
+                      ['-p', 'time_scale:=6.0', '-p', 'markers_rate_hz:=0.0'],
                       ready=lambda: li_streams.ticks()) as proc:
         yield proc
 
@@ -102,7 +103,8 @@ def li_node(probe, li_streams, tmp_path_factory):
 @pytest.fixture(scope='module')
 def loader_node(probe, loader_streams, tmp_path_factory):
     with running_node(probe, tmp_path_factory.mktemp('l5t'),
-                      ['-p', 'mechanism:=loader_5t', '-r', f'__ns:={LOADER_NS}'],
+                      ['-p', 'mechanism:=loader_5t', '-p', 'rate_hz:=20',
+                       '-p', 'markers_rate_hz:=0.0', '-r', f'__ns:={LOADER_NS}'],
                       name='loader_node', ready=lambda: loader_streams.ticks(),
                       matched=lambda: loader_streams.cylinder_pub.get_subscription_count()):
         yield
@@ -243,15 +245,20 @@ def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams,
             velocity=[v3, v8]))
 
         def echo(r3=float(r3), r8=float(r8), sent=sent):
-            # The first tick echoing it (a later one may hold it at rest, stale).
-            for stamp in loader_streams.ticks():
+            # The first tick echoing it (a later one may hold it at rest, stale), once its
+            # joint_states and bucket_tip are in too.
+            found = None
+            for stamp in reversed(list(loader_streams.loop_states)):
                 if stamp < sent:
-                    continue
+                    break
                 loop = loader_streams.loop_states[stamp]
                 if loop.position[2] == r3 and loop.position[3] == r8:
-                    return stamp
-            return None
-        stamp = probe.wait_for(echo, 5.0)
+                    found = stamp
+            if found is None or found not in loader_streams.joint_states \
+                    or found not in loader_streams.tips:
+                return None
+            return found
+        stamp = probe.wait_for(echo, 10.0)
         assert stamp is not None, f'no tick echoing r3={r3}, r8={r8}'
         stamps.append(stamp)
         # loop_state: the loop variables of compound.forward at the commanded lengths.
