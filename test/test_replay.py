@@ -151,7 +151,7 @@ def test_one_changed_urdf_joint_value_fails(tmp_path):
     assert report.failed_ticks == 1
     assert 'link_joint velocity' in report.first_failure
     assert report.joints['link_joint']['velocity'] == pytest.approx(1e-6, rel=1e-6)
-    assert report.joints['link']['velocity'] == 0.0
+    assert report.joints['link']['velocity'] <= DEFAULT_TOLERANCE  # not blamed
 
 
 def test_a_late_recorder_is_a_race_not_a_failure(tmp_path):

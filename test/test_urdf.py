@@ -461,6 +461,34 @@ def test_cli_bad_option_is_one_line(tmp_path):
 # the bucket_tip frame on the node's bucket_tip of the same tick.
 
 
+def _same_urdf(text, expected, tolerance=1e-12):
+    """Assert two URDFs have the same elements and attributes, numbers within ``tolerance``."""
+    import xml.etree.ElementTree as ET
+
+    got, want = list(ET.fromstring(text).iter()), list(ET.fromstring(expected).iter())
+    assert [e.tag for e in got] == [e.tag for e in want]
+    for a, b in zip(got, want, strict=True):
+        assert a.attrib.keys() == b.attrib.keys(), (a.tag, a.attrib, b.attrib)
+        for key, value in a.attrib.items():
+            if value == b.attrib[key]:
+                continue
+            try:
+                numbers = [np.array(v.split(), dtype=float) for v in (value, b.attrib[key])]
+            except ValueError:
+                raise AssertionError((a.tag, key, value, b.attrib[key])) from None
+            assert numbers[0].shape == numbers[1].shape, (a.tag, key)
+            assert np.allclose(*numbers, rtol=tolerance, atol=tolerance), (a.tag, key)
+
+
+def test_same_urdf_sees_a_changed_number_and_a_changed_name():
+    text = urdf.urdf_xml(load_linkage('loader_5t'))
+    _same_urdf(text.replace('effort="0"', 'effort="0.0"'), text)
+    assert '0.5' in text
+    for changed in (text.replace('pin_A', 'pin_Z'), text.replace('0.5', '0.5000001', 1)):
+        with pytest.raises(AssertionError):
+            _same_urdf(changed, text)
+
+
 @pytest.mark.parametrize('bag', sorted(p.name for p in (REPO / 'test' / 'data').glob('*.mcap')))
 def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
     from types import SimpleNamespace
@@ -487,8 +515,10 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
                 store[stamp] = (dict(zip(msg.name, msg.position, strict=True)),
                                 dict(zip(msg.name, msg.velocity, strict=True)))
     linkage = load_linkage('li2015')
-    # The recording holds its robot model: the URDF of the node's mechanism.
-    assert descriptions == [urdf.urdf_xml(linkage)]
+    # The recording holds its robot model: the URDF of the node's mechanism (numbers to
+    # 1e-12: a core change that moves round-off moves a sampled joint limit's last digit).
+    assert len(descriptions) == 1
+    _same_urdf(descriptions[0], urdf.urdf_xml(linkage))
     ticks = sorted(set(joints) & set(tips) & set(loops))
     assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
     robot = _robot(descriptions[0])
