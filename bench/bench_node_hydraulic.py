@@ -50,8 +50,8 @@ def measure(mode: str, probe: Probe, valve_pub) -> tuple[float, float]:
                        ['-p', 'mechanism:=loader_5t', '-p', 'rate_hz:=100',
                         '-p', 'markers_rate_hz:=0.0'], name=mode)
     try:
-        probe.joint_states.clear()
-        if not probe.wait_for(lambda: probe.joint_states, 30.0):
+        probe.loop_states.clear()
+        if not probe.wait_for(lambda: probe.loop_states, 30.0):
             raise RuntimeError(f'the node did not start:\n{proc.stderr()}')
         probe.wait_for(lambda: valve_pub.get_subscription_count() > 0, 10.0)
         start = initial_state(load_mechanism('loader_5t'))
@@ -70,14 +70,14 @@ def measure(mode: str, probe: Probe, valve_pub) -> tuple[float, float]:
         while time.monotonic() - began < 1.0:  # settle into the mode
             publish(time.monotonic() - began)
             probe.spin(0.02)
-        probe.joint_states.clear()
+        probe.loop_states.clear()
         c0, t0 = cpu_seconds(proc.pid), time.monotonic()
         while time.monotonic() - t0 < SECONDS:
             publish(time.monotonic() - began)
             probe.spin(0.02)
         cpu = (cpu_seconds(proc.pid) - c0) / (time.monotonic() - t0) * 100.0
         stamps = sorted(js.header.stamp.sec + js.header.stamp.nanosec * 1e-9
-                        for js in probe.joint_states)
+                        for js in probe.loop_states)
         rate = (len(stamps) - 1) / (stamps[-1] - stamps[0]) if len(stamps) > 1 else 0.0
         return cpu, rate
     finally:

@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from wheel_loader_kinematics.compound import inverse, verify_state
 from wheel_loader_kinematics.hydraulics.circuit import load_circuit
 from wheel_loader_kinematics.loader.dynamics import cylinder_efforts
-from wheel_loader_kinematics.messages import JOINT_NAMES
+from wheel_loader_kinematics.messages import LOOP_NAMES
 
 DOMAIN_ID = domain_for('hydraulic')
 LINKAGE, CIRCUIT = load_circuit('loader_5t')
@@ -71,7 +71,7 @@ def _valves(probe, lift, bucket, seconds, rate=10.0, limit=40.0):
     end = start + round(seconds * 1e9)
     deadline = start + round(limit * 1e9)
     while probe.now_ns() < deadline and not (
-            probe.joint_states and _stamp(probe.joint_states[-1]) >= end):
+            probe.loop_states and _stamp(probe.loop_states[-1]) >= end):
         probe.valve_pub.publish(JointState(name=['lift_valve', 'bucket_valve'],
                                            position=[lift, bucket]))
         probe.spin(1.0 / rate)
@@ -82,7 +82,7 @@ def _joint(js, name):
 
 
 def _after(probe, start_ns):
-    return [js for js in probe.joint_states if _stamp(js) > start_ns]
+    return [js for js in probe.loop_states if _stamp(js) > start_ns]
 
 
 def _diagnostic(probe, after, predicate=None):
@@ -162,7 +162,7 @@ def test_a_stale_valve_stream_centres_the_spools_and_holds(probe, kin_node):
         stamps = stale_since(settled)
         if len(stamps) < 2 or stamps[-1] - stamps[0] < 300_000_000:
             return None
-        ticks = [js for js in probe.joint_states if stamps[0] < _stamp(js) < stamps[-1]]
+        ticks = [js for js in probe.loop_states if stamps[0] < _stamp(js) < stamps[-1]]
         last = max((m for m in probe.diagnostics if _stamp(m) == stamps[-1]), key=_stamp)
         return (ticks, diag_values(last)) if len(ticks) >= 3 else None
 
@@ -181,7 +181,7 @@ def test_a_stale_valve_stream_centres_the_spools_and_holds(probe, kin_node):
     i3, i8 = _joint(first, 'lift_cylinder'), _joint(first, 'bucket_cylinder')
     assert first.effort[i3] == pytest.approx(statics['lift_cylinder_force'], rel=1e-6)
     assert first.effort[i8] == pytest.approx(statics['bucket_cylinder_force'], rel=1e-6)
-    assert all(first.effort[k] == 0.0 for k, name in enumerate(JOINT_NAMES)
+    assert all(first.effort[k] == 0.0 for k, name in enumerate(LOOP_NAMES)
                if name not in ('lift_cylinder', 'bucket_cylinder'))
     assert float(values['hydraulic.lift_spool']) == 0.0
     assert float(values['hydraulic.bucket_spool']) == 0.0

@@ -154,7 +154,7 @@ def test_mode_changes_valve_cylinder_valve_are_continuous(loader):
     solver.on_cylinder_command(command, now)
     out = solver.tick(now)
     assert solver.mode == 'cylinder'
-    assert list(out.joint_state.position[2:4]) == [float(moving.r3), float(moving.r8)]
+    assert list(out.loop_state.position[2:4]) == [float(moving.r3), float(moving.r8)]
     # Back to valves: the plant starts from the pose being published, at its rates.
     held = solver.state
     now += 10 * MS

@@ -368,14 +368,14 @@
       <child link="${prefix}link" />
       <origin xyz="0.33399999999999963 0 -0.8360000000000002" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-2.212591664925836" upper="0.02499930060834885" effort="0" velocity="0" />
+      <limit lower="-2.212591664925836" upper="0.024999300608349293" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}bucket_joint" type="revolute">
       <parent link="${prefix}lift_arm" />
       <child link="${prefix}bucket" />
       <origin xyz="2.5719999999999996 0 -1.5450000000000004" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-2.2374476697480365" upper="0.8405270199644862" effort="0" velocity="0" />
+      <limit lower="-2.237447669748037" upper="0.8405270199644862" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}lift_cylinder_joint" type="revolute">
       <parent link="${prefix}base_link" />
