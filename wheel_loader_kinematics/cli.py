@@ -63,6 +63,8 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                 'turn an unfinished recording (killed recorder) into a complete bag'),
     'urdf': ('wheel_loader_kinematics.urdf', 'main',
              'write the URDF robot model generated from the hinge points'),
+    'optimize': ('wheel_loader_kinematics.optimize.command', 'main',
+                 'optimise the hinge points to the targets of a SPEC (NSGA-II)'),
 }
 
 #: The State field each KinematicsError reason is about, per direction.
