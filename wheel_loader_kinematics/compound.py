@@ -221,29 +221,32 @@ def _transmission(m: Any, th_a: Real, th_b: Real) -> Real:
 
 def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real) -> tuple[Real, ...]:
     """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
-    cx, cy = -mech.r1 * math.cos(mech.theta1), -mech.r1 * math.sin(mech.theta1)
+    cx, cy = -mech.r1 * m.cos(mech.theta1), -mech.r1 * m.sin(mech.theta1)
     return dyad(cx, cy, mech.r2, r3, sign, m)
 
 
 def _bellcrank_positions(mech: Mechanism, m: Any, r8: Real, c10: Real, s10: Real,
                          sign: Real) -> tuple[Real, ...]:
     """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
-    cx = -(mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
-    cy = -(mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
+    cx = -(mech.r10 * c10 + mech.r11 * m.cos(mech.theta11))
+    cy = -(mech.r10 * s10 + mech.r11 * m.sin(mech.theta11))
     return dyad(cx, cy, r8, mech.r9, sign, m)
 
 
 def _bucket_positions(mech: Mechanism, m: Any, c12: Real, s12: Real,
                       sign: Real) -> tuple[Real, ...]:
     """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
-    cx = -(mech.r12 * c12 + mech.r15 * math.cos(mech.theta15))
-    cy = -(mech.r12 * s12 + mech.r15 * math.sin(mech.theta15))
+    cx = -(mech.r12 * c12 + mech.r15 * m.cos(mech.theta15))
+    cy = -(mech.r12 * s12 + mech.r15 * m.sin(mech.theta15))
     return dyad(cx, cy, mech.r13, mech.r14, sign, m)
 
 
 def _rotate(c: Real, s: Real, angle: float) -> tuple[Real, Real]:
     """Return cos and sin of (th + angle) from cos and sin of th."""
-    ca, sa = math.cos(angle), math.sin(angle)
+    if type(angle) is float:
+        ca, sa = math.cos(angle), math.sin(angle)
+    else:  # a batch of designs: one offset per design
+        ca, sa = np.cos(angle), np.sin(angle)
     return c * ca - s * sa, s * ca + c * sa
 
 
@@ -402,6 +405,11 @@ def _broadcast(*values: Any) -> list[Real]:
     return converted
 
 
+def _sign(value: Any) -> Real:
+    """Return a branch sign as a float, or as an array for a batch of designs."""
+    return value if isinstance(value, np.ndarray) else float(value)
+
+
 def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
             r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *, branch: Branch | None = None) -> State:
     """
@@ -421,7 +429,7 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     _check_finite(_FORWARD_INPUTS, args)
     _check_stroke(mech, args[0], args[1])
     b = mech.branch if branch is None else branch
-    signs = (float(b.lift), float(b.bellcrank), float(b.bucket))
+    signs = (_sign(b.lift), _sign(b.bellcrank), _sign(b.bucket))
     if floats:
         return _forward(mech, SCALAR, *args, *signs)
     return _chunked(_forward, mech, *args, *signs)
@@ -438,7 +446,7 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
     if not arrays:
         return solve(mech, SCALAR, *args)
     shape, n = arrays[0].shape, arrays[0].size
-    if n <= _CHUNK:
+    if n <= _CHUNK or isinstance(mech.r1, np.ndarray):  # a batch of designs: one block
         return solve(mech, VECTOR, *args)
     flat = [a.reshape(-1) if isinstance(a, np.ndarray) else a for a in args]
     out = {name: np.empty(n, dtype=bool if name == 'dead_point' else float)
@@ -476,7 +484,7 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     if not floats:
         args = tuple(_broadcast(*args))
     _check_finite(_INVERSE_INPUTS, args)
-    link = float((mech.branch if branch is None else branch).link)
+    link = _sign((mech.branch if branch is None else branch).link)
     state = (_inverse(mech, SCALAR, *args, link) if floats
              else _chunked(_inverse, mech, *args, link))
     if check_stroke:
@@ -491,8 +499,8 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
 
     # Loop 3 (Eqs. 12-15): r12 e^(i th12) + r13 e^(i th13) = -(r14, r15 terms).
     c14, s14 = m.cos(th14), m.sin(th14)
-    cx = -(mech.r14 * c14 + mech.r15 * math.cos(mech.theta15))
-    cy = -(mech.r14 * s14 + mech.r15 * math.sin(mech.theta15))
+    cx = -(mech.r14 * c14 + mech.r15 * m.cos(mech.theta15))
+    cy = -(mech.r14 * s14 + mech.r15 * m.sin(mech.theta15))
     th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, mech.r12, mech.r13, link, m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
     w12, w13, _, (ax, ay, bx, by) = _angular_pair(
@@ -513,8 +521,8 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     c9, s9 = cb * c2 - sb * s2, sb * c2 + cb * s2
 
     # Loop 2 (Eqs. 8-11): r8 e^(i th8) = -(r9, r10, r11 terms); unknowns r8', w8.
-    px = -(mech.r9 * c9 + mech.r10 * c10 + mech.r11 * math.cos(mech.theta11))
-    py = -(mech.r9 * s9 + mech.r10 * s10 + mech.r11 * math.sin(mech.theta11))
+    px = -(mech.r9 * c9 + mech.r10 * c10 + mech.r11 * m.cos(mech.theta11))
+    py = -(mech.r9 * s9 + mech.r10 * s10 + mech.r11 * m.sin(mech.theta11))
     r8 = m.hypot(px, py)
     th8 = m.atan2(py, px)
     c8, s8 = px / r8, py / r8
@@ -528,8 +536,8 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     r8_ddot, a8, _ = solve2(ax, ay, bx, by, -kx, -ky)
 
     # Loop 1 (Eqs. 4-7): r3 e^(i th3) = -(r1, r2 terms); unknowns r3', w3.
-    px = -(mech.r1 * math.cos(mech.theta1) + mech.r2 * c2)
-    py = -(mech.r1 * math.sin(mech.theta1) + mech.r2 * s2)
+    px = -(mech.r1 * m.cos(mech.theta1) + mech.r2 * c2)
+    py = -(mech.r1 * m.sin(mech.theta1) + mech.r2 * s2)
     r3 = m.hypot(px, py)
     th3 = m.atan2(py, px)
     c3, s3 = px / r3, py / r3

@@ -108,8 +108,11 @@ def _terms(linkage: Linkage, state: State, which: str,
     if which == 'bucket':
         u, w = local
         psi_ = state.theta14 + x4
-        return arm + [(math.hypot(u, w), psi_ + math.atan2(w, u), state.omega14 + w2,
-                       state.alpha14 + a2)]
+        if not isinstance(u, np.ndarray) and not isinstance(w, np.ndarray):
+            polar = (math.hypot(u, w), math.atan2(w, u))
+        else:  # a batch of designs: one bucket point per design
+            polar = (np.hypot(u, w), np.arctan2(w, u))
+        return arm + [(polar[0], psi_ + polar[1], state.omega14 + w2, state.alpha14 + a2)]
     raise KeyError(which)
 
 
@@ -219,9 +222,10 @@ def _arm_geometry(linkage: Linkage) -> tuple[float, float]:
         length, angle = linkage.arm_pivot[0], linkage.arm_pivot[1] + m.initial.theta2
     else:
         length, angle = -m.r10, m.initial.theta2 + m.lift_arm_offset  # closed th10
-    vx = length * math.cos(angle) - m.r15 * math.cos(x4)
-    vz = length * math.sin(angle) - m.r15 * math.sin(x4)
-    return math.hypot(vx, vz), math.atan2(vz, vx) - m.initial.theta2
+    mm = np if isinstance(x4, np.ndarray) else math   # a batch of designs: arrays
+    vx = length * mm.cos(angle) - m.r15 * mm.cos(x4)
+    vz = length * mm.sin(angle) - m.r15 * mm.sin(x4)
+    return mm.hypot(vx, vz), mm.atan2(vz, vx) - m.initial.theta2
 
 
 def pose_inverse(mech_or_linkage: Mechanism | Linkage, tip_z: Any, floor_angle: Any,

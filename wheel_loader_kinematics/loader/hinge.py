@@ -140,6 +140,11 @@ class Cylinder:
     def pressure(self, force: Any) -> Any:
         """Pressure (Pa) that produces a total force (N, + pushes) on the loaded side."""
         force = np.asarray(force, dtype=float)
+        if isinstance(self.bore, np.ndarray):  # a batch of designs: one bore per design
+            with np.errstate(divide='ignore', invalid='ignore'):
+                annulus = np.where(self.annulus_area > 0.0, self.annulus_area, math.nan)
+                value = np.where(force >= 0.0, force / self.piston_area, -force / annulus)
+            return np.where(self.bore > 0.0, value, math.nan)
         if self.bore <= 0.0:
             return np.full_like(force, math.nan)
         annulus = self.annulus_area if self.annulus_area > 0.0 else math.nan

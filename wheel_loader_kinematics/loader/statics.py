@@ -56,6 +56,7 @@ __all__ = [
     'Breakout',
     'PinForces',
     'breakout_force',
+    'breakout_parts',
     'breakout_local',
     'cylinder_forces',
     'cylinder_jacobian',
@@ -96,6 +97,8 @@ def load_local(linkage: Linkage, point: str | tuple[float, float]) -> tuple[floa
     bucket-frame coordinates already.
     """
     if not isinstance(point, str):
+        if isinstance(point[0], np.ndarray):  # a batch of designs: one point per design
+            return (point[0], point[1])
         return (float(point[0]), float(point[1]))
     if point == 'tip':
         return linkage.tip
@@ -346,6 +349,20 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     for breakout is its available force less the weights' share).
     """
     linkage = linkage_of(mech_or_linkage)
+    by_bucket, by_lift, state, local = breakout_parts(linkage, pressure, weights=weights)
+    where = bucket_point(linkage, state, local).position
+    return Breakout(by_bucket_cylinder=float(by_bucket), by_lift_cylinders=float(by_lift),
+                    state=state, point=(float(where[0]), float(where[1])), local=local)
+
+
+def breakout_parts(linkage: Linkage, pressure: float | None = None, *,
+                   weights: bool = False) -> tuple[Any, Any, State, tuple[Any, Any]]:
+    """
+    Return (by bucket cylinder, by lift cylinders, pose, bucket point) of :func:`breakout_force`.
+
+    The same figures as arrays when ``linkage`` is a batch of designs
+    (:mod:`~wheel_loader_kinematics.loader.batch`).
+    """
     lift, bucket = linkage.cylinders()
     p = linkage.relief_pressure if pressure is None else pressure
     state = pose_inverse(linkage, 0.0, 0.0, check_stroke=False)
@@ -354,20 +371,18 @@ def breakout_force(mech_or_linkage: Mechanism | Linkage,
     f3, f8 = cylinder_forces(linkage, state, (0.0, -1.0), local)
     f3_w, f8_w = member_weight_forces(linkage, state) if weights else (0.0, 0.0)
 
-    def capacity(unit: float, held: float, cyl: Any) -> float:
-        return float(_capacity(unit, held, p * cyl.piston_area, p * cyl.annulus_area))
+    def capacity(unit: Any, held: Any, cyl: Any) -> Any:
+        return _capacity(unit, held, p * cyl.piston_area, p * cyl.annulus_area)
 
-    where = bucket_point(linkage, state, local).position
-    return Breakout(by_bucket_cylinder=capacity(float(f8), float(f8_w), bucket),
-                    by_lift_cylinders=capacity(float(f3), float(f3_w), lift), state=state,
-                    point=(float(where[0]), float(where[1])), local=local)
+    return capacity(f8, f8_w, bucket), capacity(f3, f3_w, lift), state, local
 
 
 def breakout_local(linkage: Linkage) -> tuple[float, float]:
     """Bucket-frame point ``BREAKOUT_OFFSET`` behind the tip along the floor."""
     tx, tz = linkage.tip
     hx, hz = linkage.heel
-    n = math.hypot(tx - hx, tz - hz)
+    hypot = np.hypot if isinstance(tx, np.ndarray) else math.hypot  # arrays: a batch
+    n = hypot(tx - hx, tz - hz)
     return (tx - BREAKOUT_OFFSET * (tx - hx) / n, tz - BREAKOUT_OFFSET * (tz - hz) / n)
 
 

@@ -40,7 +40,13 @@ import math
 from typing import Any
 
 import numpy as np
-from wheel_loader_kinematics.compound import DEAD_POINT_ANGLE, forward, inverse, KinematicsError
+from wheel_loader_kinematics.compound import (
+    DEAD_POINT_ANGLE,
+    forward,
+    inverse,
+    KinematicsError,
+    State,
+)
 from wheel_loader_kinematics.loader.geometry import (
     _arm_geometry,
     bucket_angle,
@@ -50,10 +56,10 @@ from wheel_loader_kinematics.loader.geometry import (
     pose_inverse,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
-from wheel_loader_kinematics.loader.metrics import DISCHARGE_ANGLE, pose_at
+from wheel_loader_kinematics.loader.metrics import DISCHARGE_ANGLE
 
-__all__ = ['CHECK_NAMES', 'default_stops', 'hand_checks', 'polygon_distance',
-           'segment_distance']
+__all__ = ['CHECK_NAMES', 'default_stops', 'duty_cycle', 'duty_cycle_of_one', 'hand_checks',
+           'polygon_distance', 'segment_distance']
 
 #: Every hand-checked margin, in the order of pareto.csv.
 CHECK_NAMES: tuple[str, ...] = (
@@ -124,26 +130,42 @@ def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> 
     return d - radius
 
 
-def _bucket_polygon(linkage: Linkage, cycle: Any) -> np.ndarray:
-    """Bucket outline over the poses, shape (points, poses, 2)."""
-    local = list(linkage.outline) or [linkage.tip, linkage.heel]
-    pts = [np.stack(bucket_point(linkage, cycle, p).position, axis=-1) for p in local]
-    if not linkage.outline:
-        pins = pin_positions(linkage, cycle)
+def _bucket_polygon(batch: Linkage, cycle: State) -> np.ndarray:
+    """Bucket outline over the poses, shape (points, N, S, 2)."""
+    local = list(batch.outline) or [batch.tip, batch.heel]
+    pts = [np.stack(bucket_point(batch, cycle, p).position, axis=-1) for p in local]
+    if not batch.outline:
+        pins = pin_positions(batch, cycle)
         pts += [np.stack(pins['O5'], axis=-1), np.stack(pins['H'], axis=-1)]
     return np.stack(pts)
 
 
-def _stroke_margin(value: float, low: float, high: float) -> float:
-    return float(min(value - low, high - value))
+def _stroke_margin(value: Any, low: Any, high: Any) -> np.ndarray:
+    return np.minimum(value - low, high - value)
 
 
-def _theta2_at_arm_angle(linkage: Linkage, angle: float) -> float:
+def _theta2_at_arm_angle(batch: Linkage, angle: Any) -> np.ndarray:
     """Lift-arm crank angle th2 at which A -> O5 stands ``angle`` above the horizontal."""
-    _, gamma = _arm_geometry(linkage)
-    direction = angle if linkage.facing > 0 else math.pi - angle
-    ref = linkage.mechanism.initial.theta2
-    return ref + math.remainder(direction - gamma - ref, 2.0 * math.pi)
+    _, gamma = _arm_geometry(batch)
+    direction = angle if batch.facing > 0 else math.pi - angle
+    ref = batch.mechanism.initial.theta2
+    turn = direction - gamma - ref
+    return ref + turn - 2.0 * math.pi * np.round(turn / (2.0 * math.pi))
+
+
+def _safe_inverse(m: Any, theta2: np.ndarray, theta14: np.ndarray) -> tuple[State, np.ndarray]:
+    """Reverse kinematics of (N, 1) poses; a pose loop 3 cannot close is flagged, not raised."""
+    theta14 = np.array(theta14, dtype=float)
+    ok = np.ones(theta14.shape, dtype=bool)
+    while True:
+        try:
+            return inverse(m, theta2, theta14, check_stroke=False), ok
+        except KinematicsError as exc:
+            if exc.index is None or not ok.flat[exc.index]:
+                raise
+            ok.flat[exc.index] = False
+            theta14.flat[exc.index] = np.broadcast_to(m.initial.theta14, theta14.shape).flat[
+                exc.index]
 
 
 def default_stops(linkage: Linkage, cushion: float) -> dict[str, tuple[float, float]]:
@@ -165,45 +187,98 @@ def default_stops(linkage: Linkage, cushion: float) -> dict[str, tuple[float, fl
     return {'lift_arm': (float(arm[0]), float(arm[2])), 'bucket': (float(rel[0]), float(rel[3]))}
 
 
-def hand_checks(linkage: Linkage, clearance: float, dead_length: dict[str, float],
-                stops: dict[str, tuple[float, float]], tyre_radius: float,
-                cycle: Any = None) -> dict[str, float]:
-    """
-    Return every margin of :data:`CHECK_NAMES` for one design (>= 0 met).
+#: Samples of the duty cycle (drawing.work_cycle's default).
+CYCLE_SAMPLES = 240
 
-    A check whose members share no plane (see the module docstring) has the
-    margin ``inf``; a pose that cannot be formed gives :data:`UNFORMED`.
+
+def duty_cycle(batch: Linkage) -> State:
     """
+    Return the work cycle of :func:`~wheel_loader_kinematics.loader.drawing.work_cycle` per design.
+
+    (N, 241) poses of a batch: dig pose, full rollback, full lift, full
+    dump, back; raises the batch module's fallback for designs whose cycle
+    cannot be solved in one piece (a loop that opens at a stroke end, a
+    dead point passed), which :func:`duty_cycle_of_one` then follows alone.
+    """
+    from wheel_loader_kinematics.loader.batch import _Fallback, _solve, track_forward_batch
+
+    m = batch.mechanism
+    n = m.r1.shape[0]
+    try:
+        start = pose_inverse(batch, np.zeros((n, 1)), np.zeros((n, 1)), check_stroke=False)
+    except ValueError:
+        raise _Fallback(np.arange(n)) from None
+    r3_0, r8_0 = np.asarray(start.r3), np.asarray(start.r8)
+    inside = (r3_0 >= m.r3_min - 1e-12) & (r3_0 <= m.r3_max + 1e-12) \
+        & (r8_0 >= m.r8_min - 1e-12) & (r8_0 <= m.r8_max + 1e-12)
+    r3_0 = np.clip(np.where(inside, r3_0, m.initial.r3), m.r3_min, m.r3_max)
+    r8_0 = np.clip(np.where(inside, r8_0, m.initial.r8), m.r8_min, m.r8_max)
+    grid = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], 201, axis=1)
+    for r3 in (r3_0, m.r3_max):   # drawing._closing_r8: every length closes, ends kept
+        _solve(lambda r3=r3: forward(m, np.broadcast_to(r3, grid.shape).copy(), grid),
+               grid.shape)
+    knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
+             (r3_0, r8_0)]
+    per = max(CYCLE_SAMPLES // (len(knots) - 1), 2)
+    s = np.linspace(0.0, 1.0, per, endpoint=False)
+    r3 = [a3 + (b3 - a3) * s for (a3, _), (b3, _) in zip(knots[:-1], knots[1:], strict=True)]
+    r8 = [a8 + (b8 - a8) * s for (_, a8), (_, b8) in zip(knots[:-1], knots[1:], strict=True)]
+    r3 = np.concatenate([*r3, knots[-1][0]], axis=1)
+    r8 = np.concatenate([*r8, knots[-1][1]], axis=1)
+    return track_forward_batch(batch, r3, r8)
+
+
+def duty_cycle_of_one(linkage: Linkage) -> State:
+    """Return the work cycle of one design, tracked through dead points, as a (1, S) State."""
+    from dataclasses import fields
+
     from wheel_loader_kinematics.loader.drawing import work_cycle
 
-    m = linkage.mechanism
-    lift, bucket = linkage.cylinders()
-    out = dict.fromkeys(CHECK_NAMES, math.inf)
-    try:
-        cycle = work_cycle(linkage) if cycle is None else cycle
-    except KinematicsError:
-        cycle = None
+    cycle = work_cycle(linkage, CYCLE_SAMPLES)
+    return State(**{f.name: np.asarray(getattr(cycle, f.name))[None, :]
+                    for f in fields(State)})
+
+
+def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
+                dead_length: dict[str, float], stops: dict[str, tuple[float, float]],
+                tyre_radius: float) -> dict[str, np.ndarray]:
+    """
+    Return every margin of :data:`CHECK_NAMES` over a batch of designs, (N,) each.
+
+    ``batch`` is :func:`~wheel_loader_kinematics.loader.batch.stack_linkages`
+    of the designs (one design: a batch of one), ``cycle`` its
+    :func:`duty_cycle` (None: the cycle could not be formed).  A check whose
+    members share no plane (see the module docstring) has the margin
+    ``inf``; a pose that cannot be formed gives :data:`UNFORMED`.
+    """
+    from wheel_loader_kinematics.loader.batch import theta2_at_pin_height
+
+    m = batch.mechanism
+    n = m.r1.shape[0]
+    lift, bucket = batch.cylinders()
+    out = {name: np.full(n, math.inf) for name in CHECK_NAMES}
     if cycle is None:
         for key in CHECK_NAMES[:7]:
-            out[key] = UNFORMED
+            out[key] = np.full(n, UNFORMED)
     else:
-        pins = {k: np.stack(v, axis=-1) for k, v in pin_positions(linkage, cycle).items()}
-        polygon = _bucket_polygon(linkage, cycle)
-        centre = np.array([linkage.front_x - linkage.facing * tyre_radius,
-                           linkage.ground_z + tyre_radius])
-        out['interference.bucket_tyre'] = float(
-            np.min(_circle_distance(polygon, centre, tyre_radius))) - clearance
-        frame_pins = ['A', 'B'] + (['D'] if linkage.bucket_cylinder_base == 'frame' else [])
-        frame = np.stack([np.broadcast_to(pins[k], pins['A'].shape) for k in frame_pins])
-        out['interference.bucket_frame'] = float(
-            np.min(polygon_distance(polygon, frame))) - clearance
+        pins = {k: np.stack(np.broadcast_arrays(*v), axis=-1)
+                for k, v in pin_positions(batch, cycle).items()}
+        polygon = _bucket_polygon(batch, cycle)
+        centre = np.stack(np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
+                                              batch.ground_z + tyre_radius), axis=-1)
+        out['interference.bucket_tyre'] = np.min(
+            _circle_distance(polygon, centre, tyre_radius), axis=-1) - clearance
+        frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
+        frame = np.stack([pins[k] for k in frame_pins])
+        out['interference.bucket_frame'] = np.min(polygon_distance(polygon, frame),
+                                                  axis=-1) - clearance
         arm = (('A', 'F'), ('F', 'O5'))
 
-        def against_arm(p: str, q: str, skip: str = '') -> float:
-            return float(min(np.min(segment_distance(pins[p], pins[q], pins[a], pins[b]))
-                             for a, b in arm if skip not in (a, b))) - clearance
+        def against_arm(p: str, q: str, skip: str = '') -> np.ndarray:
+            return np.min([np.min(segment_distance(pins[p], pins[q], pins[a], pins[b]), axis=-1)
+                           for a, b in arm if skip not in (a, b)], axis=0) - clearance
 
-        planes = {'arm': linkage.lift_arms, 'link': linkage.bellcranks,
+        planes = {'arm': batch.lift_arms, 'link': batch.bellcranks,
                   'lift_cylinder': lift.count, 'bucket_cylinder': bucket.count}
         if planes['link'] == planes['arm']:
             out['interference.link_arm'] = against_arm('G', 'H')
@@ -211,52 +286,51 @@ def hand_checks(linkage: Linkage, clearance: float, dead_length: dict[str, float
             out['interference.lift_cylinder_arm'] = against_arm('B', 'C')
         if planes['bucket_cylinder'] == planes['arm']:
             out['interference.bucket_cylinder_arm'] = against_arm(
-                'D', 'E', 'F' if linkage.bucket_cylinder_base == 'lift_arm' else '')
+                'D', 'E', 'F' if batch.bucket_cylinder_base == 'lift_arm' else '')
         if planes['lift_cylinder'] == planes['bucket_cylinder']:
-            out['interference.cylinders'] = float(np.min(segment_distance(
-                pins['B'], pins['C'], pins['D'], pins['E']))) - clearance
+            out['interference.cylinders'] = np.min(segment_distance(
+                pins['B'], pins['C'], pins['D'], pins['E']), axis=-1) - clearance
         smallest = np.minimum(np.minimum(cycle.transmission_lift, cycle.transmission_bellcrank),
                               cycle.transmission_bucket)
-        out['dead_point.duty_cycle'] = float(np.min(smallest)) - DEAD_POINT_ANGLE
+        out['dead_point.duty_cycle'] = np.min(smallest, axis=-1) - DEAD_POINT_ANGLE
 
-    def reach(state_of: Any, lift_end: bool = False, bucket_end: bool = False) -> float:
-        # A pose defined at a stroke end (full lift, full rollback) checks the other cylinder.
-        try:
-            s = state_of()
-        except (KinematicsError, ValueError):
-            return UNFORMED
-        margins = [] if lift_end else [_stroke_margin(float(s.r3), m.r3_min, m.r3_max)]
-        if not bucket_end:
-            margins.append(_stroke_margin(float(s.r8), m.r8_min, m.r8_max))
-        return min(margins)
-
-    th2_hi = float(forward(m, m.r3_max, 0.5 * (m.r8_min + m.r8_max)).theta2)
-    out['reach.dig'] = reach(lambda: pose_inverse(linkage, 0.0, 0.0, check_stroke=False))
-    out['reach.dump_45'] = reach(lambda: pose_at(linkage, th2_hi, -DISCHARGE_ANGLE),
-                              lift_end=True)
-    carry_angle = math.asin(max(-1.0, min(1.0, (
-        linkage.carry_height + linkage.ground_z - linkage.origin[1]) / _arm_geometry(linkage)[0])))
-    th2_carry = _theta2_at_arm_angle(linkage, carry_angle)
-
-    def carry() -> Any:
-        r3 = float(inverse(m, th2_carry, m.initial.theta14, check_stroke=False).r3)
-        if not m.r3_min <= r3 <= m.r3_max:
-            return inverse(m, th2_carry, m.initial.theta14, check_stroke=False)
-        return forward(m, r3, m.r8_max)
-    out['reach.carry'] = reach(carry, bucket_end=True)
+    # Duty poses: a pose defined at a stroke end (full lift, full rollback) checks the other.
+    try:
+        dig = pose_inverse(batch, np.zeros((n, 1)), np.zeros((n, 1)), check_stroke=False)
+        out['reach.dig'] = np.minimum(_stroke_margin(dig.r3, m.r3_min, m.r3_max),
+                                      _stroke_margin(dig.r8, m.r8_min, m.r8_max))[:, 0]
+    except (KinematicsError, ValueError):
+        out['reach.dig'] = np.full(n, UNFORMED)
+    r8_mid = 0.5 * (m.r8_min + m.r8_max)
+    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid).theta2)
+    psi_45 = batch.psi_flat + batch.facing * -DISCHARGE_ANGLE
+    pose45, ok = _safe_inverse(m, th2_hi, _near_initial(m, psi_45 - th2_hi - batch.x4_offset))
+    out['reach.dump_45'] = np.where(ok, _stroke_margin(pose45.r8, m.r8_min, m.r8_max),
+                                    UNFORMED)[:, 0]
+    carry, ok = theta2_at_pin_height(batch, batch.carry_height + batch.ground_z)
+    r3_carry = np.asarray(inverse(m, carry, np.broadcast_to(m.initial.theta14, carry.shape),
+                                  check_stroke=False).r3)
+    out['reach.carry'] = np.where(ok, _stroke_margin(r3_carry, m.r3_min, m.r3_max),
+                                  UNFORMED)[:, 0]
     for key, cyl in (('lift_cylinder', lift), ('bucket_cylinder', bucket)):
-        out[f'closed_length.{key}'] = cyl.min_length - (cyl.stroke + dead_length[key])
+        out[f'closed_length.{key}'] = (cyl.min_length - (cyl.max_length - cyl.min_length
+                                                         + dead_length[key]))[:, 0]
 
     arm_low, arm_high = stops['lift_arm']
     rollback, dump = stops['bucket']
     for key, arm_angle, bucket_stop in (('low', arm_low, rollback), ('high', arm_high, dump)):
-        th2 = _theta2_at_arm_angle(linkage, arm_angle)
-        r3 = float(inverse(m, th2, m.initial.theta14, check_stroke=False).r3)
-        out[f'stops.lift_{key}'] = _stroke_margin(r3, m.r3_min, m.r3_max)
+        th2 = _theta2_at_arm_angle(batch, np.full((n, 1), arm_angle))
+        r3 = np.asarray(inverse(m, th2, np.broadcast_to(m.initial.theta14, th2.shape),
+                                check_stroke=False).r3)
+        out[f'stops.lift_{key}'] = _stroke_margin(r3, m.r3_min, m.r3_max)[:, 0]
+        psi_ = batch.psi_flat + batch.facing * (bucket_stop + arm_angle)
+        state, ok = _safe_inverse(m, th2, _near_initial(m, psi_ - th2 - batch.x4_offset))
         name = 'stops.bucket_rollback' if key == 'low' else 'stops.bucket_dump'
-        try:
-            state = pose_at(linkage, th2, bucket_stop + arm_angle)
-            out[name] = _stroke_margin(float(state.r8), m.r8_min, m.r8_max)
-        except (KinematicsError, ValueError):
-            out[name] = UNFORMED
-    return {k: float(v) for k, v in out.items()}
+        out[name] = np.where(ok, _stroke_margin(state.r8, m.r8_min, m.r8_max), UNFORMED)[:, 0]
+    return {k: np.asarray(v, dtype=float).reshape(n) for k, v in out.items()}
+
+
+def _near_initial(m: Any, theta14: np.ndarray) -> np.ndarray:
+    """Bucket angle th14 shifted by whole turns next to the initial one (as metrics.pose_at)."""
+    init = m.initial.theta14
+    return init + np.angle(np.exp(1j * (theta14 - init)))

@@ -31,13 +31,13 @@ import numpy as np
 from wheel_loader_kinematics.compound import KinematicsError
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.optimize.spec import load_spec, Spec, SpecError
-from wheel_loader_kinematics.subcommand import run_subcommand
+from wheel_loader_kinematics.subcommand import ArgumentParser, run_subcommand
 
 __all__ = ['infeasibility_account', 'main', 'write_pareto']
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog='wheel-loader-kinematics optimize',
         description='Hinge-point design optimisation (NSGA-II) of a loader front end to the '
                     'targets of a SPEC.')

@@ -3,10 +3,17 @@ Evaluation of a population of designs: figures, objectives and constraint margin
 
 :func:`evaluate` takes a population (one design vector per row) and returns
 one :class:`Evaluation` with arrays over the designs: the SPEC's figures
-(from :func:`~wheel_loader_kinematics.loader.metrics.design_metrics`, the
-figures ``report --json`` prints), the margins of its ``constraints`` and of
+(those ``report --json`` prints), the margins of its ``constraints`` and of
 the hand checks (:mod:`~wheel_loader_kinematics.optimize.checks`), and the
-objectives.  A margin >= 0 is met.  A design that cannot be built (see
+objectives.  A margin >= 0 is met.
+
+The population is evaluated as one batch
+(:func:`~wheel_loader_kinematics.loader.batch.stack_linkages`): figures of
+:data:`~wheel_loader_kinematics.loader.batch.BATCH_FIGURES` by
+:func:`~wheel_loader_kinematics.loader.batch.batch_metrics`, any other by
+:func:`~wheel_loader_kinematics.loader.metrics.design_metrics` design by
+design, as are the designs a batch leaves out (its fallback).  A design
+that cannot be built (see
 :func:`~wheel_loader_kinematics.optimize.design.linkage_of_vector`) has the
 margin -1 in ``assembly`` and NaN elsewhere; a figure the design cannot
 reach (``None`` in the report) is NaN and fails its constraint.
@@ -20,12 +27,27 @@ from typing import Any
 
 import numpy as np
 from wheel_loader_kinematics.compound import KinematicsError
+from wheel_loader_kinematics.loader.batch import (
+    _Fallback,
+    BATCH_FIGURES,
+    batch_metrics,
+    stack_linkages,
+    structure_key,
+)
+from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.optimize.checks import CHECK_NAMES, default_stops, hand_checks
+from wheel_loader_kinematics.optimize.checks import (
+    CHECK_NAMES,
+    default_stops,
+    duty_cycle,
+    duty_cycle_of_one,
+    hand_checks,
+)
 from wheel_loader_kinematics.optimize.design import linkage_of_vector
 from wheel_loader_kinematics.optimize.spec import lookup, Spec
 
-__all__ = ['Evaluation', 'constraint_names', 'evaluate', 'spec_stops', 'violations']
+__all__ = ['Evaluation', 'constraint_names', 'evaluate', 'figure_list', 'spec_stops',
+           'violations']
 
 
 @dataclass(frozen=True)
@@ -43,7 +65,7 @@ class Evaluation:
 
 
 def figure_list(spec: Spec) -> list[str]:
-    """Figures a SPEC reads: its objectives, then its constraints (each once)."""
+    """Return the figures a SPEC reads: its objectives, then its constraints (each once)."""
     out: list[str] = []
     for path in [o.path for o in spec.objectives] + [b.path for b in spec.constraints]:
         if path not in out:
@@ -52,7 +74,7 @@ def figure_list(spec: Spec) -> list[str]:
 
 
 def constraint_names(spec: Spec) -> list[str]:
-    """Names of the margins, in column order: assembly, the SPEC's, the hand checks."""
+    """Return the names of the margins, in column order: assembly, the SPEC's, hand checks."""
     return ['assembly', *(b.path for b in spec.constraints), *CHECK_NAMES]
 
 
@@ -61,50 +83,120 @@ def spec_stops(spec: Spec) -> dict[str, tuple[float, float]]:
     return spec.stops if spec.stops is not None else default_stops(spec.linkage, spec.cushion)
 
 
-def _bound_margin(value: float, low: float | None, high: float | None) -> float:
-    if not math.isfinite(value):
-        return math.nan
-    margins = [value - low] if low is not None else []
-    if high is not None:
-        margins.append(high - value)
-    return min(margins)
-
-
-def evaluate_one(spec: Spec, x: Any, stops: dict[str, tuple[float, float]] | None = None
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Return (figures, margins) of one design vector: the batch of one of :func:`evaluate`."""
+def _figures_one(linkage: Linkage, paths: list[str]) -> np.ndarray:
+    """Figures of one design from design_metrics (the report's own figures)."""
     from wheel_loader_kinematics.loader.metrics import design_metrics
 
+    metrics = design_metrics(linkage)
+    values = [lookup(metrics, p) for p in paths]
+    return np.array([math.nan if v is None else float(v) for v in values])
+
+
+def _batch_rows(linkages: list[Linkage], compute: Any, one: Any) -> list[np.ndarray]:
+    """Run ``compute`` on the stacked batch; designs it leaves out go to ``one`` alone."""
+    rows: list[np.ndarray | None] = [None] * len(linkages)
+    todo = list(range(len(linkages)))
+    while todo:
+        try:
+            result = compute(stack_linkages([linkages[i] for i in todo]))
+        except _Fallback as fallback:
+            for r in sorted({int(r) for r in fallback.rows}, reverse=True):
+                i = todo.pop(r)
+                rows[i] = one(linkages[i])
+            continue
+        for j, i in enumerate(todo):
+            rows[i] = result[j]
+        todo = []
+    return rows  # type: ignore[return-value]
+
+
+def evaluate_linkages(spec: Spec, linkages: list[Linkage],
+                      stops: dict[str, tuple[float, float]] | None = None,
+                      batched: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (figures, margins) of built designs, (n, paths) and (n, hand checks).
+
+    ``batched=False`` evaluates each design alone (the batch of one, with
+    design_metrics for the figures): the one-design path the batch is
+    checked against.
+    """
     paths = figure_list(spec)
-    names = constraint_names(spec)
-    figures = np.full(len(paths), math.nan)
-    margins = np.full(len(names), math.nan)
-    try:
-        linkage = linkage_of_vector(spec, x)
-        metrics = design_metrics(linkage)
-    except (MechanismError, KinematicsError, ValueError):
-        margins[0] = -1.0
-        return figures, margins
-    for k, path in enumerate(paths):
-        value = lookup(metrics, path)
-        figures[k] = math.nan if value is None else float(value)
-    margins[0] = 0.0
-    column = dict(zip(paths, figures, strict=True))
-    for k, bound in enumerate(spec.constraints, start=1):
-        margins[k] = _bound_margin(column[bound.path], bound.low, bound.high)
-    checks = hand_checks(linkage, spec.clearance, spec.dead_length,
-                         stops or spec_stops(spec), spec.tyre_radius)
-    margins[1 + len(spec.constraints):] = [checks[name] for name in CHECK_NAMES]
+    stops = stops or spec_stops(spec)
+    checks = (spec.clearance, spec.dead_length, stops, spec.tyre_radius)
+
+    def checks_of_batch(batch: Linkage) -> np.ndarray:
+        out = hand_checks(batch, duty_cycle(batch), *checks)
+        return np.stack([out[name] for name in CHECK_NAMES], axis=1)
+
+    def checks_of_one(linkage: Linkage) -> np.ndarray:
+        try:
+            cycle = duty_cycle_of_one(linkage)
+        except KinematicsError:
+            cycle = None
+        out = hand_checks(stack_linkages([linkage]), cycle, *checks)
+        return np.array([out[name][0] for name in CHECK_NAMES])
+
+    def figures_of_batch(batch: Linkage) -> np.ndarray:
+        out = batch_metrics(batch, paths)
+        return np.stack([out[p] for p in paths], axis=1)
+
+    def figures_of_one(linkage: Linkage) -> np.ndarray:
+        try:
+            return _figures_one(linkage, paths)
+        except (KinematicsError, ValueError):
+            return np.full(len(paths), math.nan)
+
+    n = len(linkages)
+    figures = np.full((n, len(paths)), math.nan)
+    margins = np.full((n, len(CHECK_NAMES)), math.nan)
+    groups: dict[Any, list[int]] = {}
+    for i, linkage in enumerate(linkages):
+        groups.setdefault(structure_key(linkage), []).append(i)
+    fast = batched and all(p in BATCH_FIGURES for p in paths)
+    for rows in groups.values():
+        members = [linkages[i] for i in rows]
+        if fast:
+            figures[rows] = _batch_rows(members, figures_of_batch, figures_of_one)
+        else:
+            figures[rows] = [figures_of_one(lk) for lk in members]
+        if batched:
+            margins[rows] = _batch_rows(members, checks_of_batch, checks_of_one)
+        else:
+            margins[rows] = [checks_of_one(lk) for lk in members]
     return figures, margins
 
 
-def evaluate(spec: Spec, population: Any) -> Evaluation:
+def _bound_margin(value: np.ndarray, low: float | None, high: float | None) -> np.ndarray:
+    margins = [value - low] if low is not None else []
+    if high is not None:
+        margins.append(high - value)
+    return np.min(margins, axis=0)
+
+
+def evaluate(spec: Spec, population: Any, *, batched: bool = True) -> Evaluation:
     """Evaluate a population (rows of design vectors) as one batch."""
     x = np.atleast_2d(np.asarray(population, dtype=float))
-    stops = spec_stops(spec)
-    rows = [evaluate_one(spec, row, stops) for row in x]
-    figures = np.array([r[0] for r in rows]).reshape(len(x), len(figure_list(spec)))
-    margins = np.array([r[1] for r in rows]).reshape(len(x), len(constraint_names(spec)))
+    paths = figure_list(spec)
+    names = constraint_names(spec)
+    figures = np.full((len(x), len(paths)), math.nan)
+    margins = np.full((len(x), len(names)), math.nan)
+    built: list[int] = []
+    linkages: list[Linkage] = []
+    for i, row in enumerate(x):
+        try:
+            linkages.append(linkage_of_vector(spec, row))
+            built.append(i)
+        except (MechanismError, KinematicsError, ValueError):
+            margins[i, 0] = -1.0
+    if built:
+        f, checks = evaluate_linkages(spec, linkages, batched=batched)
+        figures[built] = f
+        margins[built, 0] = 0.0
+        column = {p: f[:, k] for k, p in enumerate(paths)}
+        for k, bound in enumerate(spec.constraints, start=1):
+            with np.errstate(invalid='ignore'):
+                margins[built, k] = _bound_margin(column[bound.path], bound.low, bound.high)
+        margins[np.ix_(built, range(1 + len(spec.constraints), len(names)))] = checks
     return Evaluation(x, figures, margins)
 
 
