@@ -313,7 +313,12 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
         missing = sorted(_STOP_KEYS - set(raw))
         if missing:
             raise SpecError(f'{source}: stops: missing {", ".join(missing)}')
-        stops = {key: _interval(raw[key], f'{source}: stops.{key}') for key in sorted(raw)}
+        stops = {'lift_arm': _interval(raw['lift_arm'], f'{source}: stops.lift_arm')}
+        bucket = raw['bucket']
+        if not isinstance(bucket, (list, tuple)) or len(bucket) != 2:
+            raise SpecError(f'{source}: stops.bucket must be [rollback, dump] (rad), '
+                            f'got {bucket!r}')
+        stops['bucket'] = tuple(_number(v, f'{source}: stops.bucket') for v in bucket)
     if 'tyre_radius' in data:
         tyre = _number(data['tyre_radius'], f'{source}: tyre_radius', positive=True)
     elif linkage.machine is not None and linkage.front_x > linkage.machine.front_axle_x:
