@@ -81,7 +81,7 @@ def _write(path, data):
 
 
 @pytest.mark.parametrize('change, message', [
-    ({'budget': 3}, "unknown field(s) budget"),
+    ({'budget': 3}, 'unknown field(s) budget'),
     ({'free': {'Q': {'x': [0.0, 1.0]}}}, 'free.Q: unknown pin'),
     ({'free': {'D': {'x': [0.2, 0.1]}}}, 'free.D.x: low = 0.2 must be below high = 0.1'),
     ({'free': {'D': {'y': [0.0, 0.1]}}}, 'free.D: unknown field(s) y'),

@@ -56,7 +56,8 @@ from wheel_loader_kinematics.loader.statics import (
 from wheel_loader_kinematics.mechanism import Branch, Mechanism, PrintedConfiguration
 
 __all__ = ['BATCH_FIGURES', 'batch_metrics', 'stack_linkages', 'structure_key',
-           'theta2_at_pin_height', 'track_forward_batch']
+           'loops_close', 'theta2_at_pin_height', 'track_forward_batch',
+           'working_ranges_close']
 
 #: Samples of the grid over the bucket stroke whose extremum is refined (design_metrics: 201).
 #: The refinement reaches the continuous extremum, so the grid only picks its neighbourhood.
@@ -149,6 +150,60 @@ def stack_linkages(linkages: Sequence[Linkage]) -> Linkage:
         relief_pressure=_column([lk.relief_pressure for lk in linkages]),
         lift_arms=first.lift_arms, bellcranks=first.bellcranks,
         arm_pivot=pair(lambda lk: lk.arm_pivot))
+
+
+def loops_close(mech: Mechanism, r3: np.ndarray, r8: np.ndarray) -> np.ndarray:
+    """
+    Tell per design (row) whether every pose of (N, S) cylinder lengths closes all three loops.
+
+    The position stages of :func:`~wheel_loader_kinematics.compound.forward`
+    on the design's branch, and its closure test (``|cos gamma| <= 1 + 1e-9``
+    in each dyad), without raising at the first pose that fails.
+    """
+    from wheel_loader_kinematics.compound import (
+        _bellcrank_positions,
+        _bellcrank_relative,
+        _bucket_positions,
+        _lift_positions,
+        _rotate,
+    )
+    from wheel_loader_kinematics.loops import VECTOR
+
+    b = mech.branch
+    _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift)
+    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    _, _, cos2, _, _, c9, s9 = _bellcrank_positions(mech, VECTOR, r8, c10, s10, b.bellcrank)
+    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
+    _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket)
+    worst = np.maximum(np.maximum(np.abs(cos1), np.abs(cos2)), np.abs(cos3))
+    return np.all(worst <= 1.0 + 1e-9, axis=tuple(range(1, np.ndim(worst))))
+
+
+def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
+    """
+    Tell per design whether its strokes can be followed (hinge.check_working_range, batched).
+
+    The same grid of :data:`~wheel_loader_kinematics.loader.hinge.RANGE_SAMPLES`
+    squared cylinder lengths, tested by :func:`loops_close` for all designs
+    of one structure at once.
+    """
+    from wheel_loader_kinematics.loader.hinge import RANGE_SAMPLES
+
+    ok = np.ones(len(linkages), dtype=bool)
+    groups: dict[Any, list[int]] = {}
+    for i, linkage in enumerate(linkages):
+        groups.setdefault(structure_key(linkage), []).append(i)
+    # Blocks of about 16384 poses (compound's block): the temporaries stay in cache.
+    block = max(1, 16384 // RANGE_SAMPLES ** 2)
+    for members in groups.values():
+        for start in range(0, len(members), block):
+            rows = members[start:start + block]
+            m = stack_linkages([linkages[i] for i in rows]).mechanism
+            r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], RANGE_SAMPLES, axis=1)
+            r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], RANGE_SAMPLES, axis=1)
+            ok[rows] = loops_close(m, np.repeat(r3, RANGE_SAMPLES, axis=1),
+                                   np.tile(r8, (1, RANGE_SAMPLES)))
+    return ok
 
 
 def _take(values: Any, k: np.ndarray) -> np.ndarray:

@@ -78,26 +78,33 @@ def _cross(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ab = b - a
-    length2 = np.sum(ab * ab, axis=-1)
-    t = np.clip(np.sum((p - a) * ab, axis=-1) / np.where(length2 > 0.0, length2, 1.0), 0, 1)
-    closest = a + t[..., None] * ab
-    return np.hypot(*np.moveaxis(closest - p, -1, 0))
+    """Distance from points p to segments a-b (arrays ``(..., 2)``)."""
+    ax, az, px, pz = a[..., 0], a[..., 1], p[..., 0], p[..., 1]
+    dx, dz = b[..., 0] - ax, b[..., 1] - az
+    length2 = dx * dx + dz * dz
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = ((px - ax) * dx + (pz - az) * dz) / length2
+    t = np.clip(np.where(length2 > 0.0, t, 0.0), 0.0, 1.0)
+    return np.hypot(ax + t * dx - px, az + t * dz - pz)
+
+
+def _crossed(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Tell whether segments p1-p2 and q1-q2 cross (strictly)."""
+    return (_cross(p1, p2, q1) * _cross(p1, p2, q2) < 0.0) \
+        & (_cross(q1, q2, p1) * _cross(q1, q2, p2) < 0.0)
 
 
 def segment_distance(p1: Any, p2: Any, q1: Any, q2: Any) -> np.ndarray:
     """Return the distance between segments p1-p2 and q1-q2 (``(..., 2)``); 0 if crossed."""
-    p1, p2, q1, q2 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (p1, p2, q1, q2)))
+    p1, p2, q1, q2 = (np.asarray(v, dtype=float) for v in (p1, p2, q1, q2))
     d = np.minimum(np.minimum(_point_segment(p1, q1, q2), _point_segment(p2, q1, q2)),
                    np.minimum(_point_segment(q1, p1, p2), _point_segment(q2, p1, p2)))
-    crossed = (_cross(p1, p2, q1) * _cross(p1, p2, q2) < 0.0) \
-        & (_cross(q1, q2, p1) * _cross(q1, q2, p2) < 0.0)
-    return np.where(crossed, 0.0, d)
+    return np.where(_crossed(p1, p2, q1, q2), 0.0, d)
 
 
 def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Tell by the even-odd rule whether ``point`` (..., 2) is inside ``polygon`` (k, ..., 2)."""
-    inside = np.zeros(point.shape[:-1], dtype=bool)
+    inside = np.zeros(np.broadcast_shapes(point.shape, polygon.shape[1:])[:-1], dtype=bool)
     k = polygon.shape[0]
     for i in range(k):
         a, b = polygon[i], polygon[(i + 1) % k]
@@ -109,15 +116,27 @@ def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
-    """Distance between two polygons (k, ..., 2) and (j, ..., 2); 0 if they overlap."""
+    """
+    Distance between two polygons (k, ..., 2) and (j, ..., 2); 0 if they overlap.
+
+    The smallest distance of a vertex of either to an edge of the other (the
+    distance of two disjoint polygons is always one of these), 0 where two
+    edges cross or one polygon holds the other.
+    """
     d = None
+    crossed = None
+    for one, other in ((first, second), (second, first)):
+        edges = [(other[j], other[(j + 1) % other.shape[0]]) for j in range(other.shape[0])]
+        for i in range(one.shape[0]):
+            for a, b in edges:
+                value = _point_segment(one[i], a, b)
+                d = value if d is None else np.minimum(d, value)
     for i in range(first.shape[0]):
         a, b = first[i], first[(i + 1) % first.shape[0]]
         for j in range(second.shape[0]):
-            c, e = second[j], second[(j + 1) % second.shape[0]]
-            value = segment_distance(a, b, c, e)
-            d = value if d is None else np.minimum(d, value)
-    overlap = _inside(first[0], second) | _inside(second[0], first)
+            hit = _crossed(a, b, second[j], second[(j + 1) % second.shape[0]])
+            crossed = hit if crossed is None else crossed | hit
+    overlap = crossed | _inside(first[0], second) | _inside(second[0], first)
     return np.where(overlap, 0.0, d)
 
 
@@ -126,7 +145,7 @@ def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> 
     k = polygon.shape[0]
     d = np.min([_point_segment(centre, polygon[i], polygon[(i + 1) % k]) for i in range(k)],
                axis=0)
-    d = np.where(_inside(np.broadcast_to(centre, polygon.shape[1:]), polygon), -d, d)
+    d = np.where(_inside(centre, polygon), -d, d)
     return d - radius
 
 

@@ -13,7 +13,6 @@ rod-to-bore ratio).
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 from typing import Any
 
@@ -83,7 +82,9 @@ def start_vector(spec: Spec) -> np.ndarray:
 
 def description_of(spec: Spec, x: Any, name: str | None = None) -> dict[str, Any]:
     """Return the hinge-point description (plain data, metres) of design vector ``x``."""
-    data = copy.deepcopy(spec.description)
+    data = dict(spec.description)          # the sections changed below are copied
+    for name in {v.target for v in variables(spec) if v.kind != 'pin'}:
+        data[name] = dict(data[name])
     data['name'] = name or f'{spec.linkage.name}_optimised'
     data['hinge_points'] = {k: [float(v[0]), float(v[1])]
                             for k, v in data['hinge_points'].items()}
@@ -102,13 +103,15 @@ def description_of(spec: Spec, x: Any, name: str | None = None) -> dict[str, Any
     return data
 
 
-def linkage_of_vector(spec: Spec, x: Any) -> Linkage:
+def linkage_of_vector(spec: Spec, x: Any, check_range: bool = True) -> Linkage:
     """
     Build the Linkage of design vector ``x`` (every check of a description applies).
 
     Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` when
     the vector is no buildable loader (coincident pins, a layout at a dead
     point, a cylinder outside its stroke at the layout, strokes that cannot
-    be followed).
+    be followed; ``check_range=False`` leaves the last check to the caller,
+    e.g. :func:`~wheel_loader_kinematics.loader.batch.working_ranges_close`).
     """
-    return linkage_from_hinge_dict(description_of(spec, x), source='design')
+    return linkage_from_hinge_dict(description_of(spec, x), source='design',
+                                   check_range=check_range)

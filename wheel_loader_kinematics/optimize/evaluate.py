@@ -33,6 +33,7 @@ from wheel_loader_kinematics.loader.batch import (
     batch_metrics,
     stack_linkages,
     structure_key,
+    working_ranges_close,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
@@ -64,6 +65,11 @@ class Evaluation:
         return np.all(np.nan_to_num(self.margins, nan=-1.0) >= 0.0, axis=1)
 
 
+#: Designs evaluated together: a block's poses (its 41-sample grids, its 241-pose duty
+#: cycles) stay near compound's block of 16384, so the temporaries stay in cache.
+BLOCK = 64
+
+
 def figure_list(spec: Spec) -> list[str]:
     """Return the figures a SPEC reads: its objectives, then its constraints (each once)."""
     out: list[str] = []
@@ -93,20 +99,29 @@ def _figures_one(linkage: Linkage, paths: list[str]) -> np.ndarray:
 
 
 def _batch_rows(linkages: list[Linkage], compute: Any, one: Any) -> list[np.ndarray]:
-    """Run ``compute`` on the stacked batch; designs it leaves out go to ``one`` alone."""
+    """
+    Run ``compute`` on the stacked batch; designs it leaves out go to ``one`` alone.
+
+    After a fallback the rest is retried in halves, so that designs left out
+    one at a time cost a share of the batch, not the whole batch, each.
+    """
     rows: list[np.ndarray | None] = [None] * len(linkages)
-    todo = list(range(len(linkages)))
-    while todo:
+    blocks = [list(range(len(linkages)))]
+    while blocks:
+        todo = blocks.pop()
         try:
             result = compute(stack_linkages([linkages[i] for i in todo]))
         except _Fallback as fallback:
-            for r in sorted({int(r) for r in fallback.rows}, reverse=True):
-                i = todo.pop(r)
-                rows[i] = one(linkages[i])
+            out = {int(r) for r in fallback.rows}
+            for r in out:
+                rows[todo[r]] = one(linkages[todo[r]])
+            rest = [i for j, i in enumerate(todo) if j not in out]
+            if rest:
+                half = (len(rest) + 1) // 2
+                blocks += [b for b in (rest[:half], rest[half:]) if b]
             continue
         for j, i in enumerate(todo):
             rows[i] = result[j]
-        todo = []
     return rows  # type: ignore[return-value]
 
 
@@ -153,7 +168,8 @@ def evaluate_linkages(spec: Spec, linkages: list[Linkage],
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
     fast = batched and all(p in BATCH_FIGURES for p in paths)
-    for rows in groups.values():
+    blocks = [rows[k:k + BLOCK] for rows in groups.values() for k in range(0, len(rows), BLOCK)]
+    for rows in blocks:
         members = [linkages[i] for i in rows]
         if fast:
             figures[rows] = _batch_rows(members, figures_of_batch, figures_of_one)
@@ -184,10 +200,16 @@ def evaluate(spec: Spec, population: Any, *, batched: bool = True) -> Evaluation
     linkages: list[Linkage] = []
     for i, row in enumerate(x):
         try:
-            linkages.append(linkage_of_vector(spec, row))
+            linkages.append(linkage_of_vector(spec, row, check_range=not batched))
             built.append(i)
         except (MechanismError, KinematicsError, ValueError):
             margins[i, 0] = -1.0
+    if batched and linkages:   # the working-range check of every design at once
+        closes = working_ranges_close(linkages)
+        for i in np.flatnonzero(~closes):
+            margins[built[i], 0] = -1.0
+        built = [b for b, ok in zip(built, closes, strict=True) if ok]
+        linkages = [lk for lk, ok in zip(linkages, closes, strict=True) if ok]
     if built:
         f, checks = evaluate_linkages(spec, linkages, batched=batched)
         figures[built] = f
