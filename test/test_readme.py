@@ -214,3 +214,20 @@ def test_hydraulic_option_table_matches_its_parser():
     from wheel_loader_kinematics.hydraulics import cycle
     assert _documented('`wheel-loader-kinematics hydraulic`') == _options(
         cycle._hydraulic_parser())
+
+
+def test_optimize_tables_match_the_spec_the_checks_and_the_parser():
+    from wheel_loader_kinematics.optimize import command, spec
+    from wheel_loader_kinematics.optimize.checks import CHECK_NAMES
+    rows = _rows(_section('The SPEC (schema)'))
+    assert {name for row in rows for name in _ticked(row[0])} == spec._TOP_KEYS
+    nested = {name.split(':')[0] for row in rows for name in _ticked(row[2])}
+    assert spec._CYLINDER_KEYS | set(spec.CYLINDERS) | spec._STOP_KEYS <= nested
+    for row in rows:
+        key = _ticked(row[0])[0]
+        if key in spec.DEFAULTS:
+            assert float(row[1]) == spec.DEFAULTS[key], key
+    margins = {name for row in _rows(_section('Constraints checked by hand'))
+               for name in _ticked(row[0])}
+    assert margins == {'assembly', *CHECK_NAMES}
+    assert _documented('Search, outputs, exit status') == _options(command._parser())

@@ -549,8 +549,8 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
                     'digging.reach_at_ground':
                         batch.facing * (tip_dig[0] - batch.front_x)[:, 0]})
     if 'levelling' in sections:
-        for held, r8 in (('held_at_dig', np.asarray(dig.r8)), ('held_at_full_rollback',
-                                                                 m.r8_max)):
+        held_lengths = {'held_at_dig': np.asarray(dig.r8), 'held_at_full_rollback': m.r8_max}
+        for held, r8 in held_lengths.items():
             if not any(p.startswith(f'levelling.{held}.') for p in paths):
                 continue
             inside = (m.r8_min <= r8) & (r8 <= m.r8_max)

@@ -41,7 +41,7 @@ def _parser() -> argparse.ArgumentParser:
         prog='wheel-loader-kinematics optimize',
         description='Hinge-point design optimisation (NSGA-II) of a loader front end to the '
                     'targets of a SPEC.')
-    p.add_argument('spec', type=Path, metavar='SPEC.yaml', help='the optimisation SPEC')
+    p.add_argument('spec', type=Path, metavar='SPEC', help='the optimisation SPEC (YAML)')
     p.add_argument('--out', type=Path, required=True, metavar='DIR',
                    help='output directory (created if missing)')
     p.add_argument('--seed', type=int, default=0, metavar='N', help='random seed (default 0)')

@@ -224,7 +224,7 @@ def evaluate(spec: Spec, population: Any, *, batched: bool = True) -> Evaluation
 
 def violations(spec: Spec, evaluation: Evaluation) -> np.ndarray:
     """
-    Scaled constraint violations (n, constraints), > 0 violated, for the search.
+    Return the scaled violation of each constraint, shape (n, constraints), > 0 violated.
 
     Each margin is divided by its scale (the bound's magnitude for a SPEC
     constraint, 1 m or 1 rad for a hand check) so that no unit dominates; an
