@@ -3,7 +3,7 @@ Design-evaluation speed of the optimiser (prints, asserts nothing).
 
 ``python bench/bench_optimize.py [--designs 1000] [--alone 20]``
 
-On random designs in the boxes of the README's example SPEC (loader_5t,
+On random designs in the boxes of the manual's example SPEC (loader_5t,
 pins D and E free, three lift-cylinder bores), measured in one run:
 
 1. the batch path: building the Linkages, the full batched figure set

@@ -13,6 +13,7 @@ import subprocess
 import sys
 import types
 
+from manual import section
 import numpy as np
 import pytest
 from wheel_loader_kinematics import cli
@@ -435,9 +436,8 @@ def test_console_script(tmp_path):
 
 
 def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path, monkeypatch):
-    """Every error line the README quotes, printed whole (file, data row, file line, column)."""
-    readme = (Path(__file__).resolve().parents[1] / 'README.md').read_text(encoding='utf-8')
-    quoted = [line for line in readme.splitlines()
+    """Every error line the manual quotes, printed whole (file, data row, file line, column)."""
+    quoted = [line for line in section('Errors and exit status').splitlines()
               if line.startswith('wheel-loader-kinematics: error: ')]
     assert len(quoted) == 3
     monkeypatch.chdir(tmp_path)
@@ -452,6 +452,10 @@ def test_error_lines_quoted_in_the_readme_are_the_ones_printed(capsys, tmp_path,
         assert status in (1, 2)
         printed.append(err.strip())
     assert printed == quoted
+    usage = [line for line in section('Errors and exit status').splitlines()
+             if line.startswith('wheel-loader-kinematics forward: error: ')]
+    status, _, err = _run(capsys, 'forward')
+    assert status == 2 and [err.strip()] == usage
 
 
 @pytest.mark.parametrize('command', [['forward', '--input', 'c.csv', '--output', 'o.csv',

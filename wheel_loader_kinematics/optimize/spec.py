@@ -6,7 +6,7 @@ cylinder choices (the design vector), the figures of ``report --json``
 that must lie in bounds (``constraints``) and those to minimise or maximise
 (``objectives``), plus the margins of the constraints a designer checks by
 hand (:mod:`~wheel_loader_kinematics.optimize.checks`).  Every field is
-listed in the README, "Design optimisation", one table.  A bad field is
+listed in the manual (doc/optimize.md, "The SPEC (schema)").  A bad field is
 named on one line (:class:`SpecError`); unknown keys are refused; every
 figure path is checked against what ``report --json`` produces for the start
 design.
@@ -75,7 +75,7 @@ class CylinderChoice:
 
 @dataclass(frozen=True)
 class Spec:
-    """A checked SPEC (see the module docstring and the README table)."""
+    """A checked SPEC (see the module docstring and the manual's table)."""
 
     start: str
     linkage: Linkage
