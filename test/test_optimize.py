@@ -423,3 +423,20 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path):
                                'tcp://127.0.0.1:9', '--quiet')
     assert status == 2
     assert err.count('\n') == 1 and 'cannot reach the Dask scheduler' in err
+
+
+def test_one_objective_and_a_time_budget(tmp_path):
+    path = _write(tmp_path / 'spec.yaml', _spec_data(
+        objectives=[{'maximize': 'dump.reach_45'}], population=6, generations=50))
+    status, out, err = _optimize(path, '--out', tmp_path / 'out', '--budget-s', 1e-3,
+                                 '--quiet')
+    assert status == 0, err
+    # The budget passes during the first generation: the search stops after it.
+    assert 'in 1 generations' in out and 'stopped by --budget-s after 1 generations' in out
+    rows = (tmp_path / 'out' / 'pareto.csv').read_text(encoding='utf-8').splitlines()
+    assert rows[0].startswith('objective:dump.reach_45,margin:assembly,')
+    assert len(rows) == 2                  # one objective: one best design
+    best = json.loads((tmp_path / 'out' / 'report.json').read_text(encoding='utf-8'))
+    assert float(rows[1].split(',')[0]) == pytest.approx(lookup(best, 'dump.reach_45'),
+                                                         rel=1e-12)
+    assert (tmp_path / 'out' / 'pareto.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
