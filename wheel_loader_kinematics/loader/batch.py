@@ -391,21 +391,16 @@ def _floor_extremes(batch: Linkage, r3: np.ndarray) -> dict[str, np.ndarray]:
     r3g = np.broadcast_to(r3, r8.shape).copy()
     state = _solve(lambda: forward(m, r3g, r8), r8.shape)
     beta = np.asarray(bucket_angle(batch, state))
-
-    def floor(s: State) -> Any:
-        return bucket_angle(batch, s)
-
     out = {}
     for kind in ('min', 'max'):
-        def near_floor(s: State, kind: str = kind) -> Any:
-            return floor(s)
         k_best = np.argmin(beta, axis=1) if kind == 'min' else np.argmax(beta, axis=1)
         reference = _take(beta, k_best)
 
-        def wrapped(s: State, reference: np.ndarray = reference) -> Any:
-            return _near(np.asarray(near_floor(s)), reference)
+        def floor(s: State, reference: np.ndarray = reference) -> Any:
+            # As metrics._floor_extremes: the angle taken next to the best sample's.
+            return _near(np.asarray(bucket_angle(batch, s)), reference)
 
-        out[kind] = _refined(batch, state, r3g, r8, 'r8', wrapped, beta, kind)[1]
+        out[kind] = _refined(batch, state, r3g, r8, 'r8', floor, beta, kind)[1]
     return out
 
 
