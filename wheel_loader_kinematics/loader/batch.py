@@ -171,7 +171,7 @@ def loops_close(mech: Mechanism, r3: np.ndarray, r8: np.ndarray) -> np.ndarray:
 
     b = mech.branch
     _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift)
-    c10, s10 = _rotate(c2, s2, mech.lift_arm_offset)
+    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
     _, _, cos2, _, _, c9, s9 = _bellcrank_positions(mech, VECTOR, r8, c10, s10, b.bellcrank)
     c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
     _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket)
