@@ -34,7 +34,9 @@
     from PyPI: `pip install rosbags` (pinned in requirements.txt).
     The same holds for mcap (reindex checks repaired bags with its reader) and
     dask / distributed (replay of many bags on a cluster): rosdistro has no
-    keys for them; `pip install mcap dask distributed`.
+    keys for them; `pip install mcap dask distributed`. The optimize
+    subcommand's NSGA-II (pymoo) has no key either, and its progress bar
+    (tqdm) comes with it from PyPI: `pip install pymoo tqdm`.
     The tests compute the URDF's forward kinematics with yourdfpy (no rosdep
     key either; `pip install yourdfpy`).
   -->

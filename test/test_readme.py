@@ -284,3 +284,20 @@ def test_diagnostics_table_lists_the_hydraulic_mode_keys():
     row = next(r for r in rows if '`hydraulic.<key>`' in r[0])
     for key in hydraulic:
         assert f'`{key}`' in row[1], key
+
+
+def test_optimize_tables_match_the_spec_the_checks_and_the_parser():
+    from wheel_loader_kinematics.optimize import command, spec
+    from wheel_loader_kinematics.optimize.checks import CHECK_NAMES
+    rows = _rows(_section('The SPEC (schema)'))
+    assert {name for row in rows for name in _ticked(row[0])} == spec._TOP_KEYS
+    nested = {name.split(':')[0] for row in rows for name in _ticked(row[2])}
+    assert spec._CYLINDER_KEYS | set(spec.CYLINDERS) | spec._STOP_KEYS <= nested
+    for row in rows:
+        key = _ticked(row[0])[0]
+        if key in spec.DEFAULTS:
+            assert float(row[1]) == spec.DEFAULTS[key], key
+    margins = {name for row in _rows(_section('Constraints checked by hand'))
+               for name in _ticked(row[0])}
+    assert margins == {'assembly', *CHECK_NAMES}
+    assert _documented('Search, outputs, exit status') == _options(command._parser())

@@ -478,7 +478,7 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
     if not arrays:
         return _state(solve(mech, SCALAR, *args))
     shape, n = arrays[0].shape, arrays[0].size
-    if n <= _CHUNK:
+    if n <= _CHUNK or isinstance(mech.r1, np.ndarray):  # a batch of designs: one block
         return _state(solve(mech, VECTOR, *args))
     flat = [a.reshape(-1) if isinstance(a, np.ndarray) else a for a in args]
     columns: list[np.ndarray] = []
@@ -545,7 +545,8 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     if not floats:
         args = tuple(_broadcast(*args))
     _check_finite(_INVERSE_INPUTS, args)
-    link = float((mech.branch if branch is None else branch).link)
+    link = (mech.branch if branch is None else branch).link
+    link = link if isinstance(link, np.ndarray) else float(link)  # arrays: a batch of designs
     state = (_state(_inverse(mech, SCALAR, *args, link)) if floats
              else _chunked(_inverse, mech, *args, link))
     if check_stroke:

@@ -36,6 +36,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple
 
+import numpy as np
 from wheel_loader_kinematics.loops import dyad, residual, SCALAR
 import yaml
 
@@ -154,12 +155,13 @@ class Mechanism:
     @cached_property
     def fixed(self) -> FixedVectors:
         """Return the fixed vectors and turns, evaluated once (every pose uses them)."""
+        m = np if isinstance(self.r1, np.ndarray) else math   # arrays: a batch of designs
         return FixedVectors(
-            r1=(self.r1 * math.cos(self.theta1), self.r1 * math.sin(self.theta1)),
-            r11=(self.r11 * math.cos(self.theta11), self.r11 * math.sin(self.theta11)),
-            r15=(self.r15 * math.cos(self.theta15), self.r15 * math.sin(self.theta15)),
-            lift_arm=(math.cos(self.lift_arm_offset), math.sin(self.lift_arm_offset)),
-            bellcrank=(math.cos(self.bellcrank_offset), math.sin(self.bellcrank_offset)))
+            r1=(self.r1 * m.cos(self.theta1), self.r1 * m.sin(self.theta1)),
+            r11=(self.r11 * m.cos(self.theta11), self.r11 * m.sin(self.theta11)),
+            r15=(self.r15 * m.cos(self.theta15), self.r15 * m.sin(self.theta15)),
+            lift_arm=(m.cos(self.lift_arm_offset), m.sin(self.lift_arm_offset)),
+            bellcrank=(m.cos(self.bellcrank_offset), m.sin(self.bellcrank_offset)))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the description as plain data (the YAML schema, radians)."""

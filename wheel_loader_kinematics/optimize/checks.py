@@ -1,0 +1,355 @@
+"""
+The constraints a designer checks by hand, as margins (>= 0 met, SI units).
+
+Over the duty cycle (:func:`~wheel_loader_kinematics.loader.drawing.work_cycle`:
+dig, roll back, lift, dump, lower):
+
+* **interference** (``clearance`` margin): the bucket (its outline; tip,
+  heel, H and O5 without one) against the front tyre (a circle of
+  ``tyre_radius`` standing on the ground with its face at ``front_x``) and
+  the front frame (the polygon of its pins A, B and D); and, where two
+  members share a plane of the machine (equal counts across the machine:
+  ``lift_arms``, ``bellcranks``, ``count`` of each cylinder), the link G-H
+  against the lift arm (A-F, F-O5), each cylinder against the lift arm's
+  segments that do not carry it, and the cylinders against each other.
+  Members in different planes (a single central bucket cylinder between two
+  lift arms) cannot touch and are not checked;
+* **dead points**: the smallest transmission angle of the three forward
+  loops minus the dead-point angle (5 deg,
+  :data:`~wheel_loader_kinematics.compound.DEAD_POINT_ANGLE`);
+* **reach**: every duty pose (dig pose: floor on the ground, tip at ground
+  level; 45 deg discharge at full lift; carry: bucket pivot at
+  ``carry_height`` rolled back) inside both strokes.
+
+And on the cylinders and stops:
+
+* **closed length**: closed (minimum) length minus (stroke + ``dead_length``)
+  (a cylinder cannot be shorter closed than its stroke plus its piston,
+  gland and eyes);
+* **limit stops** inside the strokes: the lift-arm stops (angle of A -> O5
+  above the horizontal) and the bucket stops (floor angle less lift-arm
+  angle; the rollback stop acting at the lower lift stop, the dump stop at
+  the upper one) must be reached with stroke left on the cylinder: margin
+  the smaller distance of the cylinder length there to either stroke end.
+  Default stops: the start design's at ``cushion`` from its stroke ends.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from wheel_loader_kinematics.compound import (
+    DEAD_POINT_ANGLE,
+    forward,
+    inverse,
+    KinematicsError,
+    State,
+)
+from wheel_loader_kinematics.loader.geometry import (
+    _arm_geometry,
+    bucket_angle,
+    bucket_point,
+    lift_arm_angle,
+    pin_positions,
+    pose_inverse,
+)
+from wheel_loader_kinematics.loader.hinge import Linkage
+from wheel_loader_kinematics.loader.metrics import DISCHARGE_ANGLE
+
+__all__ = ['CHECK_NAMES', 'default_stops', 'duty_cycle', 'duty_cycle_of_one', 'hand_checks',
+           'polygon_distance', 'segment_distance']
+
+#: Every hand-checked margin, in the order of pareto.csv.
+CHECK_NAMES: tuple[str, ...] = (
+    'interference.bucket_tyre', 'interference.bucket_frame', 'interference.link_arm',
+    'interference.lift_cylinder_arm', 'interference.bucket_cylinder_arm',
+    'interference.cylinders', 'dead_point.duty_cycle', 'reach.dig', 'reach.dump_45',
+    'reach.carry', 'closed_length.lift_cylinder', 'closed_length.bucket_cylinder',
+    'stops.lift_low', 'stops.lift_high', 'stops.bucket_rollback', 'stops.bucket_dump')
+#: Margin given to a check whose pose cannot be formed at all (m or rad).
+UNFORMED = -1.0
+
+
+def _cross(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) \
+        - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p to segments a-b (arrays ``(..., 2)``)."""
+    ax, az, px, pz = a[..., 0], a[..., 1], p[..., 0], p[..., 1]
+    dx, dz = b[..., 0] - ax, b[..., 1] - az
+    length2 = dx * dx + dz * dz
+    with np.errstate(divide='ignore', invalid='ignore'):
+        t = ((px - ax) * dx + (pz - az) * dz) / length2
+    t = np.clip(np.where(length2 > 0.0, t, 0.0), 0.0, 1.0)
+    return np.hypot(ax + t * dx - px, az + t * dz - pz)
+
+
+def _crossed(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Tell whether segments p1-p2 and q1-q2 cross (strictly)."""
+    return (_cross(p1, p2, q1) * _cross(p1, p2, q2) < 0.0) \
+        & (_cross(q1, q2, p1) * _cross(q1, q2, p2) < 0.0)
+
+
+def segment_distance(p1: Any, p2: Any, q1: Any, q2: Any) -> np.ndarray:
+    """Return the distance between segments p1-p2 and q1-q2 (``(..., 2)``); 0 if crossed."""
+    p1, p2, q1, q2 = (np.asarray(v, dtype=float) for v in (p1, p2, q1, q2))
+    d = np.minimum(np.minimum(_point_segment(p1, q1, q2), _point_segment(p2, q1, q2)),
+                   np.minimum(_point_segment(q1, p1, p2), _point_segment(q2, p1, p2)))
+    return np.where(_crossed(p1, p2, q1, q2), 0.0, d)
+
+
+def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Tell by the even-odd rule whether ``point`` (..., 2) is inside ``polygon`` (k, ..., 2)."""
+    inside = np.zeros(np.broadcast_shapes(point.shape, polygon.shape[1:])[:-1], dtype=bool)
+    k = polygon.shape[0]
+    for i in range(k):
+        a, b = polygon[i], polygon[(i + 1) % k]
+        up = (a[..., 1] > point[..., 1]) != (b[..., 1] > point[..., 1])
+        dz = np.where(b[..., 1] != a[..., 1], b[..., 1] - a[..., 1], 1.0)
+        x = a[..., 0] + (point[..., 1] - a[..., 1]) * (b[..., 0] - a[..., 0]) / dz
+        inside ^= up & (point[..., 0] < x)
+    return inside
+
+
+def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """
+    Distance between two polygons (k, ..., 2) and (j, ..., 2); 0 if they overlap.
+
+    The smallest distance of a vertex of either to an edge of the other (the
+    distance of two disjoint polygons is always one of these), 0 where two
+    edges cross or one polygon holds the other.
+    """
+    d = None
+    crossed = None
+    for one, other in ((first, second), (second, first)):
+        edges = [(other[j], other[(j + 1) % other.shape[0]]) for j in range(other.shape[0])]
+        for i in range(one.shape[0]):
+            for a, b in edges:
+                value = _point_segment(one[i], a, b)
+                d = value if d is None else np.minimum(d, value)
+    for i in range(first.shape[0]):
+        a, b = first[i], first[(i + 1) % first.shape[0]]
+        for j in range(second.shape[0]):
+            hit = _crossed(a, b, second[j], second[(j + 1) % second.shape[0]])
+            crossed = hit if crossed is None else crossed | hit
+    overlap = crossed | _inside(first[0], second) | _inside(second[0], first)
+    return np.where(overlap, 0.0, d)
+
+
+def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
+    """Distance from a polygon (k, ..., 2) to a circle; negative when they overlap."""
+    k = polygon.shape[0]
+    d = np.min([_point_segment(centre, polygon[i], polygon[(i + 1) % k]) for i in range(k)],
+               axis=0)
+    d = np.where(_inside(centre, polygon), -d, d)
+    return d - radius
+
+
+def _bucket_polygon(batch: Linkage, cycle: State) -> np.ndarray:
+    """Bucket outline over the poses, shape (points, N, S, 2)."""
+    local = list(batch.outline) or [batch.tip, batch.heel]
+    pts = [np.stack(bucket_point(batch, cycle, p).position, axis=-1) for p in local]
+    if not batch.outline:
+        pins = pin_positions(batch, cycle)
+        pts += [np.stack(pins['O5'], axis=-1), np.stack(pins['H'], axis=-1)]
+    return np.stack(pts)
+
+
+def _stroke_margin(value: Any, low: Any, high: Any) -> np.ndarray:
+    return np.minimum(value - low, high - value)
+
+
+def _theta2_at_arm_angle(batch: Linkage, angle: Any) -> np.ndarray:
+    """Lift-arm crank angle th2 at which A -> O5 stands ``angle`` above the horizontal."""
+    _, gamma = _arm_geometry(batch)
+    direction = angle if batch.facing > 0 else math.pi - angle
+    ref = batch.mechanism.initial.theta2
+    turn = direction - gamma - ref
+    return ref + turn - 2.0 * math.pi * np.round(turn / (2.0 * math.pi))
+
+
+def _safe_inverse(m: Any, theta2: np.ndarray, theta14: np.ndarray) -> tuple[State, np.ndarray]:
+    """Reverse kinematics of (N, 1) poses; a pose loop 3 cannot close is flagged, not raised."""
+    theta14 = np.array(theta14, dtype=float)
+    ok = np.ones(theta14.shape, dtype=bool)
+    while True:
+        try:
+            return inverse(m, theta2, theta14, check_stroke=False), ok
+        except KinematicsError as exc:
+            if exc.index is None or not ok.flat[exc.index]:
+                raise
+            ok.flat[exc.index] = False
+            theta14.flat[exc.index] = np.broadcast_to(m.initial.theta14, theta14.shape).flat[
+                exc.index]
+
+
+def default_stops(linkage: Linkage, cushion: float) -> dict[str, tuple[float, float]]:
+    """
+    Limit stops of a design placed ``cushion`` (m) inside its strokes.
+
+    ``lift_arm``: the angles of A -> O5 above the horizontal at r3_min +
+    cushion and r3_max - cushion; ``bucket``: (rollback, dump) floor angles
+    less the lift-arm angle, at (lower lift stop, r8_max - cushion) and
+    (upper lift stop, r8_min + cushion).
+    """
+    m = linkage.mechanism
+    poses = forward(m, np.array([m.r3_min + cushion, m.r3_min + cushion,
+                                 m.r3_max - cushion, m.r3_max - cushion]),
+                    np.array([m.r8_max - cushion, m.r8_min + cushion,
+                              m.r8_max - cushion, m.r8_min + cushion]))
+    arm = np.asarray(lift_arm_angle(linkage, poses))
+    rel = np.asarray(bucket_angle(linkage, poses)) - arm
+    return {'lift_arm': (float(arm[0]), float(arm[2])), 'bucket': (float(rel[0]), float(rel[3]))}
+
+
+#: Samples of the duty cycle (drawing.work_cycle's default).
+CYCLE_SAMPLES = 240
+
+
+def duty_cycle(batch: Linkage) -> State:
+    """
+    Return the work cycle of :func:`~wheel_loader_kinematics.loader.drawing.work_cycle` per design.
+
+    (N, 241) poses of a batch: dig pose, full rollback, full lift, full
+    dump, back; raises the batch module's fallback for designs whose cycle
+    cannot be solved in one piece (a loop that opens at a stroke end, a
+    dead point passed), which :func:`duty_cycle_of_one` then follows alone.
+    """
+    from wheel_loader_kinematics.loader.batch import _Fallback, _solve, track_forward_batch
+
+    m = batch.mechanism
+    n = m.r1.shape[0]
+    try:
+        start = pose_inverse(batch, np.zeros((n, 1)), np.zeros((n, 1)), check_stroke=False)
+    except ValueError:
+        raise _Fallback(np.arange(n)) from None
+    r3_0, r8_0 = np.asarray(start.r3), np.asarray(start.r8)
+    inside = (r3_0 >= m.r3_min - 1e-12) & (r3_0 <= m.r3_max + 1e-12) \
+        & (r8_0 >= m.r8_min - 1e-12) & (r8_0 <= m.r8_max + 1e-12)
+    r3_0 = np.clip(np.where(inside, r3_0, m.initial.r3), m.r3_min, m.r3_max)
+    r8_0 = np.clip(np.where(inside, r8_0, m.initial.r8), m.r8_min, m.r8_max)
+    grid = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], 201, axis=1)
+    for r3 in (r3_0, m.r3_max):   # drawing._closing_r8: every length closes, ends kept
+        _solve(lambda r3=r3: forward(m, np.broadcast_to(r3, grid.shape).copy(), grid),
+               grid.shape)
+    knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
+             (r3_0, r8_0)]
+    per = max(CYCLE_SAMPLES // (len(knots) - 1), 2)
+    s = np.linspace(0.0, 1.0, per, endpoint=False)
+    r3 = [a3 + (b3 - a3) * s for (a3, _), (b3, _) in zip(knots[:-1], knots[1:], strict=True)]
+    r8 = [a8 + (b8 - a8) * s for (_, a8), (_, b8) in zip(knots[:-1], knots[1:], strict=True)]
+    r3 = np.concatenate([*r3, knots[-1][0]], axis=1)
+    r8 = np.concatenate([*r8, knots[-1][1]], axis=1)
+    return track_forward_batch(batch, r3, r8)
+
+
+def duty_cycle_of_one(linkage: Linkage) -> State:
+    """Return the work cycle of one design, tracked through dead points, as a (1, S) State."""
+    from dataclasses import fields
+
+    from wheel_loader_kinematics.loader.drawing import work_cycle
+
+    cycle = work_cycle(linkage, CYCLE_SAMPLES)
+    return State(**{f.name: np.asarray(getattr(cycle, f.name))[None, :]
+                    for f in fields(State)})
+
+
+def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
+                dead_length: dict[str, float], stops: dict[str, tuple[float, float]],
+                tyre_radius: float) -> dict[str, np.ndarray]:
+    """
+    Return every margin of :data:`CHECK_NAMES` over a batch of designs, (N,) each.
+
+    ``batch`` is :func:`~wheel_loader_kinematics.loader.batch.stack_linkages`
+    of the designs (one design: a batch of one), ``cycle`` its
+    :func:`duty_cycle` (None: the cycle could not be formed).  A check whose
+    members share no plane (see the module docstring) has the margin
+    ``inf``; a pose that cannot be formed gives :data:`UNFORMED`.
+    """
+    from wheel_loader_kinematics.loader.batch import theta2_at_pin_height
+
+    m = batch.mechanism
+    n = m.r1.shape[0]
+    lift, bucket = batch.cylinders()
+    out = {name: np.full(n, math.inf) for name in CHECK_NAMES}
+    if cycle is None:
+        for key in CHECK_NAMES[:7]:
+            out[key] = np.full(n, UNFORMED)
+    else:
+        pins = {k: np.stack(np.broadcast_arrays(*v), axis=-1)
+                for k, v in pin_positions(batch, cycle).items()}
+        polygon = _bucket_polygon(batch, cycle)
+        centre = np.stack(np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
+                                              batch.ground_z + tyre_radius), axis=-1)
+        out['interference.bucket_tyre'] = np.min(
+            _circle_distance(polygon, centre, tyre_radius), axis=-1) - clearance
+        frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
+        frame = np.stack([pins[k] for k in frame_pins])
+        out['interference.bucket_frame'] = np.min(polygon_distance(polygon, frame),
+                                                  axis=-1) - clearance
+        arm = (('A', 'F'), ('F', 'O5'))
+
+        def against_arm(p: str, q: str, skip: str = '') -> np.ndarray:
+            return np.min([np.min(segment_distance(pins[p], pins[q], pins[a], pins[b]), axis=-1)
+                           for a, b in arm if skip not in (a, b)], axis=0) - clearance
+
+        planes = {'arm': batch.lift_arms, 'link': batch.bellcranks,
+                  'lift_cylinder': lift.count, 'bucket_cylinder': bucket.count}
+        if planes['link'] == planes['arm']:
+            out['interference.link_arm'] = against_arm('G', 'H')
+        if planes['lift_cylinder'] == planes['arm']:
+            out['interference.lift_cylinder_arm'] = against_arm('B', 'C')
+        if planes['bucket_cylinder'] == planes['arm']:
+            out['interference.bucket_cylinder_arm'] = against_arm(
+                'D', 'E', 'F' if batch.bucket_cylinder_base == 'lift_arm' else '')
+        if planes['lift_cylinder'] == planes['bucket_cylinder']:
+            out['interference.cylinders'] = np.min(segment_distance(
+                pins['B'], pins['C'], pins['D'], pins['E']), axis=-1) - clearance
+        smallest = np.minimum(np.minimum(cycle.transmission_lift, cycle.transmission_bellcrank),
+                              cycle.transmission_bucket)
+        out['dead_point.duty_cycle'] = np.min(smallest, axis=-1) - DEAD_POINT_ANGLE
+
+    # Duty poses: a pose defined at a stroke end (full lift, full rollback) checks the other.
+    try:
+        dig = pose_inverse(batch, np.zeros((n, 1)), np.zeros((n, 1)), check_stroke=False)
+        out['reach.dig'] = np.minimum(_stroke_margin(dig.r3, m.r3_min, m.r3_max),
+                                      _stroke_margin(dig.r8, m.r8_min, m.r8_max))[:, 0]
+    except (KinematicsError, ValueError):
+        out['reach.dig'] = np.full(n, UNFORMED)
+    r8_mid = 0.5 * (m.r8_min + m.r8_max)
+    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid).theta2)
+    psi_45 = batch.psi_flat + batch.facing * -DISCHARGE_ANGLE
+    pose45, ok = _safe_inverse(m, th2_hi, _near_initial(m, psi_45 - th2_hi - batch.x4_offset))
+    out['reach.dump_45'] = np.where(ok, _stroke_margin(pose45.r8, m.r8_min, m.r8_max),
+                                    UNFORMED)[:, 0]
+    carry, ok = theta2_at_pin_height(batch, batch.carry_height + batch.ground_z)
+    r3_carry = np.asarray(inverse(m, carry, np.broadcast_to(m.initial.theta14, carry.shape),
+                                  check_stroke=False).r3)
+    out['reach.carry'] = np.where(ok, _stroke_margin(r3_carry, m.r3_min, m.r3_max),
+                                  UNFORMED)[:, 0]
+    for key, cyl in (('lift_cylinder', lift), ('bucket_cylinder', bucket)):
+        out[f'closed_length.{key}'] = (cyl.min_length - (cyl.max_length - cyl.min_length
+                                                         + dead_length[key]))[:, 0]
+
+    arm_low, arm_high = stops['lift_arm']
+    rollback, dump = stops['bucket']
+    for key, arm_angle, bucket_stop in (('low', arm_low, rollback), ('high', arm_high, dump)):
+        th2 = _theta2_at_arm_angle(batch, np.full((n, 1), arm_angle))
+        r3 = np.asarray(inverse(m, th2, np.broadcast_to(m.initial.theta14, th2.shape),
+                                check_stroke=False).r3)
+        out[f'stops.lift_{key}'] = _stroke_margin(r3, m.r3_min, m.r3_max)[:, 0]
+        psi_ = batch.psi_flat + batch.facing * (bucket_stop + arm_angle)
+        state, ok = _safe_inverse(m, th2, _near_initial(m, psi_ - th2 - batch.x4_offset))
+        name = 'stops.bucket_rollback' if key == 'low' else 'stops.bucket_dump'
+        out[name] = np.where(ok, _stroke_margin(state.r8, m.r8_min, m.r8_max), UNFORMED)[:, 0]
+    return {k: np.asarray(v, dtype=float).reshape(n) for k, v in out.items()}
+
+
+def _near_initial(m: Any, theta14: np.ndarray) -> np.ndarray:
+    """Bucket angle th14 shifted by whole turns next to the initial one (as metrics.pose_at)."""
+    init = m.initial.theta14
+    return init + np.angle(np.exp(1j * (theta14 - init)))
