@@ -678,3 +678,35 @@ def test_a_motion_that_turns_back_before_the_dead_point_keeps_its_branch(mech, c
     r8 = np.concatenate((s.r8[k - 200:stop], s.r8[stop - 1:k - 200:-1]))
     tracked = track_forward(mech, r3, r8)
     np.testing.assert_allclose(tracked.theta14, forward(mech, r3, r8).theta14, atol=1e-9)
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+@pytest.mark.parametrize('flip', [False, True])
+def test_closes_is_where_forward_solves(name, flip):
+    """compound.closes keeps exactly the poses forward solves, over and beyond the strokes."""
+    from wheel_loader_kinematics.descriptions import load_mechanism
+    mech = load_mechanism(name)
+    branch = dataclasses.replace(mech.branch, bucket=-mech.branch.bucket) if flip else None
+    # A grid reaching past the strokes, on a mechanism whose strokes are widened so that
+    # forward reports the loops (not the strokes).
+    wide = dataclasses.replace(mech, r3_min=0.2 * mech.r3_min, r3_max=2.0 * mech.r3_max,
+                               r8_min=0.2 * mech.r8_min, r8_max=2.0 * mech.r8_max)
+    r3, r8 = np.meshgrid(np.linspace(wide.r3_min, wide.r3_max, 23),
+                         np.linspace(wide.r8_min, wide.r8_max, 23), indexing='ij')
+    mask = compound.closes(wide, r3, r8, branch=branch)
+    assert mask.shape == r3.shape and mask.any() and not mask.all()
+    for a, b, kept in zip(r3.ravel(), r8.ravel(), mask.ravel(), strict=True):
+        try:
+            forward(wide, float(a), float(b), branch=branch)
+            solved = True
+        except KinematicsError as exc:
+            assert exc.reason.endswith('_open')
+            solved = False
+        assert solved == kept, (a, b)
+    # Loop 1 alone by the triangle inequality: the lift cylinder spans the frame
+    # side r1 and the lift-arm crank r2.
+    lift_closes = (np.abs(mech.r1 - mech.r2) <= r3[:, 0]) & (r3[:, 0] <= mech.r1 + mech.r2)
+    assert (~lift_closes).any() and lift_closes.any()
+    assert not np.any(mask[~lift_closes])
+    assert compound.closes(wide, math.nan, mech.initial.r8).shape == ()
+    assert not compound.closes(wide, math.nan, mech.initial.r8)

@@ -269,7 +269,7 @@
       <child link="${prefix}bellcrank" />
       <origin xyz="-1.0000000000000002 0 2.4" />
       <axis xyz="0 -1.0 0" />
-      <limit lower="-0.20359369762524746" upper="0.21873121970892037" effort="0" velocity="0" />
+      <limit lower="-0.20359369762524723" upper="0.21873121970892037" effort="0" velocity="0" />
     </joint>
     <joint name="${prefix}link_joint" type="revolute">
       <parent link="${prefix}bellcrank" />

@@ -49,6 +49,7 @@ __all__ = [
     'State',
     'branch_of',
     'branch_signs',
+    'closes',
     'forward',
     'initial_state',
     'inverse',
@@ -215,8 +216,12 @@ def _check_stroke(mech: Mechanism, r3: Real, r8: Real, tolerance: float = 1e-12)
                         f'{what} outside its stroke [{low:g}, {high:g}] m')
 
 
+#: How far beyond 1 ``abs(cos gamma)`` of a dyad may be by round-off and still close.
+_DYAD_TOLERANCE = 1e-9
+
+
 def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
-                tolerance: float = 1e-9) -> None:
+                tolerance: float = _DYAD_TOLERANCE) -> None:
     bad = m.absolute(cos_gamma) > 1.0 + tolerance
     if m.any_true(bad):
         _fail_where(bad, f'loop{loop}_open', f'loop {loop} cannot close: {what}')
@@ -465,6 +470,32 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     if floats:
         return _state(_forward(mech, SCALAR, *args, *signs))
     return _chunked(_forward, mech, *args, *signs)
+
+
+def closes(mech: Mechanism, r3: Any, r8: Any, *, branch: Branch | None = None) -> np.ndarray:
+    """
+    Tell, per pose, whether all three loops close at cylinder lengths (r3, r8).
+
+    The position stages of :func:`forward` (Eqs. 4-5, 8-9, 12-13) on
+    ``branch`` (default: the initial configuration's) and its closure test,
+    ``abs(cos gamma) <= 1 + 1e-9`` in each dyad, for a whole grid at once
+    without raising: :func:`forward` of the poses it keeps does not fail for
+    a loop that cannot close.  Strokes and finiteness are not checked (a
+    non-finite length does not close).  Returns a boolean array of the
+    inputs' broadcast shape.
+    """
+    r3, r8 = np.broadcast_arrays(np.asarray(r3, dtype=float), np.asarray(r8, dtype=float))
+    b = mech.branch if branch is None else branch
+    with np.errstate(invalid='ignore', divide='ignore'):
+        _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift)
+        c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
+        _, _, cos2, _, _, c9, s9 = _bellcrank_positions(mech, VECTOR, r8, c10, s10,
+                                                        b.bellcrank)
+        c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
+        _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket)
+        limit = 1.0 + _DYAD_TOLERANCE
+        return ((np.abs(cos1) <= limit) & (np.abs(cos2) <= limit)
+                & (np.abs(cos3) <= limit))
 
 
 #: Arrays longer than this are solved block by block: the temporaries of a

@@ -40,7 +40,6 @@ import xml.etree.ElementTree as ET
 import numpy as np
 from wheel_loader_kinematics.compound import (
     BRANCH_BAND,
-    forward,
     initial_state,
     KinematicsError,
     State,
@@ -49,6 +48,7 @@ from wheel_loader_kinematics.descriptions import builtin_names, load_linkage
 from wheel_loader_kinematics.loader.geometry import pin_positions
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.loader.joints import body_angles, joint_positions, JOINTS, parent_of
+from wheel_loader_kinematics.loader.metrics import forward_where_closed
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.subcommand import ArgumentParser
 
@@ -202,7 +202,8 @@ def _limits(linkage: Linkage) -> dict[str, tuple[float, float]]:
     values: dict[str, list[np.ndarray]] = {name: [np.zeros(1)] for name in JOINTS}
 
     def sample(branch: Any) -> list[State]:
-        return [forward(m, a, b, branch=branch) for a, b in _closing(m, r3, r8, branch)]
+        state, _ = forward_where_closed(m, r3, r8, branch)
+        return [] if state is None else [state]
 
     states = sample(m.branch)
     closed = sum(np.size(s.r3) for s in states)
@@ -223,23 +224,6 @@ def _limits(linkage: Linkage) -> dict[str, tuple[float, float]]:
             out[name] = (float(sampled.min()) - LIMIT_MARGIN,
                          float(sampled.max()) + LIMIT_MARGIN)
     return out
-
-
-def _closing(m: Any, r3: np.ndarray, r8: np.ndarray, branch: Any) -> list[tuple[Any, Any]]:
-    """Return the grid as one array if every point closes, else the points that do."""
-    try:
-        forward(m, r3, r8, branch=branch)
-        return [(r3, r8)]
-    except KinematicsError:
-        pass
-    kept = []
-    for a, b in zip(r3, r8, strict=True):
-        try:
-            forward(m, float(a), float(b), branch=branch)
-        except KinematicsError:
-            continue
-        kept.append((float(a), float(b)))
-    return kept
 
 
 # --------------------------------------------------------------------------

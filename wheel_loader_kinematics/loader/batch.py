@@ -32,6 +32,7 @@ import numpy as np
 from wheel_loader_kinematics.compound import (
     BRANCH_BAND,
     branch_signs,
+    closes,
     forward,
     inverse,
     KinematicsError,
@@ -156,27 +157,10 @@ def loops_close(mech: Mechanism, r3: np.ndarray, r8: np.ndarray) -> np.ndarray:
     """
     Tell per design (row) whether every pose of (N, S) cylinder lengths closes all three loops.
 
-    The position stages of :func:`~wheel_loader_kinematics.compound.forward`
-    on the design's branch, and its closure test (``|cos gamma| <= 1 + 1e-9``
-    in each dyad), without raising at the first pose that fails.
+    :func:`~wheel_loader_kinematics.compound.closes` on each design's branch,
+    all poses of a row at once.
     """
-    from wheel_loader_kinematics.compound import (
-        _bellcrank_positions,
-        _bellcrank_relative,
-        _bucket_positions,
-        _lift_positions,
-        _rotate,
-    )
-    from wheel_loader_kinematics.loops import VECTOR
-
-    b = mech.branch
-    _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift)
-    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
-    _, _, cos2, _, _, c9, s9 = _bellcrank_positions(mech, VECTOR, r8, c10, s10, b.bellcrank)
-    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-    _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket)
-    worst = np.maximum(np.maximum(np.abs(cos1), np.abs(cos2)), np.abs(cos3))
-    return np.all(worst <= 1.0 + 1e-9, axis=tuple(range(1, np.ndim(worst))))
+    return np.all(closes(mech, r3, r8), axis=tuple(range(1, np.ndim(r3))))
 
 
 def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:

@@ -50,6 +50,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize, minimize_scalar
 from wheel_loader_kinematics.compound import (
     branch_of,
+    closes,
     DEAD_POINT_ANGLE,
     forward,
     inverse,
@@ -75,7 +76,7 @@ from wheel_loader_kinematics.loader.statics import (
     pin_forces,
     pins_per_joint,
 )
-from wheel_loader_kinematics.mechanism import Mechanism
+from wheel_loader_kinematics.mechanism import Branch, Mechanism
 
 __all__ = [
     'DISCHARGE_ANGLE',
@@ -271,25 +272,20 @@ def bucket_capacity(linkage: Linkage) -> dict[str, float]:
             'section': area}
 
 
-def forward_where_closed(mech: Mechanism, r3: np.ndarray, r8: np.ndarray
-                         ) -> tuple[State | None, np.ndarray]:
-    """Forward kinematics of the samples that close; returns (State, mask of those)."""
+def forward_where_closed(mech: Mechanism, r3: np.ndarray, r8: np.ndarray,
+                         branch: Branch | None = None) -> tuple[State | None, np.ndarray]:
+    """
+    Forward kinematics of the samples that close; returns (State, mask of those).
+
+    The mask is :func:`~wheel_loader_kinematics.compound.closes` on ``branch``
+    (default: the initial configuration's); the State is None if no sample closes.
+    """
     r3, r8 = np.broadcast_arrays(np.asarray(r3, dtype=float), np.asarray(r8, dtype=float))
     r3, r8 = r3.ravel(), r8.ravel()
-    try:
-        return forward(mech, r3, r8), np.ones(r3.size, dtype=bool)
-    except KinematicsError:
-        pass
-    mask = np.zeros(r3.size, dtype=bool)
-    for k in range(r3.size):
-        try:
-            forward(mech, float(r3[k]), float(r8[k]))
-            mask[k] = True
-        except KinematicsError:
-            pass
+    mask = closes(mech, r3, r8, branch=branch)
     if not mask.any():
         return None, mask
-    return forward(mech, r3[mask], r8[mask]), mask
+    return forward(mech, r3[mask], r8[mask], branch=branch), mask
 
 
 def _r3_of_theta2(linkage: Linkage, theta2: float) -> float:
