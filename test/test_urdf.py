@@ -381,8 +381,11 @@ def _ticked(cell):
 def _readme_tables():
     tables = _tables(section('The robot model (URDF)'))
     by_header = {}
-    for table, header in zip(tables, ('option', 'cut', 'joint', 'link', 'launch'), strict=True):
+    for table, header in zip(tables, ('option', 'cut', 'link', 'launch'), strict=True):
         by_header[header] = table
+    # The URDF's joints are rows of the one joint table (topic joint_states).
+    joints = _tables(section('Joints, variables and conventions'))[0]
+    by_header['joint'] = [row for row in joints if row[3] == '`joint_states`']
     return by_header
 
 
@@ -391,11 +394,12 @@ def test_readme_joint_and_cut_pin_tables_match_the_model():
     model = urdf.robot_model(load_linkage('loader_5t'))
     joints = {j.name: j for j in model.joints}
     rows = tables['joint']
-    assert [_ticked(r[0])[0] for r in rows] == list(urdf.JOINTS)
+    assert [_ticked(r[2])[0] for r in rows] == list(urdf.JOINTS)
     for row in rows:
-        j = joints[_ticked(row[0])[0]]
-        assert (row[1], _ticked(row[2])[0], _ticked(row[3])[0], _ticked(row[4])[0]) == (
-            j.kind, j.parent, j.child, urdf.JOINTS[j.name][3])
+        j = joints[_ticked(row[2])[0]]
+        what = _ticked(row[6])
+        assert (row[2].split()[-1], _ticked(row[5])[0], what[0], what[-1]) == (
+            f'({j.kind})', j.parent, j.child, urdf.JOINTS[j.name][3])
     arm = {j.name: j for j in urdf.robot_model(_arm_based()).joints}
     assert arm['bucket_cylinder_joint'].parent == 'lift_arm'
     cuts = tables['cut']
@@ -453,8 +457,36 @@ def test_cli_bad_option_is_one_line(tmp_path):
 
 
 # --------------------------------------------------------------------------
-# The recorded bags: the node's joint_states of a tick put the URDF's bucket_tip
-# frame on the node's bucket_tip of the same tick.
+# The recorded bags: the bag's robot_description with the joint_states of a tick puts
+# the bucket_tip frame on the node's bucket_tip of the same tick.
+
+
+def _same_urdf(text, expected, tolerance=1e-12):
+    """Assert two URDFs have the same elements and attributes, numbers within ``tolerance``."""
+    import xml.etree.ElementTree as ET
+
+    got, want = list(ET.fromstring(text).iter()), list(ET.fromstring(expected).iter())
+    assert [e.tag for e in got] == [e.tag for e in want]
+    for a, b in zip(got, want, strict=True):
+        assert a.attrib.keys() == b.attrib.keys(), (a.tag, a.attrib, b.attrib)
+        for key, value in a.attrib.items():
+            if value == b.attrib[key]:
+                continue
+            try:
+                numbers = [np.array(v.split(), dtype=float) for v in (value, b.attrib[key])]
+            except ValueError:
+                raise AssertionError((a.tag, key, value, b.attrib[key])) from None
+            assert numbers[0].shape == numbers[1].shape, (a.tag, key)
+            assert np.allclose(*numbers, rtol=tolerance, atol=tolerance), (a.tag, key)
+
+
+def test_same_urdf_sees_a_changed_number_and_a_changed_name():
+    text = urdf.urdf_xml(load_linkage('loader_5t'))
+    _same_urdf(text.replace('effort="0"', 'effort="0.0"'), text)
+    assert '0.5' in text
+    for changed in (text.replace('pin_A', 'pin_Z'), text.replace('0.5', '0.5000001', 1)):
+        with pytest.raises(AssertionError):
+            _same_urdf(changed, text)
 
 
 @pytest.mark.parametrize('bag', sorted(p.name for p in (REPO / 'test' / 'data').glob('*.mcap')))
@@ -463,28 +495,45 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
 
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore, Stores
-    from wheel_loader_kinematics.messages import JOINT_FIELDS
+    from wheel_loader_kinematics.messages import LOOP_FIELDS
 
-    joints, tips = {}, {}
+    joints, loops, tips, descriptions = {}, {}, {}, []
+    topics = ('/joint_states', '/loop_state', '/bucket_tip', '/robot_description')
     with AnyReader([REPO / 'test' / 'data' / bag],
                    default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        wanted = [c for c in reader.connections if c.topic in ('/joint_states', '/bucket_tip')]
+        wanted = [c for c in reader.connections if c.topic in topics]
         for connection, _, raw in reader.messages(connections=wanted):
             msg = reader.deserialize(raw, connection.msgtype)
+            if connection.topic == '/robot_description':
+                descriptions.append(msg.data)
+                continue
             stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-            if connection.topic == '/joint_states':
-                joints[stamp] = dict(zip(msg.name, msg.position, strict=True))
-            else:
+            if connection.topic == '/bucket_tip':
                 tips[stamp] = (msg.point.x, msg.point.y, msg.point.z)
-    ticks = sorted(set(joints) & set(tips))
-    assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
+            else:
+                store = joints if connection.topic == '/joint_states' else loops
+                store[stamp] = (dict(zip(msg.name, msg.position, strict=True)),
+                                dict(zip(msg.name, msg.velocity, strict=True)))
     linkage = load_linkage('li2015')
-    robot = _robot(urdf.urdf_xml(linkage))
-    worst = 0.0
+    # The recording holds its robot model: the URDF of the node's mechanism (numbers to
+    # 1e-12: a core change that moves round-off moves a sampled joint limit's last digit).
+    assert len(descriptions) == 1
+    _same_urdf(descriptions[0], urdf.urdf_xml(linkage))
+    ticks = sorted(set(joints) & set(tips) & set(loops))
+    assert len(ticks) > 100 and len(ticks) >= 0.9 * len(tips)
+    robot = _robot(descriptions[0])
+    worst, worst_map = 0.0, 0.0
     for stamp in ticks:
-        state = SimpleNamespace(**{field: joints[stamp][name]
-                                   for name, field, _, _ in JOINT_FIELDS})
-        robot.update_cfg(urdf.joint_positions(linkage, state))
+        position, velocity = joints[stamp]
+        robot.update_cfg(position)
         frame = robot.get_transform('bucket_tip', 'base_link')[:3, 3]
         worst = max(worst, float(np.max(np.abs(frame - np.array(tips[stamp])))))
+        # The URDF joints are those of the loop variables of the same tick.
+        loop_position, loop_velocity = loops[stamp]
+        state = SimpleNamespace(**{field: loop_position[name]
+                                   for name, field, _, _ in LOOP_FIELDS})
+        for name, value in urdf.joint_positions(linkage, state).items():
+            worst_map = max(worst_map, abs(value - position[name]))
+        assert all(np.isfinite(list(velocity.values())))
     assert worst < TOLERANCE, worst
+    assert worst_map < 1e-12, worst_map

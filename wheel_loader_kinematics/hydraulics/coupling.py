@@ -69,12 +69,55 @@ _N = len(STATE)
 Commands = Callable[[float], tuple[float, float]]
 
 
-def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any],
+@dataclass(frozen=True)
+class Geometry:
+    """
+    The linkage's part of the right-hand side at one q, q'.
+
+    Cylinder lengths ``r`` (r3, r8; m) and rates ``v`` (m/s) from the
+    closed-form kinematics, and the equations of motion M q'' + h = J^T F
+    (:func:`~wheel_loader_kinematics.loader.dynamics.equations_of_motion`):
+    ``mass`` (..., 2, 2), ``h`` (..., 2), ``jac`` (..., 2, 2) = d(r3, r8)/dq.
+    """
+
+    state: State
+    r: tuple[Any, Any]
+    v: tuple[Any, Any]
+    mass: Any
+    h: Any
+    jac: Any
+
+
+def geometry(linkage: Linkage, y: Any, payload: float, g: float) -> Geometry:
+    """Return the :class:`Geometry` at states y (th2, th14, th2', th14' first)."""
+    th2, th14, w2, w14 = y[:4]
+    state = inverse(linkage.mechanism, th2, th14, w2, w14, check_stroke=False)
+    mass, h, jac, _ = equations_of_motion(linkage, state, payload, g=g)
+    return Geometry(state, (state.r3, state.r8), (state.r3_dot, state.r8_dot), mass, h, jac)
+
+
+def _eval(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
           payload: float, g: float) -> dict[str, Any]:
     """Every rate and flow at states y (n, k): the right-hand side and the record."""
+    geo = geometry(linkage, y, payload, g)
+    out = circuit_rates(linkage, c, y, commands, geo.r, geo.v, geo.mass, geo.h, geo.jac)
+    out['state'] = geo.state
+    return out
+
+
+def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
+                  r: tuple[Any, Any], v: tuple[Any, Any], mass: Any, h: Any, jac: Any
+                  ) -> dict[str, Any]:
+    """
+    Return the rates, powers and flows of states y given lengths, rates and M, h, J.
+
+    The hydraulic part of the right-hand side: the six pressure rates, the
+    spools, the cylinder forces and q'' = M^-1 (J^T F - h).  One state of
+    plain floats (``mass``, ``h``, ``jac`` as nested pairs or arrays) takes
+    scalar arithmetic; arrays broadcast over columns of states.
+    """
     m = linkage.mechanism
     th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = y[:_N]
-    state = inverse(m, th2, th14, w2, w14, check_stroke=False)
     lift, bucket = linkage.cylinders()
     rho, cd, dpl = c.oil_density, c.discharge_coefficient, c.laminar_pressure
     pt = c.tank_pressure
@@ -85,7 +128,7 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
     def one_way(area: Any, dp: Any) -> Any:
         return check_valve(area, dp, cd, rho, dpl)
 
-    out: dict[str, Any] = {'state': state}
+    out: dict[str, Any] = {}
     qp = c.pump.flow
     qr = c.relief.flow(ps - pt)
     # Tilt (bucket) section, fed from the supply gallery.
@@ -107,10 +150,14 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
     # Anti-cavitation (make-up) valves from tank and leakage across the pistons.
     mk = {name: one_way(c.anti_cavitation_area, pt - p)
           for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
+    # Port relief valves, each cylinder port to tank (the port's pressure above its setting).
+    port = c.port_relief
+    pr = {name: (0.0 * p if port is None else port.flow(p - pt))
+          for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
     leak_l = c.lift_cylinder.leakage * (pla - plb)
     leak_b = c.bucket_cylinder.leakage * (pba - pbb)
 
-    r3, r8, v3, v8 = state.r3, state.r8, state.r3_dot, state.r8_dot
+    (r3, r8), (v3, v8) = r, v
     fr3 = c.lift_cylinder.friction(v3)
     fr8 = c.bucket_cylinder.friction(v8)
     st3, el3, ds3 = c.lift_cylinder.stop(r3, v3, m.r3_min, m.r3_max)
@@ -125,18 +172,26 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
                c.bucket_cylinder.dead_volume_annulus + bucket.annulus_area * (m.r8_max - r8))
     net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
            q_s_n - q_n_la - q_n_lb - q_n_t,
-           q_n_la - q_la_t + mk['la'] - leak_l - lift.piston_area * v3,
-           q_n_lb - q_lb_t + mk['lb'] + leak_l + lift.annulus_area * v3,
-           q_s_ba - q_ba_t + mk['ba'] - leak_b - bucket.piston_area * v8,
-           q_s_bb - q_bb_t + mk['bb'] + leak_b + bucket.annulus_area * v8)
+           q_n_la - q_la_t + mk['la'] - pr['la'] - leak_l - lift.piston_area * v3,
+           q_n_lb - q_lb_t + mk['lb'] - pr['lb'] + leak_l + lift.annulus_area * v3,
+           q_s_ba - q_ba_t + mk['ba'] - pr['ba'] - leak_b - bucket.piston_area * v8,
+           q_s_bb - q_bb_t + mk['bb'] - pr['bb'] + leak_b + bucket.annulus_area * v8)
     pressures = (ps, pn, pla, plb, pba, pbb)
     rates = [pressure_rate(p, v, n, c.bulk_modulus, c.vapour_pressure)
              for p, v, n in zip(pressures, volumes, net, strict=True)]
 
-    mass, h, jac, _ = equations_of_motion(linkage, state, payload, g=g)
-    forces = np.stack(np.broadcast_arrays(f3, f8), -1)
-    gen = np.einsum('...ji,...j->...i', jac, forces) - h
-    qdd = np.linalg.solve(mass, gen[..., None])[..., 0]
+    if type(ps) is float:  # one state: q'' of the 2 x 2 system by Cramer's rule
+        (j11, j12), (j21, j22) = jac
+        (m11, m12), (m21, m22) = mass
+        g1 = j11 * f3 + j21 * f8 - h[0]
+        g2 = j12 * f3 + j22 * f8 - h[1]
+        det = m11 * m22 - m12 * m21
+        qdd = ((m22 * g1 - m12 * g2) / det, (m11 * g2 - m21 * g1) / det)
+    else:
+        forces = np.stack(np.broadcast_arrays(f3, f8), -1)
+        gen = np.einsum('...ji,...j->...i', jac, forces) - h
+        solved = np.linalg.solve(mass, gen[..., None])[..., 0]
+        qdd = (solved[..., 0], solved[..., 1])
     ub, ul = commands
     accel_b = spool_acceleration(ub, sb, vb, c.spool_frequency, c.spool_damping)
     accel_l = spool_acceleration(ul, sl, vl, c.spool_frequency, c.spool_damping)
@@ -150,19 +205,23 @@ def _eval(linkage: Linkage, c: Circuit, y: np.ndarray, commands: tuple[Any, Any]
                       for p, v, r in zip(pressures, volumes, rates, strict=True))
     cavitation = sum(p * (n - v / c.bulk_modulus * r)
                      for p, v, n, r in zip(pressures, volumes, net, rates, strict=True))
-    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t
+    q_port = pr['la'] + pr['lb'] + pr['ba'] + pr['bb']
+    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t + q_port
     from_tank = qp + mk['la'] + mk['lb'] + mk['ba'] + mk['bb']
-    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr, leak_l * (pla - plb)
+    port_loss = ((pla - pt) * pr['la'] + (plb - pt) * pr['lb'] + (pba - pt) * pr['ba']
+                 + (pbb - pt) * pr['bb'])
+    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr + port_loss, leak_l * (pla - plb)
               + leak_b * (pba - pbb), fr3 * v3 + fr8 * v8, ds3 + ds8, compression, cavitation,
               pt * (to_tank - from_tank))
     out.update(
-        rates=(w2, w14, qdd[..., 0], qdd[..., 1], vb, accel_b, vl, accel_l, *rates),
+        rates=(w2, w14, qdd[0], qdd[1], vb, accel_b, vl, accel_l, *rates),
         powers=powers, forces=(f3, f8), stop_forces=(st3, st8), stop_energy=el3 + el8,
         friction=(fr3, fr8), volumes=volumes,
         flows={'pump': qp + 0.0 * ps, 'relief': qr, 'bucket_supply': q_s_ba + q_s_bb,
                'bucket_return': q_ba_t + q_bb_t, 'carry_over': q_s_n,
                'lift_supply': q_n_la + q_n_lb, 'lift_return': q_la_t + q_lb_t,
                'lift_centre': q_n_t, 'make_up': mk['la'] + mk['lb'] + mk['ba'] + mk['bb'],
+               'port_relief': q_port,
                'to_tank': to_tank})
     return out
 
