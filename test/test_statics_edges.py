@@ -101,6 +101,7 @@ def test_every_body_has_its_equilibrium_residuals():
     (2.0, 1200.0, 0.0),         # the weights alone exceed the push
     (0.0, 1200.0, math.inf),    # the cylinders carry none of the load
     (0.0, 0.0, math.inf),
+    (0.0, 1000.0, math.inf),    # 0 / 0 in the branch not taken
 ])
 def test_capacity_is_the_largest_load_within_the_available_forces(unit, held, expected):
     # The largest L >= 0 with held + L unit within [-pull, push], push 1000 N, pull 500 N.
