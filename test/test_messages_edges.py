@@ -14,7 +14,7 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.mechanism import li2015
 from wheel_loader_kinematics.messages import (
-    JOINT_NAMES,
+    LOOP_NAMES,
     MAX_CHECK_SAMPLES,
     Rejection,
     REJECTION_KINDS,
@@ -44,7 +44,7 @@ def test_lost_messages_add_up_per_topic_and_warn():
     solver.count_lost('bucket_trajectory', 1)
     solver.count_lost('other_topic', 4)
     assert solver.messages_lost == {'cylinder_command': 5, 'bucket_trajectory': 1,
-                                    'other_topic': 4}
+                                    'valve_command': 0, 'other_topic': 4}
     out = solver.tick(T0)
     kv = values(out.diagnostics)
     assert kv['messages_lost.cylinder_command'] == '5'
@@ -98,13 +98,13 @@ def test_a_refused_tick_is_held_at_rest_with_its_reason():
     assert out.diagnostics.status[0].level == DiagnosticStatus.ERROR
     assert out.diagnostics.status[0].message == (
         'tick refused: output: |r3_dot| = 0.05 m/s exceeds the bound 0.01 m/s')
-    assert list(out.joint_state.position) == list(moving.joint_state.position)
-    assert list(out.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert list(out.loop_state.position) == list(moving.loop_state.position)
+    assert list(out.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
     assert values(out.diagnostics)['refused_ticks'] == '1'
     # Held at rest after it, with nothing left to follow.
     again = solver.tick(T0 + 2 * MS)
-    assert list(again.joint_state.position) == list(moving.joint_state.position)
-    assert list(again.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert list(again.loop_state.position) == list(moving.loop_state.position)
+    assert list(again.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
     # A second refusal is counted on.
     solver.on_cylinder_command(cylinder(2.5, 2.3, 0.005, 0.0), T0 + 3 * MS)
     solver.set_params(SolverParams(max_cylinder_speed=0.001))
@@ -195,7 +195,7 @@ def test_an_overflowing_path_is_refused_without_a_numpy_warning():
 
 def _tick_rates(solver, now):
     out = solver.tick(now, diagnostics=False)
-    return (np.array(out.joint_state.position), np.array(out.joint_state.velocity),
+    return (np.array(out.loop_state.position), np.array(out.loop_state.velocity),
             np.array(out.accelerations.points[0].accelerations))
 
 
@@ -228,9 +228,9 @@ def test_a_trajectory_prepared_beside_the_ticks_continues_the_motion_reached():
     assert solver.rejections == 0 and solver.mode == 'trajectory'
     pos, vel, acc = _tick_rates(solver, later)
     for k, name in enumerate(('theta2', 'theta14')):
-        assert pos[JOINT_NAMES.index(('lift_arm', 'bucket')[k])] == pytest.approx(
+        assert pos[LOOP_NAMES.index(('lift_arm', 'bucket')[k])] == pytest.approx(
             getattr(reached, name), abs=1e-12)
-    assert vel[JOINT_NAMES.index('lift_arm')] == pytest.approx(reached.omega2, abs=1e-12)
+    assert vel[LOOP_NAMES.index('lift_arm')] == pytest.approx(reached.omega2, abs=1e-12)
     assert abs(reached.omega2) > 0.1
 
 
@@ -472,7 +472,7 @@ def test_a_command_taken_at_the_clock_start_goes_stale_like_any_other():
     solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), 0)
     assert joint(solver.tick(400 * MS), 'lift_cylinder')[1] == 0.05
     stale = solver.tick(600 * MS)
-    assert list(stale.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert list(stale.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
     assert stale.diagnostics.status[0].level == DiagnosticStatus.WARN
 
 
@@ -501,6 +501,7 @@ def test_the_diagnostics_before_any_input_hold_every_key():
         'trajectory_time': 'none', 'dead_point': 'false', 'last_rejection': '',
         'last_rejection_kind': '', 'rejections': '0', 'refused_ticks': '0',
         'messages_lost.cylinder_command': '0', 'messages_lost.bucket_trajectory': '0',
+        'messages_lost.valve_command': '0',
         'r3_stroke_margin': f'{min(INIT.r3 - 1.9, 2.9 - INIT.r3):.6f}',
         'r8_stroke_margin': f'{min(INIT.r8 - 1.9, 2.6 - INIT.r8):.6f}',
         **{f'rejections.{kind}': '0' for kind in REJECTION_KINDS}}
@@ -646,17 +647,17 @@ def test_the_efforts_at_rest_are_the_statics_of_the_weights_and_payload():
     kv = values(out.diagnostics)
     for k, cyl in enumerate(('lift_cylinder', 'bucket_cylinder')):
         force = float(weights[k] + load[k])
-        assert out.joint_state.effort[JOINT_NAMES.index(cyl)] == pytest.approx(force, rel=1e-9)
+        assert out.loop_state.effort[LOOP_NAMES.index(cyl)] == pytest.approx(force, rel=1e-9)
         assert float(kv[f'{cyl}_force']) == pytest.approx(force, rel=1e-5)
         assert kv[f'{cyl}_pressure_side'] == ('piston' if force >= 0.0 else 'annulus')
     assert kv['payload_mass'] == '2000'
-    assert out.joint_state.effort[JOINT_NAMES.index('lift_arm')] == 0.0
+    assert out.loop_state.effort[LOOP_NAMES.index('lift_arm')] == 0.0
     # A refused tick holds the pose at rest: the same efforts.
     solver.on_cylinder_command(cylinder(1.8, 1.6, 0.01, 0.0), T0 + MS)
     solver.set_params(SolverParams(payload_mass=2000.0, max_cylinder_speed=0.005))
     held = solver.tick(T0 + 2 * MS)
     assert solver.refused_ticks == 1
-    np.testing.assert_allclose(held.joint_state.effort, out.joint_state.effort, rtol=1e-12)
+    np.testing.assert_allclose(held.loop_state.effort, out.loop_state.effort, rtol=1e-12)
 
 
 def test_the_acceleration_message_carries_the_published_state():
@@ -666,10 +667,10 @@ def test_the_acceleration_message_carries_the_published_state():
     acc = out.accelerations
     assert (acc.header.stamp.sec, acc.header.stamp.nanosec) == ((T0 + MS) // S, (T0 + MS) % S)
     assert acc.header.frame_id == 'chassis'
-    assert list(acc.joint_names) == ['wl/' + name for name in JOINT_NAMES]
+    assert list(acc.joint_names) == ['wl/' + name for name in LOOP_NAMES]
     (point,) = acc.points
-    assert list(point.positions) == list(out.joint_state.position)
-    assert list(point.velocities) == list(out.joint_state.velocity)
+    assert list(point.positions) == list(out.loop_state.position)
+    assert list(point.velocities) == list(out.loop_state.velocity)
 
 
 def test_a_bucket_path_beyond_the_acceleration_bound_is_refused():
@@ -747,5 +748,5 @@ def test_a_tick_beyond_the_stroke_between_checked_points_stops_the_trajectory():
         'lift_out_of_stroke', 'trajectory at t = 0.050 s: lift cylinder length r3 outside its '
         'stroke [1.9, 2.9] m', 'bucket_trajectory', T0 + 50 * MS)
     held = solver.tick(T0 + 70 * MS)
-    assert list(held.joint_state.position) == list(before.joint_state.position)
-    assert list(held.joint_state.velocity) == [0.0] * len(JOINT_NAMES)
+    assert list(held.loop_state.position) == list(before.loop_state.position)
+    assert list(held.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
