@@ -289,3 +289,29 @@ def test_missing_file(tmp_path):
 def test_mechanism_from_dict_rejects_non_mapping():
     with pytest.raises(MechanismError):
         mechanism_from_dict(['r1', 1.0])
+
+
+def test_every_kind_of_description_names_an_unknown_field_and_the_allowed_ones(tmp_path):
+    """One rule (mechanism.refuse_unknown) for loops, hinge points, hydraulics and SPECs."""
+    from wheel_loader_kinematics.descriptions import description_data, load_linkage
+    from wheel_loader_kinematics.hydraulics.circuit import circuit_from_dict, HydraulicsError
+    data = _base()
+    data['initial']['theta99'] = 1.0
+    path = tmp_path / 'm.yaml'
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
+    with pytest.raises(MechanismError) as caught:
+        load_mechanism(path)
+    allowed = ', '.join(sorted(k for k in _base()['initial']))
+    assert str(caught.value) == (f'{path}: initial: unknown field(s) theta99 '
+                                 f'(allowed: {allowed})')
+    hinge = description_data('loader_5t')
+    hinge['hydraulics']['lift_spool']['colour'] = 'yellow'
+    with pytest.raises(HydraulicsError) as caught:
+        circuit_from_dict(hinge['hydraulics'], load_linkage('loader_5t'), 'h.yaml')
+    message = str(caught.value)
+    assert message.startswith('h.yaml: hydraulics.lift_spool: unknown field(s) colour '
+                              '(allowed: ')
+    assert '\n' not in message
+    named = message.split('(allowed: ')[1].rstrip(')').split(', ')
+    assert named == sorted(named)
+    assert set(named) == set(description_data('loader_5t')['hydraulics']['lift_spool'])

@@ -30,6 +30,7 @@ configuration.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, fields, replace
 from functools import cached_property
 import math
@@ -53,6 +54,7 @@ __all__ = [
     'mechanism_from_dict',
     'printed_residuals',
     'read_yaml',
+    'refuse_unknown',
 ]
 
 
@@ -221,6 +223,21 @@ def read_yaml(path: Path) -> Any:
         raise MechanismError(f'{path}: cannot read YAML: {reason}') from None
 
 
+def refuse_unknown(data: Mapping[Any, Any], allowed: Iterable[str], where: str,
+                   error: type[Exception] = MechanismError) -> None:
+    """
+    Refuse the keys of a description's mapping that are not ``allowed``.
+
+    One line, naming where, the unknown keys and the allowed ones (a misspelt
+    key is an error, never silently ignored): raises ``error``.
+    """
+    known = set(allowed)
+    unknown = sorted(str(key) for key in data if key not in known)
+    if unknown:
+        raise error(f'{where}: unknown field(s) {", ".join(unknown)} '
+                    f'(allowed: {", ".join(sorted(known))})')
+
+
 def _number(data: dict[str, Any], key: str, where: str) -> float:
     if key not in data:
         raise MechanismError(f'{where}: missing field {key!r}')
@@ -248,9 +265,7 @@ def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
     scale = math.pi / 180.0 if unit == 'deg' else 1.0
     known = {name for name, _ in _TOP_FIELDS} | {
         'name', 'angle_unit', 'initial', 'branch', 'lift_arm_offset', 'bellcrank_offset'}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise MechanismError(f'{source}: unknown field(s) {", ".join(unknown)}')
+    refuse_unknown(data, known, source)
 
     values: dict[str, float] = {}
     for key, kind in _TOP_FIELDS:
@@ -264,9 +279,7 @@ def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
     initial_data = data.get('initial')
     if not isinstance(initial_data, dict):
         raise MechanismError(f"{source}: missing mapping 'initial' (the initial configuration)")
-    unknown = sorted(set(initial_data) - {name for name, _ in _INITIAL_FIELDS})
-    if unknown:
-        raise MechanismError(f'{source}: unknown field(s) in initial: {", ".join(unknown)}')
+    refuse_unknown(initial_data, (name for name, _ in _INITIAL_FIELDS), f'{source}: initial')
     initial_values = {}
     for key, kind in _INITIAL_FIELDS:
         value = _number(initial_data, key, f'{source}: initial')
@@ -280,9 +293,7 @@ def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
     branch_data = data.get('branch', {})
     if not isinstance(branch_data, dict):
         raise MechanismError(f'{source}: branch must be a mapping')
-    unknown = sorted(set(branch_data) - {f.name for f in fields(Branch)})
-    if unknown:
-        raise MechanismError(f'{source}: unknown field(s) in branch: {", ".join(unknown)}')
+    refuse_unknown(branch_data, (f.name for f in fields(Branch)), f'{source}: branch')
     for key, sign in branch_data.items():
         if sign != getattr(branch, key):
             raise MechanismError(

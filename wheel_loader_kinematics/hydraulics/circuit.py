@@ -44,7 +44,7 @@ from wheel_loader_kinematics.hydraulics.cylinders import Chambers
 from wheel_loader_kinematics.hydraulics.pump import Pump, Relief
 from wheel_loader_kinematics.hydraulics.valves import Spool
 from wheel_loader_kinematics.loader.hinge import Linkage
-from wheel_loader_kinematics.mechanism import MechanismError
+from wheel_loader_kinematics.mechanism import MechanismError, refuse_unknown
 
 __all__ = ['Circuit', 'circuit_from_dict', 'HydraulicsError', 'load_circuit', 'VALVE_BLOCKS']
 
@@ -126,9 +126,7 @@ def _section(data: dict[str, Any], key: str, where: str, allowed: tuple[str, ...
     here = f'{where}.{key}'
     if not isinstance(spec, dict):
         raise HydraulicsError(f'{where}: {key!r} must be a mapping, got {spec!r}')
-    unknown = sorted(set(spec) - set(allowed))
-    if unknown:
-        raise HydraulicsError(f'{here}: unknown field(s) {", ".join(map(str, unknown))}')
+    refuse_unknown(spec, allowed, here, HydraulicsError)
     return spec, here
 
 
@@ -156,9 +154,7 @@ def circuit_from_dict(data: Any, linkage: Linkage, source: str = '<dict>') -> Ci
     where = f'{source}: hydraulics'
     if not isinstance(data, dict):
         raise HydraulicsError(f'{where} must be a mapping, got {data!r}')
-    unknown = sorted(set(data) - _TOP)
-    if unknown:
-        raise HydraulicsError(f'{where}: unknown field(s) {", ".join(map(str, unknown))}')
+    refuse_unknown(data, _TOP, where, HydraulicsError)
     block = data.get('valve_block', 'tilt_priority')
     if block not in VALVE_BLOCKS:
         raise HydraulicsError(f'{where}: valve_block must be one of {", ".join(VALVE_BLOCKS)}, '

@@ -44,6 +44,7 @@ from wheel_loader_kinematics.mechanism import (
     mechanism_from_dict,
     MechanismError,
     read_yaml,
+    refuse_unknown,
 )
 
 __all__ = [
@@ -340,12 +341,6 @@ def _mapping(data: dict[str, Any], key: str, where: str, required: bool) -> dict
     return value
 
 
-def _check_keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
-    unknown = sorted(str(k) for k in set(data) - allowed)
-    if unknown:
-        raise MechanismError(f'{where}: unknown field(s) {", ".join(unknown)}')
-
-
 #: Bodies a cylinder's base pin may belong to.
 CYLINDER_BASES: dict[str, tuple[str, ...]] = {
     'lift_cylinder': ('frame',), 'bucket_cylinder': ('frame', 'lift_arm')}
@@ -354,7 +349,7 @@ CYLINDER_BASES: dict[str, tuple[str, ...]] = {
 def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
     spec = _mapping(data, key, where, required=True)
     here = f'{where}: {key}'
-    _check_keys(spec, {'min_length', 'max_length', 'bore', 'rod', 'count', 'base'}, here)
+    refuse_unknown(spec, {'min_length', 'max_length', 'bore', 'rod', 'count', 'base'}, here)
     base = spec.get('base', 'frame')
     allowed = CYLINDER_BASES[key]
     if not isinstance(base, str) or base not in allowed:
@@ -396,14 +391,14 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
     """
     if not isinstance(data, dict):
         raise MechanismError(f'{source}: a hinge-point description must be a mapping')
-    _check_keys(data, _TOP_KEYS, source)
+    refuse_unknown(data, _TOP_KEYS, source)
     unit = data.get('length_unit', 'm')
     if unit not in ('m', 'mm'):
         raise MechanismError(f"{source}: length_unit must be 'm' or 'mm', got {unit!r}")
     scale = 1e-3 if unit == 'mm' else 1.0
     hinge = _mapping(data, 'hinge_points', source, required=True)
     where = f'{source}: hinge_points'
-    _check_keys(hinge, set(PIN_NAMES) | {'heel'}, where)
+    refuse_unknown(hinge, set(PIN_NAMES) | {'heel'}, where)
     pins = {key: _point(hinge, key, where) * scale for key in PIN_NAMES}
     if 'heel' in hinge:
         pins['heel'] = _point(hinge, 'heel', where) * scale
@@ -439,7 +434,7 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
                 f'outside its stroke [{cyl.min_length:g}, {cyl.max_length:g}] m')
 
     bucket_data = _mapping(data, 'bucket', source, required=False)
-    _check_keys(bucket_data, _BUCKET_KEYS, f'{source}: bucket')
+    refuse_unknown(bucket_data, _BUCKET_KEYS, f'{source}: bucket')
     ground_z = _number(data, 'ground_z', source, 0.0) * scale
     front_x = _number(data, 'front_x', source, float(pins['A'][0]) / scale) * scale
     carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
@@ -491,7 +486,7 @@ def _bodies(data: dict[str, Any], bucket_data: dict[str, Any], scale: float,
             raise MechanismError(f'{source}: bodies must list {", ".join(BODY_NAMES)}')
         return None
     where = f'{source}: bodies'
-    _check_keys(spec, set(BODY_NAMES), where)
+    refuse_unknown(spec, set(BODY_NAMES), where)
     missing = [name for name in BODY_NAMES if name not in spec]
     if missing:
         raise MechanismError(f'{where}: missing body(ies) {", ".join(missing)} (give mass 0 '
@@ -505,7 +500,7 @@ def _bodies(data: dict[str, Any], bucket_data: dict[str, Any], scale: float,
     for name in BODY_NAMES:
         entry = _mapping(spec, name, where, required=True)
         here = f'{where}: {name}'
-        _check_keys(entry, _BODY_KEYS, here)
+        refuse_unknown(entry, _BODY_KEYS, here)
         mass = _positive(entry, 'mass', here, allow_zero=True)
         com = _pair(entry, 'com', here) * scale
         inertia = _positive(entry, 'inertia', here, allow_zero=True) * scale * scale
@@ -520,7 +515,7 @@ def _machine(data: dict[str, Any], scale: float, source: str,
     if not spec:
         return None
     where = f'{source}: machine'
-    _check_keys(spec, _MACHINE_KEYS, where)
+    refuse_unknown(spec, _MACHINE_KEYS, where)
     missing = sorted(_MACHINE_KEYS - set(spec))
     if missing:
         raise MechanismError(f'{where}: missing field(s) {", ".join(missing)}')

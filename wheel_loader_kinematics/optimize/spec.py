@@ -21,7 +21,7 @@ from typing import Any
 
 from wheel_loader_kinematics.descriptions import builtin_names, description_data, load_linkage
 from wheel_loader_kinematics.loader.hinge import Linkage, PIN_NAMES
-from wheel_loader_kinematics.mechanism import MechanismError, read_yaml
+from wheel_loader_kinematics.mechanism import MechanismError, read_yaml, refuse_unknown
 
 __all__ = ['Bound', 'CylinderChoice', 'Objective', 'Spec', 'SpecError', 'figure_paths',
            'load_spec', 'lookup', 'spec_from_dict']
@@ -120,13 +120,6 @@ def _mapping(value: Any, where: str) -> dict[str, Any]:
     return value
 
 
-def _keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
-    unknown = sorted(str(k) for k in set(data) - allowed)
-    if unknown:
-        raise SpecError(f'{where}: unknown field(s) {", ".join(unknown)} (allowed: '
-                        f'{", ".join(sorted(allowed))})')
-
-
 def _interval(value: Any, where: str) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise SpecError(f'{where} must be a pair [low, high], got {value!r}')
@@ -194,7 +187,7 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
 
     if not isinstance(data, dict):
         raise SpecError(f'{source}: a SPEC must be a mapping')
-    _keys(data, _TOP_KEYS, source)
+    refuse_unknown(data, _TOP_KEYS, source, SpecError)
     for key in ('start', 'free', 'objectives'):
         if key not in data:
             raise SpecError(f'{source}: missing field {key!r}')
@@ -225,7 +218,7 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
         if pin == 'heel' and 'heel' not in description['hinge_points']:
             raise SpecError(f'{where}: the start design gives no heel to move')
         box = _mapping(box, where)
-        _keys(box, {'x', 'z'}, where)
+        refuse_unknown(box, {'x', 'z'}, where, SpecError)
         if not box:
             raise SpecError(f'{where}: give x and/or z as [low, high] (m)')
         free[pin] = {}
@@ -238,7 +231,7 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
         if name not in CYLINDERS:
             raise SpecError(f'{where}: unknown cylinder (cylinders: {", ".join(CYLINDERS)})')
         choice = _mapping(choice, where)
-        _keys(choice, _CYLINDER_KEYS, where)
+        refuse_unknown(choice, _CYLINDER_KEYS, where, SpecError)
         bores: tuple[float, ...] = ()
         if 'bore' in choice:
             raw = choice['bore']
@@ -299,7 +292,7 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
                       non_negative=True)
     raw_dead = data.get('dead_length', DEFAULTS['dead_length'])
     if isinstance(raw_dead, dict):
-        _keys(raw_dead, set(CYLINDERS), f'{source}: dead_length')
+        refuse_unknown(raw_dead, set(CYLINDERS, SpecError), f'{source}: dead_length')
         dead = {name: _number(raw_dead.get(name, DEFAULTS['dead_length']),
                               f'{source}: dead_length.{name}', non_negative=True)
                 for name in CYLINDERS}
@@ -309,7 +302,7 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
     stops = None
     if data.get('stops') is not None:
         raw = _mapping(data['stops'], f'{source}: stops')
-        _keys(raw, _STOP_KEYS, f'{source}: stops')
+        refuse_unknown(raw, _STOP_KEYS, f'{source}: stops', SpecError)
         missing = sorted(_STOP_KEYS - set(raw))
         if missing:
             raise SpecError(f'{source}: stops: missing {", ".join(missing)}')
