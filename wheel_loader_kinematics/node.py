@@ -196,7 +196,7 @@ class KinematicsNode(Node):
         self.loop_state_pub = self.create_publisher(JointState, 'loop_state', 10)
         self.description_pub = self.create_publisher(String, 'robot_description',
                                                      DESCRIPTION_QOS)
-        self.robot_model = robot_model(linkage_of(self.mechanism))  # built once: the slow part
+        self.robot_model = robot_model(linkage_of(self.mechanism))  # once; written per prefix
         self._publish_description()
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
