@@ -13,6 +13,7 @@ bags themselves: the case-study figures of the exact method (r3 at the end
 2.80263 m, r8 minimum 2.19905 m) and the dead-point flag.
 """
 
+import math
 from pathlib import Path
 import shutil
 import signal
@@ -360,15 +361,60 @@ def test_replay_says_what_it_compared_and_what_was_absent(tmp_path, capsys):
                   else (stamp, data))
     report = replay(bag)
     assert report.ok
-    assert report.compared == ['/loop_state', '/joint_states', '/diagnostics']
+    assert report.compared == ['/loop_state', '/joint_states', '/diagnostics',
+                               '/robot_description']
     assert report.absent == ['joint_accelerations']
     assert all(d.get('acceleration', 0.0) == 0.0 for d in report.joints.values())
     assert replay_main([str(bag)]) == 0
     out = capsys.readouterr().out
-    assert ('compared: /loop_state, /joint_states, /diagnostics; absent: '
+    assert ('compared: /loop_state, /joint_states, /diagnostics, /robot_description; absent: '
             'joint_accelerations') in out
     full = replay(FORWARD_BAG)
-    assert full.absent == [] and len(full.compared) == 4
+    assert full.absent == [] and len(full.compared) == 5
+
+
+def _description_changed(change):
+    """A rewrite that applies ``change`` to the recorded robot_description's text."""
+    def rewritten(topic, stamp, data):
+        if topic != '/robot_description':
+            return stamp, data
+        text = change(STORE.deserialize_cdr(data, 'std_msgs/msg/String').data)
+        if text is None:
+            return None
+        msg = STORE.types['std_msgs/msg/String'](data=text)
+        return stamp, STORE.serialize_cdr(msg, 'std_msgs/msg/String')
+    return rewritten
+
+
+def test_replay_checks_the_recorded_robot_description(tmp_path, capsys):
+    """The bag's URDF is the replayed mechanism's, number by number (urdf.description_difference)."""
+    from wheel_loader_kinematics.descriptions import load_linkage
+    from wheel_loader_kinematics.urdf import urdf_xml
+    text = recorded(CASE_BAG, '/robot_description')[-1].data
+    assert replay(CASE_BAG).description <= 1e-12  # (the recorded text, its last digits aside)
+    ours = urdf_xml(load_linkage('li2015'))
+    # A joint limit 1 um off: the same robot, its number beyond the tolerance.
+    limit = ET.fromstring(ours).find("joint[@name='lift_cylinder_rod_joint']/limit")
+    lower = limit.get('lower')
+    assert text.count(f'lower="{lower}"') == 1
+    moved = rewrite(CASE_BAG, tmp_path / 'moved', _description_changed(
+        lambda t: t.replace(f'lower="{lower}"', f'lower="{float(lower) + 1e-6!r}"')))
+    report = replay(moved)
+    assert not report.ok and report.failed_ticks == 0
+    assert report.description == pytest.approx(1e-6, rel=1e-6)
+    # Another robot: a joint renamed; the description of another mechanism.
+    renamed = rewrite(CASE_BAG, tmp_path / 'renamed', _description_changed(
+        lambda t: t.replace('"bucket_joint"', '"tilt_joint"')))
+    assert replay(renamed).description == math.inf
+    assert replay_main([str(renamed)]) == 1
+    out = capsys.readouterr().out
+    assert 'robot_description: another robot than the URDF of li2015' in out
+    assert 'FAIL: the recorded robot_description is not the URDF of li2015' in out
+    # None recorded: nothing compared, and said so.
+    gone = rewrite(CASE_BAG, tmp_path / 'gone', _description_changed(lambda t: None))
+    report = replay(gone)
+    assert report.ok and report.description is None
+    assert 'robot_description' in report.absent
 
 
 def fleet(tmp_path: Path) -> Path:

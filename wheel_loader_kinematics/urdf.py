@@ -57,6 +57,7 @@ __all__ = [
     'JOINTS',
     'PIN_FRAMES',
     'RobotModel',
+    'description_difference',
     'joint_positions',
     'main',
     'model_xml',
@@ -447,13 +448,53 @@ def urdf_xml(linkage: Linkage, prefix: str = '') -> str:
     return model_xml(robot_model(linkage), prefix)
 
 
+def description_difference(first: str, second: str) -> float:
+    """
+    Largest difference between the numbers of two URDF texts of the same structure.
+
+    The documents must have the same elements, in order, with the same
+    attribute names and the same non-numeric values and text (comments are
+    ignored); the numbers (``xyz``, ``rpy``, limits, inertias, sizes...) are
+    compared as floats.  Returns the largest absolute difference, 0.0 for
+    equal documents and ``inf`` if the structures differ or either text is not
+    XML.  Replay checks a recorded ``robot_description`` with it, so that a
+    change of the last digit of a joint limit is not a different robot.
+    """
+    try:
+        a, b = ET.fromstring(first), ET.fromstring(second)
+    except ET.ParseError:
+        return math.inf
+    worst = 0.0
+    left, right = list(a.iter()), list(b.iter())
+    if len(left) != len(right):
+        return math.inf
+    for x, y in zip(left, right, strict=True):
+        if x.tag != y.tag or set(x.attrib) != set(y.attrib) \
+                or (x.text or '').strip() != (y.text or '').strip():
+            return math.inf
+        for key, value in x.attrib.items():
+            other = y.attrib[key]
+            if value == other:
+                continue
+            try:
+                u = [float(v) for v in value.split()]
+                v = [float(v) for v in other.split()]
+            except ValueError:
+                return math.inf
+            if len(u) != len(v):
+                return math.inf
+            for d in (abs(p - q) for p, q in zip(u, v, strict=True)):
+                if not d <= worst:  # NaN (a non-finite number) counts as different
+                    worst = d if d == d else math.inf
+    return worst
+
+
 def model_xml(model: RobotModel, prefix: str = '') -> str:
     """
     Return the URDF of a built robot model as XML text; ``prefix`` goes before every name.
 
-    Building the model (:func:`robot_model`: the joint limits sample the
-    strokes) is the slow part; a caller that writes one model with several
-    prefixes (the node when ``joint_prefix`` changes) builds it once.
+    A caller that writes one model with several prefixes (the node when
+    ``joint_prefix`` changes) builds it (:func:`robot_model`) once.
     """
     robot = _tree(model, prefix)
     ET.indent(robot)

@@ -73,6 +73,7 @@ from wheel_loader_kinematics.bag.common import (
     TOPIC_JOINT_ACCELERATIONS,
     TOPIC_JOINT_STATES,
     TOPIC_LOOP_STATE,
+    TOPIC_ROBOT_DESCRIPTION,
 )
 from wheel_loader_kinematics.subcommand import ArgumentParser
 
@@ -104,6 +105,7 @@ _TYPES = {
     TOPIC_LOOP_STATE: 'sensor_msgs/msg/JointState',
     TOPIC_JOINT_ACCELERATIONS: 'trajectory_msgs/msg/JointTrajectory',
     TOPIC_DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    TOPIC_ROBOT_DESCRIPTION: 'std_msgs/msg/String',
 }
 
 _INPUTS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
@@ -112,7 +114,8 @@ _INPUTS = (TOPIC_CYLINDER_COMMAND, TOPIC_BUCKET_TRAJECTORY)
 _OUTPUTS = {TOPIC_LOOP_STATE: 'positions, velocities',
             TOPIC_JOINT_STATES: 'URDF joint positions, velocities',
             TOPIC_JOINT_ACCELERATIONS: 'accelerations',
-            TOPIC_DIAGNOSTICS: 'loop errors'}
+            TOPIC_DIAGNOSTICS: 'loop errors',
+            TOPIC_ROBOT_DESCRIPTION: 'the URDF'}
 
 
 @dataclass
@@ -132,6 +135,10 @@ class ReplayReport:
     reassigned: int = 0
     failed_ticks: int = 0
     first_failure: str = ''
+    #: Largest difference between the numbers of the recorded robot_description and
+    #: the URDF of the replayed mechanism (urdf.description_difference; inf: another
+    #: robot); None if none was recorded.
+    description: float | None = None
     params: dict[str, Any] = field(default_factory=dict)
     #: Output topics compared (bag topic names) and the package topics absent.
     compared: list[str] = field(default_factory=list)
@@ -140,7 +147,12 @@ class ReplayReport:
     @property
     def ok(self) -> bool:
         """Tell whether every compared value is within the tolerance."""
-        return self.failed_ticks == 0
+        return self.failed_ticks == 0 and not self.description_differs
+
+    @property
+    def description_differs(self) -> bool:
+        """Tell whether the recorded robot_description is not the mechanism's URDF."""
+        return self.description is not None and not self.description <= self.tolerance
 
     def max_difference(self) -> float:
         """Largest absolute difference of any compared value."""
@@ -172,12 +184,20 @@ class ReplayReport:
         if self.reassigned:
             lines.append(f'ticks matched with a racing input on the other side of the tick: '
                          f'{self.reassigned}')
+        if self.description is not None:
+            lines.append('robot_description: ' + (
+                f'another robot than the URDF of {self.mechanism}'
+                if self.description == math.inf else
+                f'max |d| of its numbers {self.description:.3e}'))
         if self.ok:
             lines.append(f'OK: every tick within tolerance {self.tolerance:g} '
                          f'(largest difference {self.max_difference():.3e})')
-        else:
+        elif self.failed_ticks:
             lines.append(f'FAIL: {self.failed_ticks} of {self.ticks} ticks beyond tolerance '
                          f'{self.tolerance:g}; first: {self.first_failure}')
+        else:
+            lines.append(f'FAIL: the recorded robot_description is not the URDF of '
+                         f'{self.mechanism} (tolerance {self.tolerance:g})')
         return '\n'.join(lines)
 
 
@@ -251,8 +271,8 @@ def _mcap_storage(path: Path) -> Path | None:
 
 
 _WANTED = frozenset(('cylinder_command', 'bucket_trajectory', 'valve_command', 'joint_states',
-                     'loop_state',
-                     'joint_accelerations', 'diagnostics'))
+                     'loop_state', 'joint_accelerations', 'diagnostics',
+                     'robot_description'))
 
 
 def _wanted(topic: str) -> bool:
@@ -317,6 +337,8 @@ class _Recorded:
     diagnostics: int
     #: The recorded joint_states (URDF joints) by stamp; empty if not recorded.
     urdf: dict[int, _Tick] = field(default_factory=dict)
+    #: The last recorded robot_description (URDF text); None if not recorded.
+    description: str | None = None
 
 
 def _joint_state_ticks(path: Path, topic: str, items: list[tuple[int, bytes]],
@@ -469,11 +491,16 @@ def _load(path: str | os.PathLike[str], namespace: str | None) -> _Recorded:
     if diag_topic and by_topic.get(diag_topic):
         diagnostics = _add_diagnostics(ticks, diag_topic, by_topic[diag_topic],
                                        classes[TOPIC_DIAGNOSTICS])
+    description = None
+    desc_topic = topics[TOPIC_ROBOT_DESCRIPTION]
+    if desc_topic and by_topic.get(desc_topic):
+        t, data = by_topic[desc_topic][-1]
+        description = _deserialize(data, classes[TOPIC_ROBOT_DESCRIPTION], desc_topic, t).data
     out = {n: t for n, t in topics.items() if n in _OUTPUTS}
     out.update({n: (t if t and by_topic.get(t) else None) for n, t in out.items()})
     topics.update(out)
     return _Recorded(topics, inputs, counts, [ticks[k] for k in sorted(ticks)], frame_id,
-                     diagnostics, urdf)
+                     diagnostics, urdf, description)
 
 
 def _float(text: str | None) -> float | None:
@@ -873,6 +900,11 @@ def _replay(path: str | os.PathLike[str], mech: Any, tolerance: float,
                                        f'after the first): {note}'
     report.joints = compare.joints
     report.loops = compare.loops
+    if recorded.description is not None:
+        from wheel_loader_kinematics.loader.geometry import linkage_of
+        from wheel_loader_kinematics.urdf import description_difference, urdf_xml
+        report.description = description_difference(
+            recorded.description, urdf_xml(linkage_of(mech), solver_params.joint_prefix))
     return report
 
 
