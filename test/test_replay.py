@@ -374,7 +374,7 @@ def test_replay_says_what_it_compared_and_what_was_absent(tmp_path, capsys):
 
 
 def _description_changed(change):
-    """A rewrite that applies ``change`` to the recorded robot_description's text."""
+    """Return a rewrite that applies ``change`` to the recorded robot_description's text."""
     def rewritten(topic, stamp, data):
         if topic != '/robot_description':
             return stamp, data
@@ -387,7 +387,7 @@ def _description_changed(change):
 
 
 def test_replay_checks_the_recorded_robot_description(tmp_path, capsys):
-    """The bag's URDF is the replayed mechanism's, number by number (urdf.description_difference)."""
+    """The bag's URDF is the replayed mechanism's, number by number (description_difference)."""
     from wheel_loader_kinematics.descriptions import load_linkage
     from wheel_loader_kinematics.urdf import urdf_xml
     text = recorded(CASE_BAG, '/robot_description')[-1].data
