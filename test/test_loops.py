@@ -7,6 +7,7 @@ import pytest
 from wheel_loader_kinematics.loops import (
     acc_term,
     add_terms,
+    crank_dyad_rates,
     dyad,
     dyad_rates,
     residual,
@@ -200,3 +201,25 @@ def test_residual_of_closed_and_open_loops():
 
 def test_add_terms():
     assert add_terms((1.0, 2.0), (3.0, 4.0), (-0.5, 0.5)) == (3.5, 6.5)
+
+
+def test_crank_dyad_rates_are_the_time_derivatives_of_the_closed_loop():
+    # A crank turning at wc with ac, closed by a dyad (loop 3): the dyad's angles, solved
+    # by `dyad` along the motion, differentiated by central differences.
+    rc, ra, rb, fixed = 0.4, 1.1, 0.5, 0.9 + 0.3j
+    th0, wc, ac = 0.7, 0.8, -1.5
+
+    def angles(t):
+        thc = th0 + wc * t + 0.5 * ac * t * t
+        c = -(fixed + rc * np.exp(1j * thc))
+        tha, thb = dyad(c.real, c.imag, ra, rb, 1.0)[:2]
+        return np.unwrap(np.array([tha, thb]))
+
+    h = 1e-4
+    before, now, after = angles(-h), angles(0.0), angles(h)
+    _, _, _, ca, sa, cb, sb = dyad(*(lambda c: (c.real, c.imag))(
+        -(fixed + rc * np.exp(1j * th0))), ra, rb, 1.0)
+    wa, wb, aa, ab = crank_dyad_rates(rc, math.cos(th0), math.sin(th0), wc, ac,
+                                      ra, ca, sa, rb, cb, sb)
+    np.testing.assert_allclose([wa, wb], (after - before) / (2 * h), rtol=1e-7)
+    np.testing.assert_allclose([aa, ab], (after - 2 * now + before) / h ** 2, rtol=1e-5)

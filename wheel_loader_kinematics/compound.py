@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 from wheel_loader_kinematics.loops import (
+    crank_dyad_rates,
     dyad,
     dyad_rates,
     Real,
@@ -316,13 +317,8 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
     # bellcrank lower arm r12 turns with w12, a12.
     th13, th14, cos3, c13, s13, c14, s14 = _bucket_positions(mech, m, c12, s12, b3)
     _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
-    v12 = r12 * w12
-    w13, w14 = dyad_rates(r13, c13, s13, r14, c14, s14, -v12 * s12, v12 * c12)
-    radial12, tangential12 = -v12 * w12, r12 * a12
-    radial13, radial14 = -r13 * w13 * w13, -r14 * w14 * w14
-    a13, a14 = dyad_rates(r13, c13, s13, r14, c14, s14,
-                          radial12 * c12 - tangential12 * s12 + radial13 * c13 + radial14 * c14,
-                          radial12 * s12 + tangential12 * c12 + radial13 * s13 + radial14 * s14)
+    w13, w14, a13, a14 = crank_dyad_rates(r12, c12, s12, w12, a12,
+                                          r13, c13, s13, r14, c14, s14)
 
     th2 = _near(m, th2, init.theta2)
     th9 = _near(m, th9, init.theta9)
@@ -603,13 +599,8 @@ def _inverse(mech: Mechanism, m: Any, th2: Real, th14: Real, w2: Real, w14: Real
     cy = -(r14 * s14 + r15y)
     th12, th13, cos3, c12, s12, c13, s13 = dyad(cx, cy, r12, r13, link, m)
     _check_dyad(m, cos3, 3, 'the bellcrank cannot reach the link for this bucket angle')
-    v14 = r14 * w14
-    w12, w13 = dyad_rates(r12, c12, s12, r13, c13, s13, -v14 * s14, v14 * c14)
-    radial14, tangential14 = -v14 * w14, r14 * a14
-    radial12, radial13 = -r12 * w12 * w12, -r13 * w13 * w13
-    a12, a13 = dyad_rates(r12, c12, s12, r13, c13, s13,
-                          radial14 * c14 - tangential14 * s14 + radial12 * c12 + radial13 * c13,
-                          radial14 * s14 + tangential14 * c14 + radial12 * s12 + radial13 * s13)
+    w12, w13, a12, a13 = crank_dyad_rates(r14, c14, s14, w14, a14,
+                                          r12, c12, s12, r13, c13, s13)
 
     # Bellcrank and lift arm rigid.
     th9 = th12 + th2 + mech.bellcrank_offset

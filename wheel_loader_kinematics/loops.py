@@ -31,6 +31,7 @@ __all__ = [
     'Real',
     'acc_term',
     'add_terms',
+    'crank_dyad_rates',
     'dyad',
     'dyad_rates',
     'residual',
@@ -193,6 +194,29 @@ def dyad_rates(ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real,
     """
     sine = ca * sb - sa * cb
     return -(vx * cb + vy * sb) / (ra * sine), (vx * ca + vy * sa) / (rb * sine)
+
+
+def crank_dyad_rates(rc: Real, cc: Real, sc: Real, wc: Real, ac: Real,
+                     ra: Real, ca: Real, sa: Real, rb: Real, cb: Real, sb: Real
+                     ) -> tuple[Real, Real, Real, Real]:
+    """
+    Rates and accelerations of a dyad driven by a crank of fixed length: loop 3.
+
+    The crank ``rc`` (cosine and sine ``cc``, ``sc``) turns at ``wc`` with
+    ``ac``; the dyad's links ``ra``, ``rb`` close the loop with it (Eqs.
+    14-15, forward with the bellcrank's r12 as crank, reverse with the
+    bucket's r14).  Returns ``(wa, wb, aa, ab)`` by :func:`dyad_rates`: the
+    crank's velocity ``i rc wc e_c``, then its radial and tangential
+    acceleration terms and the links' own centripetal terms.
+    """
+    vc = rc * wc
+    wa, wb = dyad_rates(ra, ca, sa, rb, cb, sb, -vc * sc, vc * cc)
+    radial_c, tangential_c = -vc * wc, rc * ac
+    radial_a, radial_b = -ra * wa * wa, -rb * wb * wb
+    aa, ab = dyad_rates(ra, ca, sa, rb, cb, sb,
+                        radial_c * cc - tangential_c * sc + radial_a * ca + radial_b * cb,
+                        radial_c * sc + tangential_c * cc + radial_a * sa + radial_b * sb)
+    return wa, wb, aa, ab
 
 
 def vector_rates(r: Real, c: Real, s: Real, vx: Real, vy: Real) -> tuple[Real, Real]:
