@@ -27,7 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 import numpy as np
-from wheel_loader_kinematics.compound import KinematicsError, State, track_forward
+from wheel_loader_kinematics.compound import closes, KinematicsError, State, track_forward
 from wheel_loader_kinematics.loader.geometry import (
     bucket_angle,
     li2015_linkage,
@@ -256,13 +256,12 @@ def work_cycle(mech_or_linkage: Mechanism | Linkage, samples: int = 240) -> Stat
 
 def _closing_r8(m: Mechanism, r3: float, samples: int = 201) -> tuple[float, float]:
     """Shortest and longest bucket-cylinder lengths, on a grid over the stroke, that close."""
-    from wheel_loader_kinematics.loader.metrics import forward_where_closed
     r8 = np.linspace(m.r8_min, m.r8_max, samples)
-    _, closes = forward_where_closed(m, np.full_like(r8, r3), r8)
-    if not closes.any():
+    closed = r8[closes(m, r3, r8)]
+    if not closed.size:
         raise KinematicsError('loop3_open', f'no bucket-cylinder length closes the loops at '
                                             f'lift-cylinder length {r3:.6g} m')
-    return float(r8[closes][0]), float(r8[closes][-1])
+    return float(closed[0]), float(closed[-1])
 
 
 def case_study_run(step: float = 0.05) -> tuple[Linkage, State]:
