@@ -58,8 +58,9 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 from wheel_loader_kinematics.descriptions import description_data, load_mechanism
-from wheel_loader_kinematics.hydraulics.circuit import Circuit, load_circuit
+from wheel_loader_kinematics.hydraulics.circuit import Circuit, circuit_from_dict
 from wheel_loader_kinematics.loader.geometry import linkage_of
+from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.messages import Rejection, Solver, SolverParams
@@ -149,12 +150,12 @@ def _period_ns(rate_hz: float) -> int | None:
     return None if rate_hz == 0.0 else round(1e9 / rate_hz)
 
 
-def _circuit_of(mechanism: str) -> Circuit | None:
+def _circuit_of(mechanism: str, linkage: Linkage) -> Circuit | None:
     """Return the circuit of a description with a ``hydraulics:`` section, else None."""
     data = description_data(mechanism)
     if not isinstance(data, dict) or 'hydraulics' not in data:
         return None
-    return load_circuit(mechanism)[1]
+    return circuit_from_dict(data['hydraulics'], linkage, mechanism)
 
 
 class KinematicsNode(Node):
@@ -177,9 +178,10 @@ class KinematicsNode(Node):
         for name, value in values.items():
             _check_range(name, value)
         self.mechanism = load_mechanism(values['mechanism'])
+        linkage = linkage_of(self.mechanism)
         self.solver = Solver(self.mechanism,
                              SolverParams(**{k: values[k] for k in _SOLVER_KEYS}),
-                             _circuit_of(values['mechanism']))
+                             _circuit_of(values['mechanism'], linkage))
         self._lock = threading.Lock()
         self._rejections = 0
         self._last_sequence: dict[str, int | None] = {}
@@ -196,7 +198,7 @@ class KinematicsNode(Node):
         self.loop_state_pub = self.create_publisher(JointState, 'loop_state', 10)
         self.description_pub = self.create_publisher(String, 'robot_description',
                                                      DESCRIPTION_QOS)
-        self.robot_model = robot_model(linkage_of(self.mechanism))  # once; written per prefix
+        self.robot_model = robot_model(linkage)  # once; written per prefix
         self._publish_description()
         self.accel_pub = self.create_publisher(JointTrajectory, 'joint_accelerations', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
