@@ -112,6 +112,26 @@ def test_a_refused_tick_is_held_at_rest_with_its_reason():
     assert solver.refused_ticks == 2
 
 
+def test_a_refusal_is_an_error_until_new_input_is_accepted():
+    # A refused tick holds the machine and reports ERROR; once a later input is
+    # accepted and followed, the diagnostics no longer report the refusal.
+    solver = Solver(MECH)
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, 0.0), T0)
+    solver.tick(T0)
+    solver.set_params(SolverParams(max_cylinder_speed=0.01))
+    solver.tick(T0 + MS)
+    assert solver.refused_ticks == 1
+    level, message, _ = solver.status(T0 + MS)
+    assert level == DiagnosticStatus.ERROR and message.startswith('tick refused: output:')
+    solver.tick(T0 + 2 * MS)  # still held on the refusal: still an error
+    assert solver.status(T0 + 2 * MS)[0] == DiagnosticStatus.ERROR
+    solver.on_cylinder_command(cylinder(2.501, 2.3, 0.005, 0.0), T0 + 3 * MS)
+    solver.tick(T0 + 3 * MS)
+    level, message, _ = solver.status(T0 + 3 * MS)
+    assert solver.refused_ticks == 1
+    assert (level, message) == (DiagnosticStatus.OK, 'ok: following cylinder_command')
+
+
 def test_a_trajectory_stopped_by_a_bound_records_where_and_why():
     solver = Solver(MECH)
     _, _, case = case_message()

@@ -232,3 +232,46 @@ def test_plant_pressures_never_fall_below_the_vapour_pressure(loader):
             lowest = min(lowest, float(np.min(plant.y[8:14])))
     assert lowest >= circuit.vapour_pressure
     assert lowest < circuit.tank_pressure  # the lowering does draw a chamber below tank
+
+
+def _held_after_a_lift(linkage, circuit, params):
+    """Return a Solver that raised the arm for 0.3 s and went stale (spools centred, held)."""
+    solver = Solver(linkage.mechanism, params, circuit)
+    now = 0
+    for _ in range(30):
+        solver.on_valve_command(_valves(0.5, 0.0), now)
+        solver.tick(now)
+        now += 10 * MS
+    now += round(params.input_timeout * 1e9) + 20 * MS
+    solver.tick(now)
+    assert solver.mode == 'hydraulic' and 'spools centred' in solver.status(now)[1]
+    return solver, now
+
+
+def test_a_payload_change_while_held_takes_the_new_holding_pressures(loader):
+    # The chambers of a held machine carry the load it holds: after a change of
+    # payload_mass, the held tick's cylinder forces are the statics of the new load,
+    # and centred spools keep the arm where it is (no sag from the old pressures).
+    from wheel_loader_kinematics.loader.dynamics import cylinder_efforts
+
+    linkage, circuit = loader
+    solver, now = _held_after_a_lift(linkage, circuit, SolverParams())
+    held = solver.state
+    solver.set_params(SolverParams(payload_mass=3000.0), now)
+    now += 10 * MS
+    solver.tick(now)
+    statics = cylinder_efforts(linkage, solver.state, 3000.0)
+    for name in ('lift_cylinder_force', 'bucket_cylinder_force'):
+        assert solver.efforts[name] == pytest.approx(statics[name], rel=1e-6)
+    # Centred commands for 0.5 s: the arm holds the new load, creeping only by the
+    # modelled leakage (about 13 um/s here); the old holding pressures under the new
+    # load let it sag 0.4 mm on the oil spring, at up to 18 mm/s.
+    for _ in range(50):
+        solver.on_valve_command(_valves(0.0, 0.0), now)
+        now += 10 * MS
+        solver.tick(now)
+        assert abs(float(solver.state.r3_dot)) < 1e-4
+        assert abs(float(solver.state.r8_dot)) < 1e-4
+    assert abs(float(solver.state.r3) - float(held.r3)) < 2e-5
+    assert abs(float(solver.state.r8) - float(held.r8)) < 2e-5
+    assert solver.refused_ticks == 0

@@ -427,7 +427,9 @@ class Solver:
         Apply new settings (validated first; raises ValueError, applies nothing).
 
         A change of ``time_scale`` during a trajectory keeps the trajectory
-        time continuous at ``now_ns``.
+        time continuous at ``now_ns``.  In hydraulic mode the plant takes the
+        new engine speed and payload; a machine held with centred spools
+        takes the holding pressures of the new payload at the pose shown.
         """
         params.validate()
         traj = self._trajectory
@@ -440,6 +442,8 @@ class Solver:
         if self._plant is not None:
             self._plant.set_circuit(self._hydraulic_circuit())
             self._plant.set_payload(params.payload_mass)
+            if self._valves is None:  # held: the closed ports carry the new load where shown
+                self._plant.hold((float(self.state.theta2), float(self.state.theta14)))
 
     def _hydraulic_circuit(self) -> Circuit:
         """Return the circuit at the ``engine_speed_rpm`` setting (0: the description's)."""
@@ -480,8 +484,10 @@ class Solver:
         self.rejected_since_valid = True
 
     def _accept(self, now_ns: int) -> None:
+        """Record a valid input: the rejections and the refused tick before it are over."""
         self._last_input_ns = now_ns
         self.rejected_since_valid = False
+        self.last_refusal = ''
 
     # ------------------------------------------------------------------
     # Validation helpers.
