@@ -131,22 +131,19 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     out: dict[str, Any] = {}
     qp = c.pump.flow
     qr = c.relief.flow(ps - pt)
-    # Tilt (bucket) section, fed from the supply gallery.
-    bs = c.bucket_spool
-    ext, ret, ctr = bs.openings(sb)
-    q_s_ba = one_way(bs.supply_a * ext, ps - pba)
-    q_s_bb = one_way(bs.supply_b * ret, ps - pbb)
-    q_ba_t = q(bs.return_a * ret, pba - pt)
-    q_bb_t = q(bs.return_b * ext, pbb - pt)
-    q_s_n = q(bs.centre * ctr, ps - pn)
-    # Lift section, fed through the tilt section's open centre.
-    ls = c.lift_spool
-    ext, ret, ctr = ls.openings(sl)
-    q_n_la = one_way(ls.supply_a * ext, pn - pla)
-    q_n_lb = one_way(ls.supply_b * ret, pn - plb)
-    q_la_t = q(ls.return_a * ret, pla - pt)
-    q_lb_t = q(ls.return_b * ext, plb - pt)
-    q_n_t = q(ls.centre * ctr, pn - pt)
+    def section(spool: Any, x: Any, p_in: Any, pa: Any, pb: Any, p_next: Any
+                ) -> tuple[Any, Any, Any, Any, Any]:
+        # One valve section: inlet to A and B through load checks, A and B to
+        # tank, and the inlet on through the open centre to p_next.
+        ext, ret, ctr = spool.openings(x)
+        return (one_way(spool.supply_a * ext, p_in - pa), one_way(spool.supply_b * ret, p_in - pb),
+                q(spool.return_a * ret, pa - pt), q(spool.return_b * ext, pb - pt),
+                q(spool.centre * ctr, p_in - p_next))
+
+    # Tilt (bucket) section, fed from the supply gallery; its open centre feeds
+    # the carry-over passage to the lift section, whose open centre goes to tank.
+    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = section(c.bucket_spool, sb, ps, pba, pbb, pn)
+    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = section(c.lift_spool, sl, pn, pla, plb, pt)
     # Anti-cavitation (make-up) valves from tank and leakage across the pistons.
     mk = {name: one_way(c.anti_cavitation_area, pt - p)
           for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
