@@ -152,24 +152,61 @@ def diag_status(msg: DiagnosticArray) -> Any:
     return None
 
 
-class Probe:
+class SideNode:
+    """
+    An rclpy node of the test side, in its own Context in ``domain_id`` (this host only).
+
+    ``timeout`` is the default of :meth:`wait_for` (s).
+    """
+
+    timeout = 10.0
+
+    def __init__(self, domain_id: int, name: str) -> None:
+        """Create the Context, the node ``name`` and a single-threaded executor."""
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='wlk_roslog_'))
+        self.domain_id = domain_id
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin(self, seconds: float) -> None:
+        """Process callbacks for ``seconds``."""
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=min(0.01, max(deadline - time.monotonic(), 0)))
+
+    def wait_for(self, predicate: Callable[[], Any], timeout: float | None = None) -> Any:
+        """Spin until ``predicate()`` is truthy; return its value (None on timeout)."""
+        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+        while True:
+            value = predicate()
+            if value:
+                return value
+            if time.monotonic() > deadline:
+                return None
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        """Destroy the node and shut the Context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+class Probe(SideNode):
     """A test-side rclpy node: publishes inputs, records every output."""
 
     def __init__(self, domain_id: int, namespace: str = '') -> None:
         """Create a Context in ``domain_id`` and the publishers/subscriptions."""
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-        os.environ.setdefault('ROS_LOG_DIR', tempfile.mkdtemp(prefix='wlk_roslog_'))
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('test_probe', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain_id, 'test_probe')
         self.joint_states: list[JointState] = []
         self.loop_states: list[JointState] = []
         self.accelerations: list[JointTrajectory] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.namespace = namespace
-        self.domain_id = domain_id
         self.subscribe(namespace)
         qos = QoSProfile(depth=1000)
         self.cylinder_pub = self.node.create_publisher(
@@ -192,23 +229,6 @@ class Probe:
     def now_ns(self) -> int:
         """Return the probe node's clock in ns."""
         return self.node.get_clock().now().nanoseconds
-
-    def spin(self, seconds: float) -> None:
-        """Process callbacks for ``seconds``."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=min(0.01, max(deadline - time.monotonic(), 0)))
-
-    def wait_for(self, predicate: Callable[[], Any], timeout: float = 10.0) -> Any:
-        """Spin until ``predicate()`` is truthy; return its value (None on timeout)."""
-        deadline = time.monotonic() + timeout
-        while True:
-            value = predicate()
-            if value:
-                return value
-            if time.monotonic() > deadline:
-                return None
-            self.executor.spin_once(timeout_sec=0.01)
 
     def wait_future(self, future: Any, timeout: float = 10.0) -> Any:
         """Spin until ``future`` is done; return its result."""
@@ -239,12 +259,6 @@ class Probe:
                     return status, values
             return None
         return self.wait_for(find, timeout)
-
-    def close(self) -> None:
-        """Destroy the node and shut the Context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def parameter_client(probe: Probe, node_name: str = 'wheel_loader_kinematics') -> Any:

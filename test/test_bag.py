@@ -14,12 +14,9 @@ import sys
 import time
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import domain_for, NodeProcess, ros_env
+from ros_helpers import domain_for, NodeProcess, ros_env, SideNode
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
@@ -43,30 +40,13 @@ def run_tool(*args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
                           text=True, timeout=timeout)
 
 
-class Side:
+class Side(SideNode):
     """The test side: an rclpy node in its own Context in this module's domain."""
 
+    timeout = 20.0
+
     def __init__(self) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN_ID)
-        self.node = rclpy.create_node('test_bag_side', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def wait_for(self, predicate, timeout: float = 20.0) -> bool:
-        """Spin until ``predicate()`` is true; False on timeout."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def close(self) -> None:
-        """Destroy the node and shut the Context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        super().__init__(DOMAIN_ID, 'test_bag_side')
 
 
 @pytest.fixture

@@ -24,7 +24,6 @@ from ros_helpers import (
     node_command,
     NodeProcess,
     parameter_client,
-    probe_in,
     ros_env,
     running_node,
     set_params,
@@ -48,12 +47,6 @@ _END = li2015_case(18.0, INIT.theta2, INIT.theta14)
 CASE_END = compound.inverse(MECH, float(_END.q1), float(_END.q2))
 NODE_ARGS = ['-p', f'time_scale:={TIME_SCALE}', '-p', 'rate_hz:=100', '-p',
              'diagnostics_rate_hz:=20.0', '-p', 'input_timeout:=0.5']
-
-
-@pytest.fixture(scope='module')
-def probe():
-    with probe_in(DOMAIN_ID) as p:
-        yield p
 
 
 @pytest.fixture(scope='module')

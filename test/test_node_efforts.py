@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from ros_helpers import domain_for, parameter_client, probe_in, running_node, set_params
+from ros_helpers import domain_for, parameter_client, running_node, set_params
 from sensor_msgs.msg import JointState
 from wheel_loader_kinematics.compound import forward, inverse
 from wheel_loader_kinematics.descriptions import load_linkage
@@ -23,12 +23,6 @@ from wheel_loader_kinematics.messages import LOOP_NAMES, Solver, SolverParams, U
 DOMAIN_ID = domain_for('efforts')
 LINKAGE = load_linkage('loader_5t')
 PAYLOAD = 2000.0
-
-
-@pytest.fixture(scope='module')
-def probe():
-    with probe_in(DOMAIN_ID) as p:
-        yield p
 
 
 @pytest.fixture(scope='module')

@@ -38,12 +38,6 @@ Q = (INIT.theta2, INIT.theta14)
 
 
 @pytest.fixture(scope='module')
-def probe():
-    with probe_in(DOMAIN_ID) as p:
-        yield p
-
-
-@pytest.fixture(scope='module')
 def kin_node(probe, tmp_path_factory):
     with running_node(probe, tmp_path_factory.mktemp('guard'),
                       ['-p', 'diagnostics_rate_hz:=20.0']) as proc:

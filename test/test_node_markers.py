@@ -21,7 +21,6 @@ from ros_helpers import (
     node_command,
     NodeProcess,
     parameter_client,
-    probe_in,
     running_node,
     set_params,
 )
@@ -60,12 +59,6 @@ class Outputs:
                                  self.markers.append, qos)
         self.cylinder_pub = node.create_publisher(JointState, f'{namespace}/cylinder_command',
                                                   qos)
-
-
-@pytest.fixture(scope='module')
-def probe():
-    with probe_in(DOMAIN_ID) as p:
-        yield p
 
 
 @pytest.fixture(scope='module')

@@ -19,7 +19,7 @@ from geometry_msgs.msg import PointStamped
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_helpers import domain_for, parameter_client, probe_in, REPO, running_node, set_params
+from ros_helpers import domain_for, parameter_client, REPO, running_node, set_params
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -74,12 +74,6 @@ class Streams:
     def ticks(self):
         """Stamps with all three messages."""
         return sorted(set(self.joint_states) & set(self.loop_states) & set(self.tips))
-
-
-@pytest.fixture(scope='module')
-def probe():
-    with probe_in(DOMAIN_ID) as p:
-        yield p
 
 
 @pytest.fixture(scope='module')

@@ -19,11 +19,8 @@ import time
 
 from mcap.reader import make_reader
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import domain_for, NodeProcess, ros_env
+from ros_helpers import domain_for, NodeProcess, ros_env, SideNode
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import JointState
@@ -41,15 +38,13 @@ def bag_tool(*args: str) -> list[str]:
     return [sys.executable, '-m', 'wheel_loader_kinematics.bag', *args]
 
 
-class Stream:
+class Stream(SideNode):
     """Publisher and independent raw subscriber of the test stream."""
 
+    timeout = 30.0
+
     def __init__(self, topic: str = TOPIC) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=DOMAIN_ID)
-        self.node = rclpy.create_node('test_recovery_stream', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(DOMAIN_ID, 'test_recovery_stream')
         self.topic = topic
         self.qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self.received: list[bytes] = []
@@ -97,35 +92,9 @@ class Stream:
         while len(self.received) < self.count - self.skipped and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
 
-    def spin(self, seconds: float) -> None:
-        """Process callbacks for ``seconds``."""
-        deadline = time.monotonic() + seconds
-        while time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def wait_for(self, predicate, timeout: float = 30.0) -> bool:
-        """Spin until ``predicate()`` is true; False on timeout."""
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def wait_subscribers(self, n: int, timeout: float = 30.0) -> bool:
+    def wait_subscribers(self, n: int) -> bool:
         """Wait until ``n`` subscriptions (the recorders and our own) are matched."""
-        deadline = time.monotonic() + timeout
-        while self.pub.get_subscription_count() < n:
-            if time.monotonic() > deadline:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return True
-
-    def close(self) -> None:
-        """Destroy the node and shut the Context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
+        return bool(self.wait_for(lambda: self.pub.get_subscription_count() >= n))
 
 
 @pytest.fixture

@@ -131,6 +131,7 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     out: dict[str, Any] = {}
     qp = c.pump.flow
     qr = c.relief.flow(ps - pt)
+
     def section(spool: Any, x: Any, p_in: Any, pa: Any, pb: Any, p_next: Any
                 ) -> tuple[Any, Any, Any, Any, Any]:
         # One valve section: inlet to A and B through load checks, A and B to
