@@ -115,21 +115,26 @@ def test_a_link_one_millimetre_longer_fails(bag, tmp_path, capsys):
     assert 'FAIL' in out and 'beyond tolerance' in out
 
 
-def test_one_changed_output_value_fails(tmp_path):
-    """A recorded tick changed by 1e-6 rad is caught (a race cannot explain it away)."""
-    msgs = read_bag(FORWARD_BAG, ['/loop_state']).messages
+def one_value_changed(out: Path, topic: str, field: str, index: int) -> Path:
+    """Return a copy of FORWARD_BAG with one value of its middle ``topic`` tick 1e-6 larger."""
+    msgs = read_bag(FORWARD_BAG, [topic]).messages
     target = msgs[len(msgs) // 2].log_time
 
-    def change(topic, stamp, data):
-        if topic == '/loop_state' and stamp == target:
+    def change(name, stamp, data):
+        if name == topic and stamp == target:
             msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
-            msg.position = msg.position.copy()
-            msg.position[0] += 1e-6
+            values = getattr(msg, field).copy()
+            values[index] += 1e-6
+            setattr(msg, field, values)
             data = STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
         return stamp, data
 
-    bag = rewrite(FORWARD_BAG, tmp_path / 'changed', change)
-    report = replay(bag)
+    return rewrite(FORWARD_BAG, out, change)
+
+
+def test_one_changed_output_value_fails(tmp_path):
+    """A recorded tick changed by 1e-6 rad is caught (a race cannot explain it away)."""
+    report = replay(one_value_changed(tmp_path / 'changed', '/loop_state', 'position', 0))
     assert report.failed_ticks == 1
     assert report.joints['lift_arm']['position'] == pytest.approx(1e-6, rel=1e-6)
     assert replay(rewrite(FORWARD_BAG, tmp_path / 'unchanged')).ok
@@ -137,18 +142,7 @@ def test_one_changed_output_value_fails(tmp_path):
 
 def test_one_changed_urdf_joint_value_fails(tmp_path):
     """joint_states (URDF joints) is checked too: one velocity changed by 1e-6 rad/s."""
-    msgs = read_bag(FORWARD_BAG, ['/joint_states']).messages
-    target = msgs[len(msgs) // 2].log_time
-
-    def change(topic, stamp, data):
-        if topic == '/joint_states' and stamp == target:
-            msg = STORE.deserialize_cdr(data, 'sensor_msgs/msg/JointState')
-            msg.velocity = msg.velocity.copy()
-            msg.velocity[2] += 1e-6
-            data = STORE.serialize_cdr(msg, 'sensor_msgs/msg/JointState')
-        return stamp, data
-
-    report = replay(rewrite(FORWARD_BAG, tmp_path / 'changed_urdf', change))
+    report = replay(one_value_changed(tmp_path / 'changed_urdf', '/joint_states', 'velocity', 2))
     assert report.failed_ticks == 1
     assert 'link_joint velocity' in report.first_failure
     assert report.joints['link_joint']['velocity'] == pytest.approx(1e-6, rel=1e-6)
