@@ -2,7 +2,7 @@
 Benchmark kinematics_node against a bare rclpy relay (bench/relay_node.py).
 
 Prints, asserts nothing.  Both run as separate processes over real DDS
-(localhost only, domain 55), started the same way.  Measured:
+(localhost only, domain ``WLK_TEST_DOMAIN_BASE`` + 13), started the same way.  Measured:
 
 * CPU use (utime + stime from /proc/<pid>/stat, % of one core) at 100 Hz
   and 1000 Hz: kinematics_node following the case-study trajectory (one
@@ -27,20 +27,13 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / 'test'))
 sys.path.insert(0, str(REPO))
 
-from ros_helpers import node_command, NodeProcess, Probe  # noqa: E402
+from ros_helpers import cpu_seconds, domain_for, node_command, NodeProcess, Probe  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from wheel_loader_kinematics.commander import case_trajectory  # noqa: E402
 
-DOMAIN_ID = 55
-CLK_TCK = os.sysconf('SC_CLK_TCK')
+DOMAIN_ID = domain_for('bench_node')
 RATES = (100, 250, 500, 750, 1000)
 WORK = Path(tempfile.mkdtemp(prefix='wlk_bench_'))
-
-
-def cpu_seconds(pid: int) -> float:
-    """Return user + system CPU time of a process (s)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
 def start(kind: str, rate: int, probe: Probe) -> NodeProcess:

@@ -2,8 +2,8 @@
 Benchmark kinematics_node in hydraulic mode against forward mode (loader_5t, 100 Hz).
 
 Prints, asserts nothing.  The node runs as a separate process over real
-DDS (localhost only, domain 56), started the same way for both modes, with
-commands at 50 Hz from a probe:
+DDS (localhost only, domain ``WLK_TEST_DOMAIN_BASE`` + 14), started the same
+way for both modes, with commands at 50 Hz from a probe:
 
 * forward mode: ``cylinder_command`` (lengths and rates of a slow raise);
 * hydraulic mode: ``valve_command`` (the lift spool open: the plant of
@@ -27,21 +27,14 @@ sys.path.insert(0, str(REPO / 'test'))
 sys.path.insert(0, str(REPO))
 
 from rclpy.qos import QoSProfile  # noqa: E402
-from ros_helpers import node_command, NodeProcess, Probe  # noqa: E402
+from ros_helpers import cpu_seconds, domain_for, node_command, NodeProcess, Probe  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from wheel_loader_kinematics.compound import initial_state  # noqa: E402
 from wheel_loader_kinematics.descriptions import load_mechanism  # noqa: E402
 
-DOMAIN_ID = 56
-CLK_TCK = os.sysconf('SC_CLK_TCK')
+DOMAIN_ID = domain_for('bench_node_hydraulic')
 WORK = Path(tempfile.mkdtemp(prefix='wlk_bench_hydraulic_'))
 SECONDS = 8.0
-
-
-def cpu_seconds(pid: int) -> float:
-    """Return user + system CPU time of a process (s)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / CLK_TCK
 
 
 def measure(mode: str, probe: Probe, valve_pub) -> tuple[float, float]:

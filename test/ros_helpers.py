@@ -35,13 +35,13 @@ from wheel_loader_kinematics.messages import DIAGNOSTIC_NAME
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: Every test module that talks DDS takes its own domain, ``WLK_TEST_DOMAIN_BASE``
-#: (default 50) plus a fixed offset, so that two copies of the suite on one
-#: machine (two checkouts, CI beside a developer) stay apart: give each copy its
-#: own base (0-90).
+#: Every test module (and node benchmark) that talks DDS takes its own domain,
+#: ``WLK_TEST_DOMAIN_BASE`` (default 50) plus a fixed offset, so that two copies
+#: of the suite on one machine (two checkouts, CI beside a developer) stay apart:
+#: give each copy its own base, at least 15 apart (the offsets run 0-14).
 DOMAIN_OFFSETS = {'node': 0, 'colcon': 1, 'markers': 2, 'bag': 3, 'replay': 4,
                   'pipeline': 5, 'efforts': 6, 'guard': 7, 'recovery': 8, 'robot': 10,
-                  'hydraulic': 12}
+                  'hydraulic': 12, 'bench_node': 13, 'bench_node_hydraulic': 14}
 
 
 def domain_for(module: str) -> int:
@@ -87,6 +87,12 @@ def node_command() -> list[str]:
 def commander_command() -> list[str]:
     """Return the command that starts the commander (console script if installed)."""
     return script_command('commander', 'wheel_loader_kinematics.commander')
+
+
+def cpu_seconds(pid: int) -> float:
+    """Return the user + system CPU time of a running process (s, from /proc/<pid>/stat)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 class NodeProcess:
