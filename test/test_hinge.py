@@ -496,3 +496,33 @@ def test_member_counts_divide_the_pin_forces():
     one, total = result.per_pin(counts), result.magnitudes()
     for pin in counts:
         assert one[pin] * counts[pin] == pytest.approx(total[pin], rel=1e-15)
+
+
+def test_equal_mechanisms_of_two_descriptions_keep_their_own_linkages():
+    # A copy of loader_5t with a heavier lift arm and another lift-cylinder bore has
+    # the same loops, so its Mechanism equals loader_5t's; each Mechanism still
+    # gives its own description's masses and bore, in the efforts of the node's
+    # Solver too (the statics of each description, computed from its Linkage).
+    import pickle
+
+    from wheel_loader_kinematics.loader.dynamics import cylinder_efforts
+    from wheel_loader_kinematics.messages import Solver
+
+    data = yaml.safe_load(builtin_loader_path().read_text())
+    light = linkage_from_hinge_dict(copy.deepcopy(data), source='light')
+    data['bodies']['lift_arm']['mass'] *= 2.0
+    data['lift_cylinder']['bore'] *= 1.1
+    heavy = linkage_from_hinge_dict(data, source='heavy')
+    assert light.mechanism == heavy.mechanism
+    for linkage in (light, heavy):
+        assert linkage_of(linkage.mechanism) is linkage
+        solver = Solver(linkage.mechanism)
+        solver.tick(0)
+        expected = cylinder_efforts(linkage, initial_state(linkage.mechanism))
+        assert solver.efforts == expected
+        shipped = pickle.loads(pickle.dumps(linkage.mechanism))  # as to a Dask worker
+        assert linkage_of(shipped).bodies == linkage.bodies
+        assert linkage_of(shipped).cylinders() == linkage.cylinders()
+    forces = [cylinder_efforts(k.mechanism, initial_state(k.mechanism))['lift_cylinder_force']
+              for k in (light, heavy)]
+    assert forces[1] > forces[0] * 1.05

@@ -455,7 +455,7 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
                       **counts)
     if check_range:
         check_working_range(linkage, source)
-    _REGISTRY[mech] = linkage
+    _register(mech, linkage)
     return linkage
 
 
@@ -700,11 +700,29 @@ def check_working_range(linkage: Linkage, source: str = '<linkage>') -> None:
 # assumption of the others: geometry.linkage_of), and the built-ins.
 
 _REGISTRY: dict[Mechanism, Linkage] = {}
+_OWN_LINKAGE = '_hinge_linkage'  # instance attribute: the Linkage a Mechanism was built in
+
+
+def _register(mech: Mechanism, linkage: Linkage) -> None:
+    """
+    Record ``linkage`` as the placement of ``mech``: on the object itself, and by value.
+
+    Two descriptions may share every loop length and stroke yet differ in
+    placement, bodies, bores or hydraulics (e.g. designs that differ in the
+    lift-cylinder bore alone), so their Mechanisms are equal.  Each
+    Mechanism object built from hinge points carries its own Linkage (kept
+    through pickling, so a Dask worker gets the same), and
+    :func:`registered_linkage` looks there first; the by-value entry (the
+    last one registered) serves equal copies made elsewhere.
+    """
+    object.__setattr__(mech, _OWN_LINKAGE, linkage)
+    _REGISTRY[mech] = linkage
 
 
 def registered_linkage(mech: Mechanism) -> Linkage | None:
-    """Return the Linkage a hinge-point description registered for ``mech``, if any."""
-    return _REGISTRY.get(mech)
+    """Return the Linkage ``mech`` was built in, else the last one registered for its value."""
+    own = vars(mech).get(_OWN_LINKAGE)
+    return own if own is not None else _REGISTRY.get(mech)
 
 
 def builtin_loader_path() -> Path:
