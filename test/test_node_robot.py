@@ -23,6 +23,7 @@ from ros_helpers import domain_for, parameter_client, REPO, running_node, set_pa
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from urdf_fk import frame_positions
 from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.loader import drawing
@@ -141,27 +142,50 @@ def loop_values(msg):
     return SimpleNamespace(**values)
 
 
+class Worst(dict):
+    """Worst differences by kind (m), and the tick each was found at (for the message)."""
+
+    def __init__(self, streams):
+        super().__init__(pin=0.0, cut=0.0, tip=0.0)
+        self.streams = streams
+        self.where = {}
+
+    def update_at(self, kind, value, stamp):
+        if value > self[kind]:
+            self[kind] = value
+            self.where[kind] = stamp
+
+    def __repr__(self):
+        lines = [f'{kind} {value:.3e} m' for kind, value in self.items()]
+        for kind, stamp in self.where.items():
+            loop = self.streams.loop_states[stamp]
+            js = self.streams.joint_states[stamp]
+            lines.append(f'{kind} at stamp {stamp}: loop_state {list(loop.position)!r} '
+                         f'{list(loop.velocity)!r}; joint_states {list(js.position)!r}; '
+                         f'tip {self.streams.tips[stamp].point!r}')
+        return '\n'.join(lines)
+
+
 def check_ticks(streams, stamps, linkage, robot):
-    """Worst pin, cut-pin and tip differences (m) of the ticks, FK by yourdfpy."""
+    """Worst pin, cut-pin and tip differences (m) of the ticks, FK of the URDF yourdfpy parsed."""
     actuated = {j.name for j in robot.robot.joints if j.type != 'fixed'}
-    worst = {'pin': 0.0, 'cut': 0.0, 'tip': 0.0}
+    worst = Worst(streams)
     for stamp in stamps:
         js = streams.joint_states[stamp]
         assert set(js.name) == actuated and len(js.name) == len(actuated)
         assert np.all(np.isfinite(js.position)) and np.all(np.isfinite(js.velocity))
-        robot.update_cfg(dict(zip(js.name, js.position, strict=True)))
-        frames = {name: robot.get_transform(name, 'base_link')[:3, 3]
-                  for name in [*PIN_FRAMES, *SECOND_SIDES, 'bucket_tip']}
+        frames = frame_positions(robot, dict(zip(js.name, js.position, strict=True)),
+                                 [*PIN_FRAMES, *SECOND_SIDES, 'bucket_tip'])
         pins = pin_positions(linkage, loop_values(streams.loop_states[stamp]))
         for frame, pin in PIN_FRAMES.items():
             expected = np.array([float(pins[pin][0]), 0.0, float(pins[pin][1])])
-            worst['pin'] = max(worst['pin'], float(np.max(np.abs(frames[frame] - expected))))
+            worst.update_at('pin', float(np.max(np.abs(frames[frame] - expected))), stamp)
         for frame, pin in SECOND_SIDES.items():
-            worst['cut'] = max(worst['cut'], float(np.max(np.abs(
-                frames[frame] - frames[f'pin_{pin}']))))
+            worst.update_at('cut', float(np.max(np.abs(frames[frame] - frames[f'pin_{pin}']))),
+                            stamp)
         tip = streams.tips[stamp].point
-        worst['tip'] = max(worst['tip'], float(np.max(np.abs(
-            frames['bucket_tip'] - np.array([tip.x, tip.y, tip.z])))))
+        worst.update_at('tip', float(np.max(np.abs(
+            frames['bucket_tip'] - np.array([tip.x, tip.y, tip.z])))), stamp)
     return worst
 
 
@@ -274,7 +298,7 @@ def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams,
             worst_loop = max(worst_loop, abs(loop.position[k] - getattr(ref, position)),
                              abs(loop.velocity[k] - getattr(ref, rate)))
         assert len(loop.effort) == len(LOOP_STATE) and np.all(np.isfinite(loop.effort))
-    assert worst_loop < TOLERANCE
+    assert worst_loop < TOLERANCE, worst_loop
     worst = check_ticks(loader_streams, stamps, linkage, robot)
     assert max(worst.values()) < TOLERANCE, worst
     positions = np.array([loader_streams.joint_states[s].position for s in stamps])

@@ -21,6 +21,7 @@ import sys
 from manual import section
 import numpy as np
 import pytest
+from urdf_fk import frame_positions, link_poses
 from wheel_loader_kinematics import urdf
 from wheel_loader_kinematics.descriptions import load_linkage
 from wheel_loader_kinematics.loader import drawing
@@ -63,9 +64,8 @@ def _robot(text):
 
 def _frames(robot, values, k, names):
     """Positions (x, y, z) of frames in base_link after setting the joints of sample k."""
-    robot.update_cfg({name: float(np.asarray(value).ravel()[k]) for name, value in
-                      values.items()})
-    return {name: robot.get_transform(name, 'base_link')[:3, 3] for name in names}
+    return frame_positions(robot, {name: float(np.asarray(value).ravel()[k])
+                                   for name, value in values.items()}, names)
 
 
 CASES = ['li2015 case study', 'loader_5t work cycle', 'bucket cylinder on the lift arm']
@@ -157,7 +157,7 @@ def test_visual_boxes_and_cylinders_span_their_pins():
     robot = _robot(urdf.urdf_xml(linkage))
     values = urdf.joint_positions(linkage, state)
     k = 120
-    robot.update_cfg({name: float(v[k]) for name, v in values.items()})
+    poses = link_poses(robot, {name: float(v[k]) for name, v in values.items()})
     pins = pin_positions(linkage, state)
     points = np.array([[pins[p][0][k], 0.0, pins[p][1][k]] for p in PIN_FRAME_NAMES.values()])
     for link in ('base_link', 'lift_arm', 'bellcrank', 'link'):
@@ -165,7 +165,7 @@ def test_visual_boxes_and_cylinders_span_their_pins():
                  .visuals if v.geometry.box is not None]
         assert boxes, link
         for visual in boxes:
-            pose = robot.get_transform(link, 'base_link') @ visual.origin
+            pose = poses[link] @ visual.origin
             half = visual.geometry.box.size[0] / 2.0
             for end in (-half, half):
                 point = (pose @ np.array([end, 0.0, 0.0, 1.0]))[:3]
@@ -174,7 +174,7 @@ def test_visual_boxes_and_cylinders_span_their_pins():
                             ('bucket_cylinder_barrel', 'D', 'E'),
                             ('bucket_cylinder_rod', 'E', 'D')):
         (visual,) = [x for x in robot.robot.links if x.name == link][0].visuals
-        pose = robot.get_transform(link, 'base_link') @ visual.origin
+        pose = poses[link] @ visual.origin
         start = (pose @ np.array([0.0, 0.0, -visual.geometry.cylinder.length / 2.0, 1.0]))[:3]
         p = np.array([pins[base][0][k], 0.0, pins[base][1][k]])
         q = np.array([pins[end][0][k], 0.0, pins[end][1][k]])
@@ -525,8 +525,7 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
     worst, worst_map = 0.0, 0.0
     for stamp in ticks:
         position, velocity = joints[stamp]
-        robot.update_cfg(position)
-        frame = robot.get_transform('bucket_tip', 'base_link')[:3, 3]
+        frame = frame_positions(robot, position, ['bucket_tip'])['bucket_tip']
         worst = max(worst, float(np.max(np.abs(frame - np.array(tips[stamp])))))
         # The URDF joints are those of the loop variables of the same tick.
         loop_position, loop_velocity = loops[stamp]
@@ -537,3 +536,36 @@ def test_bucket_tip_frame_is_the_recorded_bucket_tip(bag):
         assert all(np.isfinite(list(velocity.values())))
     assert worst < TOLERANCE, worst
     assert worst_map < 1e-12, worst_map
+
+
+@pytest.mark.parametrize('name', ['li2015', 'loader_5t'])
+def test_poses_within_1e_8_rad_of_the_layout_place_the_pins_exactly(name):
+    # The lift arm 3e-10 rad off its layout angle: every URDF joint value is below
+    # 1e-8, where yourdfpy's scene graph keeps the layout's transforms (an update
+    # within trimesh's allclose tolerance is skipped) and the frames lag by 1e-10 m;
+    # the exact composition (urdf_fk) places every pin to the last bits.
+    from wheel_loader_kinematics.compound import initial_state, inverse
+
+    linkage = load_linkage(name)
+    layout = initial_state(linkage.mechanism)
+    state = inverse(linkage.mechanism, float(layout.theta2) + 3e-10, float(layout.theta14))
+    values = {joint: float(v) for joint, v in urdf.joint_positions(linkage, state).items()}
+    assert 0.0 < max(abs(v) for v in values.values()) < 1e-8
+    robot = _robot(urdf.urdf_xml(linkage))
+    frames = frame_positions(robot, values, [*PIN_FRAME_NAMES, 'bucket_tip'])
+    pins = pin_positions(linkage, state)
+    moved = 0.0
+    for frame, pin in PIN_FRAME_NAMES.items():
+        expected = np.array([float(pins[pin][0]), 0.0, float(pins[pin][1])])
+        assert np.max(np.abs(frames[frame] - expected)) < 1e-14, frame
+        at_layout = pin_positions(linkage, layout)[pin]
+        moved = max(moved, math.hypot(float(pins[pin][0] - at_layout[0]),
+                                      float(pins[pin][1] - at_layout[1])))
+    tip = tip_kinematics(linkage, state).position
+    assert np.max(np.abs(frames['bucket_tip'] - [float(tip[0]), 0.0, float(tip[1])])) < 1e-14
+    assert moved > 1e-10  # the pose is not the layout's to the test's precision
+    # The scene graph's frames lag (the reason for urdf_fk).
+    robot.update_cfg(values)
+    lag = max(float(np.max(np.abs(robot.get_transform(frame, 'base_link')[:3, 3] - frames[frame])))
+              for frame in PIN_FRAME_NAMES)
+    assert lag > 1e-11
