@@ -203,6 +203,31 @@ def test_cycle_rejects_bad_input_with_one_line(capsys, tmp_path):
         assert 'Traceback' not in err
 
 
+@pytest.mark.parametrize(('argv', 'message'), [
+    (['cycle', '--engine-rpm', '1e9'],
+     '--engine-rpm: the engine speed must be in (0, 10000] rev/min, got 1000000000.0'),
+    (['cycle', '--engine-rpm', '0'],
+     '--engine-rpm: the engine speed must be in (0, 10000] rev/min, got 0.0'),
+    (['cycle', '--payload', '1e6'], '--payload must be in [0, 100000] kg, got 1000000.0'),
+    (['cycle', '--payload', 'nan'], '--payload must be in [0, 100000] kg, got nan'),
+    (['hydraulic', '--input', 'v.csv', '--output', 'o.csv', '--engine-rpm', 'inf'],
+     '--engine-rpm: the engine speed must be in (0, 10000] rev/min, got inf'),
+    (['hydraulic', '--input', 'v.csv', '--output', 'o.csv', '--payload', '-1'],
+     '--payload must be in [0, 100000] kg, got -1.0'),
+    (['report', '--load-mass', '2e5'], '--load-mass must be in [0, 100000] kg, got 200000.0'),
+])
+def test_engine_speeds_and_payloads_beyond_the_node_parameter_bounds_are_refused(
+        capsys, argv, message):
+    # One rule for the command line and the node (its engine_speed_rpm and
+    # payload_mass parameters): absurd figures are refused, not simulated.
+    from wheel_loader_kinematics.node import PARAMETERS
+
+    assert PARAMETERS['engine_speed_rpm'][2] == (0.0, 10000.0)
+    assert PARAMETERS['payload_mass'][2] == (0.0, 100000.0)
+    assert cli_main(argv) == 2
+    assert capsys.readouterr().err == f'wheel-loader-kinematics {argv[0]}: error: {message}\n'
+
+
 @pytest.mark.parametrize(('change', 'named'), [
     ({'pump_displacement': -1.0}, 'pump_displacement'),
     ({'volumetric_efficiency': 1.2}, 'volumetric_efficiency'),

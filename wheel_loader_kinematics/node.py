@@ -58,7 +58,12 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
 from wheel_loader_kinematics.descriptions import description_data, load_mechanism
-from wheel_loader_kinematics.hydraulics.circuit import Circuit, circuit_from_dict
+from wheel_loader_kinematics.hydraulics.circuit import (
+    Circuit,
+    circuit_from_dict,
+    MAX_ENGINE_SPEED_RPM,
+)
+from wheel_loader_kinematics.loader.dynamics import MAX_PAYLOAD_KG
 from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
@@ -110,10 +115,10 @@ PARAMETERS: dict[str, tuple[Any, str, tuple[float, float] | None, bool]] = {
                           'node is busy: 1 s of commands at 1000 Hz; read at start-up '
                           'only', (1, 100000), True),
     'payload_mass': (0.0, 'payload at the load centre (kg) in the cylinder efforts of a '
-                     'description with masses', (0.0, 1e5), False),
+                     'description with masses', (0.0, MAX_PAYLOAD_KG), False),
     'engine_speed_rpm': (0.0, 'engine (pump) speed in hydraulic mode (rev/min); 0: the '
                          'value of the description (hydraulics.engine_speed_rpm)',
-                         (0.0, 10000.0), False),
+                         (0.0, MAX_ENGINE_SPEED_RPM), False),
 }
 
 _SOLVER_KEYS = ('tolerance', 'frame_id', 'joint_prefix', 'input_timeout', 'time_scale',

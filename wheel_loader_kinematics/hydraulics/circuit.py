@@ -46,10 +46,15 @@ from wheel_loader_kinematics.hydraulics.valves import Spool
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError, refuse_unknown
 
-__all__ = ['Circuit', 'circuit_from_dict', 'HydraulicsError', 'load_circuit', 'VALVE_BLOCKS']
+__all__ = ['Circuit', 'circuit_from_dict', 'HydraulicsError', 'load_circuit',
+           'MAX_ENGINE_SPEED_RPM', 'VALVE_BLOCKS']
 
 #: Valve-block arrangements modelled.
 VALVE_BLOCKS = ('tilt_priority',)
+
+#: The fastest engine (pump) speed taken (rev/min): the node's ``engine_speed_rpm``
+#: parameter and the ``--engine-rpm`` options, through :meth:`Circuit.with_engine_speed`.
+MAX_ENGINE_SPEED_RPM = 10000.0
 
 
 class HydraulicsError(MechanismError):
@@ -81,8 +86,12 @@ class Circuit:
     bucket_cylinder: Chambers
 
     def with_engine_speed(self, rpm: float) -> Circuit:
-        """Return the circuit with the pump at another engine speed (rev/min)."""
-        return replace(self, pump=replace(self.pump, engine_speed_rpm=float(rpm)))
+        """Return the circuit with the pump at another engine speed (rev/min, at most 10000)."""
+        rpm = float(rpm)
+        if not (math.isfinite(rpm) and 0.0 < rpm <= MAX_ENGINE_SPEED_RPM):
+            raise ValueError(f'the engine speed must be in (0, {MAX_ENGINE_SPEED_RPM:.0f}] '
+                             f'rev/min, got {rpm!r}')
+        return replace(self, pump=replace(self.pump, engine_speed_rpm=rpm))
 
     def with_leakage(self, leakage: float) -> Circuit:
         """Return the circuit with another internal leakage of both cylinders (m^3/(s Pa))."""

@@ -63,7 +63,7 @@ from wheel_loader_kinematics.hydraulics.coupling import (
     simulate,
     STATE,
 )
-from wheel_loader_kinematics.loader.dynamics import DynamicsError
+from wheel_loader_kinematics.loader.dynamics import check_payload, DynamicsError
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.subcommand import ArgumentParser, run_subcommand
@@ -287,6 +287,20 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _loaded(name: str, payload: float | None, engine_rpm: float | None
+            ) -> tuple[Linkage, Circuit]:
+    """Load a description with its circuit; check --payload and apply --engine-rpm."""
+    linkage, circuit = load_circuit(name)
+    if payload is not None:
+        check_payload(payload, '--payload')
+    if engine_rpm is not None:
+        try:
+            circuit = circuit.with_engine_speed(engine_rpm)
+        except ValueError as exc:
+            raise ValueError(f'--engine-rpm: {exc}') from None
+    return linkage, circuit
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the cycle subcommand; return the exit status (0 ok, 2 bad input)."""
     return run_subcommand('cycle', _parser(), _run,
@@ -295,13 +309,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    linkage, circuit = load_circuit(args.description)
-    if args.payload is not None and (not math.isfinite(args.payload) or args.payload < 0.0):
-        raise ValueError(f'--payload must be a non-negative number of kg, got {args.payload}')
-    if args.engine_rpm is not None:
-        if not math.isfinite(args.engine_rpm) or args.engine_rpm <= 0.0:
-            raise ValueError(f'--engine-rpm must be a positive number, got {args.engine_rpm}')
-        circuit = circuit.with_engine_speed(args.engine_rpm)
+    linkage, circuit = _loaded(args.description, args.payload, args.engine_rpm)
     result = run_cycle(linkage, circuit, args.payload)
     summary = result.summary()
     if args.json:
@@ -350,14 +358,7 @@ def hydraulic_main(argv: Sequence[str] | None = None) -> int:
         return int(exc.code or 0) if exc.code in (0, None) else 2
     prefix = 'wheel-loader-kinematics hydraulic: error:'
     try:
-        linkage, circuit = load_circuit(args.mechanism)
-        if not math.isfinite(args.payload) or args.payload < 0.0:
-            raise ValueError(f'--payload must be a non-negative number of kg, got {args.payload}')
-        if args.engine_rpm is not None:
-            if not math.isfinite(args.engine_rpm) or args.engine_rpm <= 0.0:
-                raise ValueError(f'--engine-rpm must be a positive number, got '
-                                 f'{args.engine_rpm}')
-            circuit = circuit.with_engine_speed(args.engine_rpm)
+        linkage, circuit = _loaded(args.mechanism, args.payload, args.engine_rpm)
     except (MechanismError, ValueError) as exc:
         print(f'{prefix} {exc}', file=sys.stderr)
         return 2

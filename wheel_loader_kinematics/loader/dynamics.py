@@ -55,7 +55,9 @@ __all__ = [
     'DynamicPinForces',
     'DynamicsError',
     'ForwardRun',
+    'MAX_PAYLOAD_KG',
     'body_local',
+    'check_payload',
     'cylinder_efforts',
     'effort_diagnostics',
     'energy',
@@ -68,6 +70,19 @@ __all__ = [
 ]
 
 Pair = tuple[Any, Any]
+
+#: The largest payload (kg at the load centre) taken anywhere: the node's
+#: ``payload_mass`` parameter and the ``--payload`` / ``--load-mass`` options.
+MAX_PAYLOAD_KG = 1e5
+
+
+def check_payload(kg: float, what: str = 'payload') -> float:
+    """Return ``kg`` as a float if it is a payload in [0, MAX_PAYLOAD_KG]; else ValueError."""
+    kg = float(kg)
+    if not (math.isfinite(kg) and 0.0 <= kg <= MAX_PAYLOAD_KG):
+        raise ValueError(f'{what} must be in [0, {MAX_PAYLOAD_KG:.0f}] kg, got {kg!r}')
+    return kg
+
 
 #: Reference pin and turning angle of every body: (pin, angle name).
 BODY_FRAMES: dict[str, tuple[str, str]] = {

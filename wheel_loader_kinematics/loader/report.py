@@ -261,12 +261,14 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from wheel_loader_kinematics.loader.dynamics import check_payload
     from wheel_loader_kinematics.loader.metrics import design_metrics
 
     linkage = load_linkage(args.description)
-    for name, value in (('--load-mass', args.load_mass), ('--pressure', args.pressure)):
-        if value is not None and (not math.isfinite(value) or value < 0.0):
-            raise ValueError(f'{name} must be a non-negative number, got {value}')
+    if args.load_mass is not None:
+        check_payload(args.load_mass, '--load-mass')
+    if args.pressure is not None and (not math.isfinite(args.pressure) or args.pressure < 0.0):
+        raise ValueError(f'--pressure must be a non-negative number, got {args.pressure}')
     if args.pressure is not None:
         linkage = replace(linkage, relief_pressure=args.pressure)
     metrics = design_metrics(linkage, load_mass=args.load_mass)
