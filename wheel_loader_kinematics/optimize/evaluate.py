@@ -65,9 +65,14 @@ class Evaluation:
         return np.all(np.nan_to_num(self.margins, nan=-1.0) >= 0.0, axis=1)
 
 
-#: Designs evaluated together: a block's poses (its 41-sample grids, its 241-pose duty
-#: cycles) stay near compound's block of 16384, so the temporaries stay in cache.
+#: Designs whose hand checks run together: a block's 241-pose duty cycles stay near
+#: compound's block of 16384 poses, so the temporaries of the interference checks stay in
+#: cache.
 BLOCK = 64
+#: Designs whose figures run together: the figures solve few poses per design (41-sample
+#: grids, then one point per design at each refinement step), so their cost is the calls
+#: (Python), not the poses, and one batch of the whole population is fastest.
+FIGURE_BLOCK = 1024
 
 
 def figure_list(spec: Spec) -> list[str]:
@@ -168,13 +173,18 @@ def evaluate_linkages(spec: Spec, linkages: list[Linkage],
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
     fast = batched and all(p in BATCH_FIGURES for p in paths)
-    blocks = [rows[k:k + BLOCK] for rows in groups.values() for k in range(0, len(rows), BLOCK)]
-    for rows in blocks:
+
+    def blocks(size: int) -> list[list[int]]:
+        return [rows[k:k + size] for rows in groups.values() for k in range(0, len(rows), size)]
+
+    for rows in blocks(FIGURE_BLOCK if fast else BLOCK):
         members = [linkages[i] for i in rows]
         if fast:
             figures[rows] = _batch_rows(members, figures_of_batch, figures_of_one)
         else:
             figures[rows] = [figures_of_one(lk) for lk in members]
+    for rows in blocks(BLOCK):
+        members = [linkages[i] for i in rows]
         if batched:
             margins[rows] = _batch_rows(members, checks_of_batch, checks_of_one)
         else:
