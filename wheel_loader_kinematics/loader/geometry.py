@@ -40,6 +40,7 @@ __all__ = [
     'bucket_angle',
     'bucket_point',
     'li2015_linkage',
+    'linkage_positions',
     'linkage_of',
     'linkage_points',
     'linkage_segments',
@@ -106,12 +107,8 @@ def _terms(linkage: Linkage, state: State, which: str,
         return arm[:1] + [(m.r12, state.theta12 + x4, state.omega12 + w2, state.alpha12 + a2),
                           (m.r13, state.theta13 + x4, state.omega13 + w2, state.alpha13 + a2)]
     if which == 'bucket':
-        u, w = local
         psi_ = state.theta14 + x4
-        if not isinstance(u, np.ndarray) and not isinstance(w, np.ndarray):
-            polar = (math.hypot(u, w), math.atan2(w, u))
-        else:  # a batch of designs: one bucket point per design
-            polar = (np.hypot(u, w), np.arctan2(w, u))
+        polar = _bucket_polar(local)
         return arm + [(polar[0], psi_ + polar[1], state.omega14 + w2, state.alpha14 + a2)]
     raise KeyError(which)
 
@@ -147,6 +144,77 @@ def _sum_terms(linkage: Linkage, terms: list[tuple[Any, Any, Any, Any]],
 PINS = ('A', 'B', 'C', 'D', 'E', 'F', 'G', 'H', 'O5')
 
 
+def _plus(base: Pair, length: Any, angle: Any) -> Pair:
+    """Return ``base + length e^(i angle)``, added as :func:`_sum_terms` adds each term."""
+    mm = xp(length, angle)
+    return base[0] + length * mm.cos(angle), base[1] + length * mm.sin(angle)
+
+
+def _bucket_polar(local: tuple[Any, Any]) -> tuple[Any, Any]:
+    """Length and angle of a bucket-frame point seen from O5 (one per design in a batch)."""
+    u, w = local
+    if not isinstance(u, np.ndarray) and not isinstance(w, np.ndarray):
+        return math.hypot(u, w), math.atan2(w, u)
+    return np.hypot(u, w), np.arctan2(w, u)
+
+
+def _pin_sums(linkage: Linkage, state: State,
+              points: tuple[tuple[Any, Any], ...] = ()) -> tuple[dict[str, Pair], list[Pair]]:
+    """
+    Positions of the pins and of bucket-frame ``points``: the rotating vectors of Eq. 3.
+
+    The sums of :func:`_terms` with each shared part added once: F = A +
+    (A -> F), and O5, E, G, D (on the lift arm) from F, H from G, every
+    bucket point from O5, so each vector's cosine and sine is taken once.
+    The terms are added in the same order as :func:`_sum_terms` adds them,
+    so the positions are the same to the last bit.
+    """
+    m = linkage.mechanism
+    x4 = state.theta2 + linkage.x4_offset
+    a = linkage.origin
+    pins: dict[str, Pair] = {'A': a, 'B': _plus(a, -m.r1, m.theta1),
+                             'C': _plus(a, m.r2, state.theta2)}
+    f = pins['F'] = _plus(a, *_pivot_term(linkage, state)[:2])
+    pins['D'] = (_plus(f, m.r10, state.theta10) if linkage.arm_pivot is not None
+                 else _plus(a, m.r11, m.theta11))
+    pins['E'] = _plus(f, -m.r9, state.theta9)
+    pins['G'] = _plus(f, m.r12, state.theta12 + x4)
+    pins['H'] = _plus(pins['G'], m.r13, state.theta13 + x4)
+    o5 = pins['O5'] = _plus(f, -m.r15, m.theta15 + x4)
+    psi_ = state.theta14 + x4
+    out = []
+    for local in points:
+        length, angle = _bucket_polar(local)
+        out.append(_plus(o5, length, psi_ + angle))
+    return {name: pins[name] for name in PINS}, out
+
+
+def _broadcast_pair(pair: Pair, shape: tuple[int, ...]) -> Pair:
+    return np.broadcast_to(pair[0], shape), np.broadcast_to(pair[1], shape)
+
+
+def linkage_positions(mech_or_linkage: Mechanism | Linkage, state: State,
+                      points: tuple[tuple[Any, Any], ...] = (), *,
+                      broadcast: bool = True) -> tuple[dict[str, Pair], list[Pair]]:
+    """
+    Return the pins' positions (:func:`pin_positions`) and those of bucket-frame ``points``.
+
+    A bucket point P = O5 + R(psi) p is ``bucket_point(...).position``; O5
+    and psi are found once for all.  ``broadcast=False`` leaves each
+    coordinate in the shape its terms give (the frame pins A, B, D of a
+    batch (N, 1), not the State's (N, S)).
+    """
+    linkage = linkage_of(mech_or_linkage)
+    pins, out = _pin_sums(linkage, state, (linkage.tip, linkage.heel, *points))
+    pins['T'], pins['heel'] = out[0], out[1]
+    out = out[2:]
+    shape = np.shape(state.theta2)
+    if shape and broadcast:
+        pins = {k: _broadcast_pair(v, shape) for k, v in pins.items()}
+        out = [_broadcast_pair(v, shape) for v in out]
+    return pins, out
+
+
 def pin_positions(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[str, Pair]:
     """
     Return every pin's position (x, z) in the machine frame, plus ``T`` and ``heel``.
@@ -154,15 +222,7 @@ def pin_positions(mech_or_linkage: Mechanism | Linkage, state: State) -> dict[st
     For an array State every coordinate is an array of the State's shape
     (the frame pins A, B, D repeated).
     """
-    linkage = linkage_of(mech_or_linkage)
-    out = {name: _sum_terms(linkage, _terms(linkage, state, name), False)[0] for name in PINS}
-    out['T'] = bucket_point(linkage, state, linkage.tip).position
-    out['heel'] = bucket_point(linkage, state, linkage.heel).position
-    shape = np.shape(state.theta2)
-    if shape:
-        out = {k: (np.broadcast_to(v[0], shape), np.broadcast_to(v[1], shape))
-               for k, v in out.items()}
-    return out
+    return linkage_positions(mech_or_linkage, state)[0]
 
 
 def pin_kinematics(mech_or_linkage: Mechanism | Linkage, state: State,

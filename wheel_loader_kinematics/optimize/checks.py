@@ -50,9 +50,8 @@ from wheel_loader_kinematics.compound import (
 from wheel_loader_kinematics.loader.geometry import (
     _arm_geometry,
     bucket_angle,
-    bucket_point,
     lift_arm_angle,
-    pin_positions,
+    linkage_positions,
     pose_inverse,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
@@ -149,14 +148,21 @@ def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> 
     return d - radius
 
 
-def _bucket_polygon(batch: Linkage, cycle: State) -> np.ndarray:
-    """Bucket outline over the poses, shape (points, N, S, 2)."""
-    local = list(batch.outline) or [batch.tip, batch.heel]
-    pts = [np.stack(bucket_point(batch, cycle, p).position, axis=-1) for p in local]
+def _pins_and_bucket(batch: Linkage, cycle: State) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """
+    Pins over the poses, ``(..., 2)`` each, and the bucket outline, (points, N, S, 2).
+
+    The outline is the bucket's ``outline``, or tip, heel, O5 and H without
+    one.  Pins fixed to the frame keep the shape (N, 1, 2): they are the
+    same at every pose, and the distances broadcast over the poses.
+    """
+    local = tuple(batch.outline) or (batch.tip, batch.heel)
+    raw, points = linkage_positions(batch, cycle, local, broadcast=False)
+    pins = {k: np.stack(v, axis=-1) for k, v in raw.items()}
+    polygon = [np.stack(p, axis=-1) for p in points]
     if not batch.outline:
-        pins = pin_positions(batch, cycle)
-        pts += [np.stack(pins['O5'], axis=-1), np.stack(pins['H'], axis=-1)]
-    return np.stack(pts)
+        polygon += [pins['O5'], pins['H']]
+    return pins, np.stack(polygon)
 
 
 def _stroke_margin(value: Any, low: Any, high: Any) -> np.ndarray:
@@ -280,9 +286,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
         for key in CHECK_NAMES[:7]:
             out[key] = np.full(n, UNFORMED)
     else:
-        pins = {k: np.stack(np.broadcast_arrays(*v), axis=-1)
-                for k, v in pin_positions(batch, cycle).items()}
-        polygon = _bucket_polygon(batch, cycle)
+        pins, polygon = _pins_and_bucket(batch, cycle)
         centre = np.stack(np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
                                               batch.ground_z + tyre_radius), axis=-1)
         out['interference.bucket_tyre'] = np.min(
