@@ -225,7 +225,7 @@ def duty_cycle(batch: Linkage) -> State:
     cannot be solved in one piece (a loop that opens at a stroke end, a
     dead point passed), which :func:`duty_cycle_of_one` then follows alone.
     """
-    from wheel_loader_kinematics.loader.batch import _Fallback, _solve, track_forward_batch
+    from wheel_loader_kinematics.loader.batch import _Fallback, loops_close, track_forward_batch
 
     m = batch.mechanism
     n = m.r1.shape[0]
@@ -239,9 +239,10 @@ def duty_cycle(batch: Linkage) -> State:
     r3_0 = np.clip(np.where(inside, r3_0, m.initial.r3), m.r3_min, m.r3_max)
     r8_0 = np.clip(np.where(inside, r8_0, m.initial.r8), m.r8_min, m.r8_max)
     grid = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], 201, axis=1)
-    for r3 in (r3_0, m.r3_max):   # drawing._closing_r8: every length closes, ends kept
-        _solve(lambda r3=r3: forward(m, np.broadcast_to(r3, grid.shape).copy(), grid),
-               grid.shape)
+    # drawing._closing_r8: every length closes, so the cycle keeps the stroke ends.
+    opens = ~(loops_close(m, r3_0, grid) & loops_close(m, m.r3_max, grid))
+    if opens.any():
+        raise _Fallback(np.flatnonzero(opens))
     knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
              (r3_0, r8_0)]
     per = max(CYCLE_SAMPLES // (len(knots) - 1), 2)
