@@ -71,47 +71,112 @@ CHECK_NAMES: tuple[str, ...] = (
 UNFORMED = -1.0
 
 
-def _cross(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) \
-        - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+XZ = tuple[Any, Any]
+
+
+class _Edge:
+    """
+    A segment a-b as the distances use it: a, b - a and its squared length.
+
+    Computed once per edge and shared by every point and edge it is tested
+    against; each quantity is the same expression, so the same to the last
+    bit, as when computed pair by pair.
+    """
+
+    __slots__ = ('ax', 'az', 'dx', 'dz', 'length2', 'proper')
+
+    def __init__(self, a: XZ, b: XZ) -> None:
+        self.ax, self.az = a
+        self.dx, self.dz = b[0] - self.ax, b[1] - self.az
+        self.length2 = self.dx * self.dx + self.dz * self.dz
+        self.proper = self.length2 > 0.0
+
+    def distance(self, p: XZ) -> Any:
+        """Distance from points p to the segment (call under ``np.errstate(divide, invalid)``)."""
+        px, pz = p
+        t = ((px - self.ax) * self.dx + (pz - self.az) * self.dz) / self.length2
+        t = np.clip(np.where(self.proper, t, 0.0), 0.0, 1.0)
+        return np.hypot(self.ax + t * self.dx - px, self.az + t * self.dz - pz)
+
+    def side(self, c: XZ) -> Any:
+        """Cross product (b - a) x (c - a): > 0 with c left of a -> b, < 0 right."""
+        return self.dx * (c[1] - self.az) - self.dz * (c[0] - self.ax)
+
+
+def _xz(v: Any) -> XZ:
+    v = np.asarray(v, dtype=float)
+    return v[..., 0], v[..., 1]
+
+
+def _ring(vertices: list[XZ]) -> list[_Edge]:
+    """Edges of a closed polygon, vertex i to vertex i + 1."""
+    k = len(vertices)
+    return [_Edge(vertices[i], vertices[(i + 1) % k]) for i in range(k)]
 
 
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points p to segments a-b (arrays ``(..., 2)``)."""
-    ax, az, px, pz = a[..., 0], a[..., 1], p[..., 0], p[..., 1]
-    dx, dz = b[..., 0] - ax, b[..., 1] - az
-    length2 = dx * dx + dz * dz
     with np.errstate(divide='ignore', invalid='ignore'):
-        t = ((px - ax) * dx + (pz - az) * dz) / length2
-    t = np.clip(np.where(length2 > 0.0, t, 0.0), 0.0, 1.0)
-    return np.hypot(ax + t * dx - px, az + t * dz - pz)
+        return _Edge(_xz(a), _xz(b)).distance(_xz(p))
 
 
-def _crossed(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Tell whether segments p1-p2 and q1-q2 cross (strictly)."""
-    return (_cross(p1, p2, q1) * _cross(p1, p2, q2) < 0.0) \
-        & (_cross(q1, q2, p1) * _cross(q1, q2, p2) < 0.0)
+def _segment_distance(p1: XZ, p2: XZ, q1: XZ, q2: XZ) -> Any:
+    p, q = _Edge(p1, p2), _Edge(q1, q2)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = np.minimum(np.minimum(q.distance(p1), q.distance(p2)),
+                       np.minimum(p.distance(q1), p.distance(q2)))
+    crossed = (p.side(q1) * p.side(q2) < 0.0) & (q.side(p1) * q.side(p2) < 0.0)
+    return np.where(crossed, 0.0, d)
 
 
 def segment_distance(p1: Any, p2: Any, q1: Any, q2: Any) -> np.ndarray:
     """Return the distance between segments p1-p2 and q1-q2 (``(..., 2)``); 0 if crossed."""
-    p1, p2, q1, q2 = (np.asarray(v, dtype=float) for v in (p1, p2, q1, q2))
-    d = np.minimum(np.minimum(_point_segment(p1, q1, q2), _point_segment(p2, q1, q2)),
-                   np.minimum(_point_segment(q1, p1, p2), _point_segment(q2, p1, p2)))
-    return np.where(_crossed(p1, p2, q1, q2), 0.0, d)
+    return _segment_distance(_xz(p1), _xz(p2), _xz(q1), _xz(q2))
+
+
+def _inside_ring(point: XZ, vertices: list[XZ]) -> Any:
+    """Tell by the even-odd rule whether ``point`` is inside the polygon of ``vertices``."""
+    px, pz = point
+    k = len(vertices)
+    inside = np.zeros(np.broadcast_shapes(np.shape(px), *(np.shape(v[0]) for v in vertices)),
+                      dtype=bool)
+    for i in range(k):
+        (ax, az), (bx, bz) = vertices[i], vertices[(i + 1) % k]
+        up = (az > pz) != (bz > pz)
+        dz = np.where(bz != az, bz - az, 1.0)
+        x = ax + (pz - az) * (bx - ax) / dz
+        inside ^= up & (px < x)
+    return inside
 
 
 def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Tell by the even-odd rule whether ``point`` (..., 2) is inside ``polygon`` (k, ..., 2)."""
-    inside = np.zeros(np.broadcast_shapes(point.shape, polygon.shape[1:])[:-1], dtype=bool)
-    k = polygon.shape[0]
-    for i in range(k):
-        a, b = polygon[i], polygon[(i + 1) % k]
-        up = (a[..., 1] > point[..., 1]) != (b[..., 1] > point[..., 1])
-        dz = np.where(b[..., 1] != a[..., 1], b[..., 1] - a[..., 1], 1.0)
-        x = a[..., 0] + (point[..., 1] - a[..., 1]) * (b[..., 0] - a[..., 0]) / dz
-        inside ^= up & (point[..., 0] < x)
-    return inside
+    return _inside_ring(_xz(point), [_xz(v) for v in polygon])
+
+
+def _polygon_distance(first: list[XZ], second: list[XZ]) -> Any:
+    """:func:`polygon_distance` of two polygons given as lists of vertices (x, z)."""
+    edges_1, edges_2 = _ring(first), _ring(second)
+    d = None
+    with np.errstate(divide='ignore', invalid='ignore'):
+        for vertices, edges in ((first, edges_2), (second, edges_1)):
+            for p in vertices:
+                for edge in edges:
+                    value = edge.distance(p)
+                    d = value if d is None else np.minimum(d, value)
+    # Edge i of the first crosses edge j of the second where the ends of each lie on
+    # either side of the other: the side of every vertex to every edge, once.
+    side_1 = [[e.side(v) for v in second] for e in edges_1]
+    side_2 = [[e.side(v) for v in first] for e in edges_2]
+    k, j = len(first), len(second)
+    crossed = None
+    for a in range(k):
+        for b in range(j):
+            hit = (side_1[a][b] * side_1[a][(b + 1) % j] < 0.0) \
+                & (side_2[b][a] * side_2[b][(a + 1) % k] < 0.0)
+            crossed = hit if crossed is None else crossed | hit
+    overlap = crossed | _inside_ring(first[0], second) | _inside_ring(second[0], first)
+    return np.where(overlap, 0.0, d)
 
 
 def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -122,47 +187,39 @@ def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     distance of two disjoint polygons is always one of these), 0 where two
     edges cross or one polygon holds the other.
     """
-    d = None
-    crossed = None
-    for one, other in ((first, second), (second, first)):
-        edges = [(other[j], other[(j + 1) % other.shape[0]]) for j in range(other.shape[0])]
-        for i in range(one.shape[0]):
-            for a, b in edges:
-                value = _point_segment(one[i], a, b)
-                d = value if d is None else np.minimum(d, value)
-    for i in range(first.shape[0]):
-        a, b = first[i], first[(i + 1) % first.shape[0]]
-        for j in range(second.shape[0]):
-            hit = _crossed(a, b, second[j], second[(j + 1) % second.shape[0]])
-            crossed = hit if crossed is None else crossed | hit
-    overlap = crossed | _inside(first[0], second) | _inside(second[0], first)
-    return np.where(overlap, 0.0, d)
+    return _polygon_distance([_xz(v) for v in first], [_xz(v) for v in second])
+
+
+def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = np.min([edge.distance(centre) for edge in _ring(vertices)], axis=0)
+    d = np.where(_inside_ring(centre, vertices), -d, d)
+    return d - radius
 
 
 def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
     """Distance from a polygon (k, ..., 2) to a circle; negative when they overlap."""
-    k = polygon.shape[0]
-    d = np.min([_point_segment(centre, polygon[i], polygon[(i + 1) % k]) for i in range(k)],
-               axis=0)
-    d = np.where(_inside(centre, polygon), -d, d)
-    return d - radius
+    return _circle_ring([_xz(v) for v in polygon], _xz(centre), radius)
 
 
-def _pins_and_bucket(batch: Linkage, cycle: State) -> tuple[dict[str, np.ndarray], np.ndarray]:
+def _pins_and_bucket(batch: Linkage, cycle: State) -> tuple[dict[str, XZ], list[XZ]]:
     """
-    Pins over the poses, ``(..., 2)`` each, and the bucket outline, (points, N, S, 2).
+    Pins over the poses and the bucket outline's vertices, each (x, z).
 
     The outline is the bucket's ``outline``, or tip, heel, O5 and H without
-    one.  Pins fixed to the frame keep the shape (N, 1, 2): they are the
-    same at every pose, and the distances broadcast over the poses.
+    one.  Pins fixed to the frame keep the shape (N, 1): they are the same
+    at every pose, and the distances broadcast over the poses.
     """
     local = tuple(batch.outline) or (batch.tip, batch.heel)
-    raw, points = linkage_positions(batch, cycle, local, broadcast=False)
-    pins = {k: np.stack(v, axis=-1) for k, v in raw.items()}
-    polygon = [np.stack(p, axis=-1) for p in points]
+    pins, polygon = linkage_positions(batch, cycle, local, broadcast=False)
     if not batch.outline:
         polygon += [pins['O5'], pins['H']]
-    return pins, np.stack(polygon)
+    return pins, polygon
+
+
+def _bucket_polygon(batch: Linkage, cycle: State) -> np.ndarray:
+    """Bucket outline over the poses, shape (points, N, S, 2)."""
+    return np.stack([np.stack(p, axis=-1) for p in _pins_and_bucket(batch, cycle)[1]])
 
 
 def _stroke_margin(value: Any, low: Any, high: Any) -> np.ndarray:
@@ -288,18 +345,19 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
             out[key] = np.full(n, UNFORMED)
     else:
         pins, polygon = _pins_and_bucket(batch, cycle)
-        centre = np.stack(np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
-                                              batch.ground_z + tyre_radius), axis=-1)
+        centre = np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
+                                     batch.ground_z + tyre_radius)
         out['interference.bucket_tyre'] = np.min(
-            _circle_distance(polygon, centre, tyre_radius), axis=-1) - clearance
+            _circle_ring(polygon, centre, tyre_radius), axis=-1) - clearance
         frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
-        frame = np.stack([pins[k] for k in frame_pins])
-        out['interference.bucket_frame'] = np.min(polygon_distance(polygon, frame),
+        frame = list(np.broadcast_arrays(*pins[k]) for k in frame_pins)
+        out['interference.bucket_frame'] = np.min(_polygon_distance(polygon, frame),
                                                   axis=-1) - clearance
         arm = (('A', 'F'), ('F', 'O5'))
 
         def against_arm(p: str, q: str, skip: str = '') -> np.ndarray:
-            return np.min([np.min(segment_distance(pins[p], pins[q], pins[a], pins[b]), axis=-1)
+            return np.min([np.min(_segment_distance(pins[p], pins[q], pins[a], pins[b]),
+                                  axis=-1)
                            for a, b in arm if skip not in (a, b)], axis=0) - clearance
 
         planes = {'arm': batch.lift_arms, 'link': batch.bellcranks,
@@ -312,7 +370,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
             out['interference.bucket_cylinder_arm'] = against_arm(
                 'D', 'E', 'F' if batch.bucket_cylinder_base == 'lift_arm' else '')
         if planes['lift_cylinder'] == planes['bucket_cylinder']:
-            out['interference.cylinders'] = np.min(segment_distance(
+            out['interference.cylinders'] = np.min(_segment_distance(
                 pins['B'], pins['C'], pins['D'], pins['E']), axis=-1) - clearance
         smallest = np.minimum(np.minimum(cycle.transmission_lift, cycle.transmission_bellcrank),
                               cycle.transmission_bucket)
