@@ -89,14 +89,31 @@ class _Edge:
         self.ax, self.az = a
         self.dx, self.dz = b[0] - self.ax, b[1] - self.az
         self.length2 = self.dx * self.dx + self.dz * self.dz
-        self.proper = self.length2 > 0.0
+        proper = self.length2 > 0.0
+        self.proper = None if np.all(proper) else proper   # None: no edge of zero length
 
     def distance(self, p: XZ) -> Any:
-        """Distance from points p to the segment (call under ``np.errstate(divide, invalid)``)."""
+        """
+        Distance from points p to the segment (call under ``np.errstate(divide, invalid)``).
+
+        The nearest point a + t (b - a), t = ((p - a) . (b - a)) / |b - a|^2
+        clipped to [0, 1] (t = 0 on an edge of zero length); the arithmetic
+        in place, in the order of the formula.
+        """
         px, pz = p
-        t = ((px - self.ax) * self.dx + (pz - self.az) * self.dz) / self.length2
-        t = np.clip(np.where(self.proper, t, 0.0), 0.0, 1.0)
-        return np.hypot(self.ax + t * self.dx - px, self.az + t * self.dz - pz)
+        t = (px - self.ax) * self.dx
+        t += (pz - self.az) * self.dz
+        t /= self.length2
+        if self.proper is not None:
+            t = np.where(self.proper, t, 0.0)
+        np.clip(t, 0.0, 1.0, out=t)
+        qx = t * self.dx
+        qx += self.ax
+        qx -= px
+        qz = t * self.dz
+        qz += self.az
+        qz -= pz
+        return np.hypot(qx, qz, out=qx)
 
     def side(self, c: XZ) -> Any:
         """Cross product (b - a) x (c - a): > 0 with c left of a -> b, < 0 right."""
@@ -104,8 +121,15 @@ class _Edge:
 
 
 def _xz(v: Any) -> XZ:
+    """Coordinates of points ``(..., 2)`` as (x, z), at least 1-d (the kernels work in place)."""
     v = np.asarray(v, dtype=float)
-    return v[..., 0], v[..., 1]
+    return np.atleast_1d(v[..., 0]), np.atleast_1d(v[..., 1])
+
+
+def _shaped(value: Any, *points: Any) -> np.ndarray:
+    """Return a kernel's result in the shape of the points' broadcast (less the axis of 2)."""
+    shape = np.broadcast_shapes(*(np.shape(p)[:-1] for p in points))
+    return np.asarray(value).reshape(shape)
 
 
 def _ring(vertices: list[XZ]) -> list[_Edge]:
@@ -117,7 +141,7 @@ def _ring(vertices: list[XZ]) -> list[_Edge]:
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points p to segments a-b (arrays ``(..., 2)``)."""
     with np.errstate(divide='ignore', invalid='ignore'):
-        return _Edge(_xz(a), _xz(b)).distance(_xz(p))
+        return _shaped(_Edge(_xz(a), _xz(b)).distance(_xz(p)), p, a, b)
 
 
 def _segment_distance(p1: XZ, p2: XZ, q1: XZ, q2: XZ) -> Any:
@@ -131,7 +155,7 @@ def _segment_distance(p1: XZ, p2: XZ, q1: XZ, q2: XZ) -> Any:
 
 def segment_distance(p1: Any, p2: Any, q1: Any, q2: Any) -> np.ndarray:
     """Return the distance between segments p1-p2 and q1-q2 (``(..., 2)``); 0 if crossed."""
-    return _segment_distance(_xz(p1), _xz(p2), _xz(q1), _xz(q2))
+    return _shaped(_segment_distance(_xz(p1), _xz(p2), _xz(q1), _xz(q2)), p1, p2, q1, q2)
 
 
 def _inside_ring(point: XZ, vertices: list[XZ]) -> Any:
@@ -151,7 +175,7 @@ def _inside_ring(point: XZ, vertices: list[XZ]) -> Any:
 
 def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Tell by the even-odd rule whether ``point`` (..., 2) is inside ``polygon`` (k, ..., 2)."""
-    return _inside_ring(_xz(point), [_xz(v) for v in polygon])
+    return _shaped(_inside_ring(_xz(point), [_xz(v) for v in polygon]), point, *polygon)
 
 
 def _polygon_distance(first: list[XZ], second: list[XZ]) -> Any:
@@ -187,7 +211,8 @@ def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     distance of two disjoint polygons is always one of these), 0 where two
     edges cross or one polygon holds the other.
     """
-    return _polygon_distance([_xz(v) for v in first], [_xz(v) for v in second])
+    return _shaped(_polygon_distance([_xz(v) for v in first], [_xz(v) for v in second]),
+                   *first, *second)
 
 
 def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
@@ -199,7 +224,8 @@ def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
 
 def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
     """Distance from a polygon (k, ..., 2) to a circle; negative when they overlap."""
-    return _circle_ring([_xz(v) for v in polygon], _xz(centre), radius)
+    return _shaped(_circle_ring([_xz(v) for v in polygon], _xz(centre), radius),
+                   centre, *polygon)
 
 
 def _pins_and_bucket(batch: Linkage, cycle: State) -> tuple[dict[str, XZ], list[XZ]]:
@@ -350,7 +376,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
         out['interference.bucket_tyre'] = np.min(
             _circle_ring(polygon, centre, tyre_radius), axis=-1) - clearance
         frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
-        frame = list(np.broadcast_arrays(*pins[k]) for k in frame_pins)
+        frame = [pins[k] for k in frame_pins]
         out['interference.bucket_frame'] = np.min(_polygon_distance(polygon, frame),
                                                   axis=-1) - clearance
         arm = (('A', 'F'), ('F', 'O5'))
