@@ -151,6 +151,32 @@ def _brute_segment_distance(p1, p2, q1, q2, n=801):
     return float(np.min(np.hypot(*(a[:, None, :] - b[None, :, :]).transpose(2, 0, 1))))
 
 
+def test_a_design_built_on_the_read_start_is_its_description_loaded(spec):
+    """linkage_of_vector (the start read once) against description_of loaded afresh."""
+    from wheel_loader_kinematics.loader.hinge import linkage_from_hinge_dict
+
+    rng = np.random.default_rng(21)
+    v = variables(spec)
+    low, high = np.array([x.low for x in v]), np.array([x.high for x in v])
+    built = refused = 0
+    for x in low + rng.uniform(size=(60, len(v))) * (high - low):
+        data = description_of(spec, x)
+        assert data['name'] == 'loader_5t_optimised'        # with a bore to choose, too
+        try:
+            want = linkage_from_hinge_dict(data, source='design')
+        except MechanismError as exc:
+            with pytest.raises(MechanismError) as got:
+                linkage_of_vector(spec, x)
+            assert str(got.value) == str(exc)
+            refused += 1
+            continue
+        got = linkage_of_vector(spec, x)
+        assert got == want and got.pins == want.pins and got.bodies == want.bodies
+        assert got.cylinders() == want.cylinders() and got.name == want.name
+        built += 1
+    assert built >= 10 and refused >= 10
+
+
 def test_segment_distance_against_dense_sampling():
     rng = np.random.default_rng(11)
     for _ in range(40):

@@ -52,16 +52,20 @@ __all__ = [
     'Body',
     'BucketData',
     'Cylinder',
+    'HingeLayout',
     'MachineData',
     'FRAME_PINS',
     'Linkage',
     'PIN_NAMES',
     'builtin_loader_path',
+    'layout_with',
     'linkage_from_hinge_dict',
+    'linkage_from_layout',
     'registered_linkage',
     'loader_5t',
     'loader_5t_linkage',
     'mechanism_from_hinge_dict',
+    'read_layout',
 ]
 
 #: Pins a description must give, in the order of the docstring.
@@ -371,6 +375,16 @@ def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
     return Cylinder(low, high, bore, rod, count, base)
 
 
+def _scaled_cylinder(data: dict[str, Any], key: str, where: str, scale: float) -> Cylinder:
+    """Read a cylinder (:func:`_cylinder`) given in the description's length unit, in m."""
+    cyl = _cylinder(data, key, where)
+    if scale != 1.0:
+        cyl = replace(cyl, min_length=cyl.min_length * scale,
+                      max_length=cyl.max_length * scale, bore=cyl.bore * scale,
+                      rod=cyl.rod * scale)
+    return cyl
+
+
 _TOP_KEYS = {'name', 'length_unit', 'hinge_points', 'lift_cylinder', 'bucket_cylinder',
              'ground_z', 'front_x', 'bucket', 'carry_height', 'description',
              'relief_pressure', 'lift_arms', 'bellcranks', 'bodies', 'machine', 'hydraulics'}
@@ -378,16 +392,45 @@ _BUCKET_KEYS = {'capacity', 'width', 'rated_load', 'mass', 'load_point', 'mass_p
                 'outline'}
 
 
-def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
-                            check_range: bool = True) -> Linkage:
+@dataclass(frozen=True)
+class HingeLayout:
     """
-    Build and validate a :class:`Linkage` from a hinge-point description.
+    A hinge-point description read and checked field by field, lengths in m.
 
-    Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` with a
-    message naming the field or pin for every problem: missing or non-finite
-    pins, coincident pins, a layout at a dead point, a cylinder outside its
-    stroke at the layout, strokes the linkage cannot follow (the last check,
-    :func:`check_working_range`, is skipped with ``check_range=False``).
+    What :func:`linkage_from_layout` builds a :class:`Linkage` from: the
+    layout's pins, the cylinders, the bucket's data and points (machine
+    frame), the ground, the counts, bodies and machine.  The checks that need
+    the pins together (coincident pins, cylinders at the layout, dead points,
+    strokes) are the build's.  :func:`layout_with` changes pins and
+    cylinders, so that designs that differ only there are read once.
+    """
+
+    source: str
+    name: str
+    scale: float
+    pins: dict[str, np.ndarray]
+    lift_cylinder: Cylinder
+    bucket_cylinder: Cylinder
+    bucket: BucketData                        # its points below, in the machine frame (m)
+    load_point: np.ndarray | None
+    mass_point: np.ndarray | None
+    outline: tuple[np.ndarray, ...]
+    ground_z: float
+    front_x: float | None                     # None: not given (A's x)
+    carry_height: float
+    relief_pressure: float
+    lift_arms: int
+    bellcranks: int
+    bodies: dict[str, Body] | None
+    machine: MachineData | None
+
+
+def read_layout(data: Any, source: str = '<dict>') -> HingeLayout:
+    """
+    Read and check a hinge-point description field by field (see :func:`linkage_from_hinge_dict`).
+
+    Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` naming
+    the field for a missing, unknown or malformed one.
     """
     if not isinstance(data, dict):
         raise MechanismError(f'{source}: a hinge-point description must be a mapping')
@@ -402,7 +445,88 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
     pins = {key: _point(hinge, key, where) * scale for key in PIN_NAMES}
     if 'heel' in hinge:
         pins['heel'] = _point(hinge, 'heel', where) * scale
+    lift = _scaled_cylinder(data, 'lift_cylinder', source, scale)
+    bucket_cyl = _scaled_cylinder(data, 'bucket_cylinder', source, scale)
 
+    bucket_data = _mapping(data, 'bucket', source, required=False)
+    here = f'{source}: bucket'
+    refuse_unknown(bucket_data, _BUCKET_KEYS, here)
+    ground_z = _number(data, 'ground_z', source, 0.0) * scale
+    front_x = _number(data, 'front_x', source, 0.0) * scale if 'front_x' in data else None
+    carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
+    relief = _positive(data, 'relief_pressure', source, 0.0, True)
+    counts = {key: data.get(key, default)
+              for key, default in (('lift_arms', 2), ('bellcranks', 1))}
+    for key, value in counts.items():
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise MechanismError(f'{source}: {key} must be a positive integer, got {value!r}')
+
+    outline: tuple[np.ndarray, ...] = ()
+    if 'outline' in bucket_data:
+        raw = bucket_data['outline']
+        if not isinstance(raw, list) or len(raw) < 3:
+            raise MechanismError(f'{source}: bucket: outline must be a list of >= 3 points')
+        outline = tuple(_point({'outline': p}, 'outline', here) * scale for p in raw)
+
+    def point(key: str) -> np.ndarray | None:
+        return _point(bucket_data, key, here) * scale if key in bucket_data else None
+
+    bucket = BucketData(
+        capacity=_positive(bucket_data, 'capacity', here, 0.0, True),
+        width=_positive(bucket_data, 'width', here, 0.0, True) * scale,
+        rated_load=_positive(bucket_data, 'rated_load', here, 0.0, True),
+        mass=_positive(bucket_data, 'mass', here, 0.0, True))
+    load_point, mass_point = point('load_point'), point('mass_point')
+    bodies = _bodies(data, bucket_data, scale, source)
+    machine = _machine(data, scale, source, bodies)
+    return HingeLayout(
+        source=source, name=str(data.get('name', Path(source).stem)), scale=scale, pins=pins,
+        lift_cylinder=lift, bucket_cylinder=bucket_cyl, bucket=bucket, load_point=load_point,
+        mass_point=mass_point, outline=outline, ground_z=ground_z, front_x=front_x,
+        carry_height=carry, relief_pressure=relief, bodies=bodies, machine=machine, **counts)
+
+
+def layout_with(layout: HingeLayout, pins: dict[str, Any] | None = None,
+                cylinders: dict[str, dict[str, Any]] | None = None,
+                name: str | None = None) -> HingeLayout:
+    """
+    Return ``layout`` with pins, cylinders (and the name) replaced, read as a description's.
+
+    ``pins`` maps pin names to [x, z] and ``cylinders`` cylinder names
+    (``lift_cylinder``, ``bucket_cylinder``) to their whole mapping, both in
+    the description's length unit, checked as :func:`read_layout` checks them.
+    """
+    where = f'{layout.source}: hinge_points'
+    new_pins = dict(layout.pins)
+    for key, value in (pins or {}).items():
+        if key not in new_pins and key != 'heel':
+            raise MechanismError(f'{where}: unknown pin {key!r}')
+        new_pins[key] = _point({key: value}, key, where) * layout.scale
+    changed = {key: _scaled_cylinder(cylinders, key, layout.source, layout.scale)
+               for key in (cylinders or {})}
+    return replace(layout, pins=new_pins, name=layout.name if name is None else name,
+                   **changed)
+
+
+def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
+                            check_range: bool = True) -> Linkage:
+    """
+    Build and validate a :class:`Linkage` from a hinge-point description.
+
+    Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` with a
+    message naming the field or pin for every problem: missing or non-finite
+    pins, coincident pins, a layout at a dead point, a cylinder outside its
+    stroke at the layout, strokes the linkage cannot follow (the last check,
+    :func:`check_working_range`, is skipped with ``check_range=False``).
+    :func:`read_layout` reads the fields, :func:`linkage_from_layout` builds.
+    """
+    return linkage_from_layout(read_layout(data, source), check_range=check_range)
+
+
+def linkage_from_layout(layout: HingeLayout, *, check_range: bool = True) -> Linkage:
+    """Build and validate the :class:`Linkage` of a read description (see above)."""
+    source, pins = layout.source, layout.pins
+    where = f'{source}: hinge_points'
     names = list(pins)
     for i, a in enumerate(names):
         for b in names[i + 1:]:
@@ -413,18 +537,7 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
                     f'{where}: pins {a!r} ({PIN_BODIES[a]}) and {b!r} ({PIN_BODIES[b]}) '
                     f'coincide ({_norm(pins[a] - pins[b]):.3g} m apart); the linkage '
                     'cannot be formed')
-
-    lift = _cylinder(data, 'lift_cylinder', source)
-    bucket_cyl = _cylinder(data, 'bucket_cylinder', source)
-    for key, cyl in (('lift_cylinder', lift), ('bucket_cylinder', bucket_cyl)):
-        if unit == 'mm':
-            cyl = replace(cyl, min_length=cyl.min_length * scale,
-                          max_length=cyl.max_length * scale, bore=cyl.bore * scale,
-                          rod=cyl.rod * scale)
-        if key == 'lift_cylinder':
-            lift = cyl
-        else:
-            bucket_cyl = cyl
+    lift, bucket_cyl = layout.lift_cylinder, layout.bucket_cylinder
     for key, cyl, (p, q) in (('lift_cylinder', lift, ('B', 'C')),
                              ('bucket_cylinder', bucket_cyl, ('D', 'E'))):
         length = _norm(pins[q] - pins[p])
@@ -432,27 +545,11 @@ def linkage_from_hinge_dict(data: Any, source: str = '<dict>', *,
             raise MechanismError(
                 f'{source}: {key} length at the layout |{q} - {p}| = {length:.4f} m lies '
                 f'outside its stroke [{cyl.min_length:g}, {cyl.max_length:g}] m')
-
-    bucket_data = _mapping(data, 'bucket', source, required=False)
-    refuse_unknown(bucket_data, _BUCKET_KEYS, f'{source}: bucket')
-    ground_z = _number(data, 'ground_z', source, 0.0) * scale
-    front_x = _number(data, 'front_x', source, float(pins['A'][0]) / scale) * scale
-    carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
-    relief = _positive(data, 'relief_pressure', source, 0.0, True)
-    counts = {key: data.get(key, default)
-              for key, default in (('lift_arms', 2), ('bellcranks', 1))}
-    for key, value in counts.items():
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise MechanismError(f'{source}: {key} must be a positive integer, got {value!r}')
-
-    mech = _mechanism_from_pins(pins, lift, bucket_cyl, str(data.get('name', Path(
-        source).stem)), source)
-    linkage = _placement(mech, pins, lift, bucket_cyl, ground_z, front_x, carry,
-                         bucket_data, scale, source)
-    bodies = _bodies(data, bucket_data, scale, source)
-    machine = _machine(data, scale, source, bodies)
-    linkage = replace(linkage, relief_pressure=relief, bodies=bodies, machine=machine,
-                      **counts)
+    front_x = layout.front_x
+    if front_x is None:
+        front_x = float(pins['A'][0]) / layout.scale * layout.scale
+    mech = _mechanism_from_pins(pins, lift, bucket_cyl, layout.name, source)
+    linkage = _placement(mech, layout, front_x)
     if check_range:
         check_working_range(linkage, source)
     _REGISTRY[mech] = linkage
@@ -608,10 +705,9 @@ def _mechanism_from_pins(pins: dict[str, np.ndarray], lift: Cylinder, bucket: Cy
         raise MechanismError(f'{exc} (derived from the hinge points)') from None
 
 
-def _placement(mech: Mechanism, pins: dict[str, np.ndarray], lift: Cylinder,
-               bucket_cyl: Cylinder, ground_z: float, front_x: float, carry: float,
-               bucket_data: dict[str, Any], scale: float, source: str) -> Linkage:
+def _placement(mech: Mechanism, layout: HingeLayout, front_x: float) -> Linkage:
     """Placement of a Mechanism from its layout pins."""
+    pins, source = layout.pins, layout.source
     o5, h, t = pins['O5'], pins['H'], pins['T']
     x4 = _angle(o5 - pins['F'])
     psi0 = _angle(o5 - h)                     # bucket absolute angle at the layout
@@ -630,27 +726,16 @@ def _placement(mech: Mechanism, pins: dict[str, np.ndarray], lift: Cylinder,
     psi_flat = _wrap(psi0 - (floor0 - (0.0 if facing > 0 else math.pi)))
     heel = _rotate(heel_point - o5, -psi0)
 
-    def local(key: str) -> tuple[float, float] | None:
-        if key not in bucket_data:
+    def local(point: np.ndarray | None) -> tuple[float, float] | None:
+        """Return a point of the machine frame at the layout in the bucket frame."""
+        if point is None:
             return None
-        point = _point(bucket_data, key, f'{source}: bucket') * scale
         return tuple(float(v) for v in _rotate(point - o5, -psi0))
 
-    outline: tuple[tuple[float, float], ...] = ()
-    if 'outline' in bucket_data:
-        raw = bucket_data['outline']
-        if not isinstance(raw, list) or len(raw) < 3:
-            raise MechanismError(f'{source}: bucket: outline must be a list of >= 3 points')
-        outline = tuple(
-            tuple(float(v) for v in _rotate(_point({'outline': p}, 'outline',
-                                                   f'{source}: bucket') * scale - o5, -psi0))
-            for p in raw)
-    bucket = BucketData(
-        capacity=_positive(bucket_data, 'capacity', f'{source}: bucket', 0.0, True),
-        width=_positive(bucket_data, 'width', f'{source}: bucket', 0.0, True) * scale,
-        rated_load=_positive(bucket_data, 'rated_load', f'{source}: bucket', 0.0, True),
-        mass=_positive(bucket_data, 'mass', f'{source}: bucket', 0.0, True),
-        load_point=local('load_point'), mass_point=local('mass_point'))
+    outline = tuple(local(p) for p in layout.outline)
+    bucket = replace(layout.bucket, load_point=local(layout.load_point),
+                     mass_point=local(layout.mass_point))
+    lift, bucket_cyl = layout.lift_cylinder, layout.bucket_cylinder
     arm_pivot = None
     if bucket_cyl.base == 'lift_arm':
         f_a = pins['F'] - pins['A']
@@ -660,10 +745,12 @@ def _placement(mech: Mechanism, pins: dict[str, np.ndarray], lift: Cylinder,
         arm_pivot=arm_pivot,
         x4_offset=_wrap(x4 - mech.initial.theta2), tip=(float(tip[0]), float(tip[1])),
         heel=(float(heel[0]), float(heel[1])), psi_flat=psi_flat, facing=facing,
-        ground_z=ground_z, front_x=front_x, lift_cylinder=lift, bucket_cylinder=bucket_cyl,
-        bucket=bucket, outline=outline,
+        ground_z=layout.ground_z, front_x=front_x, lift_cylinder=lift,
+        bucket_cylinder=bucket_cyl, bucket=bucket, outline=outline,
         pins={k: (float(v[0]), float(v[1])) for k, v in pins.items()},
-        assumptions=tuple(assumptions), carry_height=carry)
+        assumptions=tuple(assumptions), carry_height=layout.carry_height,
+        relief_pressure=layout.relief_pressure, bodies=layout.bodies, machine=layout.machine,
+        lift_arms=layout.lift_arms, bellcranks=layout.bellcranks)
 
 
 #: Samples per cylinder stroke in the working-range check.

@@ -17,7 +17,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from wheel_loader_kinematics.loader.hinge import Linkage, linkage_from_hinge_dict, PIN_NAMES
+from wheel_loader_kinematics.loader.hinge import (
+    layout_with,
+    Linkage,
+    linkage_from_layout,
+    PIN_NAMES,
+    read_layout,
+)
 from wheel_loader_kinematics.optimize.spec import CYLINDERS, Spec
 
 __all__ = ['Variable', 'description_of', 'linkage_of_vector', 'start_vector', 'variables']
@@ -80,26 +86,45 @@ def start_vector(spec: Spec) -> np.ndarray:
     return np.array(values)
 
 
-def description_of(spec: Spec, x: Any, name: str | None = None) -> dict[str, Any]:
-    """Return the hinge-point description (plain data, metres) of design vector ``x``."""
-    data = dict(spec.description)          # the sections changed below are copied
-    for name in {v.target for v in variables(spec) if v.kind != 'pin'}:
-        data[name] = dict(data[name])
-    data['name'] = name or f'{spec.linkage.name}_optimised'
-    data['hinge_points'] = {k: [float(v[0]), float(v[1])]
-                            for k, v in data['hinge_points'].items()}
+def _changes(spec: Spec, x: Any) -> tuple[dict[str, list[float]], dict[str, dict[str, Any]]]:
+    """
+    Pins and cylinders of the start's description that design vector ``x`` changes.
+
+    Returns ({pin: [x, z]}, {cylinder: its whole mapping}), in the
+    description's units; a chosen bore keeps the start's rod-to-bore ratio.
+    """
+    data = spec.description
+    pins: dict[str, list[float]] = {}
+    cylinders: dict[str, dict[str, Any]] = {}
     for var, value in zip(variables(spec), np.asarray(x, dtype=float), strict=True):
         if var.kind == 'pin':
-            data['hinge_points'][var.target][var.axis] = float(value)
-        elif var.kind == 'bore':
-            cyl = data[var.target]
+            pin = pins.setdefault(var.target, [float(v) for v in
+                                               data['hinge_points'][var.target]])
+            pin[var.axis] = float(value)
+            continue
+        cyl = cylinders.setdefault(var.target, dict(data[var.target]))
+        if var.kind == 'bore':
             bore = _bore(var, float(value))
             old = float(cyl.get('bore', 0.0))
             if old > 0.0 and 'rod' in cyl:
                 cyl['rod'] = float(cyl['rod']) * bore / old
             cyl['bore'] = bore
         else:
-            data[var.target][var.kind] = float(value)
+            cyl[var.kind] = float(value)
+    return pins, cylinders
+
+
+def _design_name(spec: Spec) -> str:
+    return f'{spec.linkage.name}_optimised'
+
+
+def description_of(spec: Spec, x: Any, name: str | None = None) -> dict[str, Any]:
+    """Return the hinge-point description (plain data, metres) of design vector ``x``."""
+    pins, cylinders = _changes(spec, x)
+    data = {**spec.description, **cylinders}
+    data['name'] = name or _design_name(spec)
+    data['hinge_points'] = {k: [float(v[0]), float(v[1])]
+                            for k, v in data['hinge_points'].items()} | pins
     return data
 
 
@@ -107,11 +132,16 @@ def linkage_of_vector(spec: Spec, x: Any, check_range: bool = True) -> Linkage:
     """
     Build the Linkage of design vector ``x`` (every check of a description applies).
 
-    Raises :class:`~wheel_loader_kinematics.mechanism.MechanismError` when
-    the vector is no buildable loader (coincident pins, a layout at a dead
+    The Linkage of :func:`description_of` (the same to the last bit), built
+    from the start's description read once (``spec.layout``) with the pins
+    and cylinders of ``x``.  Raises
+    :class:`~wheel_loader_kinematics.mechanism.MechanismError` when the
+    vector is no buildable loader (coincident pins, a layout at a dead
     point, a cylinder outside its stroke at the layout, strokes that cannot
     be followed; ``check_range=False`` leaves the last check to the caller,
     e.g. :func:`~wheel_loader_kinematics.loader.batch.working_ranges_close`).
     """
-    return linkage_from_hinge_dict(description_of(spec, x), source='design',
-                                   check_range=check_range)
+    layout = spec.layout or read_layout(spec.description, source='design')
+    pins, cylinders = _changes(spec, x)
+    return linkage_from_layout(layout_with(layout, pins, cylinders, name=_design_name(spec)),
+                               check_range=check_range)

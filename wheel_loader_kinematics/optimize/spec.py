@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from wheel_loader_kinematics.descriptions import builtin_names, description_data, load_linkage
-from wheel_loader_kinematics.loader.hinge import Linkage, PIN_NAMES
+from wheel_loader_kinematics.loader.hinge import HingeLayout, Linkage, PIN_NAMES, read_layout
 from wheel_loader_kinematics.mechanism import MechanismError, read_yaml, refuse_unknown
 
 __all__ = ['Bound', 'CylinderChoice', 'Objective', 'Spec', 'SpecError', 'figure_paths',
@@ -93,6 +93,8 @@ class Spec:
     generations: int
     source: str = '<spec>'
     start_metrics: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    #: The start's description read once (what every design changes pins and cylinders of).
+    layout: HingeLayout | None = field(default=None, compare=False, repr=False)
 
 
 def _number(value: Any, where: str, *, positive: bool = False,
@@ -327,4 +329,5 @@ def spec_from_dict(data: Any, source: str = '<spec>', base: Path | None = None) 
                 cylinders=cylinders, constraints=tuple(constraints),
                 objectives=tuple(objectives), clearance=clearance, dead_length=dead,
                 cushion=cushion, stops=stops, tyre_radius=tyre, population=population,
-                generations=generations, source=source, start_metrics=metrics)
+                generations=generations, source=source, start_metrics=metrics,
+                layout=read_layout(description, source='design'))
