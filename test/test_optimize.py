@@ -287,6 +287,36 @@ def test_batched_figures_equal_design_metrics_design_by_design(spec):
     assert compared > 40 * len(linkages)
 
 
+def _same_numbers(a, b, where='batch'):
+    """Compare two stacked batches field by field, arrays exactly (shape and values)."""
+    import dataclasses
+
+    if isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b), where
+    elif isinstance(a, tuple):
+        assert isinstance(b, tuple) and len(a) == len(b), where
+        for i, (u, w) in enumerate(zip(a, b, strict=True)):
+            _same_numbers(u, w, f'{where}[{i}]')
+    elif dataclasses.is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _same_numbers(getattr(a, f.name), getattr(b, f.name), f'{where}.{f.name}')
+    else:
+        assert a == b, where
+
+
+def test_rows_of_a_stacked_batch_are_the_stack_of_those_designs(spec):
+    from wheel_loader_kinematics.loader.batch import batch_rows
+
+    linkages = [lk for _, lk in _random_designs(spec, 7, seed=9)]
+    batch = stack_linkages(linkages)
+    for rows in ([4, 1, 6], [2], slice(1, 5), slice(5, 64)):
+        picked = linkages[rows] if isinstance(rows, slice) else [linkages[i] for i in rows]
+        _same_numbers(batch_rows(batch, rows), stack_linkages(picked))
+    with pytest.raises(AssertionError):
+        _same_numbers(batch_rows(batch, [1, 4]), stack_linkages([linkages[4], linkages[1]]))
+
+
 def test_a_population_evaluated_as_one_batch_equals_the_designs_one_by_one(spec):
     rng = np.random.default_rng(8)
     v = variables(spec)

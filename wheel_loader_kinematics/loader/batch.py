@@ -25,6 +25,7 @@ design_metrics.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import dataclasses
 import math
 from typing import Any
 
@@ -56,7 +57,7 @@ from wheel_loader_kinematics.loader.statics import (
 )
 from wheel_loader_kinematics.mechanism import Branch, Mechanism, PrintedConfiguration
 
-__all__ = ['BATCH_FIGURES', 'batch_metrics', 'stack_linkages', 'structure_key',
+__all__ = ['BATCH_FIGURES', 'batch_metrics', 'batch_rows', 'stack_linkages', 'structure_key',
            'loops_close', 'theta2_at_pin_height', 'track_forward_batch',
            'working_ranges_close']
 
@@ -153,6 +154,29 @@ def stack_linkages(linkages: Sequence[Linkage]) -> Linkage:
         arm_pivot=pair(lambda lk: lk.arm_pivot))
 
 
+def _rows_of(value: Any, rows: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value[rows]
+    if isinstance(value, tuple):
+        return tuple(_rows_of(v, rows) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return type(value)(**{f.name: _rows_of(getattr(value, f.name), rows)
+                              for f in dataclasses.fields(value) if f.init})
+    return value
+
+
+def batch_rows(batch: Linkage, rows: Any) -> Linkage:
+    """
+    Return designs ``rows`` (indices or a slice) of a stacked batch, as a batch.
+
+    The same numbers as :func:`stack_linkages` of those designs, taken from
+    the (N, 1) arrays instead of the designs one by one.
+    """
+    if isinstance(rows, slice):
+        return _rows_of(batch, rows)
+    return _rows_of(batch, np.asarray(rows, dtype=np.intp))
+
+
 def loops_close(mech: Mechanism, r3: np.ndarray, r8: np.ndarray) -> np.ndarray:
     """
     Tell per design (row) whether every pose of (N, S) cylinder lengths closes all three loops.
@@ -180,9 +204,10 @@ def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
     # Blocks of about 16384 poses (compound's block): the temporaries stay in cache.
     block = max(1, 16384 // RANGE_SAMPLES ** 2)
     for members in groups.values():
+        group = stack_linkages([linkages[i] for i in members])
         for start in range(0, len(members), block):
             rows = members[start:start + block]
-            m = stack_linkages([linkages[i] for i in rows]).mechanism
+            m = batch_rows(group, slice(start, start + block)).mechanism
             r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], RANGE_SAMPLES, axis=1)
             r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], RANGE_SAMPLES, axis=1)
             ok[rows] = loops_close(m, np.repeat(r3, RANGE_SAMPLES, axis=1),

@@ -31,6 +31,7 @@ from wheel_loader_kinematics.loader.batch import (
     _Fallback,
     BATCH_FIGURES,
     batch_metrics,
+    batch_rows,
     stack_linkages,
     structure_key,
     working_ranges_close,
@@ -103,19 +104,21 @@ def _figures_one(linkage: Linkage, paths: list[str]) -> np.ndarray:
     return np.array([math.nan if v is None else float(v) for v in values])
 
 
-def _batch_rows(linkages: list[Linkage], compute: Any, one: Any) -> list[np.ndarray]:
+def _batch_rows(linkages: list[Linkage], batch: Linkage, compute: Any,
+                one: Any) -> list[np.ndarray]:
     """
     Run ``compute`` on the stacked batch; designs it leaves out go to ``one`` alone.
 
-    After a fallback the rest is retried in halves, so that designs left out
-    one at a time cost a share of the batch, not the whole batch, each.
+    ``batch`` is :func:`stack_linkages` of ``linkages``.  After a fallback
+    the rest is retried in halves, so that designs left out one at a time
+    cost a share of the batch, not the whole batch, each.
     """
     rows: list[np.ndarray | None] = [None] * len(linkages)
     blocks = [list(range(len(linkages)))]
     while blocks:
         todo = blocks.pop()
         try:
-            result = compute(stack_linkages([linkages[i] for i in todo]))
+            result = compute(batch if len(todo) == len(linkages) else batch_rows(batch, todo))
         except _Fallback as fallback:
             out = {int(r) for r in fallback.rows}
             for r in out:
@@ -174,21 +177,26 @@ def evaluate_linkages(spec: Spec, linkages: list[Linkage],
         groups.setdefault(structure_key(linkage), []).append(i)
     fast = batched and all(p in BATCH_FIGURES for p in paths)
 
-    def blocks(size: int) -> list[list[int]]:
-        return [rows[k:k + size] for rows in groups.values() for k in range(0, len(rows), size)]
+    for group in groups.values():
+        stacked = stack_linkages([linkages[i] for i in group]) if batched else None
 
-    for rows in blocks(FIGURE_BLOCK if fast else BLOCK):
-        members = [linkages[i] for i in rows]
-        if fast:
-            figures[rows] = _batch_rows(members, figures_of_batch, figures_of_one)
-        else:
-            figures[rows] = [figures_of_one(lk) for lk in members]
-    for rows in blocks(BLOCK):
-        members = [linkages[i] for i in rows]
-        if batched:
-            margins[rows] = _batch_rows(members, checks_of_batch, checks_of_one)
-        else:
-            margins[rows] = [checks_of_one(lk) for lk in members]
+        def blocks(size: int, group: list[int] = group) -> list[tuple[list[int], slice]]:
+            return [(group[k:k + size], slice(k, k + size)) for k in range(0, len(group), size)]
+
+        for rows, part in blocks(FIGURE_BLOCK if fast else BLOCK):
+            members = [linkages[i] for i in rows]
+            if fast:
+                figures[rows] = _batch_rows(members, batch_rows(stacked, part),
+                                            figures_of_batch, figures_of_one)
+            else:
+                figures[rows] = [figures_of_one(lk) for lk in members]
+        for rows, part in blocks(BLOCK):
+            members = [linkages[i] for i in rows]
+            if batched:
+                margins[rows] = _batch_rows(members, batch_rows(stacked, part),
+                                            checks_of_batch, checks_of_one)
+            else:
+                margins[rows] = [checks_of_one(lk) for lk in members]
     return figures, margins
 
 
