@@ -200,6 +200,37 @@ def test_polygon_and_circle_distances_in_closed_form():
     assert checks._circle_distance(square[:, None, :], np.array([0.5, 0.5]), 0.1).item() < 0
 
 
+def test_least_distance_over_the_poses_is_the_minimum_of_every_pose():
+    """The coarse-then-bounded search against the distance at every pose, to the last bit."""
+    rng = np.random.default_rng(17)
+    square = np.array([[0.0, 0.0], [0.4, 0.0], [0.4, 0.3], [0.0, 0.3]])
+    triangle = np.array([[1.0, 1.0], [1.6, 1.1], [1.2, 1.7]])
+    n, poses = 12, 241
+    s = np.linspace(0.0, 1.0, poses)
+    # Rigid motions: a sweep past the triangle with the closest approach anywhere,
+    # some passing through it (distance 0), turning as they go.
+    centre = rng.uniform(0.2, 0.8, n)[:, None]
+    offset = rng.uniform(-0.9, 0.2, n)[:, None]
+    angle = rng.uniform(-3.0, 3.0, n)[:, None] * s
+    x0, z0 = 2.6 * s - 1.0, offset + 4.0 * (s - centre) ** 2 + 0.5
+    c, d = np.cos(angle), np.sin(angle)
+    body = [(x0 + c * u - d * w, z0 + d * u + c * w) for u, w in square]
+    fixed = [(np.full((n, 1), u), np.full((n, 1), w)) for u, w in triangle]
+    every = np.min(checks._polygon_distance(body, fixed), axis=-1)
+    got = checks._least_distance(body, fixed)
+    assert np.array_equal(got, every)
+    assert (every == 0.0).any() and (every > 0.0).any()
+    # The minimum pose is off the coarse grid for most designs: the bound does the work.
+    at = np.argmin(checks._polygon_distance(body, fixed), axis=-1)
+    assert np.count_nonzero(at % checks.COARSE_STRIDE) >= n // 2
+    # A jump between coarse poses: 0.2 m at pose 68, every coarse pose >= 0.5 m away.
+    gap = np.full((1, poses), 1.0)
+    gap[0, 120], gap[0, 68] = 0.5, 0.2
+    body = [(0.6 - gap + u, np.full((1, poses), 1.0) + w) for u, w in square]
+    fixed = [(np.full((1, 1), u), np.full((1, 1), w)) for u, w in triangle]
+    assert checks._least_distance(body, fixed)[0] == pytest.approx(0.2, abs=1e-15)
+
+
 def test_loader_5t_meets_every_hand_check_and_the_margins_are_its_geometry(spec):
     linkage = load_linkage('loader_5t')
     stops = spec_stops(spec)

@@ -215,6 +215,53 @@ def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
                    *first, *second)
 
 
+#: Poses apart at which :func:`_least_distance` evaluates every distance first.
+COARSE_STRIDE = 8
+#: Round-off allowance (m) of the bound in :func:`_least_distance`.
+_BOUND_SLACK = 1e-9
+
+
+def _least_distance(body: list[XZ], fixed: list[XZ]) -> np.ndarray:
+    """
+    Smallest :func:`polygon_distance` of a rigid ``body`` to a ``fixed`` polygon over the poses.
+
+    ``body``'s vertices are (N, S) (S poses along the last axis), ``fixed``'s
+    the same at every pose.  Exact: the distance at every
+    :data:`COARSE_STRIDE`-th pose, then at each pose the coarse one next to
+    it cannot rule out.  Between two poses the distance of two sets changes
+    by no more than either moves (the distance is 1-Lipschitz in the
+    Hausdorff distance), and a rigid motion moves no point of a polygon
+    further than its farthest-moving vertex (the displacement is affine in
+    the point), so a pose whose coarse neighbour's distance less that
+    displacement exceeds the smallest coarse distance cannot hold the
+    minimum.  The distances computed are the same as over every pose, so
+    the minimum is the same to the last bit.  Returns (N,).
+    """
+    n, poses = np.broadcast_shapes(*(np.shape(c) for v in body for c in v))
+    fit = all(np.shape(c)[-1:] == (1,) for v in fixed for c in v) \
+        and all(np.isfinite(c).all() for v in (*body, *fixed) for c in v)
+    if poses <= 2 * COARSE_STRIDE or not fit:
+        return np.min(_polygon_distance(body, fixed), axis=-1)
+    coarse = np.unique(np.r_[np.arange(0, poses, COARSE_STRIDE), poses - 1])
+    s = np.arange(poses)
+    nearest = np.abs(s[:, None] - coarse[None, :]).argmin(axis=1)   # into coarse
+    least = _polygon_distance([(x[:, coarse], z[:, coarse]) for x, z in body],
+                              [(x[:, :1], z[:, :1]) for x, z in fixed])
+    smallest = np.min(least, axis=1)
+    moved = np.max([np.hypot(x - x[:, coarse[nearest]], z - z[:, coarse[nearest]])
+                    for x, z in body], axis=0)
+    maybe = ~(least[:, nearest] - moved - _BOUND_SLACK > smallest[:, None])
+    maybe[:, coarse] = False
+    rows, cols = np.nonzero(maybe)
+    if rows.size:
+        found = _polygon_distance([(x[rows, cols], z[rows, cols]) for x, z in body],
+                                  [(x[rows, 0], z[rows, 0]) for x, z in fixed])
+        every = np.full((n, poses), np.inf)
+        every[rows, cols] = found
+        smallest = np.minimum(smallest, np.min(every, axis=1))
+    return smallest
+
+
 def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
     with np.errstate(divide='ignore', invalid='ignore'):
         d = np.min([edge.distance(centre) for edge in _ring(vertices)], axis=0)
@@ -377,8 +424,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
             _circle_ring(polygon, centre, tyre_radius), axis=-1) - clearance
         frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
         frame = [pins[k] for k in frame_pins]
-        out['interference.bucket_frame'] = np.min(_polygon_distance(polygon, frame),
-                                                  axis=-1) - clearance
+        out['interference.bucket_frame'] = _least_distance(polygon, frame) - clearance
         arm = (('A', 'F'), ('F', 'O5'))
 
         def against_arm(p: str, q: str, skip: str = '') -> np.ndarray:
