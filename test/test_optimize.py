@@ -220,6 +220,11 @@ def test_least_distance_over_the_poses_is_the_minimum_of_every_pose():
     got = checks._least_distance(body, fixed)
     assert np.array_equal(got, every)
     assert (every == 0.0).any() and (every > 0.0).any()
+    # The same against a circle (signed: negative where it overlaps the body).
+    wheel = (np.full((n, 1), 1.2), np.full((n, 1), 1.1))
+    every = np.min(checks._circle_ring(body, wheel, 0.25), axis=-1)
+    assert np.array_equal(checks._least_circle_distance(body, wheel, 0.25), every)
+    assert (every < 0.0).any() and (every > 0.0).any()
     # The minimum pose is off the coarse grid for most designs: the bound does the work.
     at = np.argmin(checks._polygon_distance(body, fixed), axis=-1)
     assert np.count_nonzero(at % checks.COARSE_STRIDE) >= n // 2
@@ -229,6 +234,17 @@ def test_least_distance_over_the_poses_is_the_minimum_of_every_pose():
     body = [(0.6 - gap + u, np.full((1, poses), 1.0) + w) for u, w in square]
     fixed = [(np.full((1, 1), u), np.full((1, 1), w)) for u, w in triangle]
     assert checks._least_distance(body, fixed)[0] == pytest.approx(0.2, abs=1e-15)
+    # ... and a turn between coarse poses that swings a far corner onto a circle (the
+    # body drifting away from it, so that no coarse pose comes as near).
+    turn = np.zeros((1, poses))
+    turn[0, 68] = 0.6
+    c, d = np.cos(turn), np.sin(turn)
+    body = [(c * u - d * w, d * u + c * w - 0.2 * s) for u, w in 4.0 * square]
+    wheel = (np.full((1, 1), 0.9), np.full((1, 1), 2.1))
+    every = np.min(checks._circle_ring(body, wheel, 0.1), axis=-1)
+    coarse = np.min(checks._circle_ring(body, wheel, 0.1)[:, ::checks.COARSE_STRIDE], axis=-1)
+    assert every[0] < coarse[0] - 0.1
+    assert np.array_equal(checks._least_circle_distance(body, wheel, 0.1), every)
 
 
 def test_loader_5t_meets_every_hand_check_and_the_margins_are_its_geometry(spec):

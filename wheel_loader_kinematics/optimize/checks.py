@@ -215,51 +215,90 @@ def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
                    *first, *second)
 
 
-#: Poses apart at which :func:`_least_distance` evaluates every distance first.
+#: Poses apart at which :func:`_least_over_poses` evaluates every distance first.
 COARSE_STRIDE = 8
-#: Round-off allowance (m) of the bound in :func:`_least_distance`.
+#: Round-off allowance (m) of the bounds in :func:`_least_over_poses`.
 _BOUND_SLACK = 1e-9
+
+
+def _least_over_poses(distance: Any, body: list[XZ], fixed: list[XZ], reach: Any) -> np.ndarray:
+    """
+    Smallest ``distance(body, fixed)`` over the poses of a rigid ``body`` (N, S), per design.
+
+    ``fixed`` holds points the same at every pose, (N, 1) each.  Exact: the
+    distance at every :data:`COARSE_STRIDE`-th pose, then at each pose that
+    the coarse pose next to it cannot rule out.  ``reach(ref)`` bounds, per
+    pose, how much the distance can differ from that at pose ``ref`` (an
+    index per pose); a pose whose coarse neighbour's distance less that
+    bound exceeds the smallest coarse distance cannot hold the minimum.  The
+    distances computed are those over every pose, so the minimum is the
+    same to the last bit.  Returns (N,).
+    """
+    n, poses = np.broadcast_shapes(*(np.shape(c) for v in body for c in v))
+    fit = all(np.shape(c)[-1:] == (1,) for v in fixed for c in v) \
+        and all(np.isfinite(c).all() for v in (*body, *fixed) for c in v)
+    if poses <= 2 * COARSE_STRIDE or not fit:
+        return np.min(distance(body, fixed), axis=-1)
+    coarse = np.unique(np.r_[np.arange(0, poses, COARSE_STRIDE), poses - 1])
+    nearest = np.abs(np.arange(poses)[:, None] - coarse[None, :]).argmin(axis=1)
+    least = distance([(x[:, coarse], z[:, coarse]) for x, z in body],
+                     [(x[:, :1], z[:, :1]) for x, z in fixed])
+    smallest = np.min(least, axis=1)
+    bound = reach(coarse[nearest])
+    maybe = ~(least[:, nearest] - bound - _BOUND_SLACK > smallest[:, None])
+    maybe[:, coarse] = False
+    rows, cols = np.nonzero(maybe)
+    if rows.size:
+        found = distance([(x[rows, cols], z[rows, cols]) for x, z in body],
+                         [(x[rows, 0], z[rows, 0]) for x, z in fixed])
+        every = np.full((n, poses), np.inf)
+        every[rows, cols] = found
+        smallest = np.minimum(smallest, np.min(every, axis=1))
+    return smallest
 
 
 def _least_distance(body: list[XZ], fixed: list[XZ]) -> np.ndarray:
     """
     Smallest :func:`polygon_distance` of a rigid ``body`` to a ``fixed`` polygon over the poses.
 
-    ``body``'s vertices are (N, S) (S poses along the last axis), ``fixed``'s
-    the same at every pose.  Exact: the distance at every
-    :data:`COARSE_STRIDE`-th pose, then at each pose the coarse one next to
-    it cannot rule out.  Between two poses the distance of two sets changes
-    by no more than either moves (the distance is 1-Lipschitz in the
-    Hausdorff distance), and a rigid motion moves no point of a polygon
-    further than its farthest-moving vertex (the displacement is affine in
-    the point), so a pose whose coarse neighbour's distance less that
-    displacement exceeds the smallest coarse distance cannot hold the
-    minimum.  The distances computed are the same as over every pose, so
-    the minimum is the same to the last bit.  Returns (N,).
+    Between two poses the distance of two sets changes by no more than
+    either moves (it is 1-Lipschitz in the Hausdorff distance), and a rigid
+    motion moves no point of a polygon further than its farthest-moving
+    vertex (the displacement is affine in the point): the bound of
+    :func:`_least_over_poses`.
     """
-    n, poses = np.broadcast_shapes(*(np.shape(c) for v in body for c in v))
-    fit = all(np.shape(c)[-1:] == (1,) for v in fixed for c in v) \
-        and all(np.isfinite(c).all() for v in (*body, *fixed) for c in v)
-    if poses <= 2 * COARSE_STRIDE or not fit:
-        return np.min(_polygon_distance(body, fixed), axis=-1)
-    coarse = np.unique(np.r_[np.arange(0, poses, COARSE_STRIDE), poses - 1])
-    s = np.arange(poses)
-    nearest = np.abs(s[:, None] - coarse[None, :]).argmin(axis=1)   # into coarse
-    least = _polygon_distance([(x[:, coarse], z[:, coarse]) for x, z in body],
-                              [(x[:, :1], z[:, :1]) for x, z in fixed])
-    smallest = np.min(least, axis=1)
-    moved = np.max([np.hypot(x - x[:, coarse[nearest]], z - z[:, coarse[nearest]])
-                    for x, z in body], axis=0)
-    maybe = ~(least[:, nearest] - moved - _BOUND_SLACK > smallest[:, None])
-    maybe[:, coarse] = False
-    rows, cols = np.nonzero(maybe)
-    if rows.size:
-        found = _polygon_distance([(x[rows, cols], z[rows, cols]) for x, z in body],
-                                  [(x[rows, 0], z[rows, 0]) for x, z in fixed])
-        every = np.full((n, poses), np.inf)
-        every[rows, cols] = found
-        smallest = np.minimum(smallest, np.min(every, axis=1))
-    return smallest
+    def reach(ref: np.ndarray) -> np.ndarray:
+        return np.max([np.hypot(x - x[:, ref], z - z[:, ref]) for x, z in body], axis=0)
+
+    return _least_over_poses(_polygon_distance, body, fixed, reach)
+
+
+def _least_circle_distance(body: list[XZ], centre: XZ, radius: float) -> np.ndarray:
+    """
+    Smallest :func:`_circle_distance` of a rigid ``body`` to a fixed circle over the poses.
+
+    The signed distance of the centre to the outline is 1-Lipschitz in the
+    centre's position in the body, and between two poses that moves by the
+    displacement of the body point at the centre: that of vertex 0 plus
+    the turn (the change in direction of vertex 0 -> 1, |R - I| <= |turn|)
+    times the centre's distance to vertex 0 (the displacement is affine).
+    """
+    (x0, z0), (x1, z1) = body[0], body[1]
+    cx, cz = centre
+    heading = np.arctan2(z1 - z0, x1 - x0)
+    lever = np.hypot(cx - x0, cz - z0)
+    distinct = bool(np.all(np.hypot(x1 - x0, z1 - z0) > 1e-3))
+
+    def reach(ref: np.ndarray) -> np.ndarray:
+        if not distinct:                    # no direction to measure the turn by
+            return np.full(np.shape(x0), np.inf)
+        turn = np.abs(np.angle(np.exp(1j * (heading - heading[:, ref]))))
+        return np.hypot(x0 - x0[:, ref], z0 - z0[:, ref]) + turn * lever
+
+    def distance(vertices: list[XZ], fixed: list[XZ]) -> Any:
+        return _circle_ring(vertices, fixed[0], radius)
+
+    return _least_over_poses(distance, body, [centre], reach)
 
 
 def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
@@ -420,8 +459,8 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
         pins, polygon = _pins_and_bucket(batch, cycle)
         centre = np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
                                      batch.ground_z + tyre_radius)
-        out['interference.bucket_tyre'] = np.min(
-            _circle_ring(polygon, centre, tyre_radius), axis=-1) - clearance
+        out['interference.bucket_tyre'] = _least_circle_distance(
+            polygon, centre, tyre_radius) - clearance
         frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
         frame = [pins[k] for k in frame_pins]
         out['interference.bucket_frame'] = _least_distance(polygon, frame) - clearance
