@@ -528,7 +528,10 @@ def linkage_from_layout(layout: HingeLayout, *, check_range: bool = True) -> Lin
     source, pins = layout.source, layout.pins
     where = f'{source}: hinge_points'
     names = list(pins)
-    for i, a in enumerate(names):
+    xz = np.array([pins[k] for k in names])
+    apart = np.hypot(*(xz[:, None, :] - xz[None, :, :]).transpose(2, 0, 1))
+    near = np.any(np.triu(apart < 2.0 * COINCIDENT, 1))    # else no pair can be closer
+    for i, a in enumerate(names if near else ()):
         for b in names[i + 1:]:
             if {a, b} == {'A', 'D'} or 'heel' in (a, b):
                 continue
@@ -732,7 +735,10 @@ def _placement(mech: Mechanism, layout: HingeLayout, front_x: float) -> Linkage:
             return None
         return tuple(float(v) for v in _rotate(point - o5, -psi0))
 
-    outline = tuple(local(p) for p in layout.outline)
+    outline: tuple[tuple[float, float], ...] = ()
+    if layout.outline:   # every point at once, each as local() turns it
+        u, w = _rotate((np.array(layout.outline) - o5).T, -psi0)
+        outline = tuple(zip(u.tolist(), w.tolist(), strict=True))
     bucket = replace(layout.bucket, load_point=local(layout.load_point),
                      mass_point=local(layout.mass_point))
     lift, bucket_cyl = layout.lift_cylinder, layout.bucket_cylinder
