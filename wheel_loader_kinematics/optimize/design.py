@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from wheel_loader_kinematics.compound import KinematicsError
 from wheel_loader_kinematics.loader.hinge import (
     layout_with,
     Linkage,
@@ -24,9 +25,11 @@ from wheel_loader_kinematics.loader.hinge import (
     PIN_NAMES,
     read_layout,
 )
+from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.optimize.spec import CYLINDERS, Spec
 
-__all__ = ['Variable', 'description_of', 'linkage_of_vector', 'start_vector', 'variables']
+__all__ = ['Variable', 'description_of', 'design_linkages', 'linkage_of_vector', 'start_vector',
+           'variables']
 
 
 @dataclass(frozen=True)
@@ -86,17 +89,19 @@ def start_vector(spec: Spec) -> np.ndarray:
     return np.array(values)
 
 
-def _changes(spec: Spec, x: Any) -> tuple[dict[str, list[float]], dict[str, dict[str, Any]]]:
+def _changes(spec: Spec, x: Any, entries: list[Variable] | None = None
+             ) -> tuple[dict[str, list[float]], dict[str, dict[str, Any]]]:
     """
     Pins and cylinders of the start's description that design vector ``x`` changes.
 
     Returns ({pin: [x, z]}, {cylinder: its whole mapping}), in the
     description's units; a chosen bore keeps the start's rod-to-bore ratio.
+    ``entries`` is :func:`variables` of the SPEC, if already at hand.
     """
     data = spec.description
     pins: dict[str, list[float]] = {}
     cylinders: dict[str, dict[str, Any]] = {}
-    for var, value in zip(variables(spec), np.asarray(x, dtype=float), strict=True):
+    for var, value in zip(entries or variables(spec), np.asarray(x, dtype=float), strict=True):
         if var.kind == 'pin':
             pin = pins.setdefault(var.target, [float(v) for v in
                                                data['hinge_points'][var.target]])
@@ -141,7 +146,27 @@ def linkage_of_vector(spec: Spec, x: Any, check_range: bool = True) -> Linkage:
     be followed; ``check_range=False`` leaves the last check to the caller,
     e.g. :func:`~wheel_loader_kinematics.loader.batch.working_ranges_close`).
     """
+    return design_linkages(spec, [x], check_range=check_range, raise_=True)[0]
+
+
+def design_linkages(spec: Spec, population: Any, check_range: bool = True,
+                    raise_: bool = False) -> list[Linkage | None]:
+    """
+    Build the Linkage of every design vector of a population, None for one that is no loader.
+
+    :func:`linkage_of_vector` row by row, the SPEC's reading done once;
+    ``raise_`` raises the first design's error instead of giving None.
+    """
     layout = spec.layout or read_layout(spec.description, source='design')
-    pins, cylinders = _changes(spec, x)
-    return linkage_from_layout(layout_with(layout, pins, cylinders, name=_design_name(spec)),
-                               check_range=check_range)
+    entries, name = variables(spec), _design_name(spec)
+    out: list[Linkage | None] = []
+    for x in population:
+        try:
+            pins, cylinders = _changes(spec, x, entries)
+            out.append(linkage_from_layout(layout_with(layout, pins, cylinders, name=name),
+                                           check_range=check_range))
+        except (MechanismError, KinematicsError, ValueError):
+            if raise_:
+                raise
+            out.append(None)
+    return out

@@ -37,7 +37,6 @@ from wheel_loader_kinematics.loader.batch import (
     working_ranges_close,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
-from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.optimize.checks import (
     CHECK_NAMES,
     default_stops,
@@ -45,7 +44,7 @@ from wheel_loader_kinematics.optimize.checks import (
     duty_cycle_of_one,
     hand_checks,
 )
-from wheel_loader_kinematics.optimize.design import linkage_of_vector
+from wheel_loader_kinematics.optimize.design import design_linkages
 from wheel_loader_kinematics.optimize.spec import lookup, Spec
 
 __all__ = ['Evaluation', 'constraint_names', 'evaluate', 'figure_list', 'spec_stops',
@@ -216,12 +215,12 @@ def evaluate(spec: Spec, population: Any, *, batched: bool = True) -> Evaluation
     margins = np.full((len(x), len(names)), math.nan)
     built: list[int] = []
     linkages: list[Linkage] = []
-    for i, row in enumerate(x):
-        try:
-            linkages.append(linkage_of_vector(spec, row, check_range=not batched))
-            built.append(i)
-        except (MechanismError, KinematicsError, ValueError):
+    for i, linkage in enumerate(design_linkages(spec, x, check_range=not batched)):
+        if linkage is None:
             margins[i, 0] = -1.0
+        else:
+            linkages.append(linkage)
+            built.append(i)
     if batched and linkages:   # the working-range check of every design at once
         closes = working_ranges_close(linkages)
         for i in np.flatnonzero(~closes):
