@@ -418,12 +418,35 @@ def _r3_of_theta2(m: Mechanism, theta2: np.ndarray) -> np.ndarray:
                               check_stroke=False).r3)
 
 
-def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41) -> dict[str, np.ndarray]:
-    """metrics.levelling over a batch, bucket cylinder held at (N, 1) lengths ``r8``."""
+#: Lift sweeps already solved in one batch_metrics call, by their held bucket-cylinder lengths.
+_Sweeps = dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray, State]]
+
+
+def _lift_sweep(batch: Linkage, r8: np.ndarray, samples: int,
+                sweeps: _Sweeps | None) -> tuple[np.ndarray, np.ndarray, State]:
+    """
+    Solve the full lift over ``samples`` lift lengths, bucket cylinder held at (N, 1) ``r8``.
+
+    (r3, r8, state) of the (N, S) grid; solved once per call of
+    :func:`batch_metrics` (``sweeps``), as the levelling at full rollback and
+    the statics hold the bucket cylinder at the same length.
+    """
+    key = (samples, np.ascontiguousarray(r8, dtype=float).tobytes())
+    if sweeps is not None and key in sweeps:
+        return sweeps[key]
     m = batch.mechanism
     r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], samples, axis=1)
     r8g = np.broadcast_to(r8, r3.shape).copy()
-    state = track_forward_batch(batch, r3, r8g)
+    out = (r3, r8g, track_forward_batch(batch, r3, r8g))
+    if sweeps is not None:
+        sweeps[key] = out
+    return out
+
+
+def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41,
+               sweeps: _Sweeps | None = None) -> dict[str, np.ndarray]:
+    """metrics.levelling over a batch, bucket cylinder held at (N, 1) lengths ``r8``."""
+    r3, r8g, state = _lift_sweep(batch, r8, samples, sweeps)
     beta = np.unwrap(np.asarray(bucket_angle(batch, state)), axis=1)
     out: dict[str, np.ndarray] = {}
     for kind in ('max', 'min'):
@@ -439,7 +462,8 @@ def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41) -> dict[str, n
             'change': beta[:, -1] - beta[:, 0], 'range': out['max'] - out['min'], **out}
 
 
-def _statics(batch: Linkage, samples: int = 41) -> dict[str, np.ndarray]:
+def _statics(batch: Linkage, samples: int = 41,
+             sweeps: _Sweeps | None = None) -> dict[str, np.ndarray]:
     """metrics._statics_summary over a batch (no member weights)."""
     m = batch.mechanism
     lift, bucket = batch.cylinders()
@@ -447,9 +471,7 @@ def _statics(batch: Linkage, samples: int = 41) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {'load_mass': mass[:, 0],
                                   'relief_pressure': batch.relief_pressure[:, 0]}
     force = payload_force(batch, mass)
-    r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], samples, axis=1)
-    r8 = np.broadcast_to(m.r8_max, r3.shape).copy()
-    sweep = track_forward_batch(batch, r3, r8)
+    r3, r8, sweep = _lift_sweep(batch, m.r8_max, samples, sweeps)
     f3, f8 = cylinder_forces(batch, sweep, force, 'load')
 
     def lift_force(s: State) -> Any:
@@ -499,6 +521,7 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     ground = batch.ground_z
     sections = {p.split('.')[0] for p in paths}
     out: dict[str, np.ndarray] = {}
+    sweeps: _Sweeps = {}
     r8ref = _r8_reference(m)
     th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref), (n, 1)).theta2)
     th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref), (n, 1)).theta2)
@@ -558,9 +581,9 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
             if not any(p.startswith(f'levelling.{held}.') for p in paths):
                 continue
             inside = (m.r8_min <= r8) & (r8 <= m.r8_max)
-            lev = _levelling(batch, np.where(inside, r8, m.r8_max))
+            lev = _levelling(batch, np.where(inside, r8, m.r8_max), sweeps=sweeps)
             for key, value in lev.items():
                 out[f'levelling.{held}.{key}'] = np.where(inside[:, 0], value, np.nan)
     if 'statics' in sections:
-        out.update({f'statics.{k}': v for k, v in _statics(batch).items()})
+        out.update({f'statics.{k}': v for k, v in _statics(batch, sweeps=sweeps).items()})
     return {p: np.asarray(out[p], dtype=float).reshape(n) for p in paths}
