@@ -138,19 +138,22 @@ def main() -> None:
     def rate(seconds: float) -> str:
         return f'{n / seconds:10.0f} designs/s  ({seconds:7.3f} s for {n})'
 
-    print('batch path (one core, CPU time):')
-    print(f'  build the Linkages, working range one by one         {rate(t_build)}')
-    print(f'  build the Linkages (design_linkages)                 {rate(t_linkages)}')
-    print(f'  working range, batched                               {rate(t_range)}')
-    print(f'  full batched figure set ({len(BATCH_FIGURES)} figures), one batch   {rate(t_full)}')
-    print(f"  the SPEC's {len(paths)} figures, one batch                     {rate(t_spec)}")
-    print(f'  duty cycles ({BLOCK} designs a block)                   {rate(t_cycles)}')
-    print(f'  hand checks over the duty cycles                     {rate(t_checks)}')
-    print(f"  evaluate(): build + SPEC's figures + checks          {rate(t_eval)}")
-    print(f'  evaluate(): build + full figure set + checks         {rate(t_eval_full)}')
-    print(f'one-design path (measured on {k}, scaled to {n}):')
-    print(f'  evaluate(batched=False)                               {rate(t_alone)}')
-    print(f'  design_metrics alone (every report figure)            {rate(t_dm)}')
+    lines = [
+        ('batch path (one core, CPU time):', None),
+        ('build the Linkages, working range one by one', t_build),
+        ('build the Linkages (design_linkages)', t_linkages),
+        ('working range, batched', t_range),
+        (f'full batched figure set ({len(BATCH_FIGURES)} figures), one batch', t_full),
+        (f"the SPEC's {len(paths)} figures, one batch", t_spec),
+        (f'duty cycles ({BLOCK} designs a block)', t_cycles),
+        ('hand checks over the duty cycles', t_checks),
+        ("evaluate(): build + SPEC's figures + checks", t_eval),
+        ('evaluate(): build + full figure set + checks', t_eval_full),
+        (f'one-design path (measured on {k}, scaled to {n}):', None),
+        ('evaluate(batched=False)', t_alone),
+        ('design_metrics alone (every report figure)', t_dm)]
+    for label, seconds in lines:
+        print(label if seconds is None else f'  {label:50s} {rate(seconds)}')
     print(f'ratios: evaluate batch / one-design {t_alone / t_eval:.1f}x; batched figure set '
           f'/ design_metrics {t_dm / t_full:.1f}x')
 
