@@ -36,6 +36,7 @@ And on the cylinders and stops:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 from typing import Any
 
@@ -221,7 +222,8 @@ COARSE_STRIDE = 8
 _BOUND_SLACK = 1e-9
 
 
-def _least_over_poses(distance: Any, body: list[XZ], fixed: list[XZ], reach: Any) -> np.ndarray:
+def _least_over_poses(distance: Callable[[list[XZ], list[XZ]], Any], body: list[XZ],
+                      fixed: list[XZ], reach: Callable[[np.ndarray], Any]) -> np.ndarray:
     """
     Smallest ``distance(body, fixed)`` over the poses of a rigid ``body`` (N, S), per design.
 
