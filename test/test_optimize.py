@@ -151,6 +151,32 @@ def _brute_segment_distance(p1, p2, q1, q2, n=801):
     return float(np.min(np.hypot(*(a[:, None, :] - b[None, :, :]).transpose(2, 0, 1))))
 
 
+def test_a_design_built_on_the_read_start_is_its_description_loaded(spec):
+    """linkage_of_vector (the start read once) against description_of loaded afresh."""
+    from wheel_loader_kinematics.loader.hinge import linkage_from_hinge_dict
+
+    rng = np.random.default_rng(21)
+    v = variables(spec)
+    low, high = np.array([x.low for x in v]), np.array([x.high for x in v])
+    built = refused = 0
+    for x in low + rng.uniform(size=(60, len(v))) * (high - low):
+        data = description_of(spec, x)
+        assert data['name'] == 'loader_5t_optimised'        # with a bore to choose, too
+        try:
+            want = linkage_from_hinge_dict(data, source='design')
+        except MechanismError as exc:
+            with pytest.raises(MechanismError) as got:
+                linkage_of_vector(spec, x)
+            assert str(got.value) == str(exc)
+            refused += 1
+            continue
+        got = linkage_of_vector(spec, x)
+        assert got == want and got.pins == want.pins and got.bodies == want.bodies
+        assert got.cylinders() == want.cylinders() and got.name == want.name
+        built += 1
+    assert built >= 10 and refused >= 10
+
+
 def test_segment_distance_against_dense_sampling():
     rng = np.random.default_rng(11)
     for _ in range(40):
@@ -172,6 +198,53 @@ def test_polygon_and_circle_distances_in_closed_form():
     assert checks._circle_distance(square[:, None, :], np.array([2.5, 0.5]), 0.5).item() \
         == pytest.approx(1.0, abs=1e-15)
     assert checks._circle_distance(square[:, None, :], np.array([0.5, 0.5]), 0.1).item() < 0
+
+
+def test_least_distance_over_the_poses_is_the_minimum_of_every_pose():
+    """The coarse-then-bounded search against the distance at every pose, to the last bit."""
+    rng = np.random.default_rng(17)
+    square = np.array([[0.0, 0.0], [0.4, 0.0], [0.4, 0.3], [0.0, 0.3]])
+    triangle = np.array([[1.0, 1.0], [1.6, 1.1], [1.2, 1.7]])
+    n, poses = 12, 241
+    s = np.linspace(0.0, 1.0, poses)
+    # Rigid motions: a sweep past the triangle with the closest approach anywhere,
+    # some passing through it (distance 0), turning as they go.
+    centre = rng.uniform(0.2, 0.8, n)[:, None]
+    offset = rng.uniform(-0.9, 0.2, n)[:, None]
+    angle = rng.uniform(-3.0, 3.0, n)[:, None] * s
+    x0, z0 = 2.6 * s - 1.0, offset + 4.0 * (s - centre) ** 2 + 0.5
+    c, d = np.cos(angle), np.sin(angle)
+    body = [(x0 + c * u - d * w, z0 + d * u + c * w) for u, w in square]
+    fixed = [(np.full((n, 1), u), np.full((n, 1), w)) for u, w in triangle]
+    every = np.min(checks._polygon_distance(body, fixed), axis=-1)
+    got = checks._least_distance(body, fixed)
+    assert np.array_equal(got, every)
+    assert (every == 0.0).any() and (every > 0.0).any()
+    # The same against a circle (signed: negative where it overlaps the body).
+    wheel = (np.full((n, 1), 1.2), np.full((n, 1), 1.1))
+    every = np.min(checks._circle_ring(body, wheel, 0.25), axis=-1)
+    assert np.array_equal(checks._least_circle_distance(body, wheel, 0.25), every)
+    assert (every < 0.0).any() and (every > 0.0).any()
+    # The minimum pose is off the coarse grid for most designs: the bound does the work.
+    at = np.argmin(checks._polygon_distance(body, fixed), axis=-1)
+    assert np.count_nonzero(at % checks.COARSE_STRIDE) >= n // 2
+    # A jump between coarse poses: 0.2 m at pose 68, every coarse pose >= 0.5 m away.
+    gap = np.full((1, poses), 1.0)
+    gap[0, 120], gap[0, 68] = 0.5, 0.2
+    body = [(0.6 - gap + u, np.full((1, poses), 1.0) + w) for u, w in square]
+    fixed = [(np.full((1, 1), u), np.full((1, 1), w)) for u, w in triangle]
+    assert checks._least_distance(body, fixed)[0] == pytest.approx(0.2, abs=1e-15)
+    # ... and a turn between coarse poses that swings a far corner onto a circle (the
+    # body drifting away from it, so that no coarse pose comes as near).
+    turn = np.zeros((1, poses))
+    turn[0, 68] = 0.6
+    c, d = np.cos(turn), np.sin(turn)
+    body = [(c * u - d * w, d * u + c * w - 0.2 * s) for u, w in 4.0 * square]
+    wheel = (np.full((1, 1), 0.9), np.full((1, 1), 2.1))
+    every = np.min(checks._circle_ring(body, wheel, 0.1), axis=-1)
+    coarse = np.min(checks._circle_ring(body, wheel, 0.1)[:, ::checks.COARSE_STRIDE], axis=-1)
+    assert every[0] < coarse[0] - 0.1
+    assert np.array_equal(checks._least_circle_distance(body, wheel, 0.1), every)
 
 
 def test_loader_5t_meets_every_hand_check_and_the_margins_are_its_geometry(spec):
@@ -259,6 +332,36 @@ def test_batched_figures_equal_design_metrics_design_by_design(spec):
             assert got == pytest.approx(want, rel=rel, abs=rel), (i, path)
             compared += 1
     assert compared > 40 * len(linkages)
+
+
+def _same_numbers(a, b, where='batch'):
+    """Compare two stacked batches field by field, arrays exactly (shape and values)."""
+    import dataclasses
+
+    if isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b), where
+    elif isinstance(a, tuple):
+        assert isinstance(b, tuple) and len(a) == len(b), where
+        for i, (u, w) in enumerate(zip(a, b, strict=True)):
+            _same_numbers(u, w, f'{where}[{i}]')
+    elif dataclasses.is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in dataclasses.fields(a):
+            _same_numbers(getattr(a, f.name), getattr(b, f.name), f'{where}.{f.name}')
+    else:
+        assert a == b, where
+
+
+def test_rows_of_a_stacked_batch_are_the_stack_of_those_designs(spec):
+    from wheel_loader_kinematics.loader.batch import batch_rows
+
+    linkages = [lk for _, lk in _random_designs(spec, 7, seed=9)]
+    batch = stack_linkages(linkages)
+    for rows in ([4, 1, 6], [2], slice(1, 5), slice(5, 64)):
+        picked = linkages[rows] if isinstance(rows, slice) else [linkages[i] for i in rows]
+        _same_numbers(batch_rows(batch, rows), stack_linkages(picked))
+    with pytest.raises(AssertionError):
+        _same_numbers(batch_rows(batch, [1, 4]), stack_linkages([linkages[4], linkages[1]]))
 
 
 def test_a_population_evaluated_as_one_batch_equals_the_designs_one_by_one(spec):

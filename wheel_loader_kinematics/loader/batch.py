@@ -25,6 +25,7 @@ design_metrics.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+import dataclasses
 import math
 from typing import Any
 
@@ -56,7 +57,7 @@ from wheel_loader_kinematics.loader.statics import (
 )
 from wheel_loader_kinematics.mechanism import Branch, Mechanism, PrintedConfiguration
 
-__all__ = ['BATCH_FIGURES', 'batch_metrics', 'stack_linkages', 'structure_key',
+__all__ = ['BATCH_FIGURES', 'batch_metrics', 'batch_rows', 'stack_linkages', 'structure_key',
            'loops_close', 'theta2_at_pin_height', 'track_forward_batch',
            'working_ranges_close']
 
@@ -153,6 +154,29 @@ def stack_linkages(linkages: Sequence[Linkage]) -> Linkage:
         arm_pivot=pair(lambda lk: lk.arm_pivot))
 
 
+def _rows_of(value: Any, rows: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value[rows]
+    if isinstance(value, tuple):
+        return tuple(_rows_of(v, rows) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return type(value)(**{f.name: _rows_of(getattr(value, f.name), rows)
+                              for f in dataclasses.fields(value) if f.init})
+    return value
+
+
+def batch_rows(batch: Linkage, rows: Any) -> Linkage:
+    """
+    Return designs ``rows`` (indices or a slice) of a stacked batch, as a batch.
+
+    The same numbers as :func:`stack_linkages` of those designs, taken from
+    the (N, 1) arrays instead of the designs one by one.
+    """
+    if isinstance(rows, slice):
+        return _rows_of(batch, rows)
+    return _rows_of(batch, np.asarray(rows, dtype=np.intp))
+
+
 def loops_close(mech: Mechanism, r3: np.ndarray, r8: np.ndarray) -> np.ndarray:
     """
     Tell per design (row) whether every pose of (N, S) cylinder lengths closes all three loops.
@@ -180,9 +204,10 @@ def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
     # Blocks of about 16384 poses (compound's block): the temporaries stay in cache.
     block = max(1, 16384 // RANGE_SAMPLES ** 2)
     for members in groups.values():
+        group = stack_linkages([linkages[i] for i in members])
         for start in range(0, len(members), block):
             rows = members[start:start + block]
-            m = stack_linkages([linkages[i] for i in rows]).mechanism
+            m = batch_rows(group, slice(start, start + block)).mechanism
             r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], RANGE_SAMPLES, axis=1)
             r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], RANGE_SAMPLES, axis=1)
             ok[rows] = loops_close(m, np.repeat(r3, RANGE_SAMPLES, axis=1),
@@ -393,12 +418,35 @@ def _r3_of_theta2(m: Mechanism, theta2: np.ndarray) -> np.ndarray:
                               check_stroke=False).r3)
 
 
-def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41) -> dict[str, np.ndarray]:
-    """metrics.levelling over a batch, bucket cylinder held at (N, 1) lengths ``r8``."""
+#: Lift sweeps already solved in one batch_metrics call, by their held bucket-cylinder lengths.
+_Sweeps = dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray, State]]
+
+
+def _lift_sweep(batch: Linkage, r8: np.ndarray, samples: int,
+                sweeps: _Sweeps | None) -> tuple[np.ndarray, np.ndarray, State]:
+    """
+    Solve the full lift over ``samples`` lift lengths, bucket cylinder held at (N, 1) ``r8``.
+
+    (r3, r8, state) of the (N, S) grid; solved once per call of
+    :func:`batch_metrics` (``sweeps``), as the levelling at full rollback and
+    the statics hold the bucket cylinder at the same length.
+    """
+    key = (samples, np.ascontiguousarray(r8, dtype=float).tobytes())
+    if sweeps is not None and key in sweeps:
+        return sweeps[key]
     m = batch.mechanism
     r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], samples, axis=1)
     r8g = np.broadcast_to(r8, r3.shape).copy()
-    state = track_forward_batch(batch, r3, r8g)
+    out = (r3, r8g, track_forward_batch(batch, r3, r8g))
+    if sweeps is not None:
+        sweeps[key] = out
+    return out
+
+
+def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41,
+               sweeps: _Sweeps | None = None) -> dict[str, np.ndarray]:
+    """metrics.levelling over a batch, bucket cylinder held at (N, 1) lengths ``r8``."""
+    r3, r8g, state = _lift_sweep(batch, r8, samples, sweeps)
     beta = np.unwrap(np.asarray(bucket_angle(batch, state)), axis=1)
     out: dict[str, np.ndarray] = {}
     for kind in ('max', 'min'):
@@ -414,7 +462,8 @@ def _levelling(batch: Linkage, r8: np.ndarray, samples: int = 41) -> dict[str, n
             'change': beta[:, -1] - beta[:, 0], 'range': out['max'] - out['min'], **out}
 
 
-def _statics(batch: Linkage, samples: int = 41) -> dict[str, np.ndarray]:
+def _statics(batch: Linkage, samples: int = 41,
+             sweeps: _Sweeps | None = None) -> dict[str, np.ndarray]:
     """metrics._statics_summary over a batch (no member weights)."""
     m = batch.mechanism
     lift, bucket = batch.cylinders()
@@ -422,9 +471,7 @@ def _statics(batch: Linkage, samples: int = 41) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {'load_mass': mass[:, 0],
                                   'relief_pressure': batch.relief_pressure[:, 0]}
     force = payload_force(batch, mass)
-    r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], samples, axis=1)
-    r8 = np.broadcast_to(m.r8_max, r3.shape).copy()
-    sweep = track_forward_batch(batch, r3, r8)
+    r3, r8, sweep = _lift_sweep(batch, m.r8_max, samples, sweeps)
     f3, f8 = cylinder_forces(batch, sweep, force, 'load')
 
     def lift_force(s: State) -> Any:
@@ -474,6 +521,7 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     ground = batch.ground_z
     sections = {p.split('.')[0] for p in paths}
     out: dict[str, np.ndarray] = {}
+    sweeps: _Sweeps = {}
     r8ref = _r8_reference(m)
     th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref), (n, 1)).theta2)
     th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref), (n, 1)).theta2)
@@ -533,9 +581,9 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
             if not any(p.startswith(f'levelling.{held}.') for p in paths):
                 continue
             inside = (m.r8_min <= r8) & (r8 <= m.r8_max)
-            lev = _levelling(batch, np.where(inside, r8, m.r8_max))
+            lev = _levelling(batch, np.where(inside, r8, m.r8_max), sweeps=sweeps)
             for key, value in lev.items():
                 out[f'levelling.{held}.{key}'] = np.where(inside[:, 0], value, np.nan)
     if 'statics' in sections:
-        out.update({f'statics.{k}': v for k, v in _statics(batch).items()})
+        out.update({f'statics.{k}': v for k, v in _statics(batch, sweeps=sweeps).items()})
     return {p: np.asarray(out[p], dtype=float).reshape(n) for p in paths}

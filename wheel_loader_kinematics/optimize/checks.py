@@ -36,6 +36,7 @@ And on the cylinders and stops:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 from typing import Any
 
@@ -50,9 +51,8 @@ from wheel_loader_kinematics.compound import (
 from wheel_loader_kinematics.loader.geometry import (
     _arm_geometry,
     bucket_angle,
-    bucket_point,
     lift_arm_angle,
-    pin_positions,
+    linkage_positions,
     pose_inverse,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
@@ -72,47 +72,136 @@ CHECK_NAMES: tuple[str, ...] = (
 UNFORMED = -1.0
 
 
-def _cross(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) \
-        - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+XZ = tuple[Any, Any]
+
+
+class _Edge:
+    """
+    A segment a-b as the distances use it: a, b - a and its squared length.
+
+    Computed once per edge and shared by every point and edge it is tested
+    against; each quantity is the same expression, so the same to the last
+    bit, as when computed pair by pair.
+    """
+
+    __slots__ = ('ax', 'az', 'dx', 'dz', 'length2', 'proper')
+
+    def __init__(self, a: XZ, b: XZ) -> None:
+        self.ax, self.az = a
+        self.dx, self.dz = b[0] - self.ax, b[1] - self.az
+        self.length2 = self.dx * self.dx + self.dz * self.dz
+        proper = self.length2 > 0.0
+        self.proper = None if np.all(proper) else proper   # None: no edge of zero length
+
+    def distance(self, p: XZ) -> Any:
+        """
+        Distance from points p to the segment (call under ``np.errstate(divide, invalid)``).
+
+        The nearest point a + t (b - a), t = ((p - a) . (b - a)) / |b - a|^2
+        clipped to [0, 1] (t = 0 on an edge of zero length); the arithmetic
+        in place, in the order of the formula.
+        """
+        px, pz = p
+        t = (px - self.ax) * self.dx
+        t += (pz - self.az) * self.dz
+        t /= self.length2
+        if self.proper is not None:
+            t = np.where(self.proper, t, 0.0)
+        np.clip(t, 0.0, 1.0, out=t)
+        qx = t * self.dx
+        qx += self.ax
+        qx -= px
+        qz = t * self.dz
+        qz += self.az
+        qz -= pz
+        return np.hypot(qx, qz, out=qx)
+
+    def side(self, c: XZ) -> Any:
+        """Cross product (b - a) x (c - a): > 0 with c left of a -> b, < 0 right."""
+        return self.dx * (c[1] - self.az) - self.dz * (c[0] - self.ax)
+
+
+def _xz(v: Any) -> XZ:
+    """Coordinates of points ``(..., 2)`` as (x, z), at least 1-d (the kernels work in place)."""
+    v = np.asarray(v, dtype=float)
+    return np.atleast_1d(v[..., 0]), np.atleast_1d(v[..., 1])
+
+
+def _shaped(value: Any, *points: Any) -> np.ndarray:
+    """Return a kernel's result in the shape of the points' broadcast (less the axis of 2)."""
+    shape = np.broadcast_shapes(*(np.shape(p)[:-1] for p in points))
+    return np.asarray(value).reshape(shape)
+
+
+def _ring(vertices: list[XZ]) -> list[_Edge]:
+    """Edges of a closed polygon, vertex i to vertex i + 1."""
+    k = len(vertices)
+    return [_Edge(vertices[i], vertices[(i + 1) % k]) for i in range(k)]
 
 
 def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points p to segments a-b (arrays ``(..., 2)``)."""
-    ax, az, px, pz = a[..., 0], a[..., 1], p[..., 0], p[..., 1]
-    dx, dz = b[..., 0] - ax, b[..., 1] - az
-    length2 = dx * dx + dz * dz
     with np.errstate(divide='ignore', invalid='ignore'):
-        t = ((px - ax) * dx + (pz - az) * dz) / length2
-    t = np.clip(np.where(length2 > 0.0, t, 0.0), 0.0, 1.0)
-    return np.hypot(ax + t * dx - px, az + t * dz - pz)
+        return _shaped(_Edge(_xz(a), _xz(b)).distance(_xz(p)), p, a, b)
 
 
-def _crossed(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
-    """Tell whether segments p1-p2 and q1-q2 cross (strictly)."""
-    return (_cross(p1, p2, q1) * _cross(p1, p2, q2) < 0.0) \
-        & (_cross(q1, q2, p1) * _cross(q1, q2, p2) < 0.0)
+def _segment_distance(p1: XZ, p2: XZ, q1: XZ, q2: XZ) -> Any:
+    p, q = _Edge(p1, p2), _Edge(q1, q2)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = np.minimum(np.minimum(q.distance(p1), q.distance(p2)),
+                       np.minimum(p.distance(q1), p.distance(q2)))
+    crossed = (p.side(q1) * p.side(q2) < 0.0) & (q.side(p1) * q.side(p2) < 0.0)
+    return np.where(crossed, 0.0, d)
 
 
 def segment_distance(p1: Any, p2: Any, q1: Any, q2: Any) -> np.ndarray:
     """Return the distance between segments p1-p2 and q1-q2 (``(..., 2)``); 0 if crossed."""
-    p1, p2, q1, q2 = (np.asarray(v, dtype=float) for v in (p1, p2, q1, q2))
-    d = np.minimum(np.minimum(_point_segment(p1, q1, q2), _point_segment(p2, q1, q2)),
-                   np.minimum(_point_segment(q1, p1, p2), _point_segment(q2, p1, p2)))
-    return np.where(_crossed(p1, p2, q1, q2), 0.0, d)
+    return _shaped(_segment_distance(_xz(p1), _xz(p2), _xz(q1), _xz(q2)), p1, p2, q1, q2)
+
+
+def _inside_ring(point: XZ, vertices: list[XZ]) -> Any:
+    """Tell by the even-odd rule whether ``point`` is inside the polygon of ``vertices``."""
+    px, pz = point
+    k = len(vertices)
+    inside = np.zeros(np.broadcast_shapes(np.shape(px), *(np.shape(v[0]) for v in vertices)),
+                      dtype=bool)
+    for i in range(k):
+        (ax, az), (bx, bz) = vertices[i], vertices[(i + 1) % k]
+        up = (az > pz) != (bz > pz)
+        dz = np.where(bz != az, bz - az, 1.0)
+        x = ax + (pz - az) * (bx - ax) / dz
+        inside ^= up & (px < x)
+    return inside
 
 
 def _inside(point: np.ndarray, polygon: np.ndarray) -> np.ndarray:
     """Tell by the even-odd rule whether ``point`` (..., 2) is inside ``polygon`` (k, ..., 2)."""
-    inside = np.zeros(np.broadcast_shapes(point.shape, polygon.shape[1:])[:-1], dtype=bool)
-    k = polygon.shape[0]
-    for i in range(k):
-        a, b = polygon[i], polygon[(i + 1) % k]
-        up = (a[..., 1] > point[..., 1]) != (b[..., 1] > point[..., 1])
-        dz = np.where(b[..., 1] != a[..., 1], b[..., 1] - a[..., 1], 1.0)
-        x = a[..., 0] + (point[..., 1] - a[..., 1]) * (b[..., 0] - a[..., 0]) / dz
-        inside ^= up & (point[..., 0] < x)
-    return inside
+    return _shaped(_inside_ring(_xz(point), [_xz(v) for v in polygon]), point, *polygon)
+
+
+def _polygon_distance(first: list[XZ], second: list[XZ]) -> Any:
+    """:func:`polygon_distance` of two polygons given as lists of vertices (x, z)."""
+    edges_1, edges_2 = _ring(first), _ring(second)
+    d = None
+    with np.errstate(divide='ignore', invalid='ignore'):
+        for vertices, edges in ((first, edges_2), (second, edges_1)):
+            for p in vertices:
+                for edge in edges:
+                    value = edge.distance(p)
+                    d = value if d is None else np.minimum(d, value)
+    # Edge i of the first crosses edge j of the second where the ends of each lie on
+    # either side of the other: the side of every vertex to every edge, once.
+    side_1 = [[e.side(v) for v in second] for e in edges_1]
+    side_2 = [[e.side(v) for v in first] for e in edges_2]
+    k, j = len(first), len(second)
+    crossed = None
+    for a in range(k):
+        for b in range(j):
+            hit = (side_1[a][b] * side_1[a][(b + 1) % j] < 0.0) \
+                & (side_2[b][a] * side_2[b][(a + 1) % k] < 0.0)
+            crossed = hit if crossed is None else crossed | hit
+    overlap = crossed | _inside_ring(first[0], second) | _inside_ring(second[0], first)
+    return np.where(overlap, 0.0, d)
 
 
 def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -123,40 +212,128 @@ def polygon_distance(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     distance of two disjoint polygons is always one of these), 0 where two
     edges cross or one polygon holds the other.
     """
-    d = None
-    crossed = None
-    for one, other in ((first, second), (second, first)):
-        edges = [(other[j], other[(j + 1) % other.shape[0]]) for j in range(other.shape[0])]
-        for i in range(one.shape[0]):
-            for a, b in edges:
-                value = _point_segment(one[i], a, b)
-                d = value if d is None else np.minimum(d, value)
-    for i in range(first.shape[0]):
-        a, b = first[i], first[(i + 1) % first.shape[0]]
-        for j in range(second.shape[0]):
-            hit = _crossed(a, b, second[j], second[(j + 1) % second.shape[0]])
-            crossed = hit if crossed is None else crossed | hit
-    overlap = crossed | _inside(first[0], second) | _inside(second[0], first)
-    return np.where(overlap, 0.0, d)
+    return _shaped(_polygon_distance([_xz(v) for v in first], [_xz(v) for v in second]),
+                   *first, *second)
+
+
+#: Poses apart at which :func:`_least_over_poses` evaluates every distance first.
+COARSE_STRIDE = 8
+#: Round-off allowance (m) of the bounds in :func:`_least_over_poses`.
+_BOUND_SLACK = 1e-9
+
+
+def _least_over_poses(distance: Callable[[list[XZ], list[XZ]], Any], body: list[XZ],
+                      fixed: list[XZ], reach: Callable[[np.ndarray], Any]) -> np.ndarray:
+    """
+    Smallest ``distance(body, fixed)`` over the poses of a rigid ``body`` (N, S), per design.
+
+    ``fixed`` holds points the same at every pose, (N, 1) each.  Exact: the
+    distance at every :data:`COARSE_STRIDE`-th pose, then at each pose that
+    the coarse pose next to it cannot rule out.  ``reach(ref)`` bounds, per
+    pose, how much the distance can differ from that at pose ``ref`` (an
+    index per pose); a pose whose coarse neighbour's distance less that
+    bound exceeds the smallest coarse distance cannot hold the minimum.  The
+    distances computed are those over every pose, so the minimum is the
+    same to the last bit.  Returns (N,).
+    """
+    n, poses = np.broadcast_shapes(*(np.shape(c) for v in body for c in v))
+    fit = all(np.shape(c)[-1:] == (1,) for v in fixed for c in v) \
+        and all(np.isfinite(c).all() for v in (*body, *fixed) for c in v)
+    if poses <= 2 * COARSE_STRIDE or not fit:
+        return np.min(distance(body, fixed), axis=-1)
+    coarse = np.unique(np.r_[np.arange(0, poses, COARSE_STRIDE), poses - 1])
+    nearest = np.abs(np.arange(poses)[:, None] - coarse[None, :]).argmin(axis=1)
+    least = distance([(x[:, coarse], z[:, coarse]) for x, z in body],
+                     [(x[:, :1], z[:, :1]) for x, z in fixed])
+    smallest = np.min(least, axis=1)
+    bound = reach(coarse[nearest])
+    maybe = ~(least[:, nearest] - bound - _BOUND_SLACK > smallest[:, None])
+    maybe[:, coarse] = False
+    rows, cols = np.nonzero(maybe)
+    if rows.size:
+        found = distance([(x[rows, cols], z[rows, cols]) for x, z in body],
+                         [(x[rows, 0], z[rows, 0]) for x, z in fixed])
+        every = np.full((n, poses), np.inf)
+        every[rows, cols] = found
+        smallest = np.minimum(smallest, np.min(every, axis=1))
+    return smallest
+
+
+def _least_distance(body: list[XZ], fixed: list[XZ]) -> np.ndarray:
+    """
+    Smallest :func:`polygon_distance` of a rigid ``body`` to a ``fixed`` polygon over the poses.
+
+    Between two poses the distance of two sets changes by no more than
+    either moves (it is 1-Lipschitz in the Hausdorff distance), and a rigid
+    motion moves no point of a polygon further than its farthest-moving
+    vertex (the displacement is affine in the point): the bound of
+    :func:`_least_over_poses`.
+    """
+    def reach(ref: np.ndarray) -> np.ndarray:
+        return np.max([np.hypot(x - x[:, ref], z - z[:, ref]) for x, z in body], axis=0)
+
+    return _least_over_poses(_polygon_distance, body, fixed, reach)
+
+
+def _least_circle_distance(body: list[XZ], centre: XZ, radius: float) -> np.ndarray:
+    """
+    Smallest :func:`_circle_distance` of a rigid ``body`` to a fixed circle over the poses.
+
+    The signed distance of the centre to the outline is 1-Lipschitz in the
+    centre's position in the body, and between two poses that moves by the
+    displacement of the body point at the centre: that of vertex 0 plus
+    the turn (the change in direction of vertex 0 -> 1, |R - I| <= |turn|)
+    times the centre's distance to vertex 0 (the displacement is affine).
+    """
+    (x0, z0), (x1, z1) = body[0], body[1]
+    cx, cz = centre
+    heading = np.arctan2(z1 - z0, x1 - x0)
+    lever = np.hypot(cx - x0, cz - z0)
+    distinct = bool(np.all(np.hypot(x1 - x0, z1 - z0) > 1e-3))
+
+    def reach(ref: np.ndarray) -> np.ndarray:
+        if not distinct:                    # no direction to measure the turn by
+            return np.full(np.shape(x0), np.inf)
+        turn = np.abs(np.angle(np.exp(1j * (heading - heading[:, ref]))))
+        return np.hypot(x0 - x0[:, ref], z0 - z0[:, ref]) + turn * lever
+
+    def distance(vertices: list[XZ], fixed: list[XZ]) -> Any:
+        return _circle_ring(vertices, fixed[0], radius)
+
+    return _least_over_poses(distance, body, [centre], reach)
+
+
+def _circle_ring(vertices: list[XZ], centre: XZ, radius: float) -> Any:
+    with np.errstate(divide='ignore', invalid='ignore'):
+        d = np.min([edge.distance(centre) for edge in _ring(vertices)], axis=0)
+    d = np.where(_inside_ring(centre, vertices), -d, d)
+    return d - radius
 
 
 def _circle_distance(polygon: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
     """Distance from a polygon (k, ..., 2) to a circle; negative when they overlap."""
-    k = polygon.shape[0]
-    d = np.min([_point_segment(centre, polygon[i], polygon[(i + 1) % k]) for i in range(k)],
-               axis=0)
-    d = np.where(_inside(centre, polygon), -d, d)
-    return d - radius
+    return _shaped(_circle_ring([_xz(v) for v in polygon], _xz(centre), radius),
+                   centre, *polygon)
+
+
+def _pins_and_bucket(batch: Linkage, cycle: State) -> tuple[dict[str, XZ], list[XZ]]:
+    """
+    Pins over the poses and the bucket outline's vertices, each (x, z).
+
+    The outline is the bucket's ``outline``, or tip, heel, O5 and H without
+    one.  Pins fixed to the frame keep the shape (N, 1): they are the same
+    at every pose, and the distances broadcast over the poses.
+    """
+    local = tuple(batch.outline) or (batch.tip, batch.heel)
+    pins, polygon = linkage_positions(batch, cycle, local, broadcast=False)
+    if not batch.outline:
+        polygon += [pins['O5'], pins['H']]
+    return pins, polygon
 
 
 def _bucket_polygon(batch: Linkage, cycle: State) -> np.ndarray:
     """Bucket outline over the poses, shape (points, N, S, 2)."""
-    local = list(batch.outline) or [batch.tip, batch.heel]
-    pts = [np.stack(bucket_point(batch, cycle, p).position, axis=-1) for p in local]
-    if not batch.outline:
-        pins = pin_positions(batch, cycle)
-        pts += [np.stack(pins['O5'], axis=-1), np.stack(pins['H'], axis=-1)]
-    return np.stack(pts)
+    return np.stack([np.stack(p, axis=-1) for p in _pins_and_bucket(batch, cycle)[1]])
 
 
 def _stroke_margin(value: Any, low: Any, high: Any) -> np.ndarray:
@@ -219,7 +396,7 @@ def duty_cycle(batch: Linkage) -> State:
     cannot be solved in one piece (a loop that opens at a stroke end, a
     dead point passed), which :func:`duty_cycle_of_one` then follows alone.
     """
-    from wheel_loader_kinematics.loader.batch import _Fallback, _solve, track_forward_batch
+    from wheel_loader_kinematics.loader.batch import _Fallback, loops_close, track_forward_batch
 
     m = batch.mechanism
     n = m.r1.shape[0]
@@ -233,9 +410,10 @@ def duty_cycle(batch: Linkage) -> State:
     r3_0 = np.clip(np.where(inside, r3_0, m.initial.r3), m.r3_min, m.r3_max)
     r8_0 = np.clip(np.where(inside, r8_0, m.initial.r8), m.r8_min, m.r8_max)
     grid = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], 201, axis=1)
-    for r3 in (r3_0, m.r3_max):   # drawing._closing_r8: every length closes, ends kept
-        _solve(lambda r3=r3: forward(m, np.broadcast_to(r3, grid.shape).copy(), grid),
-               grid.shape)
+    # drawing._closing_r8: every length closes, so the cycle keeps the stroke ends.
+    opens = ~(loops_close(m, r3_0, grid) & loops_close(m, m.r3_max, grid))
+    if opens.any():
+        raise _Fallback(np.flatnonzero(opens))
     knots = [(r3_0, r8_0), (r3_0, m.r8_max), (m.r3_max, m.r8_max), (m.r3_max, m.r8_min),
              (r3_0, r8_0)]
     per = max(CYCLE_SAMPLES // (len(knots) - 1), 2)
@@ -280,21 +458,19 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
         for key in CHECK_NAMES[:7]:
             out[key] = np.full(n, UNFORMED)
     else:
-        pins = {k: np.stack(np.broadcast_arrays(*v), axis=-1)
-                for k, v in pin_positions(batch, cycle).items()}
-        polygon = _bucket_polygon(batch, cycle)
-        centre = np.stack(np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
-                                              batch.ground_z + tyre_radius), axis=-1)
-        out['interference.bucket_tyre'] = np.min(
-            _circle_distance(polygon, centre, tyre_radius), axis=-1) - clearance
+        pins, polygon = _pins_and_bucket(batch, cycle)
+        centre = np.broadcast_arrays(batch.front_x - batch.facing * tyre_radius,
+                                     batch.ground_z + tyre_radius)
+        out['interference.bucket_tyre'] = _least_circle_distance(
+            polygon, centre, tyre_radius) - clearance
         frame_pins = ['A', 'B'] + (['D'] if batch.bucket_cylinder_base == 'frame' else [])
-        frame = np.stack([pins[k] for k in frame_pins])
-        out['interference.bucket_frame'] = np.min(polygon_distance(polygon, frame),
-                                                  axis=-1) - clearance
+        frame = [pins[k] for k in frame_pins]
+        out['interference.bucket_frame'] = _least_distance(polygon, frame) - clearance
         arm = (('A', 'F'), ('F', 'O5'))
 
         def against_arm(p: str, q: str, skip: str = '') -> np.ndarray:
-            return np.min([np.min(segment_distance(pins[p], pins[q], pins[a], pins[b]), axis=-1)
+            return np.min([np.min(_segment_distance(pins[p], pins[q], pins[a], pins[b]),
+                                  axis=-1)
                            for a, b in arm if skip not in (a, b)], axis=0) - clearance
 
         planes = {'arm': batch.lift_arms, 'link': batch.bellcranks,
@@ -307,7 +483,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
             out['interference.bucket_cylinder_arm'] = against_arm(
                 'D', 'E', 'F' if batch.bucket_cylinder_base == 'lift_arm' else '')
         if planes['lift_cylinder'] == planes['bucket_cylinder']:
-            out['interference.cylinders'] = np.min(segment_distance(
+            out['interference.cylinders'] = np.min(_segment_distance(
                 pins['B'], pins['C'], pins['D'], pins['E']), axis=-1) - clearance
         smallest = np.minimum(np.minimum(cycle.transmission_lift, cycle.transmission_bellcrank),
                               cycle.transmission_bucket)

@@ -31,12 +31,12 @@ from wheel_loader_kinematics.loader.batch import (
     _Fallback,
     BATCH_FIGURES,
     batch_metrics,
+    batch_rows,
     stack_linkages,
     structure_key,
     working_ranges_close,
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
-from wheel_loader_kinematics.mechanism import MechanismError
 from wheel_loader_kinematics.optimize.checks import (
     CHECK_NAMES,
     default_stops,
@@ -44,7 +44,7 @@ from wheel_loader_kinematics.optimize.checks import (
     duty_cycle_of_one,
     hand_checks,
 )
-from wheel_loader_kinematics.optimize.design import linkage_of_vector
+from wheel_loader_kinematics.optimize.design import design_linkages
 from wheel_loader_kinematics.optimize.spec import lookup, Spec
 
 __all__ = ['Evaluation', 'constraint_names', 'evaluate', 'figure_list', 'spec_stops',
@@ -65,9 +65,15 @@ class Evaluation:
         return np.all(np.nan_to_num(self.margins, nan=-1.0) >= 0.0, axis=1)
 
 
-#: Designs evaluated together: a block's poses (its 41-sample grids, its 241-pose duty
-#: cycles) stay near compound's block of 16384, so the temporaries stay in cache.
+#: Designs whose hand checks run together: a block's 241-pose duty cycles stay near
+#: compound's block of 16384 poses, so the temporaries of the interference checks stay in
+#: cache.
 BLOCK = 64
+#: Designs whose figures run together: the figures solve few poses per design at each step
+#: (41-sample grids, then one point per design at each refinement step), so small blocks pay
+#: for the calls (Python) many times over; one batch of the whole population is fastest
+#: (1000 designs: 0.37 s, against 1.5 s in blocks of 64).
+FIGURE_BLOCK = 1024
 
 
 def figure_list(spec: Spec) -> list[str]:
@@ -98,19 +104,21 @@ def _figures_one(linkage: Linkage, paths: list[str]) -> np.ndarray:
     return np.array([math.nan if v is None else float(v) for v in values])
 
 
-def _batch_rows(linkages: list[Linkage], compute: Any, one: Any) -> list[np.ndarray]:
+def _batch_rows(linkages: list[Linkage], batch: Linkage, compute: Any,
+                one: Any) -> list[np.ndarray]:
     """
     Run ``compute`` on the stacked batch; designs it leaves out go to ``one`` alone.
 
-    After a fallback the rest is retried in halves, so that designs left out
-    one at a time cost a share of the batch, not the whole batch, each.
+    ``batch`` is :func:`stack_linkages` of ``linkages``.  After a fallback
+    the rest is retried in halves, so that designs left out one at a time
+    cost a share of the batch, not the whole batch, each.
     """
     rows: list[np.ndarray | None] = [None] * len(linkages)
     blocks = [list(range(len(linkages)))]
     while blocks:
         todo = blocks.pop()
         try:
-            result = compute(stack_linkages([linkages[i] for i in todo]))
+            result = compute(batch if len(todo) == len(linkages) else batch_rows(batch, todo))
         except _Fallback as fallback:
             out = {int(r) for r in fallback.rows}
             for r in out:
@@ -168,17 +176,27 @@ def evaluate_linkages(spec: Spec, linkages: list[Linkage],
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
     fast = batched and all(p in BATCH_FIGURES for p in paths)
-    blocks = [rows[k:k + BLOCK] for rows in groups.values() for k in range(0, len(rows), BLOCK)]
-    for rows in blocks:
-        members = [linkages[i] for i in rows]
-        if fast:
-            figures[rows] = _batch_rows(members, figures_of_batch, figures_of_one)
-        else:
-            figures[rows] = [figures_of_one(lk) for lk in members]
-        if batched:
-            margins[rows] = _batch_rows(members, checks_of_batch, checks_of_one)
-        else:
-            margins[rows] = [checks_of_one(lk) for lk in members]
+
+    for group in groups.values():
+        stacked = stack_linkages([linkages[i] for i in group]) if batched else None
+
+        def blocks(size: int, group: list[int] = group) -> list[tuple[list[int], slice]]:
+            return [(group[k:k + size], slice(k, k + size)) for k in range(0, len(group), size)]
+
+        for rows, part in blocks(FIGURE_BLOCK if fast else BLOCK):
+            members = [linkages[i] for i in rows]
+            if fast:
+                figures[rows] = _batch_rows(members, batch_rows(stacked, part),
+                                            figures_of_batch, figures_of_one)
+            else:
+                figures[rows] = [figures_of_one(lk) for lk in members]
+        for rows, part in blocks(BLOCK):
+            members = [linkages[i] for i in rows]
+            if batched:
+                margins[rows] = _batch_rows(members, batch_rows(stacked, part),
+                                            checks_of_batch, checks_of_one)
+            else:
+                margins[rows] = [checks_of_one(lk) for lk in members]
     return figures, margins
 
 
@@ -198,12 +216,12 @@ def evaluate(spec: Spec, population: Any, *, batched: bool = True) -> Evaluation
     margins = np.full((len(x), len(names)), math.nan)
     built: list[int] = []
     linkages: list[Linkage] = []
-    for i, row in enumerate(x):
-        try:
-            linkages.append(linkage_of_vector(spec, row, check_range=not batched))
-            built.append(i)
-        except (MechanismError, KinematicsError, ValueError):
+    for i, linkage in enumerate(design_linkages(spec, x, check_range=not batched)):
+        if linkage is None:
             margins[i, 0] = -1.0
+        else:
+            linkages.append(linkage)
+            built.append(i)
     if batched and linkages:   # the working-range check of every design at once
         closes = working_ranges_close(linkages)
         for i in np.flatnonzero(~closes):
