@@ -526,3 +526,18 @@ def test_equal_mechanisms_of_two_descriptions_keep_their_own_linkages():
     forces = [cylinder_efforts(k.mechanism, initial_state(k.mechanism))['lift_cylinder_force']
               for k in (light, heavy)]
     assert forces[1] > forces[0] * 1.05
+
+
+def test_a_linkage_no_longer_used_is_freed():
+    # A design search builds thousands of Linkages; the placement lives on each
+    # Mechanism object, so a design dropped by the search is freed (no registry
+    # keeps it alive) while one still in use keeps its own placement.
+    import gc
+    import weakref
+
+    data = yaml.safe_load(builtin_loader_path().read_text())
+    kept = linkage_from_hinge_dict(data, source='kept')
+    gone = [weakref.ref(linkage_from_hinge_dict(data, source=f'design {k}')) for k in range(5)]
+    gc.collect()
+    assert all(ref() is None for ref in gone)
+    assert linkage_of(kept.mechanism) is kept

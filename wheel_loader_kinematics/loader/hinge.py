@@ -792,30 +792,26 @@ def check_working_range(linkage: Linkage, source: str = '<linkage>') -> None:
 # The Linkage of each Mechanism built from hinge points (placement by
 # assumption of the others: geometry.linkage_of), and the built-ins.
 
-_REGISTRY: dict[Mechanism, Linkage] = {}
 _OWN_LINKAGE = '_hinge_linkage'  # instance attribute: the Linkage a Mechanism was built in
 
 
 def _register(mech: Mechanism, linkage: Linkage) -> None:
     """
-    Record ``linkage`` as the placement of ``mech``: on the object itself, and by value.
+    Record ``linkage`` as the placement of ``mech``, on the Mechanism object itself.
 
     Two descriptions may share every loop length and stroke yet differ in
     placement, bodies, bores or hydraulics (e.g. designs that differ in the
-    lift-cylinder bore alone), so their Mechanisms are equal.  Each
-    Mechanism object built from hinge points carries its own Linkage (kept
-    through pickling, so a Dask worker gets the same), and
-    :func:`registered_linkage` looks there first; the by-value entry (the
-    last one registered) serves equal copies made elsewhere.
+    lift-cylinder bore alone), so their Mechanisms are equal: the placement
+    goes with the object, not its value.  It is kept through copying and
+    pickling (a Dask worker gets the same) and freed with the Mechanism, so
+    a long design search holds no Linkage it no longer uses.
     """
     object.__setattr__(mech, _OWN_LINKAGE, linkage)
-    _REGISTRY[mech] = linkage
 
 
 def registered_linkage(mech: Mechanism) -> Linkage | None:
-    """Return the Linkage ``mech`` was built in, else the last one registered for its value."""
-    own = vars(mech).get(_OWN_LINKAGE)
-    return own if own is not None else _REGISTRY.get(mech)
+    """Return the Linkage ``mech`` was built in (from hinge points), if any."""
+    return vars(mech).get(_OWN_LINKAGE)
 
 
 def builtin_loader_path() -> Path:
