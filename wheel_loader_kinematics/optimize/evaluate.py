@@ -180,23 +180,21 @@ def evaluate_linkages(spec: Spec, linkages: list[Linkage],
     for group in groups.values():
         stacked = stack_linkages([linkages[i] for i in group]) if batched else None
 
-        def blocks(size: int, group: list[int] = group) -> list[tuple[list[int], slice]]:
-            return [(group[k:k + size], slice(k, k + size)) for k in range(0, len(group), size)]
+        def fill(out: np.ndarray, size: int, as_batch: bool, of_batch: Any, of_one: Any,
+                 group: list[int] = group, stacked: Linkage | None = stacked) -> None:
+            # The group's rows of ``out`` in blocks of ``size``: each block as a batch
+            # (rows of the stacked group), or design by design.
+            for k in range(0, len(group), size):
+                rows = group[k:k + size]
+                members = [linkages[i] for i in rows]
+                if as_batch:
+                    out[rows] = _batch_rows(members, batch_rows(stacked, slice(k, k + size)),
+                                            of_batch, of_one)
+                else:
+                    out[rows] = [of_one(lk) for lk in members]
 
-        for rows, part in blocks(FIGURE_BLOCK if fast else BLOCK):
-            members = [linkages[i] for i in rows]
-            if fast:
-                figures[rows] = _batch_rows(members, batch_rows(stacked, part),
-                                            figures_of_batch, figures_of_one)
-            else:
-                figures[rows] = [figures_of_one(lk) for lk in members]
-        for rows, part in blocks(BLOCK):
-            members = [linkages[i] for i in rows]
-            if batched:
-                margins[rows] = _batch_rows(members, batch_rows(stacked, part),
-                                            checks_of_batch, checks_of_one)
-            else:
-                margins[rows] = [checks_of_one(lk) for lk in members]
+        fill(figures, FIGURE_BLOCK if fast else BLOCK, fast, figures_of_batch, figures_of_one)
+        fill(margins, BLOCK, batched, checks_of_batch, checks_of_one)
     return figures, margins
 
 
