@@ -3,6 +3,7 @@
 from dataclasses import replace
 import json
 import math
+from pathlib import Path
 import re
 
 from manual import section
@@ -339,3 +340,25 @@ def test_a_load_beyond_the_relief_stalls_the_raise_and_ends_the_phase(loader):
     # The dump and the lower go on from where the raise stopped.
     assert result.runs['dump'].state.r3[0] == pytest.approx(raised.state.r3[-1], abs=1e-12)
     assert abs(result.energy['relative_residual']) < 1e-6
+
+
+def test_a_description_and_its_circuit_come_from_one_reading_of_the_file(tmp_path, monkeypatch):
+    # The kinematics and the hydraulics: section are read together, so a file that
+    # changes meanwhile cannot give a machine and a circuit of two versions.
+    from wheel_loader_kinematics import descriptions
+    from wheel_loader_kinematics.loader.hinge import builtin_loader_path
+
+    path = tmp_path / 'loader.yaml'
+    path.write_text(builtin_loader_path().read_text())
+    reads = []
+    original = descriptions.read_yaml
+
+    def counting(file):
+        reads.append(Path(file))
+        return original(file)
+
+    monkeypatch.setattr(descriptions, 'read_yaml', counting)
+    linkage, circuit = load_circuit(str(path))
+    assert reads == [path]
+    assert circuit == load_circuit('loader_5t')[1]
+    assert linkage.pins.keys() == load_circuit('loader_5t')[0].pins.keys()

@@ -37,7 +37,8 @@ from wheel_loader_kinematics.mechanism import (
     read_yaml,
 )
 
-__all__ = ['builtin_names', 'description_data', 'load_linkage', 'load_mechanism']
+__all__ = ['builtin_names', 'description_data', 'load_description', 'load_linkage',
+           'load_mechanism']
 
 #: Built-in descriptions: name -> factory of a Mechanism or a Linkage.
 _BUILTINS: dict[str, Callable[[], Mechanism | Linkage]] = {
@@ -51,24 +52,36 @@ def builtin_names() -> list[str]:
     return sorted(_BUILTINS)
 
 
-def _load(name_or_path: str | Path) -> Mechanism | Linkage:
+#: Built-in descriptions read from a YAML file of the package: name -> path.
+_BUILTIN_FILES: dict[str, Callable[[], Path]] = {'loader_5t': builtin_loader_path}
+
+
+def _read(name_or_path: str | Path) -> tuple[Any, str]:
+    """Return the parsed YAML of a description (None: a built-in with no file), its source."""
     key = str(name_or_path)
-    factory = _BUILTINS.get(key)
-    if factory is not None:
-        return factory()
+    if key in _BUILTIN_FILES:
+        return read_yaml(_BUILTIN_FILES[key]()), key
+    if key in _BUILTINS:
+        return None, key
     path = Path(key)
     if not path.is_file():
         raise MechanismError(
             f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
             'nor a readable YAML file')
-    data = read_yaml(path)
+    return read_yaml(path), key
+
+
+def _build(data: Any, source: str) -> Mechanism | Linkage:
+    """Build the machine of a description read by :func:`_read`."""
+    if data is None:
+        return _BUILTINS[source]()
     if isinstance(data, dict) and 'hinge_points' in data:
-        return linkage_from_hinge_dict(data, source=str(path))
-    return mechanism_from_dict(data, source=str(path))
+        return linkage_from_hinge_dict(data, source=source)
+    return mechanism_from_dict(data, source=source)
 
 
-#: Built-in descriptions read from a YAML file of the package: name -> path.
-_BUILTIN_FILES: dict[str, Callable[[], Path]] = {'loader_5t': builtin_loader_path}
+def _load(name_or_path: str | Path) -> Mechanism | Linkage:
+    return _build(*_read(name_or_path))
 
 
 def description_data(name_or_path: str | Path) -> Any:
@@ -78,17 +91,19 @@ def description_data(name_or_path: str | Path) -> Any:
     ``None`` for a built-in that is not a file (li2015).  The sections that
     the loaders here do not interpret (``hydraulics:``) are read from it.
     """
-    key = str(name_or_path)
-    if key in _BUILTIN_FILES:
-        return read_yaml(_BUILTIN_FILES[key]())
-    if key in _BUILTINS:
-        return None
-    path = Path(key)
-    if not path.is_file():
-        raise MechanismError(
-            f'{key!r} is neither a built-in mechanism ({", ".join(builtin_names())}) '
-            'nor a readable YAML file')
-    return read_yaml(path)
+    return _read(name_or_path)[0]
+
+
+def load_description(name_or_path: str | Path) -> tuple[Linkage, Any]:
+    """
+    Return the Linkage of a description and its parsed YAML, the file read once.
+
+    The YAML (``None`` for li2015) holds the sections the loaders here do
+    not interpret, e.g. ``hydraulics:``; both come from the same reading of
+    the file, so they cannot disagree if it changes meanwhile.
+    """
+    data, source = _read(name_or_path)
+    return linkage_of(_build(data, source)), data
 
 
 def load_mechanism(name_or_path: str | Path) -> Mechanism:

@@ -57,14 +57,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 from visualization_msgs.msg import MarkerArray
-from wheel_loader_kinematics.descriptions import description_data, load_mechanism
+from wheel_loader_kinematics.descriptions import load_description
 from wheel_loader_kinematics.hydraulics.circuit import (
     Circuit,
     circuit_from_dict,
     MAX_ENGINE_SPEED_RPM,
 )
 from wheel_loader_kinematics.loader.dynamics import MAX_PAYLOAD_KG
-from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.loader.hinge import Linkage
 from wheel_loader_kinematics.markers import delete_all_markers, LinkageMessages
 from wheel_loader_kinematics.mechanism import MechanismError
@@ -155,9 +154,8 @@ def _period_ns(rate_hz: float) -> int | None:
     return None if rate_hz == 0.0 else round(1e9 / rate_hz)
 
 
-def _circuit_of(mechanism: str, linkage: Linkage) -> Circuit | None:
+def _circuit_of(mechanism: str, linkage: Linkage, data: Any) -> Circuit | None:
     """Return the circuit of a description with a ``hydraulics:`` section, else None."""
-    data = description_data(mechanism)
     if not isinstance(data, dict) or 'hydraulics' not in data:
         return None
     return circuit_from_dict(data['hydraulics'], linkage, mechanism)
@@ -182,11 +180,11 @@ class KinematicsNode(Node):
         values = {name: self.get_parameter(name).value for name in PARAMETERS}
         for name, value in values.items():
             _check_range(name, value)
-        self.mechanism = load_mechanism(values['mechanism'])
-        linkage = linkage_of(self.mechanism)
+        linkage, data = load_description(values['mechanism'])
+        self.mechanism = linkage.mechanism
         self.solver = Solver(self.mechanism,
                              SolverParams(**{k: values[k] for k in _SOLVER_KEYS}),
-                             _circuit_of(values['mechanism'], linkage))
+                             _circuit_of(values['mechanism'], linkage, data))
         self._lock = threading.Lock()
         self._rejections = 0
         self._last_sequence: dict[str, int | None] = {}

@@ -39,7 +39,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from wheel_loader_kinematics.descriptions import description_data, load_linkage
+from wheel_loader_kinematics.descriptions import load_description
 from wheel_loader_kinematics.hydraulics.cylinders import Chambers
 from wheel_loader_kinematics.hydraulics.pump import Pump, Relief
 from wheel_loader_kinematics.hydraulics.valves import Spool
@@ -216,8 +216,7 @@ def circuit_from_dict(data: Any, linkage: Linkage, source: str = '<dict>') -> Ci
 
 def load_circuit(name_or_path: str | Path) -> tuple[Linkage, Circuit]:
     """Return the Linkage and the hydraulic Circuit of a description (name or YAML path)."""
-    linkage = load_linkage(name_or_path)
-    data = description_data(name_or_path)
+    linkage, data = load_description(name_or_path)
     if not isinstance(data, dict) or 'hydraulics' not in data:
         raise HydraulicsError(f'{name_or_path}: the description has no hydraulics: section '
                               '(the pump, valve block and cylinder data of the circuit)')
