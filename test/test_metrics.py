@@ -25,15 +25,15 @@ from wheel_loader_kinematics.loader.metrics import (
     rollback_at_ground,
     transmission_survey,
 )
-from wheel_loader_kinematics.loader.report import main
+from wheel_loader_kinematics.loader.report import format_report, main
 from wheel_loader_kinematics.loader.statics import cylinder_forces, lift_capacity, payload_force
 import yaml
 
 
-@pytest.fixture(scope='module')
-def five_t():
-    linkage = loader_5t_linkage()
-    return linkage, design_metrics(linkage)
+@pytest.fixture
+def five_t(loader_5t_metrics):
+    """Return the built-in 5 t loader and its design metrics, computed once (conftest.py)."""
+    return loader_5t_metrics
 
 
 def test_dump_clearance_and_reach_by_root_solve(five_t):
@@ -116,15 +116,32 @@ def test_bucket_capacity_of_a_rectangle():
     assert cap['heaped'] == pytest.approx(1.6 + b * b * 2.0 / 8 - b ** 3 / 24)
 
 
-def test_report_command(capsys, tmp_path):
-    assert main([]) == 0
-    out = capsys.readouterr().out
-    assert 'dump clearance at 45 deg discharge' in out and 'loader_5t' in out
-    assert main(['li2015']) == 0
-    assert 'assumed' in capsys.readouterr().out
-    assert main(['loader_5t', '--json', '--load-mass', '3000']) == 0
+def test_report_text_of_the_figures(five_t):
+    _, r = five_t
+    text = format_report(r)
+    assert text.startswith('Front-end design report: loader_5t\n')
+    assert f'dump clearance at 45 deg discharge      {r["dump"]["clearance_45"]:.3f} m' in text
+    assert 'assumed' not in text
+    assert format_report(r, ['a pin placed by hand']).endswith(
+        '  - assumed: a pin placed by hand')
+
+
+def test_report_command(capsys):
+    # The one report run of this module: the default description is loader_5t, the
+    # options reach design_metrics and the JSON is the figures' (3000 kg held).
+    assert main(['--json', '--load-mass', '3000']) == 0
     data = json.loads(capsys.readouterr().out)
+    assert data['name'] == 'loader_5t'
     assert data['statics']['load_mass'] == 3000.0
+    # Holding forces are linear in the load: 3000 kg against the 5000 kg rated load.
+    linkage = loader_5t_linkage()
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, 20001)
+    f3, _ = cylinder_forces(linkage, forward(m, r3, np.full_like(r3, m.r8_max)),
+                            payload_force(linkage, 3000.0), 'load')
+    dense = float(np.max(np.abs(f3)))
+    assert dense <= data['statics']['hold_lift_force_max'] * (1 + 1e-12)
+    assert data['statics']['hold_lift_force_max'] - dense < 1e-6 * dense
 
 
 @pytest.mark.parametrize('argv, message', [
@@ -216,7 +233,7 @@ def test_rollback_at_ground_rests_the_bucket_on_the_ground():
     assert _lowest_point(linkage, forward(m, pose['r3'] + 1e-3, r8_up)) > 0.2
 
 
-def test_levelling_reports_change_and_range(five_t, capsys):
+def test_levelling_reports_change_and_range(five_t):
     linkage, r = five_t
     m = linkage.mechanism
     lev = r['levelling']['held_at_full_rollback']
@@ -230,9 +247,7 @@ def test_levelling_reports_change_and_range(five_t, capsys):
     assert dense <= lev['range'] + 1e-12 and lev['range'] - dense < 1e-8
     assert math.degrees(lev['change']) == pytest.approx(-2.87, abs=0.01)
     assert math.degrees(lev['range']) == pytest.approx(3.92, abs=0.01)
-    assert main([]) == 0
-    out = capsys.readouterr().out
-    assert 'change -2.9 deg, range 3.9 deg' in out
+    assert 'change -2.9 deg, range 3.9 deg' in format_report(r)
 
 
 def test_extrema_refined_beyond_the_grid(five_t):
@@ -266,7 +281,7 @@ def test_extrema_refined_beyond_the_grid(five_t):
         assert br[f'{key}_max'] >= dense.max() - 1e-12 and br[f'{key}_max'] - dense.max() < 1e-5
 
 
-def test_unreachable_duty_pose_is_not_stroke(capsys, tmp_path):
+def test_unreachable_duty_pose_is_not_stroke():
     # A shorter bucket-cylinder stroke (1.52 m instead of 1.45 m): the 45 deg dump at
     # maximum height needs 1.512 m and cannot be reached.
     data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
@@ -282,7 +297,4 @@ def test_unreachable_duty_pose_is_not_stroke(capsys, tmp_path):
     assert strokes['bucket']['used'] == pytest.approx(m.r8_max - float(dig.r8), abs=1e-12)
     assert strokes['bucket']['used'] <= strokes['bucket']['available']
     assert any('unreachable' in note for note in r['notes'])
-    path = tmp_path / 'short.yaml'
-    path.write_text(yaml.safe_dump(data), encoding='utf-8')
-    assert main([str(path)]) == 0
-    assert 'unreachable duty poses (not counted): dump_45_max_height' in capsys.readouterr().out
+    assert 'unreachable duty poses (not counted): dump_45_max_height' in format_report(r)

@@ -1,7 +1,6 @@
 """Static tipping load and rated operating capacity (ISO 14397-1); mass figures of the report."""
 
 from dataclasses import replace
-import json
 import math
 
 import numpy as np
@@ -10,8 +9,8 @@ from test_dynamics import _body_kinematics
 from wheel_loader_kinematics.compound import forward, inverse
 from wheel_loader_kinematics.loader.geometry import bucket_point
 from wheel_loader_kinematics.loader.hinge import gravity, loader_5t_linkage
-from wheel_loader_kinematics.loader.metrics import design_metrics, lift_sweep
-from wheel_loader_kinematics.loader.report import main
+from wheel_loader_kinematics.loader.metrics import lift_sweep, mass_figures
+from wheel_loader_kinematics.loader.report import format_report, main
 from wheel_loader_kinematics.loader.statics import (
     breakout_force,
     lift_capacity,
@@ -126,9 +125,9 @@ def test_breakout_with_weights_loads_the_limiting_circuit_to_the_relief_pressure
         assert result.bucket_force == pytest.approx(p * bucket.piston_area, rel=1e-9)
 
 
-def test_report_shows_the_figures_with_and_without_weights_and_the_tipping_load(capsys):
-    assert main(['loader_5t', '--json']) == 0
-    data = json.loads(capsys.readouterr().out)
+def test_report_shows_the_figures_with_and_without_weights_and_the_tipping_load(
+        loader_5t_metrics):
+    _, data = loader_5t_metrics
     with_w, without = data['member_weights']['statics'], data['statics']
     assert with_w['hold_lift_force_max'] > without['hold_lift_force_max']
     assert with_w['lift_capacity_min'] < without['lift_capacity_min']
@@ -136,16 +135,23 @@ def test_report_shows_the_figures_with_and_without_weights_and_the_tipping_load(
     tip = data['tipping']
     assert tip['articulated']['load'] < tip['straight']['load']
     assert tip['rated_operating_capacity'] == pytest.approx(0.5 * tip['articulated']['load'])
-    assert main(['loader_5t']) == 0
-    text = capsys.readouterr().out
+    text = format_report(data)
     assert 'Member weights in the statics' in text and 'without' in text
     assert 'Static tipping load and rated operating capacity (ISO 14397-1)' in text
     assert f'{tip["rated_operating_capacity"] / 1e3:.2f} t' in text
-    assert main(['li2015', '--json']) == 0
-    data = json.loads(capsys.readouterr().out)
-    assert data['tipping'] == {} and data['member_weights'] == {}
-    assert any('no bodies' in note for note in data['notes'])
-    assert design_metrics(linkage_5t_without_machine())['tipping'] == {}
+
+
+def test_report_without_bodies_or_machine_has_no_mass_figures(capsys):
+    # The one report run of this module: li2015 has neither bodies nor machine, and its
+    # pins are placed by assumption.
+    assert main(['li2015']) == 0
+    text = capsys.readouterr().out
+    assert 'Member weights in the statics' not in text and 'ISO 14397-1' not in text
+    assert '  - no bodies: section: static figures without member weights' in text
+    assert '  - assumed: ' in text
+    notes: list[str] = []
+    assert mass_figures(linkage_5t_without_machine(), None, 81, None, notes)['tipping'] == {}
+    assert notes == ['no machine: section: no static tipping load or rated operating capacity']
 
 
 def linkage_5t_without_machine():
