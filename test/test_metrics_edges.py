@@ -1,8 +1,346 @@
 """
-Edge cases of loader/metrics.py that the mutation run shows untested, by independent truth.
+Edge cases of loader/metrics.py that the mutation run showed untested, by independent truth.
 
-No tests yet: loader/metrics.py has not been through scripts/mutation.sh. The file is in the
-[mutmut] test selection of setup.cfg already, so that tests added here for its
-survivors are re-tested by mutmut without discarding the recorded results
+Each test checks a figure against a closed form (loop 1's triangle, the rigid lift arm,
+a paraboloid's minimum), a round trip through the geometry, or a definition (the
+dead-point angle of ISO 7131's transmission), never the metrics against themselves
 (doc/validation.md, "Mutation testing").
 """
+
+from dataclasses import replace
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from wheel_loader_kinematics.compound import (
+    DEAD_POINT_ANGLE,
+    forward,
+    KinematicsError,
+)
+from wheel_loader_kinematics.loader.geometry import (
+    bucket_angle,
+    linkage_of,
+    pin_positions,
+    pose_inverse,
+    tip_kinematics,
+)
+from wheel_loader_kinematics.loader.hinge import builtin_loader_path, linkage_from_hinge_dict
+from wheel_loader_kinematics.loader.metrics import (
+    design_metrics,
+    forward_where_closed,
+    pose_at,
+    refine_rectangle,
+    transmission_survey,
+)
+from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dict
+import yaml
+
+from conftest import shared_scope
+
+
+@pytest.fixture(scope='module')
+def loader_5t():
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    return linkage_from_hinge_dict(data)
+
+
+@pytest.fixture(scope=shared_scope)
+def raised_ground():
+    """Return loader_5t on ground 0.2 m higher and its design metrics."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = 0.2
+    linkage = linkage_from_hinge_dict(data)
+    return linkage, design_metrics(linkage)
+
+
+@pytest.fixture(scope=shared_scope)
+def high_ground():
+    """Return loader_5t on ground 10 m up, bucket cylinder from 1.52 m, and its metrics."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = 10.0
+    data['bucket_cylinder']['min_length'] = 1.52
+    linkage = linkage_from_hinge_dict(data)
+    return linkage, design_metrics(linkage)
+
+
+def _theta2_by_loop_one(m, r3):
+    """Lift-arm angle th2 at a lift-cylinder length: loop 1's triangle (Eqs. 4-5)."""
+    # r1 e^(i th1) + r2 e^(i th2) + r3 e^(i th3) = 0: |r1 e^(i th1) + r2 e^(i th2)| = r3.
+    cos_rel = (r3 * r3 - m.r1 * m.r1 - m.r2 * m.r2) / (2.0 * m.r1 * m.r2)
+    rel = math.acos(cos_rel)  # angle between e^(i th1) and e^(i th2), up to its sign
+    candidates = [m.theta1 + rel, m.theta1 - rel]
+    # The lift branch: the sign of r2 x r3 of the initial configuration.
+    for th2 in candidates:
+        x = m.r1 * math.cos(m.theta1) + m.r2 * math.cos(th2)
+        y = m.r1 * math.sin(m.theta1) + m.r2 * math.sin(th2)
+        cross = math.cos(th2) * -y - math.sin(th2) * -x
+        if (cross >= 0.0) == (m.branch.lift > 0):
+            return m.initial.theta2 + math.remainder(th2 - m.initial.theta2, 2.0 * math.pi)
+    raise AssertionError('no branch')
+
+
+def test_lift_arm_figures_by_loop_one_and_the_rigid_arm(raised_ground):
+    linkage, r = raised_ground
+    m = linkage.mechanism
+    la = r['lift_arm']
+    assert la['theta2_min'] == pytest.approx(_theta2_by_loop_one(m, m.r3_min), abs=1e-12)
+    assert la['theta2_max'] == pytest.approx(_theta2_by_loop_one(m, m.r3_max), abs=1e-12)
+    assert la['swing'] == pytest.approx(abs(la['theta2_max'] - la['theta2_min']), abs=1e-15)
+    assert la['swing'] > 1.0
+    # The lift arm turns rigidly about A: the line A -> O5 turns by the swing.
+    assert abs(la['angle_max'] - la['angle_min']) == pytest.approx(la['swing'], abs=1e-12)
+    # The hinge pin height is that of O5 above the ground (0.2 m), wherever the bucket is.
+    for key, r3 in (('min', m.r3_min), ('max', m.r3_max)):
+        for r8 in (m.r8_min, m.r8_max):
+            z = float(pin_positions(linkage, forward(m, r3, r8))['O5'][1])
+            assert la[f'hinge_pin_height_{key}'] == pytest.approx(z - 0.2, abs=1e-12)
+        o5 = pin_positions(linkage, forward(m, r3, m.r8_max))['O5']
+        a = linkage.origin
+        angle = math.atan2(float(o5[1]) - a[1], linkage.facing * (float(o5[0]) - a[0]))
+        assert la[f'angle_{key}'] == pytest.approx(angle, abs=1e-12)
+
+
+
+def _floor(linkage, r3, r8):
+    return float(bucket_angle(linkage, forward(linkage.mechanism, r3, r8)))
+
+
+def _floor_scan(linkage, r3, n=20001):
+    """Smallest and largest floor angle over the bucket-cylinder stroke at r3, by a scan."""
+    m = linkage.mechanism
+    r8 = np.linspace(m.r8_min, m.r8_max, n)
+    beta = bucket_angle(linkage, forward(m, np.full_like(r8, r3), r8))
+    return float(beta.min()), float(beta.max())
+
+
+def _tip(linkage, r3, r8):
+    position = tip_kinematics(linkage, forward(linkage.mechanism, r3, r8)).position
+    return float(position[0]), float(position[1])
+
+
+def test_dump_digging_rollback_and_strokes_on_raised_ground(raised_ground):
+    # Every figure measured from the ground (0.2 m up) against root solves and scans of the
+    # kinematics (ISO 7131 definitions, doc/machine.md "Design metrics").
+    linkage, r = raised_ground
+    m = linkage.mechanism
+    ground, deg45 = 0.2, math.radians(45.0)
+    # Dump at maximum height: the 45 deg discharge before the dump toggle (larger r8).
+    r8_45 = brentq(lambda v: _floor(linkage, m.r3_max, v) + deg45, 1.49, m.r8_max, xtol=1e-14)
+    x, z = _tip(linkage, m.r3_max, r8_45)
+    dump = r['dump']
+    assert dump['r8_45'] == pytest.approx(r8_45, abs=1e-9)
+    assert dump['clearance_45'] == pytest.approx(z - ground, abs=1e-9)
+    assert dump['reach_45'] == pytest.approx(linkage.facing * (x - linkage.front_x), abs=1e-9)
+    low, high = _floor_scan(linkage, m.r3_max)
+    assert -low <= dump['discharge_angle_max_height'] < -low + 1e-7
+    # Digging depth: the floor level at the lowest lift-arm position.
+    r8_level = brentq(lambda v: _floor(linkage, m.r3_min, v), m.r8_min, m.r8_max, xtol=1e-14)
+    dig = r['digging']
+    assert dig['digging_depth'] == pytest.approx(ground - _tip(linkage, m.r3_min, r8_level)[1],
+                                                 abs=1e-9)
+    # The dig pose: tip on the ground, floor level (a round trip of its lengths).
+    r3_dig, r8_dig = dig['r3_dig'], dig['r8_dig']
+    x, z = _tip(linkage, r3_dig, r8_dig)
+    assert z == pytest.approx(ground, abs=1e-9)
+    assert _floor(linkage, r3_dig, r8_dig) == pytest.approx(0.0, abs=1e-9)
+    assert dig['reach_at_ground'] == pytest.approx(linkage.facing * (x - linkage.front_x),
+                                                   abs=1e-12)
+    # Rollback: the largest floor angle of the stroke at the dig pose, at maximum height
+    # and in the carry position (bucket pivot at the carry height above the ground).
+    rb = r['rollback']
+    assert high - 1e-12 <= rb['max_height'] < high + 1e-7
+    top = _floor_scan(linkage, r3_dig)[1]
+    assert top - 1e-12 <= rb['dig_pose'] < top + 1e-7
+    r3_carry = brentq(lambda v: float(pin_positions(linkage, forward(m, v, m.r8_max))['O5'][1])
+                      - (linkage.carry_height + ground), m.r3_min, m.r3_max, xtol=1e-14)
+    top = _floor_scan(linkage, r3_carry)[1]
+    assert top - 1e-9 <= rb['carry'] < top + 1e-7
+    assert rb['ground'] == rb['ground_pose']['angle'] and rb['ground_pose']['on_ground']
+    # Levelling held at the dig length: the floor's change over the full lift.
+    lev = r['levelling']['held_at_dig']
+    assert lev['r8'] == r8_dig
+    assert lev['change'] == pytest.approx(_floor(linkage, m.r3_max, r8_dig)
+                                          - _floor(linkage, m.r3_min, r8_dig), abs=1e-12)
+    # Strokes: from the dig pose to full lift, and from the shorter of the dig and 45 deg
+    # dump lengths to full rollback.
+    st = r['strokes']
+    assert st['duty_poses'] == {'dig': (r3_dig, r8_dig), 'dump_45_max_height':
+                                (m.r3_max, dump['r8_45'])}
+    assert st['unreachable'] == []
+    assert st['lift']['used'] == pytest.approx(m.r3_max - r3_dig, abs=1e-15)
+    shortest = min(r8_dig, dump['r8_45'])
+    assert st['bucket']['used'] == pytest.approx(m.r8_max - shortest, abs=1e-15)
+    assert (st['bucket']['needed_min'], st['bucket']['needed_max']) == (shortest, m.r8_max)
+    assert r['notes'] == []
+
+
+def test_unreachable_poses_each_have_their_note_and_no_figure(high_ground, loader_5t):
+    # Ground 10 m up and a bucket-cylinder stroke from 1.52 m: no dig pose (the tip cannot
+    # reach the ground), the rolled-back bucket below the ground over the whole lift, the
+    # bucket pivot never at the carry height, the 45 deg dump needing 1.512 m.  The floor
+    # angles are those of loader_5t (the same pins), solved there over its longer stroke.
+    linkage, r = high_ground
+    m = linkage.mechanism
+    r8_45 = brentq(lambda v: _floor(loader_5t, m.r3_max, v) + math.radians(45.0), 1.49,
+                   m.r8_max, xtol=1e-14)
+    assert r8_45 < m.r8_min
+    low, _ = _floor_scan(linkage, m.r3_max)
+    with pytest.raises(ValueError) as no_dig:
+        pose_inverse(linkage, 0.0, 0.0, check_stroke=False)
+    assert r['notes'] == [
+        f'45 deg discharge at maximum height is not reachable: it needs r8 = {r8_45:.3f} m '
+        f'(stroke 1.52 .. 1.85 m); largest discharge in the stroke {math.degrees(-low):.1f} deg',
+        f'dig pose: {no_dig.value}',
+        'rollback at ground: the rolled-back bucket is below the ground over the whole lift '
+        '(check ground_z)',
+        f'duty pose dump_45_max_height needs r3 = {m.r3_max:.3f} m, r8 = {r8_45:.3f} m: '
+        'outside the strokes, unreachable']
+    assert r['dump']['clearance_45'] is None and r['dump']['reach_45'] is None
+    assert r['dump']['r8_45'] == pytest.approx(r8_45, abs=1e-9)
+    assert {k: r['digging'][k] for k in ('r3_dig', 'r8_dig', 'reach_at_ground')} == \
+        {'r3_dig': None, 'r8_dig': None, 'reach_at_ground': None}
+    r8_level = brentq(lambda v: _floor(linkage, m.r3_min, v), m.r8_min, m.r8_max, xtol=1e-14)
+    assert r['digging']['digging_depth'] == pytest.approx(
+        10.0 - _tip(linkage, m.r3_min, r8_level)[1], abs=1e-9)
+    rb = r['rollback']
+    assert (rb['ground'], rb['ground_pose'], rb['carry'], rb['dig_pose']) == \
+        (None, None, None, None)
+    assert r['levelling']['held_at_dig'] is None
+    assert r['levelling']['held_at_full_rollback']['r8'] == m.r8_max
+    st = r['strokes']
+    assert st['duty_poses'] == {'dump_45_max_height': None}
+    assert st['unreachable'] == ['dump_45_max_height']
+    assert st['lift']['used'] is None and st['bucket']['used'] is None
+    assert st['bucket']['needed_min'] is None and st['bucket']['needed_max'] is None
+    assert 'carry' not in r['pin_forces'] and 'carry' not in \
+        r['member_weights']['pin_forces']
+
+def test_pose_at_takes_arrays_and_broadcasts_them(loader_5t):
+    linkage = loader_5t
+    m = linkage.mechanism
+    th2 = np.array([forward(m, r3, m.r8_max).theta2 for r3 in (1.5, 1.8, 2.1)])
+    floor = np.radians([-20.0, 0.0, 30.0])
+    state = pose_at(linkage, th2, floor)
+    assert np.shape(state.theta2) == (3,)
+    np.testing.assert_allclose(state.theta2, th2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(bucket_angle(linkage, state), floor, rtol=0, atol=1e-12)
+    for k in range(3):
+        one = pose_at(linkage, float(th2[k]), float(floor[k]))
+        assert float(one.r8) == pytest.approx(float(state.r8[k]), abs=1e-12)
+    # One lift-arm angle, several floor angles, and the other way round.
+    fan = pose_at(linkage, float(th2[1]), floor)
+    np.testing.assert_allclose(fan.theta2, np.full(3, th2[1]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(bucket_angle(linkage, fan), floor, rtol=0, atol=1e-12)
+    level = pose_at(linkage, th2, 0.0)
+    np.testing.assert_allclose(level.theta2, th2, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(bucket_angle(linkage, level), np.zeros(3), rtol=0, atol=1e-12)
+
+
+def test_pose_at_checks_the_strokes_only_when_asked(loader_5t):
+    # The floor 50 deg below horizontal at full lift needs a bucket cylinder of 1.440 m,
+    # shorter than its stroke (1.45 .. 1.85 m).
+    linkage = loader_5t
+    m = linkage.mechanism
+    th2 = float(forward(m, m.r3_max, m.r8_max).theta2)
+    steep = math.radians(-50.0)
+    free = pose_at(linkage, th2, steep)
+    assert not m.r8_min <= float(free.r8) <= m.r8_max
+    assert float(bucket_angle(linkage, free)) == pytest.approx(steep, abs=1e-12)
+    with pytest.raises(KinematicsError):
+        pose_at(linkage, th2, steep, check_stroke=True)
+    with pytest.raises(KinematicsError):
+        pose_at(linkage, np.array([th2, th2]), np.array([0.0, steep]), check_stroke=True)
+    pair = pose_at(linkage, np.array([th2, th2]), np.array([0.0, steep]))
+    assert float(pair.r8[1]) == pytest.approx(float(free.r8), abs=1e-12)
+
+
+def test_a_lift_dead_point_inside_the_stroke_is_flagged_at_its_closed_form():
+    # li2015 with the lift cylinder reaching 1 mm short of r1 + r2: loop 1's triangle
+    # (r1, r2, r3) is nearly flat there, and the angle between r2 and r3 is the
+    # transmission angle of the lift loop, below the 5 deg dead-point angle.
+    data = li2015().to_dict()
+    m0 = li2015()
+    data['r3_max'] = m0.r1 + m0.r2 - 1e-3
+    for key in ('lift_arm_offset', 'bellcrank_offset'):
+        data.pop(key)
+    data.pop('branch')
+    m = mechanism_from_dict(data, source='near_dead_point')
+    r3 = m.r3_max
+    gamma = math.acos((m.r2 ** 2 + r3 ** 2 - m.r1 ** 2) / (2.0 * m.r2 * r3))
+    expected = min(gamma, math.pi - gamma)
+    assert expected < DEAD_POINT_ANGLE
+    survey = transmission_survey(linkage_of(m), samples=21)
+    lift = survey['lift']
+    assert lift['min'] == pytest.approx(expected, abs=1e-12)
+    assert lift['r3'] == pytest.approx(r3, abs=1e-12)
+    assert lift['dead_point'] is True
+    # The other loops keep their angles above it on this machine.
+    assert survey['bellcrank']['dead_point'] is False
+
+
+def _grid(linkage, samples, branch=None):
+    m = linkage.mechanism
+    r3, r8 = np.meshgrid(np.linspace(m.r3_min, m.r3_max, samples),
+                         np.linspace(m.r8_min, m.r8_max, samples), indexing='ij')
+    state, mask = forward_where_closed(m, r3, r8, branch)
+    return state, r3.ravel()[mask], r8.ravel()[mask]
+
+
+def test_refine_rectangle_finds_a_paraboloid_minimum_between_the_samples(loader_5t):
+    # A quantity with its minimum 0 at (a, b), off the grid: the refinement must land on
+    # it to the search's tolerance, without a warning from the optimiser.
+    linkage = loader_5t
+    state, r3, r8 = _grid(linkage, 11)
+    a, b = 1.6123456789, 1.6234567891
+
+    def bowl(s):
+        return (np.asarray(s.r3) - a) ** 2 + (np.asarray(s.r8) - b) ** 2
+
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        value, at3, at8 = refine_rectangle(linkage, state, r3, r8, 11, bowl)
+        top, top3, top8 = refine_rectangle(linkage, state, r3, r8, 11,
+                                           lambda s: -bowl(s), 'max')
+    assert value < 1e-18 and at3 == pytest.approx(a, abs=1e-9)
+    assert at8 == pytest.approx(b, abs=1e-9)
+    assert top > -1e-18 and top3 == pytest.approx(a, abs=1e-9)
+    assert top8 == pytest.approx(b, abs=1e-9)
+
+
+def test_refine_rectangle_ignores_poses_where_the_quantity_is_undefined(loader_5t):
+    # The bowl is undefined (NaN) on a slab a < r3 < a + 0.05 between two grid lines
+    # (r3 = 1.595 and 1.68 m): its minimum where it is defined is still 0 at (a, b),
+    # approached from the defined side.
+    linkage = loader_5t
+    state, r3, r8 = _grid(linkage, 11)
+    a, b = 1.6123456789, 1.6234567891
+
+    def half_bowl(s):
+        s3, s8 = np.asarray(s.r3), np.asarray(s.r8)
+        return np.where((s3 > a) & (s3 < a + 0.05), np.nan, (s3 - a) ** 2 + (s8 - b) ** 2)
+
+    value, at3, at8 = refine_rectangle(linkage, state, r3, r8, 11, half_bowl)
+    assert math.isfinite(value) and value < 1e-12
+    assert at3 <= a and at3 == pytest.approx(a, abs=1e-6)
+
+
+def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):
+    # The grid solved on the other bucket branch (r13 x r14 reversed): the refined
+    # extremum is one of that branch, below every sample of a finer grid on it.
+    linkage = loader_5t
+    m = linkage.mechanism
+    other = replace(m.branch, bucket=-m.branch.bucket)
+    assert isinstance(other, Branch)
+    state, r3, r8 = _grid(linkage, 11, other)
+
+    def theta14(s):
+        return np.asarray(s.theta14)
+
+    value, at3, at8 = refine_rectangle(linkage, state, r3, r8, 11, theta14)
+    there = forward(m, at3, at8, branch=other)
+    assert float(there.theta14) == pytest.approx(value, abs=1e-12)
+    fine, _, _ = _grid(linkage, 101, other)
+    assert value <= float(np.min(fine.theta14)) + 1e-12
+
