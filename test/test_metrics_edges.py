@@ -65,6 +65,16 @@ def high_ground():
     return linkage, design_metrics(linkage)
 
 
+@pytest.fixture(scope=shared_scope)
+def short_stroke():
+    """Return loader_5t on ground 0.2 m up, bucket cylinder from 1.52 m, and its metrics."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = 0.2
+    data['bucket_cylinder']['min_length'] = 1.52
+    linkage = linkage_from_hinge_dict(data)
+    return linkage, design_metrics(linkage)
+
+
 def _theta2_by_loop_one(m, r3):
     """Lift-arm angle th2 at a lift-cylinder length: loop 1's triangle (Eqs. 4-5)."""
     # r1 e^(i th1) + r2 e^(i th2) + r3 e^(i th3) = 0: |r1 e^(i th1) + r2 e^(i th2)| = r3.
@@ -344,3 +354,52 @@ def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):
     fine, _, _ = _grid(linkage, 101, other)
     assert value <= float(np.min(fine.theta14)) + 1e-12
 
+
+
+def test_duty_poses_beyond_the_stroke_are_figures_but_not_stroke(short_stroke, raised_ground):
+    # The same pins on raised ground with the bucket cylinder from 1.52 m: the dig pose
+    # (1.512 m) and the 45 deg dump (1.512 m) lie below the stroke.  The dig pose is still
+    # the dig pose (tip on the ground, floor level); it is unreachable, counts for no
+    # stroke, and the levelling is not held at its length.
+    linkage, r = short_stroke
+    m = linkage.mechanism
+    _, full = raised_ground
+    r3_dig, r8_dig = full['digging']['r3_dig'], full['digging']['r8_dig']
+    r8_45 = full['dump']['r8_45']
+    assert r8_dig < m.r8_min and r8_45 < m.r8_min
+    assert (r['digging']['r3_dig'], r['digging']['r8_dig']) == pytest.approx((r3_dig, r8_dig),
+                                                                             abs=1e-12)
+    low = _floor_scan(linkage, m.r3_max)[0]
+    assert r['notes'] == [
+        f'45 deg discharge at maximum height is not reachable: it needs r8 = {r8_45:.3f} m '
+        f'(stroke 1.52 .. 1.85 m); largest discharge in the stroke {math.degrees(-low):.1f} deg',
+        f'duty pose dig needs r3 = {r3_dig:.3f} m, r8 = {r8_dig:.3f} m: outside the strokes, '
+        'unreachable',
+        f'duty pose dump_45_max_height needs r3 = {m.r3_max:.3f} m, r8 = {r8_45:.3f} m: '
+        'outside the strokes, unreachable']
+    st = r['strokes']
+    assert st['duty_poses'] == {'dig': None, 'dump_45_max_height': None}
+    assert st['unreachable'] == ['dig', 'dump_45_max_height']
+    assert st['lift']['used'] is None and st['bucket']['used'] is None
+    lev = r['levelling']
+    assert lev['held_at_dig'] is None and lev['held_at_full_rollback']['r8'] == m.r8_max
+
+
+def test_the_rolled_back_bucket_above_the_ground_is_noted_with_its_clearance(
+        loader_5t_metrics):
+    # loader_5t's rolled-back bucket stays above the ground with the arm fully lowered
+    # (test_metrics.py checks the clearance by the bucket outline): the one note says so.
+    _, r = loader_5t_metrics
+    pose = r['rollback']['ground_pose']
+    assert not pose['on_ground'] and pose['clearance'] > 0.0
+    assert r['notes'] == [
+        "rollback at ground: with the lift arm fully lowered the rolled-back bucket's lowest "
+        f"point stays {pose['clearance']:.3f} m above the ground; the angle is taken there"]
+
+
+def test_a_single_pose_is_a_float_state(loader_5t):
+    # Floats in, floats out (as compound.inverse): a single pose is not a 0-d array.
+    m = loader_5t.mechanism
+    state = pose_at(loader_5t, float(forward(m, 1.8, 1.6).theta2), 0.1)
+    values = state.columns()
+    assert all(type(v) is float for k, v in values.items() if k != 'dead_point')
