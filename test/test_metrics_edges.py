@@ -34,6 +34,7 @@ from wheel_loader_kinematics.loader.metrics import (
     refine_rectangle,
     transmission_survey,
 )
+from wheel_loader_kinematics.loader.statics import cylinder_forces, lift_capacity, payload_force
 from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dict
 import yaml
 
@@ -403,3 +404,61 @@ def test_a_single_pose_is_a_float_state(loader_5t):
     state = pose_at(loader_5t, float(forward(m, 1.8, 1.6).theta2), 0.1)
     values = state.columns()
     assert all(type(v) is float for k, v in values.items() if k != 'dead_point')
+
+
+def _dense_lift(linkage, n=20001):
+    """Return the full lift with the bucket cylinder fully extended, densely sampled."""
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, n)
+    return forward(m, r3, np.full_like(r3, m.r8_max))
+
+
+def _refined_max(found, samples):
+    """Assert a refined maximum is at least every dense sample and within its grid error."""
+    dense = float(np.max(samples))
+    assert dense <= found * (1 + 1e-12) and found - dense < 1e-6 * abs(dense)
+
+
+def test_holding_forces_pressures_and_capacities_against_a_dense_lift(loader_5t_metrics):
+    # The rated load (5 t) at the load centre over the full lift: the largest holding force
+    # of each circuit, its pressure on the loaded side (force / piston area when pushing,
+    # / annulus area when pulling) and the lift capacity at the stroke ends.
+    linkage, r = loader_5t_metrics
+    lift, bucket = linkage.cylinders()
+    st = r['statics']
+    state = _dense_lift(linkage)
+    f3, f8 = cylinder_forces(linkage, state, payload_force(linkage, 5000.0), 'load')
+    _refined_max(st['hold_lift_force_max'], np.abs(f3))
+    _refined_max(st['hold_bucket_force_max'], np.abs(f8))
+
+    def loaded_side(cylinder, force):
+        return np.where(force >= 0.0, force / cylinder.piston_area,
+                        -force / cylinder.annulus_area)
+
+    _refined_max(st['hold_lift_pressure_max'], loaded_side(lift, f3))
+    _refined_max(st['hold_bucket_pressure_max'], loaded_side(bucket, f8))
+    ends = lift_capacity(linkage, forward(
+        linkage.mechanism, np.array([lift.min_length, lift.max_length]),
+        np.full(2, bucket.max_length)))
+    assert st['lift_capacity_at_ground'] == pytest.approx(float(ends[0]), rel=1e-12)
+    assert st['lift_capacity_at_max'] == pytest.approx(float(ends[1]), rel=1e-12)
+
+
+def test_a_lighter_load_scales_the_weightless_figures(loader_5t_metrics):
+    # The weightless statics are linear in the load: 3 t instead of the rated 5 t scales
+    # every holding force and carry pin force by 0.6; the capacities do not change.
+    linkage, rated = loader_5t_metrics
+    light = design_metrics(linkage, load_mass=3000.0)
+    assert light['statics']['load_mass'] == 3000.0
+    assert light['member_weights']['statics']['load_mass'] == 3000.0
+    for key in ('hold_lift_force_max', 'hold_bucket_force_max'):
+        assert light['statics'][key] == pytest.approx(0.6 * rated['statics'][key], rel=1e-9)
+    assert light['statics']['lift_capacity_min'] == pytest.approx(
+        rated['statics']['lift_capacity_min'], rel=1e-12)
+    carry, carry_rated = light['pin_forces']['carry'], rated['pin_forces']['carry']
+    for pin, force in carry['total'].items():
+        assert force == pytest.approx(0.6 * carry_rated['total'][pin], rel=1e-9), pin
+    # With the member weights the carry pin forces lie between the weightless 3 t and 5 t
+    # ones plus the weights' own: at least, they differ from the rated load's.
+    weighted = light['member_weights']['pin_forces']['carry']
+    assert weighted != rated['member_weights']['pin_forces']['carry']
