@@ -34,7 +34,13 @@ from wheel_loader_kinematics.loader.metrics import (
     refine_rectangle,
     transmission_survey,
 )
-from wheel_loader_kinematics.loader.statics import cylinder_forces, lift_capacity, payload_force
+from wheel_loader_kinematics.loader.statics import (
+    breakout_force,
+    cylinder_forces,
+    lift_capacity,
+    payload_force,
+    pins_per_joint,
+)
 from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dict
 import yaml
 
@@ -462,3 +468,33 @@ def test_a_lighter_load_scales_the_weightless_figures(loader_5t_metrics):
     # ones plus the weights' own: at least, they differ from the rated load's.
     weighted = light['member_weights']['pin_forces']['carry']
     assert weighted != rated['member_weights']['pin_forces']['carry']
+
+
+def test_the_breakout_figures_are_those_of_the_statics(loader_5t_metrics):
+    # ISO 14397-2 breakout of each circuit at the relief pressure (loader/statics.py checks
+    # them by energy), weightless and with the member weights, and the pins per joint.
+    linkage, r = loader_5t_metrics
+    for figures, weights in ((r['statics'], False),
+                             (r['member_weights']['statics'], True)):
+        brk = breakout_force(linkage, weights=weights)
+        assert figures['breakout_bucket_cylinder'] == brk.by_bucket_cylinder
+        assert figures['breakout_lift_cylinders'] == brk.by_lift_cylinders
+        assert figures['breakout_effective'] == brk.effective
+    assert r['pin_forces']['pins_per_joint'] == pins_per_joint(linkage)
+
+
+def test_without_relief_pressure_there_is_no_capacity_or_breakout(loader_5t_metrics):
+    # A relief pressure of 0 (report --pressure 0): the holding figures stay, the figures
+    # that need the pressure (lift capacity, breakout, its pin forces) are left out.
+    linkage, rated = loader_5t_metrics
+    r = design_metrics(replace(linkage, relief_pressure=0.0))
+    holding = {'load_mass', 'relief_pressure', 'hold_lift_force_max', 'hold_bucket_force_max',
+               'hold_lift_pressure_max', 'hold_bucket_pressure_max'}
+    assert set(r['statics']) == holding
+    for key in holding - {'relief_pressure'}:
+        assert r['statics'][key] == rated['statics'][key], key
+    assert set(r['pin_forces']) == {'pins_per_joint', 'carry'}
+    assert r['pin_forces']['carry'] == rated['pin_forces']['carry']
+    weights = r['member_weights']
+    assert not {'lift_capacity_min', 'breakout_effective'} & set(weights['statics'])
+    assert set(weights['pin_forces']) == {'carry'}
