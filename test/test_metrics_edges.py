@@ -28,8 +28,10 @@ from wheel_loader_kinematics.loader.geometry import (
 )
 from wheel_loader_kinematics.loader.hinge import builtin_loader_path, linkage_from_hinge_dict
 from wheel_loader_kinematics.loader.metrics import (
+    bucket_capacity,
     design_metrics,
     forward_where_closed,
+    mass_figures,
     pose_at,
     refine_rectangle,
     transmission_survey,
@@ -38,9 +40,12 @@ from wheel_loader_kinematics.loader.statics import (
     breakout_force,
     cylinder_forces,
     lift_capacity,
+    member_weight_forces,
     payload_force,
+    pin_forces_with_weights,
     pins_per_joint,
 )
+from wheel_loader_kinematics.loader.tipping import rated_operating_capacity
 from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dict
 import yaml
 
@@ -498,3 +503,77 @@ def test_without_relief_pressure_there_is_no_capacity_or_breakout(loader_5t_metr
     weights = r['member_weights']
     assert not {'lift_capacity_min', 'breakout_effective'} & set(weights['statics'])
     assert set(weights['pin_forces']) == {'carry'}
+
+
+def test_the_member_weight_figures_are_those_of_the_statics_over_the_lift(loader_5t_metrics):
+    # With the member weights (bodies:) the report gives the extremes over the 81 poses of
+    # the full lift, bucket cylinder fully extended: each against the statics with weights
+    # (loader/statics.py checks them by virtual work) at those poses.
+    linkage, r = loader_5t_metrics
+    m = linkage.mechanism
+    lift, bucket = linkage.cylinders()
+    st = r['member_weights']['statics']
+    r3 = np.linspace(m.r3_min, m.r3_max, 81)
+    sweep = forward(m, r3, np.full_like(r3, m.r8_max))
+    f3w, f8w = member_weight_forces(linkage, sweep)
+    f3, f8 = cylinder_forces(linkage, sweep, payload_force(linkage, 5000.0), 'load')
+    f3, f8 = f3 + f3w, f8 + f8w
+    expected = {
+        'load_mass': 5000.0, 'relief_pressure': linkage.relief_pressure,
+        'weights_lift_force_max': np.max(np.abs(f3w)),
+        'weights_bucket_force_max': np.max(np.abs(f8w)),
+        'hold_lift_force_max': np.max(np.abs(f3)),
+        'hold_bucket_force_max': np.max(np.abs(f8)),
+        'hold_lift_pressure_max': np.max(lift.pressure(f3)),
+        'hold_bucket_pressure_max': np.max(bucket.pressure(f8)),
+    }
+    cap = lift_capacity(linkage, sweep, weights=True)
+    expected.update(lift_capacity_min=np.min(cap), lift_capacity_at_ground=cap[0],
+                    lift_capacity_at_max=cap[-1])
+    brk = breakout_force(linkage, weights=True)
+    expected.update(breakout_bucket_cylinder=brk.by_bucket_cylinder,
+                    breakout_lift_cylinders=brk.by_lift_cylinders,
+                    breakout_effective=brk.effective)
+    assert set(st) == set(expected)
+    for key, value in expected.items():
+        assert st[key] == pytest.approx(float(value), rel=1e-12, abs=1e-9), key
+    # The pins: the rated load in the carry pose (bucket pivot at the carry height) and the
+    # effective breakout force 0.1 m behind the tip in the dig pose.
+    r3_carry = brentq(lambda v: float(pin_positions(linkage, forward(m, v, m.r8_max))['O5'][1])
+                      - linkage.carry_height, m.r3_min, m.r3_max, xtol=1e-14)
+    carry = pin_forces_with_weights(linkage, forward(m, r3_carry, m.r8_max),
+                                    payload_force(linkage, 5000.0), 'load').magnitudes()
+    dig = pin_forces_with_weights(linkage, brk.state, (0.0, -brk.effective),
+                                  brk.local).magnitudes()
+    pins = r['member_weights']['pin_forces']
+    for case, forces in (('carry', carry), ('breakout', dig)):
+        assert set(pins[case]) == set(forces)
+        for pin, force in forces.items():
+            assert pins[case][pin] == pytest.approx(float(force), rel=1e-9), (case, pin)
+    assert r['tipping'] == rated_operating_capacity(linkage)
+
+
+def test_without_bodies_there_are_no_mass_figures(loader_5t):
+    notes: list[str] = []
+    out = mass_figures(replace(loader_5t, bodies=None), None, 81, 1.0, notes)
+    assert out == {'member_weights': {}, 'tipping': {}}
+    assert notes == ['no bodies: section: static figures without member weights, no '
+                     'dynamics, no tipping load']
+
+
+def test_bucket_capacity_of_a_triangle_and_of_no_outline(loader_5t):
+    # ISO 7546: struck = section area x width; heaped adds the 2:1 heap over the strike
+    # plane (first to last outline point, length b): b^2 W / 8 - b^3 / 24.
+    triangle = [(0.0, 0.0), (1.2, 0.3), (0.4, 0.9)]
+    bucket = replace(loader_5t.bucket, width=2.5)
+    cap = bucket_capacity(replace(loader_5t, outline=triangle, bucket=bucket))
+    area = 0.5 * abs(1.2 * 0.9 - 0.3 * 0.4)
+    b = math.hypot(0.4, 0.9)
+    assert cap['section'] == pytest.approx(area, rel=1e-15)
+    assert cap['struck'] == pytest.approx(area * 2.5, rel=1e-15)
+    assert cap['heaped'] == pytest.approx(area * 2.5 + b * b * 2.5 / 8.0 - b ** 3 / 24.0,
+                                          rel=1e-15)
+    zero = {'struck': 0.0, 'heaped': 0.0, 'section': 0.0}
+    assert bucket_capacity(replace(loader_5t, outline=triangle[:2], bucket=bucket)) == zero
+    no_width = replace(loader_5t.bucket, width=0.0)
+    assert bucket_capacity(replace(loader_5t, outline=triangle, bucket=no_width)) == zero
