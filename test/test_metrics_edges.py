@@ -42,6 +42,7 @@ from wheel_loader_kinematics.loader.statics import (
     lift_capacity,
     member_weight_forces,
     payload_force,
+    pin_forces,
     pin_forces_with_weights,
     pins_per_joint,
 )
@@ -485,7 +486,19 @@ def test_the_breakout_figures_are_those_of_the_statics(loader_5t_metrics):
         assert figures['breakout_bucket_cylinder'] == brk.by_bucket_cylinder
         assert figures['breakout_lift_cylinders'] == brk.by_lift_cylinders
         assert figures['breakout_effective'] == brk.effective
-    assert r['pin_forces']['pins_per_joint'] == pins_per_joint(linkage)
+    counts = pins_per_joint(linkage)
+    assert r['pin_forces']['pins_per_joint'] == counts
+    # The breakout pins: the effective force down on the bucket 0.1 m behind the tip, in
+    # the dig pose; the link force with its sign (+ tension), per link of the counts.
+    brk = breakout_force(linkage)
+    result = pin_forces(linkage, brk.state, (0.0, -brk.effective), brk.local)
+    case = r['pin_forces']['breakout']
+    assert case['link_total'] == pytest.approx(float(result.link_force), rel=1e-12)
+    assert case['link_per_link'] == pytest.approx(float(result.link_force) / counts['G'],
+                                                  rel=1e-12)
+    for pin, force in result.magnitudes().items():
+        assert case['total'][pin] == pytest.approx(float(force), rel=1e-12)
+        assert case['per_pin'][pin] == pytest.approx(float(force) / counts[pin], rel=1e-12)
 
 
 def test_without_relief_pressure_there_is_no_capacity_or_breakout(loader_5t_metrics):
