@@ -11,6 +11,7 @@ from dataclasses import replace
 import math
 import warnings
 
+from conftest import shared_scope
 import numpy as np
 import pytest
 from scipy.optimize import brentq
@@ -49,8 +50,6 @@ from wheel_loader_kinematics.loader.statics import (
 from wheel_loader_kinematics.loader.tipping import rated_operating_capacity
 from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dict
 import yaml
-
-from conftest import shared_scope
 
 
 @pytest.fixture(scope='module')
@@ -123,7 +122,6 @@ def test_lift_arm_figures_by_loop_one_and_the_rigid_arm(raised_ground):
         a = linkage.origin
         angle = math.atan2(float(o5[1]) - a[1], linkage.facing * (float(o5[0]) - a[0]))
         assert la[f'angle_{key}'] == pytest.approx(angle, abs=1e-12)
-
 
 
 def _floor(linkage, r3, r8):
@@ -239,6 +237,7 @@ def test_unreachable_poses_each_have_their_note_and_no_figure(high_ground, loade
     assert st['bucket']['needed_min'] is None and st['bucket']['needed_max'] is None
     assert 'carry' not in r['pin_forces'] and 'carry' not in \
         r['member_weights']['pin_forces']
+
 
 def test_pose_at_takes_arrays_and_broadcasts_them(loader_5t):
     linkage = loader_5t
@@ -366,7 +365,6 @@ def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):
     assert float(there.theta14) == pytest.approx(value, abs=1e-12)
     fine, _, _ = _grid(linkage, 101, other)
     assert value <= float(np.min(fine.theta14)) + 1e-12
-
 
 
 def test_duty_poses_beyond_the_stroke_are_figures_but_not_stroke(short_stroke, raised_ground):
