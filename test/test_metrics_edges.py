@@ -32,6 +32,7 @@ from wheel_loader_kinematics.loader.metrics import (
     bucket_capacity,
     design_metrics,
     forward_where_closed,
+    levelling,
     mass_figures,
     pose_at,
     refine_rectangle,
@@ -588,3 +589,26 @@ def test_bucket_capacity_of_a_triangle_and_of_no_outline(loader_5t):
     assert bucket_capacity(replace(loader_5t, outline=triangle[:2], bucket=bucket)) == zero
     no_width = replace(loader_5t.bucket, width=0.0)
     assert bucket_capacity(replace(loader_5t, outline=triangle, bucket=no_width)) == zero
+
+
+def test_levelling_ends_and_extremes_against_a_dense_lift(loader_5t):
+    # Bucket cylinder held fully extended over the full lift: the floor angle at the lowest
+    # and at the highest position, and its extremes between them.
+    m = loader_5t.mechanism
+    lev = levelling(loader_5t, m.r8_max)
+    beta = bucket_angle(loader_5t, _dense_lift(loader_5t))
+    assert lev['start'] == pytest.approx(_floor(loader_5t, m.r3_min, m.r8_max), abs=1e-12)
+    assert lev['end'] == pytest.approx(_floor(loader_5t, m.r3_max, m.r8_max), abs=1e-12)
+    assert float(beta.max()) - 1e-12 <= lev['max'] < float(beta.max()) + 1e-8
+    assert float(beta.min()) - 1e-8 < lev['min'] <= float(beta.min()) + 1e-12
+    assert _floor(loader_5t, lev['r3_at_max'], m.r8_max) == pytest.approx(lev['max'], abs=1e-12)
+    assert _floor(loader_5t, lev['r3_at_min'], m.r8_max) == pytest.approx(lev['min'], abs=1e-12)
+
+
+def test_bucket_capacity_of_a_narrow_bucket(loader_5t):
+    # Half a metre wide: a capacity all the same (no width threshold but zero).
+    square = [(0.0, 0.0), (0.6, 0.0), (0.6, 0.6), (0.0, 0.6)]
+    bucket = replace(loader_5t.bucket, width=0.5)
+    cap = bucket_capacity(replace(loader_5t, outline=square, bucket=bucket))
+    assert cap['struck'] == pytest.approx(0.36 * 0.5, rel=1e-15)
+    assert cap['heaped'] == pytest.approx(0.18 + 0.36 * 0.5 / 8.0 - 0.6 ** 3 / 24.0, rel=1e-15)
