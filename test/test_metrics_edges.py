@@ -33,6 +33,7 @@ from wheel_loader_kinematics.loader.metrics import (
     design_metrics,
     forward_where_closed,
     levelling,
+    lift_sweep,
     mass_figures,
     pose_at,
     refine_rectangle,
@@ -612,3 +613,10 @@ def test_bucket_capacity_of_a_narrow_bucket(loader_5t):
     cap = bucket_capacity(replace(loader_5t, outline=square, bucket=bucket))
     assert cap['struck'] == pytest.approx(0.36 * 0.5, rel=1e-15)
     assert cap['heaped'] == pytest.approx(0.18 + 0.36 * 0.5 / 8.0 - 0.6 ** 3 / 24.0, rel=1e-15)
+
+
+def test_lift_sweep_is_the_full_lift_in_the_samples_asked(loader_5t):
+    m = loader_5t.mechanism
+    sweep = lift_sweep(loader_5t, 1.7, 9)
+    np.testing.assert_array_equal(sweep.r3, np.linspace(m.r3_min, m.r3_max, 9))
+    np.testing.assert_array_equal(sweep.r8, np.full(9, 1.7))
