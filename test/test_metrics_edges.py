@@ -474,6 +474,17 @@ def test_a_lighter_load_scales_the_weightless_figures(loader_5t_metrics):
     # ones plus the weights' own: at least, they differ from the rated load's.
     weighted = light['member_weights']['pin_forces']['carry']
     assert weighted != rated['member_weights']['pin_forces']['carry']
+    # With the weights: 3 t of payload and the member weights, over the lift's 81 poses.
+    m = linkage.mechanism
+    r3 = np.linspace(m.r3_min, m.r3_max, 81)
+    sweep = forward(m, r3, np.full_like(r3, m.r8_max))
+    f3w, f8w = member_weight_forces(linkage, sweep)
+    f3, f8 = cylinder_forces(linkage, sweep, payload_force(linkage, 3000.0), 'load')
+    held = light['member_weights']['statics']
+    assert held['hold_lift_force_max'] == pytest.approx(float(np.max(np.abs(f3 + f3w))),
+                                                        rel=1e-12)
+    assert held['hold_bucket_force_max'] == pytest.approx(float(np.max(np.abs(f8 + f8w))),
+                                                          rel=1e-12)
 
 
 def test_the_breakout_figures_are_those_of_the_statics(loader_5t_metrics):
