@@ -631,3 +631,26 @@ def test_lift_sweep_is_the_full_lift_in_the_samples_asked(loader_5t):
     sweep = lift_sweep(loader_5t, 1.7, 9)
     np.testing.assert_array_equal(sweep.r3, np.linspace(m.r3_min, m.r3_max, 9))
     np.testing.assert_array_equal(sweep.r8, np.full(9, 1.7))
+
+
+def test_no_payload_leaves_out_the_figures_of_the_payload_and_half_a_kilogram_does_not(
+        loader_5t_metrics):
+    # Without a payload (--load-mass 0) there is nothing to hold: no holding forces, no carry
+    # pins, weightless or with the weights; the figures of the pressure and of the weights
+    # alone stay.  Half a kilogram is a payload: its weightless holding forces are 1e-4 of
+    # the rated 5 t's (linear statics).
+    linkage, rated = loader_5t_metrics
+    none = design_metrics(linkage, load_mass=0.0)
+    assert none['statics'] == {'load_mass': 0.0, 'relief_pressure': linkage.relief_pressure}
+    assert set(none['pin_forces']) == {'pins_per_joint', 'breakout'}
+    weights = none['member_weights']
+    assert not {'hold_lift_force_max', 'hold_bucket_force_max'} & set(weights['statics'])
+    assert weights['statics']['weights_lift_force_max'] == \
+        rated['member_weights']['statics']['weights_lift_force_max']
+    assert set(weights['pin_forces']) == {'breakout'}
+    half = design_metrics(linkage, load_mass=0.5)
+    for key in ('hold_lift_force_max', 'hold_bucket_force_max'):
+        assert half['statics'][key] == pytest.approx(1e-4 * rated['statics'][key], rel=1e-9)
+    assert set(half['pin_forces']) == {'pins_per_joint', 'carry', 'breakout'}
+    assert 'hold_lift_force_max' in half['member_weights']['statics']
+    assert set(half['member_weights']['pin_forces']) == {'carry', 'breakout'}
