@@ -2,9 +2,10 @@
 Edge cases of loader/metrics.py that the mutation run showed untested, by independent truth.
 
 Each test checks a figure against a closed form (loop 1's triangle, the rigid lift arm,
-a paraboloid's minimum), a round trip through the geometry, or a definition (the
-dead-point angle of ISO 7131's transmission), never the metrics against themselves
-(doc/validation.md, "Mutation testing").
+a paraboloid's minimum), root solves and dense scans of the kinematics, a round trip,
+linearity of the statics, the statics' own figures (tested by virtual work there) or a
+definition (ISO 7131, ISO 7546, the 5 deg dead-point angle), never the metrics against
+themselves (doc/validation.md, "Mutation testing").
 """
 
 from dataclasses import replace
