@@ -175,3 +175,199 @@ def test_verify_state_takes_an_error_up_to_the_limit_itself(mech):
         with pytest.raises(KinematicsError):
             verify_state(mech, dataclasses.replace(
                 s, **{field: math.nextafter(CLOSURE_LIMIT, 1.0)}))
+
+
+# --------------------------------------------------------------------------
+# Refusals, whole: reason, text, sample index
+
+
+def _refusal(call):
+    with pytest.raises(KinematicsError) as info:
+        call()
+    return info.value.reason, str(info.value), info.value.index
+
+
+@pytest.mark.parametrize('k', range(6))
+def test_every_forward_and_inverse_input_is_checked_finite_by_name(mech, k):
+    # One pose: the value in the text; arrays: the first bad sample's index.
+    good_forward = [2.3, 2.4, 0.01, -0.02, 0.0, 0.1]
+    good_inverse = [1.6, 1.07, 0.1, 0.0, 0.01, 0.02]
+    for solve, good, names in ((forward, good_forward, compound._FORWARD_INPUTS),
+                               (inverse, good_inverse, compound._INVERSE_INPUTS)):
+        args = list(good)
+        args[k] = math.inf
+        assert _refusal(lambda: solve(mech, *args)) == (
+            'not_finite', f'{names[k]} is not finite: inf', None)
+        args[k] = np.array([good[k], good[k], math.nan])
+        assert _refusal(lambda: solve(mech, *args)) == (
+            'not_finite', f'{names[k]} is not finite (sample 2)', 2)
+    tracker = compound.ForwardTracker(mech)
+    args = list(good_forward)
+    args[k] = -math.inf
+    assert _refusal(lambda: tracker.step(*args)) == (
+        'not_finite', f'{compound._FORWARD_INPUTS[k]} is not finite: -inf', None)
+    assert tracker._history == []
+
+
+def test_stroke_refusals_name_the_cylinder_and_its_stroke(mech):
+    # li2015's strokes: lift cylinder r3 in [1.9, 2.9] m, bucket cylinder r8 in [1.9, 2.6] m.
+    lift = 'lift cylinder length r3 outside its stroke [1.9, 2.9] m'
+    bucket = 'bucket cylinder length r8 outside its stroke [1.9, 2.6] m'
+    assert _refusal(lambda: forward(mech, 2.9 + 1e-6, 2.4)) == (
+        'lift_out_of_stroke', lift, None)
+    assert _refusal(lambda: forward(mech, 2.3, 1.9 - 1e-6)) == (
+        'bucket_out_of_stroke', bucket, None)
+    assert _refusal(lambda: forward(mech, [2.3, 2.4, 1.9 - 1e-6], 2.4)) == (
+        'lift_out_of_stroke', lift + ' (sample 2)', 2)
+    assert _refusal(lambda: forward(mech, 2.3, [2.4, 2.6 + 1e-6])) == (
+        'bucket_out_of_stroke', bucket + ' (sample 1)', 1)
+    assert _refusal(lambda: inverse(mech, [1.6, 175 * math.pi / 180], 1.07)) == (
+        'lift_out_of_stroke', lift + ' (sample 1)', 1)
+    tracker = compound.ForwardTracker(mech)
+    assert _refusal(lambda: tracker.step(2.3, 2.6 + 1e-6)) == (
+        'bucket_out_of_stroke', bucket, None)
+    # Both stroke ends themselves are within the stroke, for one pose and for arrays.
+    for r3 in (mech.r3_min, mech.r3_max):
+        for r8 in (2.25, mech.r8_max):
+            assert forward(mech, r3, r8).r3 == r3
+            np.testing.assert_array_equal(forward(mech, [r3, r3], [r8, r8]).r8, [r8, r8])
+
+
+def test_loop_refusals_say_which_link_cannot_reach(mech):
+    # Stroke limits widened so that the loops, not the strokes, refuse: the lift cylinder
+    # longer than r1 + r2, the bucket cylinder shorter than r10 - r9 (beyond their reach),
+    # r8 below the case's fold at r3 = 2.4 m, and a link r13 = 1.9 m too long for theta14 = 0.05.
+    wide = dataclasses.replace(mech, r3_max=3.5, r8_min=1.0)
+    assert _refusal(lambda: forward(wide, mech.r1 + mech.r2 + 0.05, 2.4)) == (
+        'loop1_open', 'loop 1 cannot close: the lift cylinder cannot reach the lift-arm crank',
+        None)
+    assert _refusal(lambda: forward(wide, 2.3, [2.4, mech.r10 - mech.r9 - 0.05])) == (
+        'loop2_open', 'loop 2 cannot close: the bucket cylinder cannot reach the bellcrank'
+        ' (sample 1)', 1)
+    assert _refusal(lambda: forward(mech, 2.4, 1.95)) == (
+        'loop3_open', 'loop 3 cannot close: the link cannot reach the bucket crank (past a'
+        ' dead point)', None)
+    long_link = dataclasses.replace(mech, r13=1.9)
+    assert _refusal(lambda: inverse(long_link, 1.6, 0.05, check_stroke=False)) == (
+        'loop3_open', 'loop 3 cannot close: the bellcrank cannot reach the link for this'
+        ' bucket angle', None)
+
+
+# --------------------------------------------------------------------------
+# The dead point, in a batch longer than one block, and the branch rule of the tracker
+
+
+@pytest.fixture(scope='module')
+def fine_case(mech):
+    """The case study at 1 ms: 18000 samples, more than two of the solver's blocks."""
+    from wheel_loader_kinematics.simulate import simulate_exact
+    return simulate_exact(mech, np.arange(0.0, 18.0, 1e-3)).state
+
+
+def _bucket_transmission(mech, theta12):
+    """Transmission angle of link r13 and bucket crank r14 by the law of cosines (G-H-O5)."""
+    g = mech.r12 * np.exp(1j * theta12)
+    o5 = -mech.r15 * np.exp(1j * mech.theta15)
+    cos_h = (mech.r13 ** 2 + mech.r14 ** 2 - np.abs(g - o5) ** 2) / (2 * mech.r13 * mech.r14)
+    angle = np.arccos(np.clip(cos_h, -1.0, 1.0))
+    return np.minimum(angle, math.pi - angle)
+
+
+def test_a_long_batch_flags_the_dead_point_as_booleans(mech, fine_case):
+    s = fine_case
+    assert s.r3.size > 2 * compound._CHUNK
+    tracked = compound.track_forward(mech, s.r3, s.r8, s.r3_dot, s.r8_dot)
+    assert tracked.dead_point.dtype == np.bool_
+    expected = _bucket_transmission(mech, tracked.theta12) < compound.DEAD_POINT_ANGLE
+    assert 0 < expected.sum() < expected.size
+    np.testing.assert_array_equal(tracked.dead_point, expected)
+    assert tracked.r3[tracked.dead_point].size == expected.sum()   # a mask, not 0/1 floats
+
+
+def _gap(mech, s, i):
+    """|sin gamma| of the bucket dyad at sample i by the law of sines: r14 |sin(th14 - th13)| / |c|."""
+    c = mech.r13 * np.exp(1j * s.theta13[i]) + mech.r14 * np.exp(1j * s.theta14[i])
+    return mech.r14 * abs(math.sin(s.theta14[i] - s.theta13[i])) / abs(c)
+
+
+def test_tracker_keeps_the_branch_when_leaving_the_band_in_a_jump(mech, fine_case):
+    # Heading fast for the dead point (sigma halves from one pose to the next, so that its
+    # extrapolation crosses zero), the next pose is a jump back out of the band: a jump is
+    # solved on the current branch, whatever the extrapolation says.
+    s = fine_case
+    band = s.transmission_bucket < compound.BRANCH_BAND
+    first = int(np.flatnonzero(band)[0])
+    before = first - 200                               # outside the band
+    inside = next(i for i in range(first, first + 2000) if 2 * _gap(mech, s, i)
+                  < _gap(mech, s, before))
+    assert not band[before] and band[inside]
+    tracker = compound.ForwardTracker(mech)
+    for i in (before, inside):
+        tracker.step(float(s.r3[i]), float(s.r8[i]))
+    jump = tracker.step(2.4, 2.3)
+    assert jump.theta14 == pytest.approx(forward(mech, 2.4, 2.3).theta14, abs=1e-12)
+    assert tracker.branch == mech.branch
+
+
+def test_tracker_started_in_the_band_keeps_its_branch(mech, fine_case):
+    # Two poses within the band right after a reset: no motion to extrapolate yet (the first
+    # pose extrapolates to itself), so the second stays on the starting branch.
+    s = fine_case
+    band = np.flatnonzero(s.transmission_bucket < compound.BRANCH_BAND)
+    tracker = compound.ForwardTracker(mech)
+    for i in (band[0] + 10, band[0] + 20):
+        state = tracker.step(float(s.r3[i]), float(s.r8[i]))
+        assert state.theta14 == pytest.approx(s.theta14[i], abs=1e-9)
+    assert tracker.branch == mech.branch
+
+
+def _sweep(mech, loop):
+    """
+    A motion through the dead point of loop 1 or 2, by inverse (one solution per loop).
+
+    Lift: the lift-arm crank r2 turned at 0.2 rad/s through theta2 = pi, where it lies in line
+    with the lift cylinder r3 (r3 = r1 + r2 = 2.919 m, beyond li2015's 2.9 m stroke, so the
+    stroke is 3.0 m here).  Bellcrank: the bucket turned at 0.3 rad/s through the pose where
+    the bucket cylinder r8 lies in line with the bellcrank arm r9 (r8 = r10 - r9 = 1.6 m, on
+    the other link branch; stroke from 1.5 m).
+    """
+    n = 401
+    if loop == 'lift':
+        wide = dataclasses.replace(mech, r3_max=3.0)
+        branch = mech.branch
+        exact = inverse(wide, np.linspace(2.6, 3.7, n), 1.07, 0.2, 0.0, check_stroke=False)
+    else:
+        wide = dataclasses.replace(mech, r8_min=1.5)
+        branch = dataclasses.replace(mech.branch, link=1)
+        sweep = inverse(wide, 1.6, np.linspace(-math.pi, math.pi, 3601), branch=branch,
+                        check_stroke=False)
+        middle = float(sweep.theta14[np.argmin(sweep.r8)])
+        exact = inverse(wide, 1.6, np.linspace(middle - 0.4, middle + 0.4, n), 0.0, 0.3,
+                        branch=branch, check_stroke=False)
+    return wide, exact
+
+
+@pytest.mark.parametrize('loop', ['lift', 'bellcrank'])
+def test_a_motion_through_the_dead_point_of_loop_1_or_2_is_followed(mech, loop):
+    wide, exact = _sweep(mech, loop)
+    mu = getattr(exact, f'transmission_{loop}')
+    assert np.min(mu) < 0.01 * math.pi / 180 and mu[0] > compound.BRANCH_BAND
+    start = branch_of(exact.at(0))
+    end = branch_of(exact.at(-1))
+    assert getattr(end, loop) == -getattr(start, loop)       # the dyad passed its dead point
+    inputs = (exact.r3, exact.r8, exact.r3_dot, exact.r8_dot)
+    tracked = compound.track_forward(wide, *inputs, start=start)
+    tracker = compound.ForwardTracker(wide, start)
+    streamed = [tracker.step(*(float(a[i]) for a in inputs)) for i in range(exact.r3.size)]
+    plain = forward(wide, exact.r3, exact.r8, branch=start)
+    # Round-off near the fold moves the angles by sqrt(delta / kappa) (test_compound.py).
+    for name in POSITIONS[2:]:
+        want = getattr(exact, name)
+        for got in (getattr(tracked, name), np.array([getattr(s, name) for s in streamed])):
+            assert np.max(np.abs(np.angle(np.exp(1j * (got - want))))) < 1e-8, name
+    assert np.max(np.abs(np.angle(np.exp(1j * (plain.theta9 - exact.theta9))))) > 1e-2
+    assert tracker.branch == Branch(end.lift, end.bellcrank, end.bucket, start.link)
+    away = mu > 2 * compound.DEAD_POINT_ANGLE
+    for name in ('omega2', 'omega9', 'omega14'):
+        np.testing.assert_allclose(getattr(tracked, name)[away], getattr(exact, name)[away],
+                                   atol=1e-9, err_msg=name)
