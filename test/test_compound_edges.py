@@ -301,12 +301,13 @@ def test_tracker_keeps_the_branch_when_leaving_the_band_in_a_jump(mech, fine_cas
     inside = next(i for i in range(first, first + 2000) if 2 * _gap(mech, s, i)
                   < _gap(mech, s, before))
     assert not band[before] and band[inside]
-    tracker = compound.ForwardTracker(mech)
-    for i in (before, inside):
-        tracker.step(float(s.r3[i]), float(s.r8[i]))
-    jump = tracker.step(2.4, 2.3)
-    assert jump.theta14 == pytest.approx(forward(mech, 2.4, 2.3).theta14, abs=1e-12)
-    assert tracker.branch == mech.branch
+    for r3, r8 in ((2.4, 2.3), (2.0, 2.25), (2.8, 2.5), (1.95, 2.55), (2.5, 2.45), (2.1, 2.4)):
+        tracker = compound.ForwardTracker(mech)
+        for i in (before, inside):
+            tracker.step(float(s.r3[i]), float(s.r8[i]))
+        jump = tracker.step(r3, r8)
+        assert jump.theta14 == pytest.approx(forward(mech, r3, r8).theta14, abs=1e-12)
+        assert tracker.branch == mech.branch
 
 
 def test_tracker_started_in_the_band_keeps_its_branch(mech, fine_case):
@@ -371,3 +372,47 @@ def test_a_motion_through_the_dead_point_of_loop_1_or_2_is_followed(mech, loop):
     for name in ('omega2', 'omega9', 'omega14'):
         np.testing.assert_allclose(getattr(tracked, name)[away], getattr(exact, name)[away],
                                    atol=1e-9, err_msg=name)
+
+
+def test_tracker_steps_at_rest_by_default_and_commits(mech):
+    # Cylinder lengths alone: a pose held still (every rate and acceleration 0), remembered.
+    tracker = compound.ForwardTracker(mech)
+    state = tracker.step(2.3, 2.4)
+    for name in RATES + ACCELERATIONS:
+        assert getattr(state, name) == 0.0, name
+    assert len(tracker._history) == 1
+    tracker.step(2.31, 2.4, commit=False)
+    assert len(tracker._history) == 1
+
+
+# --------------------------------------------------------------------------
+# One sample of many
+
+
+def test_one_sample_of_a_state_is_a_state_of_floats(mech, fine_case):
+    # At the dead point of a batch: a bool flag, not numpy's; every other field a float.
+    k = int(np.argmin(fine_case.transmission_bucket))
+    one = fine_case.at(k)
+    assert one.dead_point is True and type(one.r3) is float
+    # A State whose lengths are floats and angles arrays (assemble_state of mixed values):
+    # each sample is the one-pose State of the same values.
+    s = initial_state(mech)
+    values = {n: getattr(s, n) for n in POSITIONS + RATES + ACCELERATIONS}
+    values['theta14'] = s.theta14 + np.array([0.0, 1e-6])
+    mixed = assemble_state(mech, **values)
+    assert type(mixed.r3) is float and mixed.theta14.shape == (2,)
+    for i in range(2):
+        single = assemble_state(mech, **{**values, 'theta14': float(values['theta14'][i])})
+        assert mixed.at(i) == single
+    assert mixed.at(0).e_loop3 < 1e-12 < mixed.at(1).e_loop3
+
+
+def test_a_refusal_in_a_later_block_names_its_sample(mech):
+    # The solver works on blocks of _CHUNK samples; the index is that of the whole input.
+    n = 3 * compound._CHUNK
+    r8 = np.full(n, 2.4)
+    bad = 2 * compound._CHUNK + 17
+    r8[bad] = 1.95                     # within the stroke, beyond loop 3's reach at r3 = 2.4
+    reason, text, index = _refusal(lambda: forward(mech, np.full(n, 2.4), r8))
+    assert (reason, index) == ('loop3_open', bad)
+    assert text.endswith(f'(past a dead point) (sample {bad})')
