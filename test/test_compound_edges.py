@@ -330,26 +330,28 @@ def _sweep(mech, loop):
     with the lift cylinder r3 (r3 = r1 + r2 = 2.919 m, beyond li2015's 2.9 m stroke, so the
     stroke is 3.0 m here).  Bellcrank: the bucket turned at 0.3 rad/s through the pose where
     the bucket cylinder r8 lies in line with the bellcrank arm r9 (r8 = r10 - r9 = 1.6 m, on
-    the other link branch; stroke from 1.5 m).
+    the other link branch; stroke from 1.5 m).  Bucket: the bucket turned at 0.3 rad/s
+    through the dead point of link r13 and bucket crank r14 with the lift arm higher than where
+    the case study passes it (theta2 = 2.0 rad), within li2015's strokes.
     """
     n = 401
     if loop == 'lift':
         wide = dataclasses.replace(mech, r3_max=3.0)
-        branch = mech.branch
-        exact = inverse(wide, np.linspace(2.6, 3.7, n), 1.07, 0.2, 0.0, check_stroke=False)
-    else:
+        return wide, inverse(wide, np.linspace(2.6, 3.7, n), 1.07, 0.2, 0.0, check_stroke=False)
+    if loop == 'bellcrank':
         wide = dataclasses.replace(mech, r8_min=1.5)
         branch = dataclasses.replace(mech.branch, link=1)
-        sweep = inverse(wide, 1.6, np.linspace(-math.pi, math.pi, 3601), branch=branch,
-                        check_stroke=False)
-        middle = float(sweep.theta14[np.argmin(sweep.r8)])
-        exact = inverse(wide, 1.6, np.linspace(middle - 0.4, middle + 0.4, n), 0.0, 0.3,
-                        branch=branch, check_stroke=False)
-    return wide, exact
+        theta2, turns = 1.6, np.linspace(-math.pi, math.pi, 3601)
+    else:
+        wide, branch, theta2, turns = mech, mech.branch, 2.0, np.linspace(0.0, math.pi, 3601)
+    sweep = inverse(wide, theta2, turns, branch=branch, check_stroke=False)
+    middle = float(sweep.theta14[np.argmin(getattr(sweep, f'transmission_{loop}'))])
+    return wide, inverse(wide, theta2, np.linspace(middle - 0.4, middle + 0.4, n), 0.0, 0.3,
+                         branch=branch, check_stroke=False)
 
 
-@pytest.mark.parametrize('loop', ['lift', 'bellcrank'])
-def test_a_motion_through_the_dead_point_of_loop_1_or_2_is_followed(mech, loop):
+@pytest.mark.parametrize('loop', ['lift', 'bellcrank', 'bucket'])
+def test_a_motion_through_a_dead_point_of_any_loop_is_followed(mech, loop):
     wide, exact = _sweep(mech, loop)
     mu = getattr(exact, f'transmission_{loop}')
     assert np.min(mu) < 0.01 * math.pi / 180 and mu[0] > compound.BRANCH_BAND
@@ -366,7 +368,9 @@ def test_a_motion_through_the_dead_point_of_loop_1_or_2_is_followed(mech, loop):
         want = getattr(exact, name)
         for got in (getattr(tracked, name), np.array([getattr(s, name) for s in streamed])):
             assert np.max(np.abs(np.angle(np.exp(1j * (got - want))))) < 1e-8, name
-    assert np.max(np.abs(np.angle(np.exp(1j * (plain.theta9 - exact.theta9))))) > 1e-2
+    output = {'lift': 'theta2', 'bellcrank': 'theta9', 'bucket': 'theta14'}[loop]
+    assert np.max(np.abs(np.angle(np.exp(1j * (getattr(plain, output)
+                                                - getattr(exact, output)))))) > 1e-2
     assert tracker.branch == Branch(end.lift, end.bellcrank, end.bucket, start.link)
     away = mu > 2 * compound.DEAD_POINT_ANGLE
     for name in ('omega2', 'omega9', 'omega14'):
