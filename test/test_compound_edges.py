@@ -420,3 +420,37 @@ def test_a_refusal_in_a_later_block_names_its_sample(mech):
     reason, text, index = _refusal(lambda: forward(mech, np.full(n, 2.4), r8))
     assert (reason, index) == ('loop3_open', bad)
     assert text.endswith(f'(past a dead point) (sample {bad})')
+
+
+# --------------------------------------------------------------------------
+# Angles on the turn of the initial configuration
+
+
+def test_solved_angles_lie_within_half_a_turn_of_the_initial_configuration(mech):
+    # Every angle forward solves, and every angle inverse solves from the given two, is on the
+    # same turn as Table 1's (within pi of it, not only equal modulo 2 pi); inverse keeps
+    # theta2 and theta14 as given, turns included.
+    p = mech.initial
+    r3, r8 = np.meshgrid(np.linspace(mech.r3_min, mech.r3_max, 11), np.linspace(2.25, 2.6, 8))
+    fwd = forward(mech, r3.ravel(), r8.ravel())
+    for name in POSITIONS[2:]:
+        offset = getattr(fwd, name) - getattr(p, name)
+        assert np.all(np.abs(offset) <= math.pi), name
+    for r3_k, r8_k in ((mech.r3_min, 2.6), (mech.r3_max, 2.25)):
+        one = forward(mech, r3_k, r8_k)
+        for name in POSITIONS[2:]:
+            assert abs(getattr(one, name) - getattr(p, name)) <= math.pi, name
+    turns = 3 * 2 * math.pi
+    th2 = np.linspace(1.3, 1.9, 7) + turns
+    th14 = np.full(7, 1.07 - turns)
+    back = inverse(mech, th2, th14)
+    np.testing.assert_array_equal(back.theta2, th2)
+    np.testing.assert_array_equal(back.theta14, th14)
+    for name in POSITIONS[3:-1]:
+        offset = getattr(back, name) - getattr(p, name)
+        assert np.all(np.abs(offset) <= math.pi), name
+    one = inverse(mech, float(th2[0]), float(th14[0]))
+    for name in POSITIONS[3:-1]:
+        assert abs(getattr(one, name) - getattr(p, name)) <= math.pi, name
+    # The same poses a whole number of turns from Table 1's angles: the loops still close.
+    assert np.max(back.e_total) < 1e-12
