@@ -454,3 +454,68 @@ def test_solved_angles_lie_within_half_a_turn_of_the_initial_configuration(mech)
         assert abs(getattr(one, name) - getattr(p, name)) <= math.pi, name
     # The same poses a whole number of turns from Table 1's angles: the loops still close.
     assert np.max(back.e_total) < 1e-12
+
+
+def test_tracker_extrapolates_the_sine_of_the_dyad_angle(mech, fine_case):
+    # From a pose A outside the band, then B within it short of the bucket's dead point, the
+    # tracker takes the next pose C (within the band, past the dead point) on the other branch
+    # exactly when the linear extrapolation of sigma = sin(gamma) from A and B crosses zero,
+    # 2 sin(gamma_B) < sin(gamma_A); sin(gamma) by the law of sines, r14 |sin(th14 - th13)| /
+    # |r13 e^(i th13) + r14 e^(i th14)|.  The poses A are those of the case study in the 1.2 s
+    # before the band (1 ms apart, sin(gamma) from 0.077 to 0.25: the decision changes among
+    # them) and a grid of the strokes, with other lengths |c|: a sigma scaled by anything but
+    # 1 / |c| takes other decisions.
+    s = fine_case
+    band = np.flatnonzero(s.transmission_bucket < compound.BRANCH_BAND)
+    b, c = band[0] + 5, band[-1] - 5
+    assert np.all(_bucket_transmission(mech, s.theta12[[b, c]]) < compound.BRANCH_BAND)
+    flipped = dataclasses.replace(mech.branch, bucket=-mech.branch.bucket)
+    grid = [(float(r3), float(r8)) for r3 in np.linspace(mech.r3_min, mech.r3_max, 8)
+            for r8 in np.linspace(mech.r8_min, mech.r8_max, 8)]
+    before = [(float(s.r3[i]), float(s.r8[i])) for i in range(band[0] - 1200, band[0] - 1)]
+    decisions = []
+    for r3, r8 in before + grid:
+        try:
+            a = forward(mech, r3, r8)
+        except KinematicsError:
+            continue
+        if _bucket_transmission(mech, a.theta12) < compound.BRANCH_BAND:
+            continue
+        tracker = compound.ForwardTracker(mech)
+        tracker.step(r3, r8)
+        tracker.step(float(s.r3[b]), float(s.r8[b]))
+        got = tracker.step(float(s.r3[c]), float(s.r8[c]))
+        sine_a = mech.r14 * abs(math.sin(a.theta14 - a.theta13)) / abs(
+            mech.r13 * np.exp(1j * a.theta13) + mech.r14 * np.exp(1j * a.theta14))
+        flips = 2 * _gap(mech, s, b) < sine_a
+        want = forward(mech, float(s.r3[c]), float(s.r8[c]), branch=flipped if flips else None)
+        assert got.theta14 == pytest.approx(want.theta14, abs=1e-9), (r3, r8)
+        decisions.append(flips)
+    assert 100 < sum(decisions) < len(decisions) - 100
+
+
+# --------------------------------------------------------------------------
+# compound.closes on every branch, quietly
+
+
+@pytest.mark.parametrize('branch', BRANCHES[1:])
+def test_closes_on_any_branch_is_where_forward_solves_on_it(mech, branch):
+    # The bellcrank branch moves the bellcrank, so that loop 3 closes elsewhere on it;
+    # over a grid beyond the strokes (widened so that the loops refuse, not the strokes), and
+    # with floating-point errors raised around it: closes says where forward solves, quietly.
+    wide = dataclasses.replace(mech, r3_min=1.0, r3_max=3.5, r8_min=1.0, r8_max=3.5)
+    r3, r8 = np.meshgrid(np.linspace(1.0, 3.5, 15), np.linspace(1.0, 3.5, 15), indexing='ij')
+    with np.errstate(all='raise'):
+        mask = compound.closes(wide, r3, r8, branch=branch)
+        assert not compound.closes(wide, [math.nan, 2.3], 2.4, branch=branch)[0]
+    default = compound.closes(wide, r3, r8)
+    assert mask.any() and not mask.all()
+    for a, b, kept in zip(r3.ravel(), r8.ravel(), mask.ravel(), strict=True):
+        try:
+            forward(wide, float(a), float(b), branch=branch)
+            solved = True
+        except KinematicsError:
+            solved = False
+        assert solved == kept, (a, b)
+    if branch.bellcrank != mech.branch.bellcrank:
+        assert np.any(mask != default)
