@@ -507,7 +507,10 @@ def test_closes_on_any_branch_is_where_forward_solves_on_it(mech, branch):
     r3, r8 = np.meshgrid(np.linspace(1.0, 3.5, 15), np.linspace(1.0, 3.5, 15), indexing='ij')
     with np.errstate(all='raise'):
         mask = compound.closes(wide, r3, r8, branch=branch)
-        assert not compound.closes(wide, [math.nan, 2.3], 2.4, branch=branch)[0]
+        # A non-finite or zero length does not close (0 and inf divide in the dyad of loop 2).
+        np.testing.assert_array_equal(compound.closes(
+            wide, [math.nan, 2.3, 2.3, 2.3, math.inf], [2.4, 0.0, math.inf, math.nan, 2.4],
+            branch=branch), False)
     default = compound.closes(wide, r3, r8)
     assert mask.any() and not mask.all()
     for a, b, kept in zip(r3.ravel(), r8.ravel(), mask.ravel(), strict=True):
