@@ -40,13 +40,13 @@ def mech():
 
 
 def _printed(mech):
-    """The printed Table 1 configuration as loop_errors arguments (closes only to ~1e-4 m)."""
+    """Return the printed Table 1 configuration as loop_errors arguments (closes to ~1e-4 m)."""
     p = mech.initial
     return {name: getattr(p, name) for name in POSITIONS}
 
 
 def _residuals(mech, v):
-    """The three loop residuals of Eqs. 17-22 summed here as complex numbers."""
+    """Return the three loop residuals of Eqs. 17-22, summed here as complex numbers."""
     e = np.exp
     loop1 = (mech.r1 * e(1j * mech.theta1) + mech.r2 * e(1j * v['theta2'])
              + v['r3'] * e(1j * v['theta3']))
@@ -97,8 +97,9 @@ BRANCHES = [Branch(lift=a, bellcrank=b, bucket=c, link=1)
 
 @pytest.mark.parametrize('branch', BRANCHES)
 def test_branch_signs_of_a_pose_solved_on_a_branch_are_that_branch(mech, branch):
-    # forward solves each dyad on the given side (every side closes at r8 = 2.25 m); the signs read back from the solved angles
-    # (one pose: ints, many poses: integer arrays) are those sides, exactly +1 or -1.
+    # forward solves each dyad on the given side (every side closes at r8 = 2.25 m); the
+    # signs read back from the solved angles (one pose: ints, many poses: integer arrays) are
+    # those sides, exactly +1 or -1.
     one = forward(mech, 2.5, 2.25, branch=branch)
     signs = branch_signs(one)
     assert signs[:3] == (branch.lift, branch.bellcrank, branch.bucket)
@@ -123,7 +124,7 @@ def test_link_sign_of_a_pose_solved_on_a_link_branch_is_that_branch(mech, link):
 def test_a_dyad_exactly_in_line_counts_as_the_positive_branch():
     # sin(th_b - th_a) exactly 0 (the links in line, exactly at the dead point): the sign
     # convention of Branch, +1, for one pose and for arrays, and as branch_of reads it.
-    line = SimpleNamespace(**{name: 0.25 for name in POSITIONS[2:]})
+    line = SimpleNamespace(**dict.fromkeys(POSITIONS[2:], 0.25))
     assert branch_signs(line) == (1, 1, 1, 1)
     assert branch_of(line) == Branch(1, 1, 1, 1)
     many = SimpleNamespace(**{name: np.array([0.25, 0.25]) for name in POSITIONS[2:]})
@@ -136,7 +137,7 @@ def test_a_dyad_exactly_in_line_counts_as_the_positive_branch():
 
 
 def _open_state(mech, name, shift):
-    """The initial pose with one position shifted, loop errors and transmissions recomputed."""
+    """Return the initial pose with one position shifted, its loop errors recomputed."""
     s = initial_state(mech)
     values = {n: getattr(s, n) for n in POSITIONS + RATES + ACCELERATIONS}
     values[name] += shift
@@ -196,10 +197,10 @@ def test_every_forward_and_inverse_input_is_checked_finite_by_name(mech, k):
                                (inverse, good_inverse, compound._INVERSE_INPUTS)):
         args = list(good)
         args[k] = math.inf
-        assert _refusal(lambda: solve(mech, *args)) == (
+        assert _refusal(lambda f=solve, a=tuple(args): f(mech, *a)) == (
             'not_finite', f'{names[k]} is not finite: inf', None)
         args[k] = np.array([good[k], good[k], math.nan])
-        assert _refusal(lambda: solve(mech, *args)) == (
+        assert _refusal(lambda f=solve, a=tuple(args): f(mech, *a)) == (
             'not_finite', f'{names[k]} is not finite (sample 2)', 2)
     tracker = compound.ForwardTracker(mech)
     args = list(good_forward)
@@ -259,7 +260,7 @@ def test_loop_refusals_say_which_link_cannot_reach(mech):
 
 @pytest.fixture(scope='module')
 def fine_case(mech):
-    """The case study at 1 ms: 18000 samples, more than two of the solver's blocks."""
+    """Return the case study at 1 ms: 18000 samples, more than two of the solver's blocks."""
     from wheel_loader_kinematics.simulate import simulate_exact
     return simulate_exact(mech, np.arange(0.0, 18.0, 1e-3)).state
 
@@ -285,7 +286,7 @@ def test_a_long_batch_flags_the_dead_point_as_booleans(mech, fine_case):
 
 
 def _gap(mech, s, i):
-    """|sin gamma| of the bucket dyad at sample i by the law of sines: r14 |sin(th14 - th13)| / |c|."""
+    """Return |sin gamma| of the bucket dyad at sample i: r14 |sin(th14 - th13)| / |c|."""
     c = mech.r13 * np.exp(1j * s.theta13[i]) + mech.r14 * np.exp(1j * s.theta14[i])
     return mech.r14 * abs(math.sin(s.theta14[i] - s.theta13[i])) / abs(c)
 
@@ -308,6 +309,9 @@ def test_tracker_keeps_the_branch_when_leaving_the_band_in_a_jump(mech, fine_cas
         jump = tracker.step(r3, r8)
         assert jump.theta14 == pytest.approx(forward(mech, r3, r8).theta14, abs=1e-12)
         assert tracker.branch == mech.branch
+        tracked = compound.track_forward(mech, [s.r3[before], s.r3[inside], r3],
+                                         [s.r8[before], s.r8[inside], r8])
+        assert tracked.theta14[-1] == pytest.approx(jump.theta14, abs=1e-12)
 
 
 def test_tracker_started_in_the_band_keeps_its_branch(mech, fine_case):
@@ -324,7 +328,7 @@ def test_tracker_started_in_the_band_keeps_its_branch(mech, fine_case):
 
 def _sweep(mech, loop):
     """
-    A motion through the dead point of loop 1 or 2, by inverse (one solution per loop).
+    Return a motion through a dead point of one loop, by inverse (one solution per loop).
 
     Lift: the lift-arm crank r2 turned at 0.2 rad/s through theta2 = pi, where it lies in line
     with the lift cylinder r3 (r3 = r1 + r2 = 2.919 m, beyond li2015's 2.9 m stroke, so the
@@ -522,3 +526,91 @@ def test_closes_on_any_branch_is_where_forward_solves_on_it(mech, branch):
         assert solved == kept, (a, b)
     if branch.bellcrank != mech.branch.bellcrank:
         assert np.any(mask != default)
+
+
+@pytest.mark.parametrize('samples, passes', [((-30, -10, 10), True), ((-20, -19, None), False)])
+def test_the_first_poses_within_the_band_extrapolate_from_what_they_have(mech, fine_case,
+                                                                        samples, passes):
+    # Three poses of the case study within the band, in samples from its dead point (None: the
+    # last one within the band).  (-30, -10, 10): from the second pose on, the linear
+    # extrapolation of the last two (sigma halving and more) crosses zero, so the third,
+    # past the dead point, is on the other branch, as in the case study.  (-20, -19, end):
+    # the second pose extrapolates the first to itself (no sign change), the third the slow
+    # approach of the first two (no crossing): all three on the starting branch, the third
+    # the mirror of the case study's pose.
+    s = fine_case
+    dead = int(np.argmin(s.transmission_bucket))
+    last = int(np.flatnonzero(s.transmission_bucket < compound.BRANCH_BAND)[-1])
+    index = [last if k is None else dead + k for k in samples]
+    r3, r8 = s.r3[index], s.r8[index]
+    tracked = compound.track_forward(mech, r3, r8)
+    tracker = compound.ForwardTracker(mech)
+    streamed = [tracker.step(float(a), float(b)).theta14 for a, b in zip(r3, r8, strict=True)]
+    flipped = dataclasses.replace(mech.branch, bucket=-mech.branch.bucket)
+    want = forward(mech, r3, r8, branch=mech.branch).theta14
+    want[2] = forward(mech, float(r3[2]), float(r8[2]), branch=flipped if passes else None).theta14
+    np.testing.assert_allclose(tracked.theta14, want, atol=1e-9)
+    np.testing.assert_allclose(streamed, want, atol=1e-9)
+    assert (abs(want[2] - s.theta14[index[2]]) < 1e-9) == passes
+
+
+def test_the_lift_cylinder_at_full_reach_closes_loop_1(mech):
+    # r3 = r1 + r2: the lift-arm crank in line with the lift cylinder (loop 1's dead point),
+    # closed to round-off: forward solves it (transmission angle 0) and closes says so; 1 um
+    # beyond, neither.
+    wide = dataclasses.replace(mech, r3_max=3.0)
+    reach = mech.r1 + mech.r2
+    for branch in (mech.branch, dataclasses.replace(mech.branch, lift=-mech.branch.lift)):
+        state = forward(wide, reach, 2.4, branch=branch)
+        assert state.transmission_lift < 1e-6 and state.dead_point
+        assert state.theta2 == pytest.approx(math.pi, abs=1e-6)  # along r1, away from O1
+        assert compound.closes(wide, reach, 2.4, branch=branch)
+        assert not compound.closes(wide, reach + 1e-6, 2.4, branch=branch)
+        assert _refusal(lambda b=branch: forward(wide, reach + 1e-6, 2.4, branch=b))[0] == \
+            'loop1_open'
+
+
+# --------------------------------------------------------------------------
+# Exactly at the bucket's dead point
+
+
+def _fold_r8(mech, r3):
+    """Return the shortest bucket cylinder closing loop 3 at lift cylinder ``r3`` (bisection)."""
+    low, high = mech.r8_min, mech.initial.r8
+    assert not compound.closes(mech, r3, low) and compound.closes(mech, r3, high)
+    for _ in range(200):
+        middle = 0.5 * (low + high)
+        if compound.closes(mech, r3, middle):
+            high = middle
+        else:
+            low = middle
+    return high
+
+
+def test_one_pose_exactly_at_the_dead_point_is_solved_as_in_an_array(mech):
+    # Loop 3 within the round-off tolerance of its dead point, r8 within li2015's stroke: the
+    # positions are the folded dyad (link r13 and bucket crank r14 in line), and the rates,
+    # which divide by the sine of the dyad angle, are those of the array path (not finite
+    # where that sine is 0.0) instead of a ZeroDivisionError; verify_state refuses them.
+    r3 = 2.4
+    fold = _fold_r8(mech, r3)
+    assert mech.r8_min < fold < mech.r8_max
+    r8 = [fold]
+    for _ in range(40):
+        r8.append(math.nextafter(r8[-1], 3.0))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        many = forward(mech, np.full(len(r8), r3), np.array(r8), 0.0, 0.01)
+    assert not np.all(np.isfinite(many.omega14))
+    for i, length in enumerate(r8):
+        for one in (forward(mech, r3, length, 0.0, 0.01),
+                    compound.ForwardTracker(mech).step(r3, length, 0.0, 0.01)):
+            assert one.transmission_bucket < 1e-4 and one.dead_point
+            assert one.e_total < 1e-8
+            for name, value in one.columns().items():
+                other = many.columns()[name][i]
+                assert type(value) is (bool if name == 'dead_point' else float), name
+                assert value == other or (math.isnan(value) and math.isnan(other)) or (
+                    abs(value - other) <= 1e-15 * max(abs(value), math.pi)), (name, i)
+            if not math.isfinite(one.omega14):
+                reason, text, _ = _refusal(lambda s=one: verify_state(mech, s))
+                assert reason == 'not_finite' and text.startswith('omega13 is not finite')

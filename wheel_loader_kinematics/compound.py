@@ -175,6 +175,24 @@ def _state(values: Iterable[Real]) -> State:
     return state
 
 
+def _one_pose(solve: Any, mech: Mechanism, *args: Real) -> State:
+    """
+    Run ``solve(mech, SCALAR, *args)`` on floats into a State, exactly at a dead point too.
+
+    Exactly at a dead point of a dyad (the sine of its angle 0.0, as a pose just beyond it
+    that closes within the round-off tolerance gives) the rates divide by zero: float
+    division raises ZeroDivisionError where numpy gives inf or nan.  The pose is then solved
+    again with numpy scalars, so that one pose gets the State an array of poses gets there
+    (rates not finite, which :func:`verify_state` refuses), not an exception.
+    """
+    try:
+        return _state(solve(mech, SCALAR, *args))
+    except ZeroDivisionError:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            values = solve(mech, SCALAR, *(np.float64(a) for a in args))
+        return _state((*(float(v) for v in values[:-1]), bool(values[-1])))
+
+
 def _near(m: Any, theta: Real, reference: float) -> Real:
     """Return theta shifted by whole turns to lie within pi of ``reference``."""
     return theta - _TWO_PI * m.rint((theta - reference) * _PER_TURN)
@@ -464,7 +482,7 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     b = mech.branch if branch is None else branch
     signs = (b.lift, b.bellcrank, b.bucket)
     if floats:
-        return _state(_forward(mech, SCALAR, *args, *signs))
+        return _one_pose(_forward, mech, *args, *signs)
     return _chunked(_forward, mech, *args, *signs)
 
 
@@ -503,7 +521,7 @@ def _chunked(solve: Any, mech: Mechanism, *args: Real) -> State:
     """Run ``solve(mech, m, *args)`` on floats, or on arrays block by block, into one State."""
     arrays = [a for a in args if isinstance(a, np.ndarray)]
     if not arrays:
-        return _state(solve(mech, SCALAR, *args))
+        return _one_pose(solve, mech, *args)
     shape, n = arrays[0].shape, arrays[0].size
     if n <= _CHUNK or isinstance(mech.r1, np.ndarray):  # a batch of designs: one block
         return _state(solve(mech, VECTOR, *args))
@@ -574,7 +592,7 @@ def inverse(mech: Mechanism, theta2: Any, theta14: Any, omega2: Any = 0.0,
     _check_finite(_INVERSE_INPUTS, args)
     link = (mech.branch if branch is None else branch).link
     link = link if isinstance(link, np.ndarray) else float(link)  # arrays: a batch of designs
-    state = (_state(_inverse(mech, SCALAR, *args, link)) if floats
+    state = (_one_pose(_inverse, mech, *args, link) if floats
              else _chunked(_inverse, mech, *args, link))
     if check_stroke:
         _check_stroke(mech, state.r3, state.r8)
@@ -869,7 +887,7 @@ class ForwardTracker:
         signs.append(b2)
         b3 = self._decide(2, _bucket_positions(mech, m, c12, s12, float(b.bucket)), b.bucket)
         signs.append(b3)
-        state = _state(_forward(mech, m, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3))
+        state = _one_pose(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
         if commit:
             self.commit(state)
         return state
