@@ -556,12 +556,13 @@ def test_the_first_poses_within_the_band_extrapolate_from_what_they_have(mech, f
 
 def test_the_lift_cylinder_at_full_reach_closes_loop_1(mech):
     # r3 = r1 + r2: the lift-arm crank in line with the lift cylinder (loop 1's dead point),
-    # closed to round-off: forward solves it (transmission angle 0) and closes says so; 1 um
-    # beyond, neither.
+    # closed to round-off: forward solves its positions (transmission angle 0) and closes says
+    # so; 1 um beyond, neither.
     wide = dataclasses.replace(mech, r3_max=3.0)
     reach = mech.r1 + mech.r2
     for branch in (mech.branch, dataclasses.replace(mech.branch, lift=-mech.branch.lift)):
-        state = forward(wide, reach, 2.4, branch=branch)
+        with np.errstate(divide='ignore', invalid='ignore'):   # rates 0 / 0 at the dead point
+            state = forward(wide, [reach], 2.4, branch=branch).at(0)
         assert state.transmission_lift < 1e-6 and state.dead_point
         assert state.theta2 == pytest.approx(math.pi, abs=1e-6)  # along r1, away from O1
         assert compound.closes(wide, reach, 2.4, branch=branch)
@@ -592,6 +593,9 @@ def test_one_pose_exactly_at_the_dead_point_is_solved_as_in_an_array(mech):
     # positions are the folded dyad (link r13 and bucket crank r14 in line), and the rates,
     # which divide by the sine of the dyad angle, are those of the array path (not finite
     # where that sine is 0.0) instead of a ZeroDivisionError; verify_state refuses them.
+    wide = dataclasses.replace(mech, r3_max=3.0)
+    reach = forward(wide, mech.r1 + mech.r2, 2.4)      # loop 1 folded: the lift rates 0 / 0
+    assert reach.transmission_lift < 1e-6 and math.isnan(reach.omega2)
     r3 = 2.4
     fold = _fold_r8(mech, r3)
     assert mech.r8_min < fold < mech.r8_max
