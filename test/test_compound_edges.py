@@ -618,3 +618,19 @@ def test_one_pose_exactly_at_the_dead_point_is_solved_as_in_an_array(mech):
             if not math.isfinite(one.omega14):
                 reason, text, _ = _refusal(lambda s=one: verify_state(mech, s))
                 assert reason == 'not_finite' and text.startswith('omega13 is not finite')
+
+
+def test_a_motion_through_the_dead_point_and_back_is_followed_both_ways(mech, fine_case):
+    # Samples of the case study (from its dead point): -30, -10, then past it to +10, back to
+    # +2 and through it again to -6.  Each pose is the case study's own at that sample: on the
+    # other branch after the passage, and on the first again after the way back.
+    s = fine_case
+    dead = int(np.argmin(s.transmission_bucket))
+    index = [dead + k for k in (-30, -10, 10, 2, -6)]
+    r3, r8 = s.r3[index], s.r8[index]
+    tracked = compound.track_forward(mech, r3, r8)
+    tracker = compound.ForwardTracker(mech)
+    streamed = [tracker.step(float(a), float(b)).theta14 for a, b in zip(r3, r8, strict=True)]
+    np.testing.assert_allclose(tracked.theta14, s.theta14[index], atol=1e-8)
+    np.testing.assert_allclose(streamed, s.theta14[index], atol=1e-8)
+    assert tracker.branch == mech.branch
