@@ -383,11 +383,14 @@ def test_a_motion_through_a_dead_point_of_any_loop_is_followed(mech, loop):
 
 
 def test_tracker_steps_at_rest_by_default_and_commits(mech):
-    # Cylinder lengths alone: a pose held still (every rate and acceleration 0), remembered.
+    # Cylinder lengths alone: a pose held still (every rate and acceleration 0), remembered;
+    # the same for a motion given by its lengths alone.
     tracker = compound.ForwardTracker(mech)
     state = tracker.step(2.3, 2.4)
+    motion = compound.track_forward(mech, [2.3, 2.35], [2.4, 2.4])
     for name in RATES + ACCELERATIONS:
         assert getattr(state, name) == 0.0, name
+        np.testing.assert_array_equal(getattr(motion, name), 0.0, err_msg=name)
     assert len(tracker._history) == 1
     tracker.step(2.31, 2.4, commit=False)
     assert len(tracker._history) == 1
