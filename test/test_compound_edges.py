@@ -637,3 +637,26 @@ def test_a_motion_through_the_dead_point_and_back_is_followed_both_ways(mech, fi
     np.testing.assert_allclose(tracked.theta14, s.theta14[index], atol=1e-8)
     np.testing.assert_allclose(streamed, s.theta14[index], atol=1e-8)
     assert tracker.branch == mech.branch
+
+
+@pytest.mark.parametrize('loop', ['lift', 'bellcrank', 'bucket'])
+def test_a_coarse_passage_with_one_pose_3_deg_either_side_is_followed(mech, loop):
+    # Three poses of the motions above: transmission angle 8 deg, 3 deg, then past the dead
+    # point 3 deg on the other side.  The last two lie within the band (5 deg) and the
+    # extrapolation from 8 to 3 deg crosses zero: the motion is followed across in one step.
+    wide, exact = _sweep(mech, loop)
+    mu = np.degrees(getattr(exact, f'transmission_{loop}'))
+    dead = int(np.argmin(mu))
+    before, after = mu[:dead], mu[dead:]
+    index = [int(np.argmin(np.abs(before - 8.0))), int(np.argmin(np.abs(before - 3.0))),
+             dead + int(np.argmin(np.abs(after - 3.0)))]
+    assert np.all(np.abs(mu[index] - [8, 3, 3]) < 0.5)
+    inputs = (exact.r3[index], exact.r8[index])
+    start = branch_of(exact.at(0))
+    tracked = compound.track_forward(wide, *inputs, start=start)
+    tracker = compound.ForwardTracker(wide, start)
+    streamed = [tracker.step(float(a), float(b)) for a, b in zip(*inputs, strict=True)]
+    for name in POSITIONS[2:]:
+        want = getattr(exact, name)[index]
+        for got in (getattr(tracked, name), np.array([getattr(s, name) for s in streamed])):
+            assert np.max(np.abs(np.angle(np.exp(1j * (got - want))))) < 1e-9, name
