@@ -660,3 +660,15 @@ def test_a_coarse_passage_with_one_pose_3_deg_either_side_is_followed(mech, loop
         want = getattr(exact, name)[index]
         for got in (getattr(tracked, name), np.array([getattr(s, name) for s in streamed])):
             assert np.max(np.abs(np.angle(np.exp(1j * (got - want))))) < 1e-9, name
+
+
+def test_the_initial_configuration_at_a_stroke_end_is_taken_as_it_closes(mech):
+    # A description whose lift-cylinder stroke ends at the printed r3 = 2.177 m: Table 1 closes
+    # with r3 = 2.17706 m, beyond that end by its rounding.  The initial configuration is the
+    # closed one all the same (the printed inputs kept, at rest); a pose solved at it is refused.
+    short = dataclasses.replace(mech, r3_max=mech.initial.r3)
+    start = initial_state(short)
+    assert start == initial_state(mech)
+    assert 0.0 < start.r3 - short.r3_max < 1e-4
+    assert _refusal(lambda: inverse(short, start.theta2, start.theta14))[0] == \
+        'lift_out_of_stroke'
