@@ -672,3 +672,47 @@ def test_the_initial_configuration_at_a_stroke_end_is_taken_as_it_closes(mech):
     assert 0.0 < start.r3 - short.r3_max < 1e-4
     assert _refusal(lambda: inverse(short, start.theta2, start.theta14))[0] == \
         'lift_out_of_stroke'
+
+
+# --------------------------------------------------------------------------
+# Fixed vectors in any direction
+
+
+def test_every_loop_closes_with_its_fixed_vectors_in_any_direction():
+    # li2015's fixed vectors r1, r15 lie along -x and its r11 is zero, so that a lost y part
+    # of a fixed vector changes nothing there.  loader_5t has r1 and r11 in general directions;
+    # with its r15 turned off the lift arm's line by 10 deg as well, inverse and forward of
+    # poses around its initial configuration close every loop (vectors summed here) and
+    # round-trip, rates and accelerations included.
+    from wheel_loader_kinematics.descriptions import load_mechanism
+    base = load_mechanism('loader_5t')
+    mech = dataclasses.replace(base, theta15=base.theta15 - math.radians(10.0))
+    assert min(abs(math.sin(a)) for a in (mech.theta1, mech.theta11, mech.theta15)) > 0.1
+    p = mech.initial
+    th2, th14 = np.meshgrid(p.theta2 + np.linspace(-0.2, 0.2, 5),
+                            p.theta14 + np.linspace(-0.3, 0.3, 5))
+    rng = np.random.default_rng(3)
+    rates = rng.normal(0.0, 0.3, (4, th2.size))
+    back = inverse(mech, th2.ravel(), th14.ravel(), *rates, check_stroke=False)
+    values = {name: getattr(back, name) for name in POSITIONS}
+    for error in _residuals(mech, values):
+        assert np.max(error) < 1e-12
+    np.testing.assert_allclose(back.e_total, sum(_residuals(mech, values)), atol=1e-14)
+    signs = branch_signs(back)
+    assert all(np.all(sign == sign[0]) for sign in signs)
+    branch = Branch(*(int(sign[0]) for sign in signs))
+    wide = dataclasses.replace(mech, r3_min=0.1, r3_max=9.0, r8_min=0.1, r8_max=9.0)
+    fwd = forward(wide, back.r3, back.r8, back.r3_dot, back.r8_dot, back.r3_ddot, back.r8_ddot,
+                  branch=branch)
+    for name in POSITIONS + RATES + ACCELERATIONS:
+        got, want = getattr(fwd, name), getattr(back, name)
+        if name.startswith('theta'):
+            got, want = np.angle(np.exp(1j * (got - want))), 0.0
+        np.testing.assert_allclose(got, want, atol=1e-9, err_msg=name)
+    for i in (0, 12, 24):
+        one = inverse(mech, float(th2.ravel()[i]), float(th14.ravel()[i]),
+                      *(float(r[i]) for r in rates), check_stroke=False)
+        assert abs(one.r8 - back.r8[i]) < 1e-12 and abs(one.omega9 - back.omega9[i]) < 1e-9
+        again = forward(wide, one.r3, one.r8, one.r3_dot, one.r8_dot, one.r3_ddot, one.r8_ddot,
+                        branch=branch)
+        assert abs(again.theta14 - one.theta14) < 1e-9 and abs(again.alpha14 - one.alpha14) < 1e-9
