@@ -373,8 +373,8 @@ def test_a_motion_through_a_dead_point_of_any_loop_is_followed(mech, loop):
         for got in (getattr(tracked, name), np.array([getattr(s, name) for s in streamed])):
             assert np.max(np.abs(np.angle(np.exp(1j * (got - want))))) < 1e-8, name
     output = {'lift': 'theta2', 'bellcrank': 'theta9', 'bucket': 'theta14'}[loop]
-    assert np.max(np.abs(np.angle(np.exp(1j * (getattr(plain, output)
-                                                - getattr(exact, output)))))) > 1e-2
+    gap = getattr(plain, output) - getattr(exact, output)
+    assert np.max(np.abs(np.angle(np.exp(1j * gap)))) > 1e-2
     assert tracker.branch == Branch(end.lift, end.bellcrank, end.bucket, start.link)
     away = mu > 2 * compound.DEAD_POINT_ANGLE
     for name in ('omega2', 'omega9', 'omega14'):
@@ -532,8 +532,8 @@ def test_closes_on_any_branch_is_where_forward_solves_on_it(mech, branch):
 
 
 @pytest.mark.parametrize('samples, passes', [((-30, -10, 10), True), ((-20, -19, None), False)])
-def test_the_first_poses_within_the_band_extrapolate_from_what_they_have(mech, fine_case,
-                                                                        samples, passes):
+def test_the_first_poses_within_the_band_extrapolate_from_what_they_have(
+        mech, fine_case, samples, passes):
     # Three poses of the case study within the band, in samples from its dead point (None: the
     # last one within the band).  (-30, -10, 10): from the second pose on, the linear
     # extrapolation of the last two (sigma halving and more) crosses zero, so the third,
