@@ -716,3 +716,22 @@ def test_every_loop_closes_with_its_fixed_vectors_in_any_direction():
         again = forward(wide, one.r3, one.r8, one.r3_dot, one.r8_dot, one.r3_ddot, one.r8_ddot,
                         branch=branch)
         assert abs(again.theta14 - one.theta14) < 1e-9 and abs(again.alpha14 - one.alpha14) < 1e-9
+
+
+def test_a_batch_of_designs_on_different_link_branches(mech):
+    # A population of designs as array-valued lengths, each on its own link branch (an array
+    # of signs): each design's pose is that design solved alone on its branch.
+    n = 6
+    spread = np.linspace(-0.01, 0.01, n)
+    links = np.array([1, -1, 1, -1, -1, 1])
+    designs = dataclasses.replace(mech, r13=mech.r13 + spread,
+                                  branch=dataclasses.replace(mech.branch, link=links))
+    th2, th14 = np.linspace(1.5, 1.7, n), np.full(n, 1.07)
+    many = inverse(designs, th2, th14, 0.1, 0.05, check_stroke=False)
+    for i in range(n):
+        one = dataclasses.replace(mech, r13=float(designs.r13[i]),
+                                  branch=dataclasses.replace(mech.branch, link=int(links[i])))
+        alone = inverse(one, float(th2[i]), float(th14[i]), 0.1, 0.05, check_stroke=False)
+        assert branch_of(alone).link == links[i]
+        for name in POSITIONS + RATES:
+            assert getattr(alone, name) == pytest.approx(getattr(many, name)[i], abs=1e-12), name
