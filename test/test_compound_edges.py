@@ -735,3 +735,16 @@ def test_a_batch_of_designs_on_different_link_branches(mech):
         assert branch_of(alone).link == links[i]
         for name in POSITIONS + RATES:
             assert getattr(alone, name) == pytest.approx(getattr(many, name)[i], abs=1e-12), name
+
+
+def test_a_grid_of_more_poses_than_a_block_keeps_its_shape(mech):
+    # A 2-D grid of cylinder lengths (110 x 100 poses, more than one block of the solver):
+    # the State has the grid's shape, each pose the one-pose solve of its lengths.
+    r3, r8 = np.meshgrid(np.linspace(mech.r3_min, mech.r3_max, 100), np.linspace(2.25, 2.6, 110))
+    assert r3.size > compound._CHUNK
+    grid = forward(mech, r3, r8, 0.01, -0.02)
+    assert grid.theta14.shape == r3.shape and grid.dead_point.shape == r3.shape
+    for i, j in ((0, 0), (57, 31), (109, 99)):
+        one = forward(mech, float(r3[i, j]), float(r8[i, j]), 0.01, -0.02)
+        for name in POSITIONS + RATES:
+            assert getattr(grid, name)[i, j] == pytest.approx(getattr(one, name), abs=1e-12)
