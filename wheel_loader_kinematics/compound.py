@@ -872,21 +872,17 @@ class ForwardTracker:
         _check_finite(_FORWARD_INPUTS, (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot))
         _check_stroke(self.mech, r3, r8)
         mech, b, m = self.mech, self.branch, SCALAR
-        signs = []
         solution = _lift_positions(mech, m, r3, float(b.lift))
         b1 = self._decide(0, solution, b.lift)
         solution = _lift_positions(mech, m, r3, b1)
         c2, s2 = solution[3], solution[4]
         c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
-        signs.append(b1)
         solution = _bellcrank_positions(mech, m, r8, c10, s10, float(b.bellcrank))
         b2 = self._decide(1, solution, b.bellcrank)
         solution = _bellcrank_positions(mech, m, r8, c10, s10, b2)
         c9, s9 = solution[5], solution[6]
         c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-        signs.append(b2)
         b3 = self._decide(2, _bucket_positions(mech, m, c12, s12, float(b.bucket)), b.bucket)
-        signs.append(b3)
         state = _one_pose(_forward, mech, r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot, b1, b2, b3)
         if commit:
             self.commit(state)
