@@ -42,3 +42,12 @@ def loader_5t_metrics():
     from wheel_loader_kinematics.loader.metrics import design_metrics
     linkage = loader_5t_linkage()
     return linkage, design_metrics(linkage)
+
+
+@pytest.fixture(scope='module')
+def probe(request):
+    """Yield a Probe (test/ros_helpers.py) in the test module's own ``DOMAIN_ID``; close it."""
+    from ros_helpers import probe_in
+
+    with probe_in(request.module.DOMAIN_ID) as p:
+        yield p

@@ -61,33 +61,32 @@ def loader_5t():
     return linkage_from_hinge_dict(data)
 
 
+def _loader_5t_with(ground_z, bucket_min_length=None):
+    """Return loader_5t on ground ``ground_z`` (m), optionally another bucket-cylinder minimum."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = ground_z
+    if bucket_min_length is not None:
+        data['bucket_cylinder']['min_length'] = bucket_min_length
+    linkage = linkage_from_hinge_dict(data)
+    return linkage, design_metrics(linkage)
+
+
 @pytest.fixture(scope=shared_scope)
 def raised_ground():
     """Return loader_5t on ground 0.2 m higher and its design metrics."""
-    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
-    data['ground_z'] = 0.2
-    linkage = linkage_from_hinge_dict(data)
-    return linkage, design_metrics(linkage)
+    return _loader_5t_with(0.2)
 
 
 @pytest.fixture(scope=shared_scope)
 def high_ground():
     """Return loader_5t on ground 10 m up, bucket cylinder from 1.52 m, and its metrics."""
-    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
-    data['ground_z'] = 10.0
-    data['bucket_cylinder']['min_length'] = 1.52
-    linkage = linkage_from_hinge_dict(data)
-    return linkage, design_metrics(linkage)
+    return _loader_5t_with(10.0, 1.52)
 
 
 @pytest.fixture(scope=shared_scope)
 def short_stroke():
     """Return loader_5t on ground 0.2 m up, bucket cylinder from 1.52 m, and its metrics."""
-    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
-    data['ground_z'] = 0.2
-    data['bucket_cylinder']['min_length'] = 1.52
-    linkage = linkage_from_hinge_dict(data)
-    return linkage, design_metrics(linkage)
+    return _loader_5t_with(0.2, 1.52)
 
 
 def _theta2_by_loop_one(m, r3):
