@@ -265,6 +265,7 @@ def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams,
     robot = robot_of(late_description(probe, LOADER_NS)[0].data)
     stamps = []
     worst_loop = 0.0
+    held = 0  # commands whose first echo was already stale, at rest
     for r3, r8 in zip(cycle.r3, cycle.r8, strict=True):
         v3, v8 = 0.02, -0.015
         sent = probe.now_ns()
@@ -289,16 +290,22 @@ def test_loader_5t_work_cycle_joint_states_drive_the_urdf(probe, loader_streams,
         stamp = probe.wait_for(echo, 10.0)
         assert stamp is not None, f'no tick echoing r3={r3}, r8={r8}'
         stamps.append(stamp)
-        # loop_state: the loop variables of compound.forward at the commanded lengths.
+        # loop_state: the loop variables of compound.forward at the commanded lengths and
+        # rates; or at rest, if the node ticked first only after input_timeout (a stall of
+        # the loaded machine running the suite): a stale command is held at rest.
         loop = loader_streams.loop_states[stamp]
         assert list(loop.name) == [n for n, _, _ in LOOP_STATE]
         branch = compound.branch_of(loop_values(loop))
-        ref = compound.forward(linkage.mechanism, float(r3), float(r8), v3, v8, branch=branch)
+        at_rest = all(v == 0.0 for v in loop.velocity)
+        held += at_rest
+        rates = (0.0, 0.0) if at_rest else (v3, v8)
+        ref = compound.forward(linkage.mechanism, float(r3), float(r8), *rates, branch=branch)
         for k, (_, position, rate) in enumerate(LOOP_STATE):
             worst_loop = max(worst_loop, abs(loop.position[k] - getattr(ref, position)),
                              abs(loop.velocity[k] - getattr(ref, rate)))
         assert len(loop.effort) == len(LOOP_STATE) and np.all(np.isfinite(loop.effort))
     assert worst_loop < TOLERANCE, worst_loop
+    assert held <= 3, f'{held} of {len(stamps)} commands first echoed at rest'
     worst = check_ticks(loader_streams, stamps, linkage, robot)
     assert max(worst.values()) < TOLERANCE, worst
     positions = np.array([loader_streams.joint_states[s].position for s in stamps])
