@@ -309,19 +309,20 @@ class KinematicsNode(Node):
             self.get_logger().warn(f'input rejected: {solver.last_rejection}',
                                    throttle_duration_sec=1.0)
 
-    def _on_cylinder_command(self, msg: JointState, info: dict[str, Any]) -> None:
+    def _take_command(self, topic: str, apply: Any, msg: JointState,
+                      info: dict[str, Any]) -> None:
+        """Hand a command of ``topic`` to the Solver (``apply``) at the node's clock."""
         with self._lock:
             self._inputs_taken += 1
-            self._count_gaps('cylinder_command', info)
-            self.solver.on_cylinder_command(msg, self.get_clock().now().nanoseconds)
+            self._count_gaps(topic, info)
+            apply(msg, self.get_clock().now().nanoseconds)
             self._log_rejections()
 
+    def _on_cylinder_command(self, msg: JointState, info: dict[str, Any]) -> None:
+        self._take_command('cylinder_command', self.solver.on_cylinder_command, msg, info)
+
     def _on_valve_command(self, msg: JointState, info: dict[str, Any]) -> None:
-        with self._lock:
-            self._inputs_taken += 1
-            self._count_gaps('valve_command', info)
-            self.solver.on_valve_command(msg, self.get_clock().now().nanoseconds)
-            self._log_rejections()
+        self._take_command('valve_command', self.solver.on_valve_command, msg, info)
 
     def _on_bucket_trajectory(self, msg: JointTrajectory, info: dict[str, Any]) -> None:
         with self._lock:
