@@ -770,3 +770,86 @@ def test_a_tick_beyond_the_stroke_between_checked_points_stops_the_trajectory():
     held = solver.tick(T0 + 70 * MS)
     assert list(held.loop_state.position) == list(before.loop_state.position)
     assert list(held.loop_state.velocity) == [0.0] * len(LOOP_NAMES)
+
+
+def test_a_time_scale_change_without_a_trajectory_changes_only_the_setting():
+    # Before any input, after a cylinder_command and after a refused trajectory tick
+    # there is no trajectory clock to keep continuous.
+    solver = Solver(MECH)
+    solver.set_params(SolverParams(time_scale=2.0), T0)
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    solver.set_params(SolverParams(time_scale=0.5), T0 + MS)
+    assert solver.params.time_scale == 0.5 and solver.mode == 'cylinder'
+    solver.on_bucket_trajectory(_traj([_point(Q, 1.0)]), T0 + 2 * MS)
+    assert solver.mode == 'trajectory'
+    efforts = solver._efforts
+
+    def refuse_once(state):
+        solver._efforts = efforts
+        raise compound.KinematicsError('not_finite', 'lift_cylinder effort is not finite: nan')
+
+    solver._efforts = refuse_once
+    solver.tick(T0 + 500 * MS)
+    assert solver.refused_ticks == 1 and solver._trajectory is None
+    solver.set_params(SolverParams(time_scale=3.0), T0 + 600 * MS)
+    assert solver.params.time_scale == 3.0
+    assert solver.tick(T0 + 700 * MS).loop_state is not None
+
+
+def test_a_prepared_trajectory_refused_from_the_pose_reached_is_recorded_when_applied():
+    # Prepared at rest, it is fine; applied after the machine was moved away, its
+    # first segment from the pose reached needs more than max_cylinder_speed.
+    solver = Solver(MECH)
+    goal = (Q[0] + 0.01, Q[1])
+    prepared = solver.prepare(_traj([_point(goal, 0.5, (0.0, 0.0))]), T0)
+    assert not isinstance(prepared, Rejection)
+    solver.on_cylinder_command(cylinder(2.9, 2.3), T0 + 10 * MS)
+    moved = solver.state
+    assert abs(moved.theta2 - Q[0]) > 0.3
+    later = T0 + 20 * MS
+    solver.apply(prepared, later)
+    rejection = solver.last_rejection
+    assert (rejection.kind, rejection.topic, rejection.time_ns) == (
+        'speed_limit', 'bucket_trajectory', later)
+    assert rejection.message == 'trajectory: |r3_dot| = 2.5473 m/s exceeds the bound 2 m/s'
+    assert solver.mode == 'cylinder' and solver.state is moved
+    # The same trajectory prepared and applied at one instant is not rebuilt.
+    solver = Solver(MECH)
+    solver.apply(solver.prepare(_traj([_point(goal, 0.5, (0.0, 0.0))]), T0), T0)
+    assert solver.rejections == 0 and solver.mode == 'trajectory'
+
+
+def test_joint_state_header_and_diagnostics_on_request():
+    solver = Solver(MECH, SolverParams(frame_id='chassis'))
+    now = T0 + 123_456_789
+    out = solver.tick(now, diagnostics=False)
+    assert out.diagnostics is None
+    for header in (out.joint_state.header, out.loop_state.header,
+                   out.accelerations.header):
+        assert (header.stamp.sec, header.stamp.nanosec) == (1000, 123_456_789)
+        assert header.frame_id == 'chassis'
+    assert solver.tick(now).diagnostics.header.stamp.nanosec == 123_456_789
+
+
+def test_a_closure_error_equal_to_the_tolerance_is_within_it():
+    state = compound.forward(MECH, 2.5, 2.3)
+    assert state.e_total > 0.0
+    solver = Solver(MECH, SolverParams(tolerance=float(state.e_total)))
+    solver.on_cylinder_command(cylinder(2.5, 2.3), T0)
+    level, message, kv = solver.status(T0)
+    assert (level, message) == (DiagnosticStatus.OK, 'ok: following cylinder_command')
+    solver.set_params(SolverParams(tolerance=float(state.e_total) * 0.5))
+    assert solver.status(T0)[0] == DiagnosticStatus.ERROR
+
+
+def test_the_smallest_transmission_angle_may_be_the_bellcrank_s():
+    from wheel_loader_kinematics.descriptions import load_mechanism
+
+    mech = load_mechanism('loader_5t')
+    state = compound.forward(mech, 1.46253567, 1.62746719)
+    mu = (state.transmission_lift, state.transmission_bellcrank, state.transmission_bucket)
+    assert state.transmission_bellcrank == min(mu)
+    solver = Solver(mech)
+    solver.on_cylinder_command(cylinder(1.46253567, 1.62746719), T0)
+    assert solver.status(T0)[2]['min_transmission_angle'] == \
+        f'{float(state.transmission_bellcrank):.6f}'

@@ -10,9 +10,12 @@ mechanism's cylinder-command echo when the mode changes.
 
 import math
 
+from conftest import shared_scope
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
+from test_messages import values
+from wheel_loader_kinematics import compound
 from wheel_loader_kinematics.bag.common import BagError
 from wheel_loader_kinematics.compound import initial_state, inverse, verify_state
 from wheel_loader_kinematics.hydraulics.circuit import load_circuit
@@ -25,7 +28,7 @@ from wheel_loader_kinematics.messages import Solver, SolverParams
 MS = 1_000_000
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def loader():
     return load_circuit('loader_5t')
 
@@ -275,3 +278,297 @@ def test_a_payload_change_while_held_takes_the_new_holding_pressures(loader):
     assert abs(float(solver.state.r3) - float(held.r3)) < 2e-5
     assert abs(float(solver.state.r8) - float(held.r8)) < 2e-5
     assert solver.refused_ticks == 0
+
+
+# ----------------------------------------------------------------------
+# The Solver's hydraulic mode against a Plant stepped alone (the same model
+# and steps, so the same numbers to the last bit), the force balance and the
+# statics.
+
+def _reference(linkage, circuit, state, payload=0.0):
+    """Return the Plant the Solver starts from ``state`` (its pose and rates)."""
+    return Plant(linkage, circuit, (float(state.theta2), float(state.theta14)),
+                 (float(state.omega2), float(state.omega14)), payload=payload, max_step=0.01)
+
+
+def test_hydraulic_diagnostics_are_the_plant_output(loader):
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    reference = _reference(linkage, circuit, solver.state)
+    now = 5 * 10**9
+    # Different commands for the two spools, so that an exchanged index shows.
+    solver.on_valve_command(_valves(0.8, -0.3), now)
+    for _ in range(25):
+        now += 10 * MS
+        out = solver.tick(now)
+        reference.advance(0.01, (-0.3, 0.8))
+    expected = reference.output()
+    level, message, kv = solver.status(now)
+    assert (level, message) == (b'\x00', 'ok: following valve_command')
+    assert values(out.diagnostics) == kv
+    for name, pressure in expected.pressures.items():
+        assert kv[f'hydraulic.{name}'] == f'{pressure:.9g}'
+    assert kv['hydraulic.bucket_spool'] == f'{expected.spools[0]:.9g}'
+    assert kv['hydraulic.lift_spool'] == f'{expected.spools[1]:.9g}'
+    assert float(kv['hydraulic.bucket_spool']) < 0.0 < float(kv['hydraulic.lift_spool'])
+    assert (kv['hydraulic.bucket_valve'], kv['hydraulic.lift_valve']) == ('-0.3', '0.8')
+    for k, cylinder in enumerate(('lift_cylinder', 'bucket_cylinder')):
+        assert kv[f'hydraulic.{cylinder}_friction'] == f'{expected.friction[k]:.9g}'
+        assert kv[f'hydraulic.{cylinder}_stop'] == f'{expected.stop_forces[k]:.9g}'
+    assert kv['hydraulic.pump_flow'] == f'{expected.flows["pump"]:.9g}'
+    assert kv['hydraulic.relief_flow'] == f'{expected.flows["relief"]:.9g}'
+    assert kv['hydraulic.engine_speed_rpm'] == f'{circuit.pump.engine_speed_rpm:.9g}'
+    # The published pose and efforts are the plant's: its state and its chamber forces.
+    for field in ('r3', 'r8', 'r3_dot', 'r8_dot', 'theta2', 'omega14'):
+        assert getattr(solver.state, field) == getattr(expected.state, field)
+    lift, bucket = linkage.cylinders()
+    f3, f8 = expected.forces
+    assert solver.efforts['lift_cylinder_force'] == f3
+    assert solver.efforts['bucket_cylinder_force'] == f8
+    assert solver.efforts['lift_cylinder_pressure'] == float(lift.pressure(f3))
+    assert solver.efforts['bucket_cylinder_pressure'] == float(bucket.pressure(f8))
+    rods = dict(zip(out.joint_state.name, out.joint_state.effort, strict=True))
+    assert rods['lift_cylinder_rod_joint'] == f3 and rods['bucket_cylinder_rod_joint'] == f8
+
+
+def test_valve_commands_by_name_with_or_without_prefix_and_full_scale(loader):
+    linkage, circuit = loader
+    params = SolverParams(joint_prefix='loader/')
+    for names in (['lift_valve', 'bucket_valve'], ['loader/bucket_valve', 'loader/lift_valve'],
+                  ['bucket_valve', 'loader/lift_valve']):
+        solver = Solver(linkage.mechanism, params, circuit)
+        position = [1.0, -1.0] if names[0].endswith('lift_valve') else [-1.0, 1.0]
+        solver.on_valve_command(JointState(name=names, position=position,
+                                           velocity=[0.0, 0.0], effort=[0.0, 0.0]), 0)
+        assert solver.rejections == 0 and solver.mode == 'hydraulic'
+        solver.tick(10 * MS)
+        kv = solver.status(10 * MS)[2]
+        assert (kv['hydraulic.lift_valve'], kv['hydraulic.bucket_valve']) == ('1', '-1')
+
+
+@pytest.mark.parametrize('msg, kind, text', [
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[1.5, 0.0]), 'out_of_range',
+     'lift_valve command 1.5 outside [-1, 1]'),
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[0.0, -1.0000001]),
+     'out_of_range', 'bucket_valve command -1 outside [-1, 1]'),
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[0.5]), 'length_mismatch',
+     'position has 1 values for 2 joint names'),
+    (JointState(name=['lift_valve', 'bucket_valve']), 'length_mismatch',
+     'position has 0 values for 2 joint names'),
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[0.5, 0.0], velocity=[0.0]),
+     'length_mismatch', 'velocity has 1 values for 2 joint names'),
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[0.5, 0.0],
+                effort=[0.0, math.inf]), 'not_finite', 'effort is not finite: inf'),
+    (JointState(name=['lift_valve', 'bucket_valve'], position=[0.5, 0.0],
+                velocity=[math.nan, 0.0]), 'not_finite', 'velocity is not finite: nan'),
+])
+def test_bad_valve_commands_are_refused_with_their_reason(loader, msg, kind, text):
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    solver.on_valve_command(msg, 7 * MS)
+    rejection = solver.last_rejection
+    assert (rejection.kind, rejection.message, rejection.topic, rejection.time_ns) == (
+        kind, text, 'valve_command', 7 * MS)
+    assert solver.mode == 'initial' and solver.rejection_counts[kind] == 1
+
+
+def test_a_description_without_a_circuit_names_why_and_what_to_use():
+    solver = Solver(li2015())
+    solver.on_valve_command(_valves(0.5, 0.0), 3)
+    assert solver.last_rejection.message == (
+        "mechanism 'li2015' has no hydraulic circuit (a description with bodies: and "
+        'hydraulics:, e.g. loader_5t)')
+    assert solver.last_rejection.time_ns == 3
+
+
+def test_the_plant_starts_from_the_published_motion_with_the_payload(loader):
+    from wheel_loader_kinematics.loader.dynamics import cylinder_efforts
+
+    linkage, circuit = loader
+    m = linkage.mechanism
+    solver = Solver(m, SolverParams(payload_mass=2500.0), circuit)
+    now = 10**9
+    solver.on_cylinder_command(JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                          position=[1.8, 1.6], velocity=[0.05, -0.02]), now)
+    moving = solver.state
+    solver.on_valve_command(_valves(0.0, 0.0), now)
+    solver.tick(now)
+    # At the same instant the plant shows the pose and rates it started from ...
+    for field in ('r3', 'r8', 'theta2', 'theta14', 'omega2', 'omega14', 'r3_dot', 'r8_dot'):
+        assert float(getattr(solver.state, field)) == pytest.approx(
+            float(getattr(moving, field)), rel=1e-12, abs=1e-12)
+    # ... and a plant started at rest with the payload holds it: the statics' forces.
+    solver = Solver(m, SolverParams(payload_mass=2500.0), circuit)
+    solver.on_valve_command(_valves(0.0, 0.0), now)
+    solver.tick(now)
+    statics = cylinder_efforts(linkage, solver.state, 2500.0)
+    for name in ('lift_cylinder_force', 'bucket_cylinder_force'):
+        assert solver.efforts[name] == pytest.approx(statics[name], rel=1e-6)
+
+
+def test_valve_commands_in_hydraulic_mode_drive_one_plant_on(loader):
+    # A new valve_command changes the spools of the running plant: the motion is
+    # the reference plant's with the commands switched at the same instants.
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    reference = _reference(linkage, circuit, solver.state)
+    now = 0
+    for k in range(30):
+        command = (0.0, 1.0) if k < 15 else (0.6, -0.4)
+        solver.on_valve_command(_valves(command[1], command[0]), now)
+        now += 10 * MS
+        solver.tick(now)
+        reference.advance(0.01, command)
+    expected = reference.output().state
+    assert float(solver.state.r3) == float(expected.r3)
+    assert float(solver.state.r8_dot) == float(expected.r8_dot)
+    assert solver.refused_ticks == 0
+
+
+def test_a_stale_valve_stream_holds_the_pose_reached_at_the_timeout(loader):
+    linkage, circuit = loader
+    timeout = 0.3
+    solver = Solver(linkage.mechanism, SolverParams(input_timeout=timeout), circuit)
+    reference = _reference(linkage, circuit, solver.state)
+    last = 2 * 10**9
+    solver.on_valve_command(_valves(1.0, 0.4), last)
+    stale = last + 300 * MS
+    # Exactly at the timeout the stream is not yet stale: the plant has run to it.
+    solver.tick(stale)
+    reference.advance((stale - last) * 1e-9, (0.4, 1.0))
+    at_timeout = reference.output().state
+    assert float(solver.state.r3) == float(at_timeout.r3)
+    assert float(solver.state.r3_dot) == float(at_timeout.r3_dot) > 0.02
+    assert solver.status(stale)[1] == 'ok: following valve_command'
+    # Later ticks: the spools are centred and the machine held at that pose at rest,
+    # however late the tick (the plant is not integrated beyond the timeout).
+    for later in (stale + 1, stale + 10 * MS, stale + 2 * 10**9):
+        out = solver.tick(later)
+        assert float(solver.state.r3) == float(at_timeout.r3)
+        assert float(solver.state.r8) == float(at_timeout.r8)
+        assert (solver.state.r3_dot, solver.state.r8_dot, solver.state.omega2) == (0.0, 0.0, 0.0)
+        assert set(out.joint_state.velocity) == {0.0}
+    age = 2.3
+    assert solver.status(stale + 2 * 10**9)[1] == (
+        f'stale input: no valve_command for {age:.2f} s (input_timeout 0.3 s), spools '
+        'centred, holding')
+    assert solver.status(stale + 2 * 10**9)[0] == b'\x01'
+    assert float(solver.status(stale + 10 * MS)[2]['hydraulic.lift_spool']) == 0.0
+    # A new command starts the spools again from the held pose.
+    solver.on_valve_command(_valves(-1.0, 0.0), stale + 2 * 10**9)
+    solver.tick(stale + 2 * 10**9 + 100 * MS)
+    assert float(solver.state.r3_dot) < -0.01
+
+
+def test_a_payload_change_while_moving_keeps_the_motion(loader):
+    # Holding pressures are taken only by a held machine: with open spools the
+    # plant carries on (no stop at rest), under the new load.
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    now = 0
+    for _ in range(40):
+        solver.on_valve_command(_valves(1.0, 0.0), now)
+        now += 10 * MS
+        solver.tick(now)
+    before = float(solver.state.r3_dot)
+    solver.set_params(SolverParams(payload_mass=2000.0), now)
+    solver.on_valve_command(_valves(1.0, 0.0), now)
+    now += 10 * MS
+    solver.tick(now)
+    assert float(solver.state.r3_dot) == pytest.approx(before, rel=0.2)
+    assert solver._plant.payload == 2000.0
+
+
+def test_a_lift_cylinder_pressed_into_its_end_stop_is_shown_at_the_stroke_end(loader):
+    linkage, circuit = loader
+    m = linkage.mechanism
+    solver = Solver(m, SolverParams(), circuit)
+    now = 0
+    solver.on_cylinder_command(JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                          position=[m.r3_max - 0.02, 1.6]), now)
+    reached = False
+    for _ in range(200):
+        solver.on_valve_command(_valves(1.0, 0.3), now)
+        now += 10 * MS
+        solver.tick(now)
+        plant = solver._plant.output().state
+        if plant.r3 > m.r3_max:
+            reached = True
+            assert plant.r3 - m.r3_max < 5e-3
+            shown = solver.state
+            assert shown.r3 == m.r3_max and shown.r3_dot == 0.0
+            # The other cylinder moves on at the plant's rate, the pose closed-form.
+            assert shown.r8 == float(plant.r8) and shown.r8_dot == float(plant.r8_dot)
+            expected = compound.forward(m, m.r3_max, float(plant.r8), 0.0,
+                                        float(plant.r8_dot))
+            assert float(shown.theta2) == pytest.approx(float(expected.theta2), abs=1e-12)
+            verify_state(m, shown)
+            break
+    assert reached and solver.refused_ticks == 0
+
+
+def test_plant_pose_clamps_at_most_the_stop_penetration_on_either_end(loader):
+    import dataclasses
+
+    from wheel_loader_kinematics.messages import STOP_PENETRATION
+
+    linkage, circuit = loader
+    m = linkage.mechanism
+    solver = Solver(m, SolverParams(), circuit)
+    inside = compound.forward(m, 1.8, 1.6, 0.1, -0.05)
+    assert solver._plant_pose(inside) is inside
+    for field, end, sign in (('r3', m.r3_max, 1.0), ('r3', m.r3_min, -1.0),
+                             ('r8', m.r8_max, 1.0), ('r8', m.r8_min, -1.0)):
+        near = dataclasses.replace(inside, **{field: end + sign * 0.9 * STOP_PENETRATION})
+        shown = solver._plant_pose(near)
+        other = 'r8' if field == 'r3' else 'r3'
+        assert getattr(shown, field) == end and getattr(shown, f'{field}_dot') == 0.0
+        assert getattr(shown, other) == getattr(inside, other)
+        assert getattr(shown, f'{other}_dot') == getattr(inside, f'{other}_dot')
+        far = dataclasses.replace(inside, **{field: end + sign * 1.1 * STOP_PENETRATION})
+        assert solver._plant_pose(far) is far
+
+
+def test_a_failing_plant_step_is_a_refused_tick_held_at_rest(loader):
+    from wheel_loader_kinematics.hydraulics.plant import PlantError
+
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    solver.on_valve_command(_valves(1.0, 0.0), 0)
+    solver.tick(200 * MS)
+    moving = solver.state
+    assert moving.r3_dot > 0.0
+
+    def fail(duration, commands):
+        raise PlantError('hydraulic plant: the implicit step did not converge (test)')
+
+    solver._plant.advance = fail
+    solver.tick(210 * MS)
+    assert solver.refused_ticks == 1
+    assert solver.last_refusal == 'hydraulic plant: the implicit step did not converge (test)'
+    assert solver.state.r3 == moving.r3 and solver.state.r3_dot == 0.0
+    assert solver._plant is None
+    level, message, kv = solver.status(210 * MS)
+    assert level == b'\x02' and 'tick refused: hydraulic plant' in message
+    assert not any(key.startswith('hydraulic.') for key in kv)
+    # The next valve command starts a new plant from the held pose.
+    solver.on_valve_command(_valves(0.0, 0.0), 220 * MS)
+    solver.tick(230 * MS)
+    assert solver.refused_ticks == 1 and solver._plant is not None
+    assert solver.status(230 * MS)[0] == b'\x00'
+
+
+def test_hydraulic_and_cylinder_outputs_are_not_bounded_in_acceleration(loader):
+    # Neither a cylinder_command nor the plant carries accelerations to bound: the
+    # accelerations they imply are published as solved (a trajectory's are bounded).
+    linkage, circuit = loader
+    m = linkage.mechanism
+    params = SolverParams(max_joint_acceleration=1e-6, max_cylinder_acceleration=1e-6)
+    solver = Solver(m, params, circuit)
+    solver.on_cylinder_command(JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                          position=[1.8, 1.6], velocity=[0.1, 0.05]), 0)
+    solver.tick(0)
+    assert abs(float(solver.state.alpha2)) > 1e-6 and solver.refused_ticks == 0
+    solver.on_valve_command(_valves(1.0, 0.0), 0)
+    solver.tick(50 * MS)
+    assert abs(float(solver.state.r3_ddot)) > 1e-6 and solver.refused_ticks == 0

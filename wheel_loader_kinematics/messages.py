@@ -684,13 +684,12 @@ class Solver:
         assert plant is not None
         try:
             if self._valves is not None:
-                last = self._last_input_ns if self._last_input_ns is not None else now_ns
-                stale_ns = last + round(self.params.input_timeout * 1e9)
-                target = min(now_ns, stale_ns)
+                stale_ns = self._stale_after_ns()
+                target = now_ns if stale_ns is None else min(now_ns, stale_ns)
                 if target > self._plant_ns:
                     plant.advance((target - self._plant_ns) * 1e-9, self._valves)
                     self._plant_ns = target
-                if now_ns > stale_ns:  # spools centred: the machine holds where it is shown
+                if self._stale(now_ns):  # spools centred: the machine holds where it is shown
                     shown = self._plant_pose(plant.output().state)
                     plant.hold((float(shown.theta2), float(shown.theta14)))
                     self._valves = None
@@ -886,15 +885,30 @@ class Solver:
         elif self.mode == 'hydraulic' and self._plant is not None:
             self._step_plant(now_ns)
         elif self.mode == 'cylinder' and self._command is not None:
-            # A command taken at 0 ns (a simulated clock's start) ages like any other.
-            age = (0.0 if self._last_input_ns is None
-                   else (now_ns - self._last_input_ns) * 1e-9)
-            if age > self.params.input_timeout:  # stale: held at rest
+            if self._stale(now_ns):  # held at rest
                 if self._held_command is None:
                     self._held_command = at_rest(self.mech, self._command)
                 self.state = self._held_command
             else:
                 self.state = self._command
+
+    def _stale_after_ns(self) -> int | None:
+        """Return the tick time after which the last valid input is stale, or None."""
+        if self._last_input_ns is None:
+            return None
+        return self._last_input_ns + round(self.params.input_timeout * 1e9)
+
+    def _stale(self, now_ns: int) -> bool:
+        """
+        Return whether the input stream is stale at ``now_ns``: one rule for every mode.
+
+        Stale is more than ``input_timeout`` after the last valid input, in
+        integer nanoseconds, so that the held tick and the diagnostics agree
+        at the timeout itself.  An input taken at 0 ns (a simulated clock's
+        start) ages like any other.
+        """
+        stale_ns = self._stale_after_ns()
+        return stale_ns is not None and now_ns > stale_ns
 
     def _hold(self, reason: str, message: str, now_ns: int) -> None:
         """Stop the trajectory and hold the last valid pose at rest."""
@@ -1049,10 +1063,11 @@ class Solver:
         if self.last_refusal:
             errors.append(f'tick refused: {self.last_refusal}')
         age = None if self._last_input_ns is None else (now_ns - self._last_input_ns) * 1e-9
-        if self.mode == 'cylinder' and age is not None and age > p.input_timeout:
+        stale = age is not None and self._stale(now_ns)
+        if self.mode == 'cylinder' and stale:
             warnings.append(f'stale input: no cylinder_command for {age:.2f} s '
                             f'(input_timeout {p.input_timeout:g} s), holding')
-        if self.mode == 'hydraulic' and age is not None and age > p.input_timeout:
+        if self.mode == 'hydraulic' and stale:
             warnings.append(f'stale input: no valve_command for {age:.2f} s '
                             f'(input_timeout {p.input_timeout:g} s), spools centred, holding')
         lost = sum(self.messages_lost.values())
