@@ -9,6 +9,7 @@ the exact positions and the geometry of the dead point.
 import dataclasses
 import math
 
+from conftest import shared_scope
 import numpy as np
 import pytest
 from wheel_loader_kinematics import compound
@@ -35,12 +36,12 @@ ACCELERATIONS = ('r3_ddot', 'r8_ddot', 'alpha2', 'alpha3', 'alpha8', 'alpha9', '
                  'alpha12', 'alpha13', 'alpha14')
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def mech():
     return li2015()
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def case(mech):
     return simulate_exact(mech, case_times(0.01))
 

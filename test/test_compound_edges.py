@@ -11,6 +11,7 @@ import dataclasses
 import math
 from types import SimpleNamespace
 
+from conftest import shared_scope
 import numpy as np
 import pytest
 from wheel_loader_kinematics import compound
@@ -34,7 +35,7 @@ RATES = compound._RATES
 ACCELERATIONS = compound._ACCELERATIONS
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def mech():
     return li2015()
 
@@ -258,7 +259,7 @@ def test_loop_refusals_say_which_link_cannot_reach(mech):
 # The dead point, in a batch longer than one block, and the branch rule of the tracker
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def fine_case(mech):
     """Return the case study at 1 ms: 18000 samples, more than two of the solver's blocks."""
     from wheel_loader_kinematics.simulate import simulate_exact

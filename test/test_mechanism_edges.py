@@ -162,3 +162,38 @@ def test_the_table_turned_closes_like_the_original():
     assert turned.departure == pytest.approx(original.departure, abs=1e-12)
     assert turned.lift_arm_offset == pytest.approx(original.lift_arm_offset, abs=1e-12)
     assert turned.bellcrank_offset == pytest.approx(original.bellcrank_offset, abs=1e-12)
+
+
+def _in_radians(data: dict) -> dict:
+    """Return the description with its angles in radians and no angle_unit (the default)."""
+    out = copy.deepcopy(data)
+    del out['angle_unit']
+    for key in ('theta1', 'theta11', 'theta15'):
+        out[key] = math.radians(out[key])
+    out['initial'] = {k: (math.radians(v) if k.startswith('theta') else v)
+                      for k, v in out['initial'].items()}
+    return out
+
+
+def test_angles_are_radians_unless_the_description_says_degrees():
+    in_degrees = mechanism_from_dict(TABLE1)
+    default = mechanism_from_dict(_in_radians(TABLE1))
+    for name in ('theta1', 'theta11', 'theta15', 'lift_arm_offset', 'bellcrank_offset'):
+        assert getattr(default, name) == pytest.approx(getattr(in_degrees, name), abs=1e-12)
+    assert default.initial.theta2 == pytest.approx(math.radians(88.57), abs=1e-15)
+
+
+def test_a_zero_length_is_refused_by_name():
+    with pytest.raises(MechanismError, match=re.escape(
+            "table1.yaml: length 'r2' must be positive, got 0.0")):
+        mechanism_from_dict({**TABLE1, 'r2': 0.0}, source='table1.yaml')
+
+
+@pytest.mark.parametrize('change, text', [
+    ({'r20': 1.0}, 'table1.yaml: unknown field(s) r20 (allowed: angle_unit, '),
+    ({'r9': 'one metre'}, "table1.yaml: field 'r9' must be a number, got 'one metre'"),
+])
+def test_errors_of_top_level_fields_name_the_source(change, text):
+    with pytest.raises(MechanismError) as refused:
+        mechanism_from_dict({**TABLE1, **change}, source='table1.yaml')
+    assert str(refused.value).startswith(text)

@@ -55,7 +55,7 @@ from wheel_loader_kinematics.mechanism import Branch, li2015, mechanism_from_dic
 import yaml
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def loader_5t():
     data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
     return linkage_from_hinge_dict(data)

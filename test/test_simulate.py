@@ -13,6 +13,7 @@ and before the last quarter of the motion) and the manual (doc/validation.md,
 
 import math
 
+from conftest import shared_scope
 import numpy as np
 import pytest
 from wheel_loader_kinematics.mechanism import li2015
@@ -21,7 +22,7 @@ from wheel_loader_kinematics.simulate import case_times, simulate_exact, simulat
 DEG = math.pi / 180.0
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope=shared_scope)
 def runs():
     mech = li2015()
     t = case_times(0.01)

@@ -140,3 +140,41 @@ def test_named_load_points_in_the_bucket_frame():
     with pytest.raises(ValueError) as error:
         load_local(linkage, 'lip')
     assert str(error.value) == "unknown load point 'lip' (tip, load, mass, heel or (u, w))"
+
+
+def test_breakout_is_the_figure_of_its_pose_whether_or_not_the_strokes_reach_it():
+    # The pose (tip on the ground, floor flat) is a figure of the geometry; whether the
+    # strokes reach it is the working range's check, not the force's.
+    from dataclasses import replace
+
+    from wheel_loader_kinematics.loader.statics import breakout_parts
+
+    linkage = loader_5t_linkage()
+    by_bucket, by_lift, state, local = breakout_parts(linkage)
+    m = linkage.mechanism
+    narrow = replace(linkage, mechanism=replace(m, r8_min=float(state.r8) + 0.01))
+    assert float(state.r8) < narrow.mechanism.r8_min
+    parts = breakout_parts(narrow)
+    assert (parts[0], parts[1]) == (by_bucket, by_lift)
+    # Without weights unless asked: the member weights change both figures.
+    assert breakout_parts(linkage, weights=False)[:2] == (by_bucket, by_lift)
+    weighed = breakout_parts(linkage, weights=True)[:2]
+    assert weighed[0] != by_bucket and weighed[1] != by_lift
+
+
+def test_breakout_point_of_a_batch_is_each_design_s():
+    from wheel_loader_kinematics.loader.statics import breakout_local
+
+    class Batch:
+        tip = (np.array([1.2, 0.9]), np.array([-0.1, 0.05]))
+        heel = (np.array([0.3, 0.2]), np.array([0.0, -0.2]))
+
+    class One:
+        def __init__(self, k):
+            self.tip = (float(Batch.tip[0][k]), float(Batch.tip[1][k]))
+            self.heel = (float(Batch.heel[0][k]), float(Batch.heel[1][k]))
+
+    x, z = breakout_local(Batch)
+    for k in (0, 1):
+        assert (x[k], z[k]) == breakout_local(One(k))
+        assert isinstance(breakout_local(One(k))[0], float)
