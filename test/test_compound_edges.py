@@ -10,6 +10,7 @@ test selection of setup.cfg (doc/validation.md, "Mutation testing").
 import dataclasses
 import math
 from types import SimpleNamespace
+import warnings
 
 from conftest import shared_scope
 import numpy as np
@@ -610,8 +611,11 @@ def test_one_pose_exactly_at_the_dead_point_is_solved_as_in_an_array(mech):
         many = forward(mech, np.full(len(r8), r3), np.array(r8), 0.0, 0.01)
     assert not np.all(np.isfinite(many.omega14))
     for i, length in enumerate(r8):
-        for one in (forward(mech, r3, length, 0.0, 0.01),
-                    compound.ForwardTracker(mech).step(r3, length, 0.0, 0.01)):
+        with warnings.catch_warnings():  # one pose: no numpy warning about its 0 / 0
+            warnings.simplefilter('error')
+            poses = (forward(mech, r3, length, 0.0, 0.01),
+                     compound.ForwardTracker(mech).step(r3, length, 0.0, 0.01))
+        for one in poses:
             assert one.transmission_bucket < 1e-4 and one.dead_point
             assert one.e_total < 1e-8
             for name, value in one.columns().items():

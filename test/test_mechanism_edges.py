@@ -197,3 +197,59 @@ def test_errors_of_top_level_fields_name_the_source(change, text):
     with pytest.raises(MechanismError) as refused:
         mechanism_from_dict({**TABLE1, **change}, source='table1.yaml')
     assert str(refused.value).startswith(text)
+
+
+def test_a_machine_drawn_at_another_scale_closes_the_same():
+    # The loops close on ratios: every length times 0.4 (initial lengths below 1 m)
+    # gives the same angles and offsets, and lengths 0.4 times the original.
+    scaled = copy.deepcopy(TABLE1)
+    for key in ('r1', 'r2', 'r9', 'r10', 'r11', 'r12', 'r13', 'r14', 'r15',
+                'r3_min', 'r3_max', 'r8_min', 'r8_max'):
+        scaled[key] = 0.4 * TABLE1[key]
+    for key in ('r3', 'r8'):
+        scaled['initial'][key] = 0.4 * TABLE1['initial'][key]
+    original, small = mechanism_from_dict(TABLE1), mechanism_from_dict(scaled)
+    assert small.initial.r3 < 1.0
+    assert small.lift_arm_offset == pytest.approx(original.lift_arm_offset, abs=1e-12)
+    assert small.bellcrank_offset == pytest.approx(original.bellcrank_offset, abs=1e-12)
+    assert small.r9 == pytest.approx(0.4 * original.r9, rel=1e-15)
+
+
+@pytest.mark.parametrize('change, text', [
+    ({'initial': {**TABLE1['initial'], 'r3': 'long'}},
+     "table1.yaml: initial: field 'r3' must be a number, got 'long'"),
+    ({'initial': {**TABLE1['initial'], 'r8': 0.0}},
+     "table1.yaml: initial length 'r8' must be positive, got 0.0"),
+    ({'branch': [1, 1]}, 'table1.yaml: branch must be a mapping'),
+    ({'branch': {'lift': 1, 'boom': 1}}, 'table1.yaml: branch: unknown field(s) boom'),
+])
+def test_errors_of_the_initial_and_branch_sections_name_the_source(change, text):
+    with pytest.raises(MechanismError) as refused:
+        mechanism_from_dict({**TABLE1, **change}, source='table1.yaml')
+    assert str(refused.value).startswith(text)
+
+
+def test_given_offsets_are_read_in_the_description_s_angle_unit():
+    closed = mechanism_from_dict(TABLE1)
+    # Given offsets replace the closed ones (a hundredth of a degree away here).
+    offsets = {'lift_arm_offset': math.degrees(closed.lift_arm_offset) + 0.01,
+               'bellcrank_offset': math.degrees(closed.bellcrank_offset) - 0.01}
+    given = mechanism_from_dict({**TABLE1, **offsets})
+    assert given.lift_arm_offset == pytest.approx(closed.lift_arm_offset + math.radians(0.01),
+                                                  abs=1e-15)
+    assert given.bellcrank_offset == pytest.approx(
+        closed.bellcrank_offset - math.radians(0.01), abs=1e-15)
+    assert abs(closed.bellcrank_offset) > 0.1
+    with pytest.raises(MechanismError) as refused:
+        mechanism_from_dict({**TABLE1, 'lift_arm_offset': 'none'}, source='table1.yaml')
+    assert str(refused.value) == (
+        "table1.yaml: field 'lift_arm_offset' must be a number, got 'none'")
+
+
+def test_a_description_given_as_data_is_named_so_in_its_errors():
+    with pytest.raises(MechanismError) as refused:
+        mechanism_from_dict({**TABLE1, 'r2': -1.0})
+    assert str(refused.value) == "<dict>: length 'r2' must be positive, got -1.0"
+    unnamed = {k: v for k, v in TABLE1.items() if k != 'name'}
+    assert mechanism_from_dict(unnamed).name == '<dict>'
+    assert mechanism_from_dict(unnamed, source='/tmp/my_loader.yaml').name == 'my_loader'
