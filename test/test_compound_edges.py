@@ -531,6 +531,25 @@ def test_closes_on_any_branch_is_where_forward_solves_on_it(mech, branch):
         assert np.any(mask != default)
 
 
+def test_closes_solves_the_dyads_without_their_angles(mech, monkeypatch):
+    # The closure test reads cos_gamma and the unit vectors only: its three dyads are solved
+    # without the angles (angles=False), forward's with them; the mask is the same.
+    calls = []
+
+    def spy(*args):
+        calls.append(args[-1])
+        return loops_dyad(*args)
+
+    loops_dyad = compound.dyad
+    monkeypatch.setattr(compound, 'dyad', spy)
+    r3, r8 = np.linspace(mech.r3_min, mech.r3_max, 5), np.full(5, 2.4)
+    assert compound.closes(mech, r3, r8).all()
+    assert calls == [False, False, False]
+    calls.clear()
+    forward(mech, r3, r8)
+    assert calls == [True, True, True]
+
+
 @pytest.mark.parametrize('samples, passes', [((-30, -10, 10), True), ((-20, -19, None), False)])
 def test_the_first_poses_within_the_band_extrapolate_from_what_they_have(
         mech, fine_case, samples, passes):
@@ -748,3 +767,35 @@ def test_a_grid_of_more_poses_than_a_block_keeps_its_shape(mech):
         one = forward(mech, float(r3[i, j]), float(r8[i, j]), 0.01, -0.02)
         for name in POSITIONS + RATES:
             assert getattr(grid, name)[i, j] == pytest.approx(getattr(one, name), abs=1e-12)
+
+
+# --------------------------------------------------------------------------
+# Positions only: forward(..., rates=False)
+
+def test_positions_only_forward_is_the_pose_held_still(mech):
+    # rates=False leaves out the rate stages: every position, loop error and transmission
+    # angle is that of the full solve to the last bit, every rate and acceleration 0 (the
+    # rate inputs not read), for one pose, a grid longer than a block and a batch of designs.
+    still = RATES + ACCELERATIONS
+    solved = [n for n in compound._STATE_FIELDS if n not in still]
+    one = forward(mech, 2.4, 2.35, rates=False)
+    full = forward(mech, 2.4, 2.35)
+    moving = forward(mech, 2.4, 2.35, 0.01, -0.02, 0.001, 0.002, rates=False)
+    for name in solved:
+        assert getattr(one, name) == getattr(full, name) == getattr(moving, name), name
+    for name in still:
+        assert type(getattr(one, name)) is float and getattr(one, name) == 0.0, name
+        assert getattr(moving, name) == 0.0, name
+    r3, r8 = np.meshgrid(np.linspace(mech.r3_min, mech.r3_max, 100), np.linspace(2.25, 2.6, 110))
+    designs = dataclasses.replace(mech, r1=mech.r1 + np.linspace(-1e-3, 1e-3, 110)[:, None])
+    for m in (mech, designs):
+        grid, full = forward(m, r3, r8, rates=False), forward(m, r3, r8)
+        for name in solved:
+            assert np.array_equal(getattr(grid, name), getattr(full, name)), name
+        for name in still:
+            value = getattr(grid, name)
+            assert value.shape == r3.shape and not np.any(value), name
+    # Exactly at loop 1's dead point the rates of the full solve are 0 / 0; held still, 0.
+    wide = dataclasses.replace(mech, r3_max=3.0)
+    assert math.isnan(forward(wide, mech.r1 + mech.r2, 2.4).omega2)
+    assert forward(wide, mech.r1 + mech.r2, 2.4, rates=False).omega2 == 0.0

@@ -34,3 +34,19 @@ def test_residual_is_the_error_vector_with_its_sign():
     ex, ey = residual([(np.array([1.0]), np.array([math.pi])),
                        (np.array([2.0]), np.array([-math.pi / 2]))])
     np.testing.assert_allclose([ex[0], ey[0]], [-1.0, -2.0], atol=1e-15)
+
+
+@pytest.mark.parametrize('as_array', [False, True])
+def test_dyad_without_angles_gives_the_same_unit_vectors(as_array):
+    # angles=False leaves out the two atan2 only: cos_gamma and both unit vectors are the
+    # values of the full solve to the last bit, the angles None.
+    args = dict(ARGS, cx=4.2, cy=1.3, cross_sign=-1.0)
+    if as_array:
+        args['cx'] = np.array([4.2, 3.1, 6.5])
+    full = dyad(**args)
+    short = dyad(**args, angles=False)
+    assert short[:2] == (None, None)
+    assert len(short) == len(full) == 7
+    for a, b in zip(full[2:], short[2:], strict=True):
+        assert np.array_equal(a, b)
+    assert np.all(np.abs(full[2]) < 1.0)   # every sample closes

@@ -254,24 +254,27 @@ def _check_dyad(m: Any, cos_gamma: Real, loop: int, what: str,
 # operators work on both.
 
 
-def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real) -> tuple[Real, ...]:
+def _lift_positions(mech: Mechanism, m: Any, r3: Real, sign: Real,
+                    angles: bool = True) -> tuple[Real, ...]:
     """Loop 1 forward (Eqs. 4-5): r2 e^(i th2) + r3 e^(i th3) = -r1 e^(i th1)."""
     r1x, r1y = mech.fixed.r1
-    return dyad(-r1x, -r1y, mech.r2, r3, sign, m)
+    return dyad(-r1x, -r1y, mech.r2, r3, sign, m, angles)
 
 
 def _bellcrank_positions(mech: Mechanism, m: Any, r8: Real, c10: Real, s10: Real,
-                         sign: Real) -> tuple[Real, ...]:
+                         sign: Real, angles: bool = True) -> tuple[Real, ...]:
     """Loop 2 forward (Eqs. 8-9): r8 e^(i th8) + r9 e^(i th9) = -(r10, r11 terms)."""
     r11x, r11y = mech.fixed.r11
-    return dyad(-(mech.r10 * c10 + r11x), -(mech.r10 * s10 + r11y), r8, mech.r9, sign, m)
+    return dyad(-(mech.r10 * c10 + r11x), -(mech.r10 * s10 + r11y), r8, mech.r9, sign, m,
+                angles)
 
 
 def _bucket_positions(mech: Mechanism, m: Any, c12: Real, s12: Real,
-                      sign: Real) -> tuple[Real, ...]:
+                      sign: Real, angles: bool = True) -> tuple[Real, ...]:
     """Loop 3 forward (Eqs. 12-13): r13 e^(i th13) + r14 e^(i th14) = -(r12, r15 terms)."""
     r15x, r15y = mech.fixed.r15
-    return dyad(-(mech.r12 * c12 + r15x), -(mech.r12 * s12 + r15y), mech.r13, mech.r14, sign, m)
+    return dyad(-(mech.r12 * c12 + r15x), -(mech.r12 * s12 + r15y), mech.r13, mech.r14, sign, m,
+                angles)
 
 
 def _rotate(c: Real, s: Real, turn: tuple[float, float]) -> tuple[Real, Real]:
@@ -288,34 +291,57 @@ def _bellcrank_relative(mech: Mechanism, c2: Real, s2: Real, c9: Real,
 
 
 def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: Real,
-             r3_ddot: Real, r8_ddot: Real, b1: Real, b2: Real, b3: Real) -> tuple[Real, ...]:
+             r3_ddot: Real, r8_ddot: Real, b1: Real, b2: Real, b3: Real,
+             moving: bool = True) -> tuple[Real, ...]:
     """
     Solve loops 1, 2, 3 in turn on branches b1, b2, b3 (+1/-1, scalars or arrays).
 
-    Returns the values of a State in field order.  Each acceleration stage
-    solves the velocity stage's equations with the known acceleration terms
-    of the loop: radial ``(r'' - r w^2) e^(i th)``, tangential ``(r a + 2 r'
-    w) i e^(i th)``.
+    Returns the values of a State in field order.  The positions first
+    (Eqs. 4-5, 8-9, 12-13), then the rates (Eqs. 6, 10, 14) and the
+    accelerations (Eqs. 7, 11, 15): each acceleration stage solves the
+    velocity stage's equations with the known acceleration terms of the
+    loop: radial ``(r'' - r w^2) e^(i th)``, tangential ``(r a + 2 r' w) i
+    e^(i th)``.  With ``moving`` False the rate stages are left out and
+    every rate and acceleration is 0 (the pose held still; the rate inputs
+    are not read).
     """
     init = mech.initial
-    r2, r9, r10, r12, r13, r14 = mech.r2, mech.r9, mech.r10, mech.r12, mech.r13, mech.r14
 
-    # Loop 1 (Eqs. 4-7): crank r2 and lift cylinder r3 (sliding); unknowns th2, th3.
+    # Loop 1 (Eqs. 4-5): crank r2 and lift cylinder r3 (sliding); unknowns th2, th3.
     th2, th3, cos1, c2, s2, c3, s3 = _lift_positions(mech, m, r3, b1)
     _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
+    # Lift arm rigid: th10 = th2 + const.
+    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
+    # Loop 2 (Eqs. 8-9): bucket cylinder r8 (sliding) and bellcrank r9.
+    th8, th9, cos2, c8, s8, c9, s9 = _bellcrank_positions(mech, m, r8, c10, s10, b2)
+    _check_dyad(m, cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
+    # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
+    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
+    # Loop 3 (Eqs. 12-13), lift-arm frame: link r13 and bucket crank r14.
+    th13, th14, cos3, c13, s13, c14, s14 = _bucket_positions(mech, m, c12, s12, b3)
+    _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
+
+    th2 = _near(m, th2, init.theta2)
+    th9 = _near(m, th9, init.theta9)
+    positions = (r3, r8, th2, _near(m, th3, init.theta3), _near(m, th8, init.theta8), th9,
+                 _near(m, th2 + mech.lift_arm_offset, init.theta10),
+                 _near(m, th9 - th2 - mech.bellcrank_offset, init.theta12),
+                 _near(m, th13, init.theta13), _near(m, th14, init.theta14))
+    units = ((c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13),
+             (c14, s14))
+    if not moving:
+        still = (0.0 if m is SCALAR else np.zeros(np.shape(th2)),) * len(_RATES)
+        return _assemble(mech, m, positions, still, still, units)
+
+    r2, r9, r10, r12, r13, r14 = mech.r2, mech.r9, mech.r10, mech.r12, mech.r13, mech.r14
+    # Loop 1 (Eqs. 6-7): unknowns w2, w3 and a2, a3.
     w2, w3 = dyad_rates(r2, c2, s2, r3, c3, s3, r3_dot * c3, r3_dot * s3)
     radial3, tangential3, radial2 = r3_ddot - r3 * w3 * w3, 2.0 * r3_dot * w3, -r2 * w2 * w2
     a2, a3 = dyad_rates(r2, c2, s2, r3, c3, s3,
                         radial3 * c3 - tangential3 * s3 + radial2 * c2,
                         radial3 * s3 + tangential3 * c3 + radial2 * s2)
 
-    # Lift arm rigid: th10 = th2 + const.
-    c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
-
-    # Loop 2 (Eqs. 8-11): bucket cylinder r8 (sliding) and bellcrank r9; the
-    # lift-arm side r10 turns with w2, a2.
-    th8, th9, cos2, c8, s8, c9, s9 = _bellcrank_positions(mech, m, r8, c10, s10, b2)
-    _check_dyad(m, cos2, 2, 'the bucket cylinder cannot reach the bellcrank')
+    # Loop 2 (Eqs. 10-11): the lift-arm side r10 turns with w2, a2.
     v10 = r10 * w2
     w8, w9 = dyad_rates(r8, c8, s8, r9, c9, s9, r8_dot * c8 - v10 * s10, r8_dot * s8 + v10 * c10)
     radial8, tangential8 = r8_ddot - r8 * w8 * w8, 2.0 * r8_dot * w8
@@ -326,28 +352,15 @@ def _forward(mech: Mechanism, m: Any, r3: Real, r8: Real, r3_dot: Real, r8_dot: 
                         radial8 * s8 + tangential8 * c8 + radial9 * s9
                         + radial10 * s10 + tangential10 * c10)
 
-    # Bellcrank rigid, pivoting on the lift arm: th12 = th9 - th2 - const.
+    # Bellcrank rigid: w12 = w9 - w2.  Loop 3 (Eqs. 14-15): the bellcrank lower arm r12
+    # turns with w12, a12.
     w12 = w9 - w2
     a12 = a9 - a2
-    c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-
-    # Loop 3 (Eqs. 12-15), lift-arm frame: link r13 and bucket crank r14; the
-    # bellcrank lower arm r12 turns with w12, a12.
-    th13, th14, cos3, c13, s13, c14, s14 = _bucket_positions(mech, m, c12, s12, b3)
-    _check_dyad(m, cos3, 3, 'the link cannot reach the bucket crank (past a dead point)')
     w13, w14, a13, a14 = crank_dyad_rates(r12, c12, s12, w12, a12,
                                           r13, c13, s13, r14, c14, s14)
 
-    th2 = _near(m, th2, init.theta2)
-    th9 = _near(m, th9, init.theta9)
-    positions = (r3, r8, th2, _near(m, th3, init.theta3), _near(m, th8, init.theta8), th9,
-                 _near(m, th2 + mech.lift_arm_offset, init.theta10),
-                 _near(m, th9 - th2 - mech.bellcrank_offset, init.theta12),
-                 _near(m, th13, init.theta13), _near(m, th14, init.theta14))
     rates = (r3_dot, r8_dot, w2, w3, w8, w9, w2, w12, w13, w14)
     accelerations = (r3_ddot, r8_ddot, a2, a3, a8, a9, a2, a12, a13, a14)
-    units = ((c2, s2), (c3, s3), (c8, s8), (c9, s9), (c10, s10), (c12, s12), (c13, s13),
-             (c14, s14))
     return _assemble(mech, m, positions, rates, accelerations, units)
 
 
@@ -462,7 +475,8 @@ def _broadcast(*values: Any) -> list[Real]:
 
 
 def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 0.0,
-            r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *, branch: Branch | None = None) -> State:
+            r3_ddot: Any = 0.0, r8_ddot: Any = 0.0, *, branch: Branch | None = None,
+            rates: bool = True) -> State:
     """
     Forward kinematics: cylinder lengths (and rates) -> every angle (section 3).
 
@@ -472,6 +486,9 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     (default: the initial configuration's); use :func:`track_forward` to
     follow a motion through dead points.  Raises :class:`KinematicsError` for
     non-finite input, lengths outside the stroke, or a loop that cannot close.
+    ``rates`` False solves the positions only (Eqs. 4-5, 8-9, 12-13): the
+    State of the poses held still, every rate and acceleration 0 (the rate
+    inputs are not read), for a caller that reads no rates.
     """
     args = (r3, r8, r3_dot, r8_dot, r3_ddot, r8_ddot)
     floats = _all_floats(args)
@@ -480,7 +497,7 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     _check_finite(_FORWARD_INPUTS, args)
     _check_stroke(mech, args[0], args[1])
     b = mech.branch if branch is None else branch
-    signs = (b.lift, b.bellcrank, b.bucket)
+    signs = (b.lift, b.bellcrank, b.bucket, rates)
     if floats:
         return _one_pose(_forward, mech, *args, *signs)
     return _chunked(_forward, mech, *args, *signs)
@@ -490,7 +507,8 @@ def closes(mech: Mechanism, r3: Any, r8: Any, *, branch: Branch | None = None) -
     """
     Tell, per pose, whether all three loops close at cylinder lengths (r3, r8).
 
-    The position stages of :func:`forward` (Eqs. 4-5, 8-9, 12-13) on
+    The position stages of :func:`forward` (Eqs. 4-5, 8-9, 12-13, the
+    dyads' unit vectors without their angles) on
     ``branch`` (default: the initial configuration's) and its closure test,
     ``abs(cos gamma) <= 1 + 1e-9`` in each dyad, for a whole grid at once
     without raising: :func:`forward` of the poses it keeps does not fail for
@@ -501,12 +519,12 @@ def closes(mech: Mechanism, r3: Any, r8: Any, *, branch: Branch | None = None) -
     r3, r8 = np.broadcast_arrays(np.asarray(r3, dtype=float), np.asarray(r8, dtype=float))
     b = mech.branch if branch is None else branch
     with np.errstate(invalid='ignore', divide='ignore'):
-        _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift)
+        _, _, cos1, c2, s2, _, _ = _lift_positions(mech, VECTOR, r3, b.lift, False)
         c10, s10 = _rotate(c2, s2, mech.fixed.lift_arm)
         _, _, cos2, _, _, c9, s9 = _bellcrank_positions(mech, VECTOR, r8, c10, s10,
-                                                        b.bellcrank)
+                                                        b.bellcrank, False)
         c12, s12 = _bellcrank_relative(mech, c2, s2, c9, s9)
-        _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket)
+        _, _, cos3, _, _, _, _ = _bucket_positions(mech, VECTOR, c12, s12, b.bucket, False)
         limit = 1.0 + _DYAD_TOLERANCE
         return ((np.abs(cos1) <= limit) & (np.abs(cos2) <= limit)
                 & (np.abs(cos3) <= limit))

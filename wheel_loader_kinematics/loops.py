@@ -142,7 +142,7 @@ def solve2(ax: Real, ay: Real, bx: Real, by: Real,
 
 
 def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
-         m: _Scalar | _Vector | None = None) -> tuple[Real, ...]:
+         m: _Scalar | _Vector | None = None, angles: bool = True) -> tuple[Real, ...]:
     """
     Find two vectors of lengths ``ra``, ``rb`` that add up to (cx, cy).
 
@@ -159,6 +159,9 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     ``|cos_gamma| > 1`` means the loop cannot close (the caller raises;
     values just beyond +-1 by round-off are taken as the dead point itself).
     ``m`` is the math namespace if the caller knows it (see :func:`xp`).
+    With ``angles`` False th_a and th_b are None (not evaluated: the two
+    ``atan2`` are most of the cost of a dyad over arrays), for a caller that
+    needs only the unit vectors and cos_gamma, such as a closure test.
     """
     if m is None:
         m = xp(cx, cy, ra, rb, cross_sign)
@@ -174,6 +177,8 @@ def dyad(cx: Real, cy: Real, ra: Real, rb: Real, cross_sign: Real,
     bx = cx - ra * cos_a
     by = cy - ra * sin_a
     lb = m.sqrt(bx * bx + by * by)  # rb, unless the loop cannot close (cos_gamma clipped)
+    if not angles:
+        return None, None, cos_gamma, cos_a, sin_a, bx / lb, by / lb
     return (m.atan2(sin_a, cos_a), m.atan2(by, bx), cos_gamma,
             cos_a, sin_a, bx / lb, by / lb)
 

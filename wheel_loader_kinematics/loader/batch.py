@@ -302,7 +302,7 @@ def _safe_forward(mech: Mechanism, r3: np.ndarray, r8: np.ndarray, branch: Branc
     ok = np.ones(r3.shape, dtype=bool)
     while True:
         try:
-            return forward(mech, r3, r8, branch=branch), ok
+            return forward(mech, r3, r8, branch=branch, rates=False), ok
         except KinematicsError as exc:
             if exc.index is None or not ok.flat[exc.index]:
                 raise
@@ -359,7 +359,7 @@ def track_forward_batch(batch: Linkage, r3: np.ndarray, r8: np.ndarray) -> State
     keeps every branch, so it is the forward solution on the design's
     branch; a design whose motion comes that close is raised as a fallback.
     """
-    state = _solve(lambda: forward(batch.mechanism, r3, r8), r3.shape)
+    state = _solve(lambda: forward(batch.mechanism, r3, r8, rates=False), r3.shape)
     near = np.zeros(r3.shape[0], dtype=bool)
     for mu in (state.transmission_lift, state.transmission_bellcrank,
                state.transmission_bucket):
@@ -398,7 +398,7 @@ def _floor_extremes(batch: Linkage, r3: np.ndarray) -> dict[str, np.ndarray]:
     m = batch.mechanism
     r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], FLOOR_SAMPLES, axis=1)
     r3g = np.broadcast_to(r3, r8.shape).copy()
-    state = _solve(lambda: forward(m, r3g, r8), r8.shape)
+    state = _solve(lambda: forward(m, r3g, r8, rates=False), r8.shape)
     beta = np.asarray(bucket_angle(batch, state))
     out = {}
     for kind in ('min', 'max'):
@@ -523,8 +523,10 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     out: dict[str, np.ndarray] = {}
     sweeps: _Sweeps = {}
     r8ref = _r8_reference(m)
-    th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref), (n, 1)).theta2)
-    th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref), (n, 1)).theta2)
+    th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref, rates=False),
+                                     (n, 1)).theta2)
+    th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref, rates=False),
+                                     (n, 1)).theta2)
     low = _solve(lambda: pose_at(batch, th2_lo, np.zeros_like(th2_lo)), (n, 1))
     if 'lift_arm' in sections:
         high = _solve(lambda: pose_at(batch, th2_hi, np.zeros_like(th2_hi)), (n, 1))

@@ -776,7 +776,7 @@ def check_working_range(linkage: Linkage, source: str = '<linkage>') -> None:
     r8 = np.linspace(mech.r8_min, mech.r8_max, RANGE_SAMPLES)
     g3, g8 = np.meshgrid(r3, r8, indexing='ij')
     try:
-        forward(mech, g3.ravel(), g8.ravel())
+        forward(mech, g3.ravel(), g8.ravel(), rates=False)
     except KinematicsError as exc:
         k = exc.index if exc.index is not None else 0
         what = {'loop1_open': 'the lift cylinder cannot reach the lift arm',

@@ -497,7 +497,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
     except (KinematicsError, ValueError):
         out['reach.dig'] = np.full(n, UNFORMED)
     r8_mid = 0.5 * (m.r8_min + m.r8_max)
-    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid).theta2)
+    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid, rates=False).theta2)
     psi_45 = batch.psi_flat + batch.facing * -DISCHARGE_ANGLE
     pose45, ok = _safe_inverse(m, th2_hi, _near_initial(m, psi_45 - th2_hi - batch.x4_offset))
     out['reach.dump_45'] = np.where(ok, _stroke_margin(pose45.r8, m.r8_min, m.r8_max),
