@@ -524,9 +524,9 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     sweeps: _Sweeps = {}
     r8ref = _r8_reference(m)
     th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref, rates=False),
-                                     (n, 1)).theta2)
+                               (n, 1)).theta2)
     th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref, rates=False),
-                                     (n, 1)).theta2)
+                               (n, 1)).theta2)
     low = _solve(lambda: pose_at(batch, th2_lo, np.zeros_like(th2_lo)), (n, 1))
     if 'lift_arm' in sections:
         high = _solve(lambda: pose_at(batch, th2_hi, np.zeros_like(th2_hi)), (n, 1))
