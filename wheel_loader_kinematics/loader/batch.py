@@ -201,8 +201,9 @@ def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
     groups: dict[Any, list[int]] = {}
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
-    # Blocks of about 16384 poses (compound's block): the temporaries stay in cache.
-    block = max(1, 16384 // RANGE_SAMPLES ** 2)
+    # Blocks of about 4096 poses: the temporaries of the closure test stay in the core.s L2
+    # cache (16384 poses a block took 1.2-1.4x as long).
+    block = max(1, 4096 // RANGE_SAMPLES ** 2)
     for members in groups.values():
         group = stack_linkages([linkages[i] for i in members])
         for start in range(0, len(members), block):
