@@ -398,9 +398,9 @@ def _assemble(mech: Mechanism, m: Any, positions: tuple[Real, ...], rates: tuple
     e1, e2, e3 = _closure(mech, m, positions[0], positions[1], units)
     u2, u3, u8, u9, _, u12, u13, u14 = units
     # The angle between the links of each dyad, folded into [0, pi/2]: 0 at a dead point.
-    mu_lift, mu_bellcrank, mu_bucket, mu_link = (
+    mu_lift, mu_bellcrank, mu_bucket, mu_link = [
         m.asin(m.minimum(m.absolute(ca * sb - sa * cb), 1.0))
-        for (ca, sa), (cb, sb) in ((u2, u3), (u8, u9), (u13, u14), (u12, u13)))
+        for (ca, sa), (cb, sb) in ((u2, u3), (u8, u9), (u13, u14), (u12, u13))]
     dead = m.minimum(m.minimum(mu_lift, mu_bellcrank), mu_bucket) < DEAD_POINT_ANGLE
     if not isinstance(dead, np.ndarray):
         dead = bool(dead)
