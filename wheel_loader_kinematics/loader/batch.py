@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 import dataclasses
 import math
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -222,10 +223,18 @@ def _take(values: Any, k: np.ndarray) -> np.ndarray:
     return np.take_along_axis(values, k[:, None], axis=1)
 
 
+_BRANCH_ANGLES = ('theta2', 'theta3', 'theta8', 'theta9', 'theta12', 'theta13', 'theta14')
+
+
 def _branch_at(state: State, k: np.ndarray) -> Branch:
-    """Branch of each design's grid sample k[n] (the branch its refinement stays on)."""
-    lift, bellcrank, bucket, link = (_take(np.asarray(s, dtype=float), k)
-                                     for s in branch_signs(state))
+    """
+    Branch of each design's grid sample k[n] (the branch its refinement stays on).
+
+    The angles that give the branch signs are taken at the samples first, so
+    that the signs are found for (N, 1) poses, not over the whole grid.
+    """
+    taken = SimpleNamespace(**{name: _take(getattr(state, name), k) for name in _BRANCH_ANGLES})
+    lift, bellcrank, bucket, link = (np.asarray(s, dtype=float) for s in branch_signs(taken))
     return Branch(lift=lift, bellcrank=bellcrank, bucket=bucket, link=link)
 
 
