@@ -202,18 +202,18 @@ def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
     groups: dict[Any, list[int]] = {}
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
-    # Blocks of about 4096 poses: the temporaries of the closure test stay in the core.s L2
-    # cache (16384 poses a block took 1.2-1.4x as long).
+    # Blocks of about 4096 poses: the temporaries of the closure test stay in a core's L2
+    # cache (16384 poses a block took 1.2-1.4x as long).  The grids of a group are made
+    # once, and each block takes its rows of them and of the group's Mechanism only.
     block = max(1, 4096 // RANGE_SAMPLES ** 2)
     for members in groups.values():
-        group = stack_linkages([linkages[i] for i in members])
+        mech = stack_linkages([linkages[i] for i in members]).mechanism
+        r3 = np.linspace(mech.r3_min[:, 0], mech.r3_max[:, 0], RANGE_SAMPLES, axis=1)
+        r8 = np.linspace(mech.r8_min[:, 0], mech.r8_max[:, 0], RANGE_SAMPLES, axis=1)
+        r3, r8 = np.repeat(r3, RANGE_SAMPLES, axis=1), np.tile(r8, (1, RANGE_SAMPLES))
         for start in range(0, len(members), block):
-            rows = members[start:start + block]
-            m = batch_rows(group, slice(start, start + block)).mechanism
-            r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], RANGE_SAMPLES, axis=1)
-            r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], RANGE_SAMPLES, axis=1)
-            ok[rows] = loops_close(m, np.repeat(r3, RANGE_SAMPLES, axis=1),
-                                   np.tile(r8, (1, RANGE_SAMPLES)))
+            rows = slice(start, start + block)
+            ok[members[rows]] = loops_close(_rows_of(mech, rows), r3[rows], r8[rows])
     return ok
 
 
