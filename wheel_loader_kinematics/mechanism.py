@@ -308,8 +308,8 @@ def mechanism_from_dict(data: Any, source: str = '<dict>') -> Mechanism:
     given = {key: _number(data, key, source) * scale
              for key in ('lift_arm_offset', 'bellcrank_offset') if key in data}
     mechanism = Mechanism(
-        name=str(data.get('name', Path(source).stem)), initial=initial, branch=branch,
-        lift_arm_offset=0.0, bellcrank_offset=0.0, **values)
+        name=str(data['name']) if 'name' in data else Path(source).stem, initial=initial,
+        branch=branch, lift_arm_offset=0.0, bellcrank_offset=0.0, **values)
     _check_printed_closure(mechanism, source)
     try:
         closure = close_initial(mechanism)
