@@ -368,6 +368,8 @@ def track_forward_batch(batch: Linkage, r3: np.ndarray, r8: np.ndarray) -> State
     :data:`~wheel_loader_kinematics.compound.BRANCH_BAND` of a dead point
     keeps every branch, so it is the forward solution on the design's
     branch; a design whose motion comes that close is raised as a fallback.
+    Positions only (``forward(..., rates=False)``): every rate and
+    acceleration of the State is 0.
     """
     state = _solve(lambda: forward(batch.mechanism, r3, r8, rates=False), r3.shape)
     near = np.zeros(r3.shape[0], dtype=bool)

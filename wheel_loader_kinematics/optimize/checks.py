@@ -395,6 +395,7 @@ def duty_cycle(batch: Linkage) -> State:
     dump, back; raises the batch module's fallback for designs whose cycle
     cannot be solved in one piece (a loop that opens at a stroke end, a
     dead point passed), which :func:`duty_cycle_of_one` then follows alone.
+    The poses' positions only: every rate and acceleration of the State is 0.
     """
     from wheel_loader_kinematics.loader.batch import _Fallback, loops_close, track_forward_batch
 
