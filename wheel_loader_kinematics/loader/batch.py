@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 import dataclasses
 import math
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -201,17 +202,18 @@ def working_ranges_close(linkages: Sequence[Linkage]) -> np.ndarray:
     groups: dict[Any, list[int]] = {}
     for i, linkage in enumerate(linkages):
         groups.setdefault(structure_key(linkage), []).append(i)
-    # Blocks of about 16384 poses (compound's block): the temporaries stay in cache.
-    block = max(1, 16384 // RANGE_SAMPLES ** 2)
+    # Blocks of about 4096 poses: the temporaries of the closure test stay in a core's L2
+    # cache (16384 poses a block took 1.2-1.4x as long).  The grids of a group are made
+    # once, and each block takes its rows of them and of the group's Mechanism only.
+    block = max(1, 4096 // RANGE_SAMPLES ** 2)
     for members in groups.values():
-        group = stack_linkages([linkages[i] for i in members])
+        mech = stack_linkages([linkages[i] for i in members]).mechanism
+        r3 = np.linspace(mech.r3_min[:, 0], mech.r3_max[:, 0], RANGE_SAMPLES, axis=1)
+        r8 = np.linspace(mech.r8_min[:, 0], mech.r8_max[:, 0], RANGE_SAMPLES, axis=1)
+        r3, r8 = np.repeat(r3, RANGE_SAMPLES, axis=1), np.tile(r8, (1, RANGE_SAMPLES))
         for start in range(0, len(members), block):
-            rows = members[start:start + block]
-            m = batch_rows(group, slice(start, start + block)).mechanism
-            r3 = np.linspace(m.r3_min[:, 0], m.r3_max[:, 0], RANGE_SAMPLES, axis=1)
-            r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], RANGE_SAMPLES, axis=1)
-            ok[rows] = loops_close(m, np.repeat(r3, RANGE_SAMPLES, axis=1),
-                                   np.tile(r8, (1, RANGE_SAMPLES)))
+            rows = slice(start, start + block)
+            ok[members[rows]] = loops_close(_rows_of(mech, rows), r3[rows], r8[rows])
     return ok
 
 
@@ -221,10 +223,18 @@ def _take(values: Any, k: np.ndarray) -> np.ndarray:
     return np.take_along_axis(values, k[:, None], axis=1)
 
 
+_BRANCH_ANGLES = ('theta2', 'theta3', 'theta8', 'theta9', 'theta12', 'theta13', 'theta14')
+
+
 def _branch_at(state: State, k: np.ndarray) -> Branch:
-    """Branch of each design's grid sample k[n] (the branch its refinement stays on)."""
-    lift, bellcrank, bucket, link = (_take(np.asarray(s, dtype=float), k)
-                                     for s in branch_signs(state))
+    """
+    Branch of each design's grid sample k[n] (the branch its refinement stays on).
+
+    The angles that give the branch signs are taken at the samples first, so
+    that the signs are found for (N, 1) poses, not over the whole grid.
+    """
+    taken = SimpleNamespace(**{name: _take(getattr(state, name), k) for name in _BRANCH_ANGLES})
+    lift, bellcrank, bucket, link = (np.asarray(s, dtype=float) for s in branch_signs(taken))
     return Branch(lift=lift, bellcrank=bellcrank, bucket=bucket, link=link)
 
 
@@ -302,7 +312,7 @@ def _safe_forward(mech: Mechanism, r3: np.ndarray, r8: np.ndarray, branch: Branc
     ok = np.ones(r3.shape, dtype=bool)
     while True:
         try:
-            return forward(mech, r3, r8, branch=branch), ok
+            return forward(mech, r3, r8, branch=branch, rates=False), ok
         except KinematicsError as exc:
             if exc.index is None or not ok.flat[exc.index]:
                 raise
@@ -358,8 +368,10 @@ def track_forward_batch(batch: Linkage, r3: np.ndarray, r8: np.ndarray) -> State
     :data:`~wheel_loader_kinematics.compound.BRANCH_BAND` of a dead point
     keeps every branch, so it is the forward solution on the design's
     branch; a design whose motion comes that close is raised as a fallback.
+    Positions only (``forward(..., rates=False)``): every rate and
+    acceleration of the State is 0.
     """
-    state = _solve(lambda: forward(batch.mechanism, r3, r8), r3.shape)
+    state = _solve(lambda: forward(batch.mechanism, r3, r8, rates=False), r3.shape)
     near = np.zeros(r3.shape[0], dtype=bool)
     for mu in (state.transmission_lift, state.transmission_bellcrank,
                state.transmission_bucket):
@@ -398,7 +410,7 @@ def _floor_extremes(batch: Linkage, r3: np.ndarray) -> dict[str, np.ndarray]:
     m = batch.mechanism
     r8 = np.linspace(m.r8_min[:, 0], m.r8_max[:, 0], FLOOR_SAMPLES, axis=1)
     r3g = np.broadcast_to(r3, r8.shape).copy()
-    state = _solve(lambda: forward(m, r3g, r8), r8.shape)
+    state = _solve(lambda: forward(m, r3g, r8, rates=False), r8.shape)
     beta = np.asarray(bucket_angle(batch, state))
     out = {}
     for kind in ('min', 'max'):
@@ -523,8 +535,10 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     out: dict[str, np.ndarray] = {}
     sweeps: _Sweeps = {}
     r8ref = _r8_reference(m)
-    th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref), (n, 1)).theta2)
-    th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref), (n, 1)).theta2)
+    th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref, rates=False),
+                               (n, 1)).theta2)
+    th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref, rates=False),
+                               (n, 1)).theta2)
     low = _solve(lambda: pose_at(batch, th2_lo, np.zeros_like(th2_lo)), (n, 1))
     if 'lift_arm' in sections:
         high = _solve(lambda: pose_at(batch, th2_hi, np.zeros_like(th2_hi)), (n, 1))

@@ -395,6 +395,7 @@ def duty_cycle(batch: Linkage) -> State:
     dump, back; raises the batch module's fallback for designs whose cycle
     cannot be solved in one piece (a loop that opens at a stroke end, a
     dead point passed), which :func:`duty_cycle_of_one` then follows alone.
+    The poses' positions only: every rate and acceleration of the State is 0.
     """
     from wheel_loader_kinematics.loader.batch import _Fallback, loops_close, track_forward_batch
 
@@ -497,7 +498,7 @@ def hand_checks(batch: Linkage, cycle: State | None, clearance: float,
     except (KinematicsError, ValueError):
         out['reach.dig'] = np.full(n, UNFORMED)
     r8_mid = 0.5 * (m.r8_min + m.r8_max)
-    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid).theta2)
+    th2_hi = np.asarray(forward(m, m.r3_max, r8_mid, rates=False).theta2)
     psi_45 = batch.psi_flat + batch.facing * -DISCHARGE_ANGLE
     pose45, ok = _safe_inverse(m, th2_hi, _near_initial(m, psi_45 - th2_hi - batch.x4_offset))
     out['reach.dump_45'] = np.where(ok, _stroke_margin(pose45.r8, m.r8_min, m.r8_max),
