@@ -7,7 +7,9 @@ modules once, then for every survivor whose name matches PATTERN (a regular
 expression, as grep reads it) forks, makes it the active mutant and runs the
 test files in the child with ``pytest -x``, the way mutmut's own workers do:
 the imports are paid once, not once per mutant. Prints ``killed NAME`` or
-``SURVIVES NAME``; records nothing.
+``SURVIVES NAME`` and records the killed ones in the ``.meta`` files as
+mutmut records them (``scripts/mutation_focus.py``), so that
+``scripts/mutation_score.py`` counts them and the next check skips them.
 """
 
 import os
@@ -15,7 +17,9 @@ from pathlib import Path
 import re
 import subprocess
 import sys
+import time
 
+from mutation_focus import KILLED, record
 import pytest
 
 
@@ -54,9 +58,14 @@ def main(pattern: str, tests: list[str]) -> int:
                 os.dup2(devnull.fileno(), 2)
                 code = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *tests])
             os._exit(int(code))
+        start = time.monotonic()
         _, status = os.waitpid(pid, 0)
-        print(f'{"SURVIVES" if os.waitstatus_to_exitcode(status) == 0 else "killed"} {name}',
-              flush=True)
+        survives = os.waitstatus_to_exitcode(status) == 0
+        if not survives:
+            module = re.match(r'(.*)\.x[_\u01c1]', name).group(1)
+            meta = Path(*module.split('.')).with_suffix('.py.meta')
+            record(meta, name, KILLED, time.monotonic() - start)
+        print(f'{"SURVIVES" if survives else "killed"} {name}', flush=True)
     return 0
 
 

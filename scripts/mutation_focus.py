@@ -56,7 +56,8 @@ def _pending(globs: list[str]) -> list[tuple[Path, str]]:
     return found
 
 
-def _record(meta: Path, name: str, code: int, duration: float) -> None:
+def record(meta: Path, name: str, code: int, duration: float) -> None:
+    """Write mutant ``name``'s exit code and duration into its ``.meta`` file."""
     data = json.loads(meta.read_text())
     data['exit_code_by_key'][name] = code
     data['durations_by_key'][name] = duration
@@ -140,13 +141,13 @@ def main(argv: list[str]) -> int:
         chosen.sort(key=lambda t: (priority.get(t.split('::', 1)[0], len(priority)),
                                    duration.get(t, 1.0)))
         if not chosen and not extra:
-            _record(meta, name, 33, 0.0)  # no tests
+            record(meta, name, 33, 0.0)  # no tests
             print(f'no-tests {name}', flush=True)
             continue
         budget = args.timeout or 20.0 + 10.0 * sum(duration.get(t, 1.0) for t in chosen)
         start = time.monotonic()
         code = _run(name, chosen + extra, budget + (60.0 if extra else 0.0))
-        _record(meta, name, code, time.monotonic() - start)
+        record(meta, name, code, time.monotonic() - start)
         counts[code] += 1
         word = {KILLED: 'killed', SURVIVED: 'SURVIVES', TIMEOUT: 'timeout'}[code]
         print(f'{word} {name}', flush=True)

@@ -654,3 +654,72 @@ def test_no_payload_leaves_out_the_figures_of_the_payload_and_half_a_kilogram_do
     assert set(half['pin_forces']) == {'pins_per_joint', 'carry', 'breakout'}
     assert 'hold_lift_force_max' in half['member_weights']['statics']
     assert set(half['member_weights']['pin_forces']) == {'carry', 'breakout'}
+
+
+def test_refine_extremum_finds_a_minimum_unless_told_otherwise():
+    from wheel_loader_kinematics.loader.metrics import refine_extremum
+
+    x = np.linspace(0.0, 1.0, 11)
+
+    def f(v, k):
+        return (v - 0.33) ** 2 - 1.0  # a minimum between the samples at 0.3 and 0.4
+
+    where, value = refine_extremum(f, x, f(x, 0))
+    assert where == pytest.approx(0.33, abs=1e-5) and value == pytest.approx(-1.0, abs=1e-9)
+    where, value = refine_extremum(f, x, f(x, 0), 'max')
+    assert (where, value) == (1.0, pytest.approx((1.0 - 0.33) ** 2 - 1.0, abs=1e-15))
+    # A sample that could not be evaluated (NaN) is passed over: the best is the one at 0.9,
+    # and the search between its neighbours finds the edge at 1.0 again.
+    values = f(x, 0)
+    values[10] = math.nan
+    where, value = refine_extremum(f, x, values, 'max')
+    assert 0.9 < where <= 1.0 and value == pytest.approx(f(1.0, 0), abs=1e-6)
+
+
+def test_refine_extremum_to_the_search_s_tolerance_and_at_the_ends_of_the_grid():
+    from wheel_loader_kinematics.loader.metrics import refine_extremum
+
+    x = np.linspace(0.0, 1.0, 11)
+
+    def kink(at):
+        return lambda v, k: abs(v - at) - 1.0
+
+    # A kink between samples is found to Brent's tolerance (sqrt(eps) |x|, not the default
+    # 1e-5 of minimize_scalar's xatol).
+    where, value = refine_extremum(kink(0.337), x, kink(0.337)(x, 0))
+    assert where == pytest.approx(0.337, abs=1e-8) and value == pytest.approx(-1.0, abs=1e-8)
+    # The best sample first or last: the search runs to its one neighbour.
+    for at in (0.03, 0.97):
+        where, value = refine_extremum(kink(at), x, kink(at)(x, 0))
+        assert where == pytest.approx(at, abs=1e-8)
+    # Ties keep the grid sample (the first of equal ones); no finite sample, no extremum.
+    flat = refine_extremum(lambda v, k: 2.0, x, np.full(11, 2.0))
+    assert flat == (0.0, 2.0)
+    assert refine_extremum(kink(0.5), x, np.full(11, math.nan)) == (0.0, math.inf)
+    assert refine_extremum(kink(0.5), x, np.full(11, math.nan), 'max') == (0.0, -math.inf)
+
+
+def test_forward_where_closed_solves_on_the_branch_it_is_given(loader_5t):
+    from wheel_loader_kinematics.compound import closes
+
+    m = loader_5t.mechanism
+    other = replace(m.branch, lift=-m.branch.lift)  # the crank on the other side: 216 of 225
+    r3, r8 = np.meshgrid(np.linspace(m.r3_min, m.r3_max, 15),
+                         np.linspace(m.r8_min, m.r8_max, 15), indexing='ij')
+    state, mask = forward_where_closed(m, r3, r8, other)
+    assert np.array_equal(mask, closes(m, r3.ravel(), r8.ravel(), branch=other))
+    assert not np.array_equal(mask, closes(m, r3.ravel(), r8.ravel()))  # another region
+    expected = forward(m, r3.ravel()[mask], r8.ravel()[mask], branch=other)
+    assert np.array_equal(state.theta14, expected.theta14)
+
+
+def test_angles_are_brought_next_to_their_reference_by_whole_turns():
+    from wheel_loader_kinematics.loader.metrics import _near
+
+    turn = 2.0 * math.pi
+    for value, reference in ((0.1 + 2 * turn, 0.2), (-3.0, 3.0), (3.0, -3.0), (0.4, 0.3),
+                             (-0.1 - 3 * turn, 6.0)):
+        near = _near(value, reference)
+        assert abs(near - reference) <= math.pi  # the nearest copy of the angle
+        turns = (near - value) / turn
+        assert abs(turns - round(turns)) < 1e-12

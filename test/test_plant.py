@@ -191,6 +191,13 @@ def test_engine_speed_setting_reaches_the_running_plant(loader):
     expected = circuit.with_engine_speed(1500.0).pump.flow
     assert float(values['hydraulic.pump_flow']) == pytest.approx(expected, rel=1e-8)
     assert values['hydraulic.engine_speed_rpm'] == '1500'
+    # Any positive setting is taken, however low (an idling engine stalled to 0.5 rpm).
+    solver.set_params(SolverParams(engine_speed_rpm=0.5), 20 * MS)
+    solver.tick(30 * MS)
+    values = solver.status(30 * MS)[2]
+    assert values['hydraulic.engine_speed_rpm'] == '0.5'
+    expected = circuit.with_engine_speed(0.5).pump.flow
+    assert float(values['hydraulic.pump_flow']) == pytest.approx(expected, rel=1e-8)
 
 
 def test_replay_refuses_a_recording_of_the_hydraulic_mode(tmp_path):
@@ -556,6 +563,10 @@ def test_a_failing_plant_step_is_a_refused_tick_held_at_rest(loader):
     solver.tick(230 * MS)
     assert solver.refused_ticks == 1 and solver._plant is not None
     assert solver.status(230 * MS)[0] == b'\x00'
+    # A second failure is counted on top of the first.
+    solver._plant.advance = fail
+    solver.tick(240 * MS)
+    assert solver.refused_ticks == 2 and solver._plant is None
 
 
 def test_hydraulic_and_cylinder_outputs_are_not_bounded_in_acceleration(loader):
@@ -572,3 +583,27 @@ def test_hydraulic_and_cylinder_outputs_are_not_bounded_in_acceleration(loader):
     solver.on_valve_command(_valves(1.0, 0.0), 0)
     solver.tick(50 * MS)
     assert abs(float(solver.state.r3_ddot)) > 1e-6 and solver.refused_ticks == 0
+
+
+def test_a_plant_that_cannot_start_refuses_the_valve_command(loader):
+    # A payload so heavy (1e308 kg) that the holding pressures overflow: no plant starts.
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(payload_mass=1e308), circuit)
+    solver.on_valve_command(_valves(0.5, 0.0), 7 * MS)
+    rejection = solver.last_rejection
+    assert (rejection.kind, rejection.topic, rejection.time_ns) == (
+        'not_finite', 'valve_command', 7 * MS)
+    assert rejection.message.startswith(
+        'cannot start the hydraulic plant: plant state must be 14 finite numbers, got ')
+    assert solver.mode == 'initial' and solver.rejection_counts['not_finite'] == 1
+
+
+def test_the_diagnostics_between_the_valve_command_and_the_first_tick(loader):
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(), circuit)
+    solver.on_valve_command(_valves(0.5, 0.0), 7 * MS)
+    values = solver.status(7 * MS)[2]  # the plant started, not yet stepped
+    assert values['mode'] == 'hydraulic'
+    assert not any(key.startswith('hydraulic.') for key in values)
+    solver.tick(17 * MS)
+    assert float(solver.status(17 * MS)[2]['hydraulic.lift_valve']) == 0.5

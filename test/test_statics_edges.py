@@ -178,3 +178,24 @@ def test_breakout_point_of_a_batch_is_each_design_s():
     for k in (0, 1):
         assert (x[k], z[k]) == breakout_local(One(k))
         assert isinstance(breakout_local(One(k))[0], float)
+
+
+def test_a_load_point_given_per_design_is_each_design_s():
+    from wheel_loader_kinematics.loader.statics import load_local
+
+    linkage = loader_5t_linkage()
+    xs, zs = np.array([0.4, 0.7]), np.array([-0.2, 0.1])
+    x, z = load_local(linkage, (xs, zs))  # a batch of designs: the arrays as given
+    assert np.array_equal(x, xs) and np.array_equal(z, zs)
+    one = load_local(linkage, (np.float64(0.4), 1))  # one design: floats
+    assert one == (0.4, 1.0) and all(type(v) is float for v in one)
+
+
+def test_breakout_force_with_the_member_weights_is_the_weighed_breakout():
+    from wheel_loader_kinematics.loader.statics import breakout_parts
+
+    linkage = loader_5t_linkage()
+    bare, weighed = breakout_force(linkage), breakout_force(linkage, weights=True)
+    parts = breakout_parts(linkage, weights=True)
+    assert (weighed.by_bucket_cylinder, weighed.by_lift_cylinders) == (parts[0], parts[1])
+    assert weighed.by_lift_cylinders != bare.by_lift_cylinders
