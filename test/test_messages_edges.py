@@ -853,3 +853,11 @@ def test_the_smallest_transmission_angle_may_be_the_bellcrank_s():
     solver.on_cylinder_command(cylinder(1.46253567, 1.62746719), T0)
     assert solver.status(T0)[2]['min_transmission_angle'] == \
         f'{float(state.transmission_bellcrank):.6f}'
+
+
+def test_the_timeout_is_counted_in_whole_nanoseconds_for_any_setting():
+    # input_timeout 2 s: 2 s after the command it is followed, 1 ns later it is stale.
+    solver = Solver(MECH, SolverParams(input_timeout=2.0))
+    solver.on_cylinder_command(cylinder(2.5, 2.3, 0.05, -0.02), T0)
+    assert joint(solver.tick(T0 + 2 * S), 'lift_cylinder')[1] == 0.05
+    assert joint(solver.tick(T0 + 2 * S + 1), 'lift_cylinder')[1] == 0.0

@@ -607,3 +607,39 @@ def test_the_diagnostics_between_the_valve_command_and_the_first_tick(loader):
     assert not any(key.startswith('hydraulic.') for key in values)
     solver.tick(17 * MS)
     assert float(solver.status(17 * MS)[2]['hydraulic.lift_valve']) == 0.5
+
+
+def test_efforts_that_are_not_finite_refuse_the_tick_and_publish_none(loader):
+    # payload_mass 1e308 kg passes the settings' check (finite, >= 0), but its weight
+    # overflows: every tick is refused with the reason, the pose held at rest, no effort
+    # published (the held pose's efforts are not finite either). Raised before.
+    linkage, circuit = loader
+    solver = Solver(linkage.mechanism, SolverParams(payload_mass=1e308), circuit)
+    solver.on_cylinder_command(JointState(name=['lift_cylinder', 'bucket_cylinder'],
+                                          position=[1.8, 1.6], velocity=[0.05, 0.0]), 0)
+    for k in (1, 2):
+        out = solver.tick(k * 10 * MS)
+        assert solver.refused_ticks == k
+        assert solver.last_refusal == 'lift_cylinder effort is not finite: nan'
+        # Held at rest where the command was taken (the first tick beyond it refused).
+        assert solver.state.r3 == 1.8 and solver.state.r3_dot == 0.0
+        assert solver.efforts is None
+        assert list(out.loop_state.effort) == [] and list(out.joint_state.effort) == []
+    level, message, _ = solver.status(20 * MS)
+    assert level == b'\x02' and 'tick refused: lift_cylinder effort is not finite: nan' in message
+
+
+def test_a_tick_the_plant_and_the_efforts_both_refuse_is_one_refused_tick(loader):
+    # Held with centred spools, then payload_mass 1e308: the plant's hold fails (rates not
+    # finite) and the held pose's efforts are not finite. One tick, one refusal, the
+    # plant's reason (counted twice before).
+    linkage, circuit = loader
+    solver, now = _held_after_a_lift(linkage, circuit, SolverParams())
+    solver.set_params(SolverParams(payload_mass=1e308), now)
+    solver.tick(now + 10 * MS)
+    assert solver.refused_ticks == 1
+    assert solver.last_refusal == 'hydraulic plant: the rates of the state are not finite'
+    assert solver.efforts is None and solver._plant is None
+    solver.tick(now + 20 * MS)  # no plant now: the efforts refuse the next tick
+    assert solver.refused_ticks == 2
+    assert solver.last_refusal == 'lift_cylinder effort is not finite: nan'

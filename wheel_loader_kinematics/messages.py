@@ -959,6 +959,7 @@ class Solver:
         recording without building the messages.  Never raises.
         """
         held = self.state
+        refused = self.refused_ticks
         self.step_to(now_ns)
         try:
             verify_state(self.mech, self.state)
@@ -966,13 +967,17 @@ class Solver:
                           accelerations=self.mode not in ('cylinder', 'hydraulic'))
             efforts = self._efforts(self.state)
         except (KinematicsError, _Rejected) as exc:
-            self.refused_ticks += 1
-            self.last_refusal = f'{exc}'
+            if self.refused_ticks == refused:  # one refusal a tick: the plant's step came first
+                self.refused_ticks += 1
+                self.last_refusal = f'{exc}'
             self._trajectory = None
             self._command = None
             self._stop_plant()
             self.state = at_rest(self.mech, held)
-            efforts = self._efforts(self.state)
+            try:
+                efforts = self._efforts(self.state)
+            except KinematicsError:  # not finite at the held pose either: none published
+                efforts = None
         self.efforts = efforts
         return self.state
 
