@@ -36,10 +36,24 @@ def _survivors(pattern: str) -> list[str]:
     return names
 
 
-def main(pattern: str, tests: list[str]) -> int:
-    """Print the verdict of ``tests`` on every matching survivor."""
+def _run(name: str, tests: list[str]) -> int:
+    """Run ``tests`` in a fork with mutant ``name`` active ('' none); return pytest's code."""
     from mutmut.mutation.trampoline import set_mutant_under_test
 
+    pid = os.fork()
+    if pid == 0:
+        set_mutant_under_test(name)
+        with open(os.devnull, 'w') as devnull:
+            os.dup2(devnull.fileno(), 1)
+            os.dup2(devnull.fileno(), 2)
+            code = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *tests])
+        os._exit(int(code))
+    _, status = os.waitpid(pid, 0)
+    return os.waitstatus_to_exitcode(status)
+
+
+def main(pattern: str, tests: list[str]) -> int:
+    """Print the verdict of ``tests`` on every matching survivor."""
     # The mutated copy in the working folder (.mutants/), not the installed package.
     sys.path[:0] = [os.getcwd(), str(Path('test').resolve())]
     import wheel_loader_kinematics
@@ -48,19 +62,16 @@ def main(pattern: str, tests: list[str]) -> int:
               'copy', file=sys.stderr)
         return 1
     for test in tests:  # import the test modules (and the package) once, unmutated
-        __import__(Path(test).stem)
+        __import__(Path(test.split('::', 1)[0]).stem)
+    # A test that fails without a mutant (the copy in .mutants/ is older than the
+    # package's code) would "kill" every mutant: the tests must pass on the copy first.
+    if _run('', tests) != 0:
+        print('mutation_check: the tests fail on the unmutated copy in .mutants/ (older '
+              'code?): run scripts/mutation.sh to bring it up to date', file=sys.stderr)
+        return 1
     for name in _survivors(pattern):
-        pid = os.fork()
-        if pid == 0:
-            set_mutant_under_test(name)
-            with open(os.devnull, 'w') as devnull:
-                os.dup2(devnull.fileno(), 1)
-                os.dup2(devnull.fileno(), 2)
-                code = pytest.main(['-x', '-q', '-p', 'no:cacheprovider', *tests])
-            os._exit(int(code))
         start = time.monotonic()
-        _, status = os.waitpid(pid, 0)
-        survives = os.waitstatus_to_exitcode(status) == 0
+        survives = _run(name, tests) == 0
         if not survives:
             module = re.match(r'(.*)\.x[_\u01c1]', name).group(1)
             meta = Path(*module.split('.')).with_suffix('.py.meta')

@@ -3,11 +3,12 @@
 #
 # For every mutant that `mutmut results` lists as survived and whose name matches
 # the PATTERN (a regular expression, e.g. 'motion' or 'loops.x_dyad'), runs the
-# given test files against that mutant in .mutants/ (where scripts/mutation.sh
-# left the mutated copy) and prints `killed NAME` or `SURVIVES NAME`. Runs the
-# test files only, not the whole selection, in a fork of one process that has
-# imported them (scripts/mutation_check.py), and records nothing: the next
-# scripts/mutation.sh run records the verdicts.
+# given test files (or single tests, FILE::NAME) against that mutant in .mutants/
+# (where scripts/mutation.sh left the mutated copy) and prints `killed NAME` or
+# `SURVIVES NAME`. Runs those tests only, not the whole selection, in a fork of
+# one process that has imported them (scripts/mutation_check.py), and records
+# the killed mutants in .mutants/ as mutmut does (scripts/mutation_score.py
+# counts them). Not beside a run on the same module: both write its .meta file.
 set -euo pipefail
 
 top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -19,9 +20,9 @@ fi
 pattern=$1
 shift
 tests=()
-for f in "$@"; do
-    cp "$f" .mutants/test/
-    tests+=("test/$(basename "$f")")
+for f in "$@"; do  # a test file, or one test of it (FILE::NAME)
+    cp "${f%%::*}" .mutants/test/
+    tests+=("test/${f#*test/}")
 done
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

@@ -28,6 +28,7 @@ the mutant recorded as timed out, which mutmut counts as killed.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import fnmatch
 import json
 import os
@@ -58,10 +59,14 @@ def _pending(globs: list[str]) -> list[tuple[Path, str]]:
 
 def record(meta: Path, name: str, code: int, duration: float) -> None:
     """Write mutant ``name``'s exit code and duration into its ``.meta`` file."""
-    data = json.loads(meta.read_text())
-    data['exit_code_by_key'][name] = code
-    data['durations_by_key'][name] = duration
-    meta.write_text(json.dumps(data, indent=4))
+    with open(meta, 'r+', encoding='utf-8') as f:  # locked: another run may record too
+        fcntl.flock(f, fcntl.LOCK_EX)
+        data = json.load(f)
+        data['exit_code_by_key'][name] = code
+        data['durations_by_key'][name] = duration
+        f.seek(0)
+        f.write(json.dumps(data, indent=4))
+        f.truncate()
 
 
 class _Select:

@@ -59,7 +59,18 @@ def test_unreadable_yaml_names_the_file(tmp_path):
     broken.write_text('r1: [1.0\n', encoding='utf-8')
     with pytest.raises(MechanismError) as error:
         read_yaml(broken)
-    assert str(error.value).startswith(f'{broken}: cannot read YAML: ')
+    # The parser's message (several lines, with a picture of the place) on one line.
+    assert str(error.value) == (
+        f'{broken}: cannot read YAML: while parsing a flow sequence in "<unicode string>", '
+        "line 1, column 5: r1: [1.0 ^ expected ',' or ']', but got '<stream end>' in "
+        '"<unicode string>", line 2, column 1: ^')
+
+
+def test_several_unknown_fields_are_named_together():
+    with pytest.raises(MechanismError) as refused:
+        mechanism_from_dict({**TABLE1, 'r21': 1.0, 'r20': 2.0}, source='table1.yaml')
+    assert str(refused.value).startswith('table1.yaml: unknown field(s) r20, r21 (allowed: '
+                                         'angle_unit, bellcrank_offset, branch, ')
 
 
 def test_a_typo_in_the_cylinder_length_is_refused_with_its_residual():

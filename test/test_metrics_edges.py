@@ -723,3 +723,59 @@ def test_angles_are_brought_next_to_their_reference_by_whole_turns():
         assert abs(near - reference) <= math.pi  # the nearest copy of the angle
         turns = (near - value) / turn
         assert abs(turns - round(turns)) < 1e-12
+
+
+def _loader_5t_on(ground_z):
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['ground_z'] = ground_z
+    return linkage_from_hinge_dict(data)
+
+
+def test_rollback_at_ground_in_the_first_step_of_the_lowering_and_on_a_sample():
+    from wheel_loader_kinematics.loader.metrics import lowest_bucket_point, rollback_at_ground
+
+    m = _loader_5t_on(0.0).mechanism
+    # loader_5t rolls its bucket back furthest at the end of the bucket-cylinder stroke;
+    # the arm comes down from r3_max in 40 steps.
+    grid = np.linspace(m.r3_max, m.r3_min, 41)
+
+    def lowest(r3):
+        return lowest_bucket_point(_loader_5t_on(0.0), forward(m, r3, m.r8_max))
+
+    # The ground between the first two samples: the root of lowest point = ground there.
+    ground = 0.5 * (lowest(grid[0]) + lowest(grid[1]))
+    found = rollback_at_ground(_loader_5t_on(ground))
+    root = brentq(lambda r3: lowest(r3) - ground, grid[1], grid[0], xtol=1e-14)
+    assert found['r3'] == pytest.approx(root, abs=1e-9) and found['r8'] == m.r8_max
+    assert found['on_ground'] and abs(found['clearance']) < 1e-9
+    assert found['theta2'] == float(forward(m, found['r3'], found['r8']).theta2)
+    # The ground exactly at the second sample's lowest point: that sample is the pose.
+    ground = lowest(grid[1])
+    found = rollback_at_ground(_loader_5t_on(ground))
+    assert found['r3'] == grid[1] and found['clearance'] == 0.0 and found['on_ground']
+    # The ground above the rolled-back bucket over the whole lift: refused with the reason.
+    with pytest.raises(KinematicsError) as refused:
+        rollback_at_ground(_loader_5t_on(lowest(grid[0]) + 0.01))
+    assert refused.value.reason == 'loop3_open'
+    assert str(refused.value) == ('the rolled-back bucket is below the ground over the whole '
+                                  'lift (check ground_z)')
+
+
+def test_the_dump_angle_at_full_lift_is_taken_at_the_link_toggle_inside_the_stroke():
+    # loader_5t with its bucket cylinder closing to 1.0 m: at full lift the bellcrank's lower
+    # arm and the link line up inside the stroke (r8 about 1.41 m), where the bucket dumps
+    # furthest (the rocker's extreme position): the discharge angle at maximum height is
+    # that interior minimum of the floor angle, found between the grid's samples.
+    from scipy.optimize import minimize_scalar
+
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['bucket_cylinder']['min_length'] = 1.0
+    linkage = linkage_from_hinge_dict(data)
+    m = linkage.mechanism
+    res = minimize_scalar(lambda v: float(bucket_angle(linkage, forward(m, m.r3_max, v))),
+                          bounds=(m.r8_min, m.r8_max), method='bounded',
+                          options={'xatol': 1e-12})
+    assert m.r8_min + 0.1 < res.x < m.r8_max - 0.1
+    assert forward(m, m.r3_max, res.x).transmission_link < 1e-2
+    dump = design_metrics(linkage)['dump']
+    assert dump['discharge_angle_max_height'] == pytest.approx(-res.fun, abs=1e-12)
