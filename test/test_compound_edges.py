@@ -170,6 +170,20 @@ def test_verify_state_refuses_an_open_loop_by_its_error(mech, loop, name):
     assert str(info.value) == f'loop {loop} closure error {expected:.3e} m'
 
 
+def test_the_total_closure_error_is_the_sum_of_the_three_loops_opened_at_once(mech):
+    # r3 + 1 um opens loop 1 by 1 um, r8 + 2 um loop 2 by 2 um, theta14 + 1 urad loop 3 by
+    # the chord r14 * 1e-6: Eq. 23's total is their sum (each shift opens its loop only).
+    s = initial_state(mech)
+    values = {n: getattr(s, n) for n in POSITIONS + RATES + ACCELERATIONS}
+    values['r3'] += 1e-6
+    values['r8'] += 2e-6
+    values['theta14'] += 1e-6
+    state = assemble_state(mech, **values)
+    expected = (1e-6, 2e-6, mech.r14 * 1e-6)
+    assert (state.e_loop1, state.e_loop2, state.e_loop3) == pytest.approx(expected, rel=1e-6)
+    assert state.e_total == pytest.approx(sum(expected), rel=1e-6)
+
+
 def test_verify_state_takes_an_error_up_to_the_limit_itself(mech):
     # CLOSURE_LIMIT is the largest error that may be published: equal passes, above fails.
     s = initial_state(mech)
@@ -804,3 +818,18 @@ def test_positions_only_forward_is_the_pose_held_still(mech):
     wide = dataclasses.replace(mech, r3_max=3.0)
     assert math.isnan(forward(wide, mech.r1 + mech.r2, 2.4).omega2)
     assert forward(wide, mech.r1 + mech.r2, 2.4, rates=False).omega2 == 0.0
+
+
+def test_a_pose_given_by_its_lengths_alone_is_at_rest(mech):
+    # forward(mech, r3, r8): the rates and accelerations default to 0, for one pose and many.
+    for state in (forward(mech, 2.3, 2.4), forward(mech, np.array([2.3, 2.5]), 2.4)):
+        for name in RATES + ACCELERATIONS:
+            assert np.all(np.asarray(getattr(state, name)) == 0.0), name
+
+
+def test_numpy_scalars_ints_and_0d_arrays_are_solved_as_floats(mech):
+    floats = forward(mech, 2.0, 2.4, 0.01, 0.0)
+    for r3 in (np.float64(2.0), 2, np.array(2.0)):
+        state = forward(mech, r3, 2.4, 0.01, 0.0)
+        assert type(state.theta14) is float and type(state.r3) is float
+        assert state == floats

@@ -114,6 +114,11 @@ def test_the_mirror_image_closes_like_the_original():
     assert mirrored.departure == pytest.approx(original.departure, abs=1e-12)
     assert _wrapped_difference(mirrored.lift_arm_offset, -original.lift_arm_offset) < 1e-12
     assert _wrapped_difference(mirrored.bellcrank_offset, -original.bellcrank_offset) < 1e-12
+    # Every dyad of the mirror image on the other side: each branch sign flipped.
+    flipped = mechanism_from_dict(data).branch
+    b = li2015().branch
+    assert (flipped.lift, flipped.bellcrank, flipped.bucket, flipped.link) == (
+        -b.lift, -b.bellcrank, -b.bucket, -b.link)
 
 
 def test_angles_given_with_extra_turns_describe_the_same_machine():
@@ -264,3 +269,32 @@ def test_a_description_given_as_data_is_named_so_in_its_errors():
     unnamed = {k: v for k, v in TABLE1.items() if k != 'name'}
     assert mechanism_from_dict(unnamed).name == '<dict>'
     assert mechanism_from_dict(unnamed, source='/tmp/my_loader.yaml').name == 'my_loader'
+    named = {**TABLE1, 'name': 'front end 3'}  # a given name wins over the file's
+    assert mechanism_from_dict(named, source='/tmp/my_loader.yaml').name == 'front end 3'
+
+
+@pytest.mark.parametrize('which', ['li2015', 'loader_5t'])
+def test_every_loop2_candidate_closes_loop_2_near_the_printed_values(which):
+    # Each pair of printed loop-2 values kept, the other two solved: every candidate the
+    # closure chooses from satisfies Eq. 8, r8 e8 + r9 e9 + r10 e10 + r11 e11 = 0, within
+    # 1e-5 (a whole turn aside) of the printed values.
+    from wheel_loader_kinematics.loader.hinge import loader_5t_linkage
+    from wheel_loader_kinematics.mechanism import _loop2_candidates
+
+    m = li2015() if which == 'li2015' else loader_5t_linkage().mechanism
+    p = m.initial
+    candidates = _loop2_candidates(m)
+    pairs = [('r8', 'theta9'), ('r8', 'theta8'), ('r8', 'theta10'), ('theta8', 'theta9'),
+             ('theta9', 'theta10'), ('theta8', 'theta10')]
+    assert [kept for kept, _ in candidates] == pairs[:5 if which == 'li2015' else 6]
+    for kept, solved in candidates:
+        v = {'r8': p.r8, 'theta8': p.theta8, 'theta9': p.theta9, 'theta10': p.theta10,
+             **solved}
+        assert set(solved) | set(kept) == {'r8', 'theta8', 'theta9', 'theta10'}
+        terms = ((v['r8'], v['theta8']), (m.r9, v['theta9']), (m.r10, v['theta10']),
+                 (m.r11, m.theta11))
+        x = sum(r * math.cos(t) for r, t in terms)
+        y = sum(r * math.sin(t) for r, t in terms)
+        assert math.hypot(x, y) < 1e-12, kept
+        for name, value in solved.items():
+            assert _wrapped_difference(value, getattr(p, name)) < 1e-5, (kept, name)
