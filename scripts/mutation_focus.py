@@ -70,7 +70,12 @@ def record(meta: Path, name: str, code: int, duration: float) -> None:
 
 
 class _Select:
-    """pytest plugin: keep the collected tests named (a whole file by its name), in that order."""
+    """
+    pytest plugin: keep the collected tests named, in that order.
+
+    A name is a test id, a test function (every parametrization of it) or a
+    whole file.
+    """
 
     def __init__(self, tests: list[str]) -> None:
         self.order = {t: k for k, t in enumerate(tests)}
@@ -78,8 +83,11 @@ class _Select:
     def pytest_collection_modifyitems(self, config: pytest.Config,
                                       items: list[pytest.Item]) -> None:
         def rank(item: pytest.Item) -> int:
-            whole = self.order.get(item.nodeid.split('::', 1)[0])
-            return self.order.get(item.nodeid, whole if whole is not None else -1)
+            for name in (item.nodeid, item.nodeid.partition('[')[0],
+                         item.nodeid.split('::', 1)[0]):
+                if name in self.order:
+                    return self.order[name]
+            return -1
 
         kept = [item for item in items if rank(item) >= 0]
         kept.sort(key=rank)

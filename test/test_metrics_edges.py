@@ -350,6 +350,32 @@ def test_refine_rectangle_ignores_poses_where_the_quantity_is_undefined(loader_5
     assert at3 <= a and at3 == pytest.approx(a, abs=1e-6)
 
 
+@pytest.mark.parametrize('kind', ['min', 'max'])
+def test_refine_rectangle_never_takes_an_undefined_sample_as_its_best(loader_5t, kind):
+    # The bowl undefined (NaN) at the grid's first sample only, far from its extremes: the
+    # refined extremum is the bowl's own, as with every sample defined (numpy's argmin
+    # returns the index of a NaN: taken as the best, it made the figure NaN).
+    linkage = loader_5t
+    state, r3, r8 = _grid(linkage, 11)
+    a, b = 1.6123456789, 1.6234567891
+    sign = 1.0 if kind == 'min' else -1.0
+
+    def bowl(s):
+        return sign * ((np.asarray(s.r3) - a) ** 2 + (np.asarray(s.r8) - b) ** 2)
+
+    def first_undefined(s):
+        values = np.array(bowl(s), dtype=float)
+        if values.ndim:
+            values[0] = np.nan
+        return values
+
+    assert bowl(state.at(0)) != pytest.approx(0.0)  # the first sample is not the extreme
+    expected = refine_rectangle(linkage, state, r3, r8, 11, bowl, kind)
+    got = refine_rectangle(linkage, state, r3, r8, 11, first_undefined, kind)
+    assert math.isfinite(got[0])
+    assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
+
+
 def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):
     # The grid solved on the other bucket branch (r13 x r14 reversed): the refined
     # extremum is one of that branch, below every sample of a finer grid on it.
@@ -527,6 +553,49 @@ def test_without_relief_pressure_there_is_no_capacity_or_breakout(loader_5t_metr
     weights = r['member_weights']
     assert not {'lift_capacity_min', 'breakout_effective'} & set(weights['statics'])
     assert set(weights['pin_forces']) == {'carry'}
+
+
+def test_a_relief_pressure_below_one_pascal_gives_every_figure_at_its_scale(loader_5t_metrics):
+    # Any positive relief pressure is one: at 0.5 Pa the capacity and breakout figures are
+    # given as at the rated pressure, the breakout (cylinder forces only, no weights) scaled
+    # by 0.5 Pa over the rated pressure, the pin forces of the breakout case too.
+    linkage, rated = loader_5t_metrics
+    scale = 0.5 / linkage.relief_pressure
+    r = design_metrics(replace(linkage, relief_pressure=0.5))
+    assert set(r['statics']) == set(rated['statics'])
+    for key in ('breakout_bucket_cylinder', 'breakout_lift_cylinders', 'breakout_effective'):
+        assert r['statics'][key] == pytest.approx(rated['statics'][key] * scale, rel=1e-9)
+    assert set(r['pin_forces']) == set(rated['pin_forces'])
+    assert r['pin_forces']['breakout']['link_total'] == pytest.approx(
+        rated['pin_forces']['breakout']['link_total'] * scale, rel=1e-9)
+    weights = r['member_weights']
+    assert set(weights['statics']) == set(rated['member_weights']['statics'])
+    assert set(weights['pin_forces']) == set(rated['member_weights']['pin_forces'])
+    assert weights['statics']['lift_capacity_min'] == 0.0  # 0.5 Pa cannot lift the arm itself
+
+
+@pytest.mark.parametrize('cylinder', ['lift_cylinder', 'bucket_cylinder'])
+def test_a_cylinder_without_a_bore_gives_no_figure_that_needs_its_area(loader_5t_metrics,
+                                                                       cylinder):
+    # A bore of 0 (not given): the forces stay, the pressures of that cylinder, the capacity
+    # (the lift cylinders') and the breakout (both) are left out, with and without weights.
+    linkage, rated = loader_5t_metrics
+    bare = replace(linkage, **{cylinder: replace(getattr(linkage, cylinder), bore=0.0)})
+    r = design_metrics(bare)
+    which = 'lift' if cylinder == 'lift_cylinder' else 'bucket'
+    for st in (r['statics'], r['member_weights']['statics']):
+        assert st[f'hold_{which}_pressure_max'] is None
+        assert math.isfinite(st[f'hold_{which}_force_max'])
+        assert not {'breakout_effective', 'breakout_bucket_cylinder'} & set(st)
+        assert ('lift_capacity_min' in st) == (which == 'bucket')
+    other = 'bucket' if which == 'lift' else 'lift'
+    for st, st_rated in ((r['statics'], rated['statics']),
+                         (r['member_weights']['statics'], rated['member_weights']['statics'])):
+        assert math.isfinite(st[f'hold_{other}_pressure_max'])
+        assert st[f'hold_{other}_pressure_max'] == pytest.approx(
+            st_rated[f'hold_{other}_pressure_max'], rel=1e-12)
+    assert 'breakout' not in r['pin_forces']
+    assert 'breakout' not in r['member_weights']['pin_forces']
 
 
 def test_the_member_weight_figures_are_those_of_the_statics_over_the_lift(loader_5t_metrics):

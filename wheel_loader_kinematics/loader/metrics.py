@@ -223,11 +223,14 @@ def refine_rectangle(linkage: Linkage, state: State, r3: np.ndarray, r8: np.ndar
     closed samples of a ``samples`` x ``samples`` grid).  A bounded 2-D
     search (``scipy.optimize.minimize``, Nelder-Mead with bounds) runs in
     the grid cells around the best sample, on its assembly branch; returns
-    (value, r3, r8) of the better of the grid's and the search's.
+    (value, r3, r8) of the better of the grid's and the search's.  A sample
+    where the quantity is not finite is never the best (as in
+    :func:`refine_extremum`).
     """
     m = linkage.mechanism
     sign = 1.0 if kind == 'min' else -1.0
     values = sign * np.asarray(quantity(state), dtype=float)
+    values = np.where(np.isfinite(values), values, np.inf)  # an undefined sample is no best
     k = int(np.argmin(values))
     branch = branch_of(state.at(k))
 
