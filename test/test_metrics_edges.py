@@ -555,6 +555,22 @@ def test_without_relief_pressure_there_is_no_capacity_or_breakout(loader_5t_metr
     assert set(weights['pin_forces']) == {'carry'}
 
 
+def test_twin_bellcranks_and_links_share_the_same_totals(loader_5t_metrics):
+    # Two bellcranks and two links in parallel (a twin Z-bar): the planar model's totals
+    # are those of one, each pin of F, G and H and each link carries half of them.
+    linkage, one = loader_5t_metrics
+    r = design_metrics(replace(linkage, bellcranks=2))
+    assert r['pin_forces']['pins_per_joint'] == {**one['pin_forces']['pins_per_joint'],
+                                                 'F': 2, 'G': 2, 'H': 2}
+    for case in ('carry', 'breakout'):
+        twin, single = r['pin_forces'][case], one['pin_forces'][case]
+        assert twin['total'] == pytest.approx(single['total'], rel=1e-12)
+        assert twin['link_total'] == pytest.approx(single['link_total'], rel=1e-12)
+        assert twin['link_per_link'] == pytest.approx(single['link_total'] / 2.0, rel=1e-12)
+        for pin in ('F', 'G', 'H'):
+            assert twin['per_pin'][pin] == pytest.approx(single['total'][pin] / 2.0, rel=1e-12)
+
+
 def test_a_relief_pressure_below_one_pascal_gives_every_figure_at_its_scale(loader_5t_metrics):
     # Any positive relief pressure is one: at 0.5 Pa the capacity and breakout figures are
     # given as at the rated pressure, the breakout (cylinder forces only, no weights) scaled
