@@ -333,6 +333,30 @@ def test_refine_rectangle_finds_a_paraboloid_minimum_between_the_samples(loader_
     assert top8 == pytest.approx(b, abs=1e-9)
 
 
+def test_refine_rectangle_searches_the_whole_cell_beside_the_best_sample(loader_5t):
+    # A valley steep on one side: its floor (a, b) lies 0.9 of a grid step below the best
+    # sample in each length (the sample 0.1 step beyond the floor reads 10x the slope), so
+    # only a search over the whole cell either side of the best sample reaches it.
+    linkage = loader_5t
+    m = linkage.mechanism
+    state, r3, r8 = _grid(linkage, 11)
+    step3, step8 = (m.r3_max - m.r3_min) / 10, (m.r8_max - m.r8_min) / 10
+    a, b = m.r3_min + 4.1 * step3, m.r8_min + 4.1 * step8
+
+    def valley(x, floor):
+        return np.where(x >= floor, x - floor, 10.0 * (floor - x))
+
+    def quantity(s):
+        return valley(np.asarray(s.r3), a) / step3 + valley(np.asarray(s.r8), b) / step8
+
+    values = quantity(state)
+    k = int(np.argmin(values))
+    assert (r3[k], r8[k]) == pytest.approx((a + 0.9 * step3, b + 0.9 * step8))
+    value, at3, at8 = refine_rectangle(linkage, state, r3, r8, 11, quantity)
+    assert value < 1e-8
+    assert at3 == pytest.approx(a, abs=1e-8 * step3) and at8 == pytest.approx(b, abs=1e-8 * step8)
+
+
 def test_refine_rectangle_ignores_poses_where_the_quantity_is_undefined(loader_5t):
     # The bowl is undefined (NaN) on a slab a < r3 < a + 0.05 between two grid lines
     # (r3 = 1.595 and 1.68 m): its minimum where it is defined is still 0 at (a, b),
