@@ -398,6 +398,10 @@ def test_refine_rectangle_never_takes_an_undefined_sample_as_its_best(loader_5t,
     got = refine_rectangle(linkage, state, r3, r8, 11, first_undefined, kind)
     assert math.isfinite(got[0])
     assert got == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    # Undefined at every sample: no extremum, NaN (not the infinity standing in for them).
+    nowhere = refine_rectangle(linkage, state, r3, r8, 11,
+                               lambda s: np.full(np.shape(s.r3), np.nan), kind)
+    assert math.isnan(nowhere[0])
 
 
 def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):

@@ -225,7 +225,7 @@ def refine_rectangle(linkage: Linkage, state: State, r3: np.ndarray, r8: np.ndar
     the grid cells around the best sample, on its assembly branch; returns
     (value, r3, r8) of the better of the grid's and the search's.  A sample
     where the quantity is not finite is never the best (as in
-    :func:`refine_extremum`).
+    :func:`refine_extremum`); the value is NaN where it is finite at no sample.
     """
     m = linkage.mechanism
     sign = 1.0 if kind == 'min' else -1.0
@@ -246,9 +246,11 @@ def refine_rectangle(linkage: Linkage, state: State, r3: np.ndarray, r8: np.ndar
     step8 = (m.r8_max - m.r8_min) / (samples - 1)
     bounds = [(max(m.r3_min, r3[k] - step3), min(m.r3_max, r3[k] + step3)),
               (max(m.r8_min, r8[k] - step8), min(m.r8_max, r8[k] + step8))]
+    best = (float(values[k]), float(r3[k]), float(r8[k]))
+    if not math.isfinite(best[0]):  # the quantity is defined at no sample: no extremum
+        return math.nan, best[1], best[2]
     res = minimize(objective, np.array([r3[k], r8[k]]), method='Nelder-Mead', bounds=bounds,
                    options={'xatol': 1e-11, 'fatol': 1e-15, 'maxiter': 2000})
-    best = (float(values[k]), float(r3[k]), float(r8[k]))
     if np.isfinite(res.fun) and float(res.fun) < best[0]:
         best = (float(res.fun), float(res.x[0]), float(res.x[1]))
     return sign * best[0], best[1], best[2]
