@@ -401,7 +401,7 @@ def test_refine_rectangle_never_takes_an_undefined_sample_as_its_best(loader_5t,
     # Undefined at every sample: no extremum, NaN (not the infinity standing in for them).
     nowhere = refine_rectangle(linkage, state, r3, r8, 11,
                                lambda s: np.full(np.shape(s.r3), np.nan), kind)
-    assert math.isnan(nowhere[0])
+    assert math.isnan(nowhere[0]) and nowhere[1:] == (r3[0], r8[0])  # the first sample
 
 
 def test_refine_rectangle_stays_on_the_branch_of_the_grid(loader_5t):
