@@ -49,7 +49,7 @@ from wheel_loader_kinematics.loader.geometry import (
     tip_kinematics,
 )
 from wheel_loader_kinematics.loader.hinge import BucketData, Cylinder, Linkage
-from wheel_loader_kinematics.loader.metrics import DISCHARGE_ANGLE, pose_at
+from wheel_loader_kinematics.loader.metrics import DISCHARGE_ANGLE, pose_at, signed_samples
 from wheel_loader_kinematics.loader.statics import (
     breakout_parts,
     cylinder_forces,
@@ -255,9 +255,7 @@ def refine_batch(f: Callable[[np.ndarray, np.ndarray], np.ndarray], x: np.ndarra
     on every row at once, until the steps fall below 1e-12 of the bracket;
     the best of grid and search per row.  Returns (x, value), each (N,).
     """
-    sign = 1.0 if kind == 'min' else -1.0
-    signed = sign * np.asarray(values, dtype=float)
-    signed = np.where(np.isfinite(signed), signed, np.inf)
+    sign, signed = signed_samples(values, kind)
     k = np.argmin(signed, axis=1)
     rows = np.arange(len(k))
     best_x, best = x[rows, k].astype(float), signed[rows, k]

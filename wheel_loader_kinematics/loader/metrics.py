@@ -89,6 +89,7 @@ __all__ = [
     'refine_extremum',
     'refine_rectangle',
     'rollback_at_ground',
+    'signed_samples',
     'transmission_survey',
 ]
 
@@ -123,6 +124,18 @@ def lift_sweep(linkage: Linkage, r8: float, samples: int = 81) -> State:
     return track_forward(m, r3, np.full_like(r3, r8))
 
 
+def signed_samples(values: Any, kind: str) -> tuple[float, np.ndarray]:
+    """
+    Return (sign, sign * values) for a search of the smallest: ``kind`` ``'min'`` or ``'max'``.
+
+    A sample that is not finite reads +inf, so it is never the best (numpy's
+    ``argmin`` returns the index of a NaN).
+    """
+    sign = 1.0 if kind == 'min' else -1.0
+    signed = sign * np.asarray(values, dtype=float)
+    return sign, np.where(np.isfinite(signed), signed, np.inf)
+
+
 def refine_extremum(f: Callable[[float, int], float], x: Any, values: Any,
                     kind: str = 'min') -> tuple[float, float]:
     """
@@ -136,9 +149,7 @@ def refine_extremum(f: Callable[[float, int], float], x: Any, values: Any,
     ``f`` raises or is not finite counts as no improvement.
     """
     x = np.asarray(x, dtype=float)
-    sign = 1.0 if kind == 'min' else -1.0
-    signed = sign * np.asarray(values, dtype=float)
-    signed = np.where(np.isfinite(signed), signed, np.inf)
+    sign, signed = signed_samples(values, kind)
     k = int(np.argmin(signed))
     best_x, best = float(x[k]), float(signed[k])
     lo, hi = float(x[max(k - 1, 0)]), float(x[min(k + 1, x.size - 1)])
@@ -228,9 +239,7 @@ def refine_rectangle(linkage: Linkage, state: State, r3: np.ndarray, r8: np.ndar
     :func:`refine_extremum`); the value is NaN where it is finite at no sample.
     """
     m = linkage.mechanism
-    sign = 1.0 if kind == 'min' else -1.0
-    values = sign * np.asarray(quantity(state), dtype=float)
-    values = np.where(np.isfinite(values), values, np.inf)  # an undefined sample is no best
+    sign, values = signed_samples(quantity(state), kind)
     k = int(np.argmin(values))
     branch = branch_of(state.at(k))
 
