@@ -37,6 +37,9 @@
     keys for them; `pip install mcap dask distributed`. The optimize
     subcommand's NSGA-II (pymoo) has no key either, and its progress bar
     (tqdm) comes with it from PyPI: `pip install pymoo tqdm`.
+    numba (the compiled hydraulic co-simulation, hydraulics/kernel.py and
+    stiff.py) is optional on a ROS install: without it the co-simulation runs
+    on solve_ivp, about 100x slower; `pip install numba`.
     The tests compute the URDF's forward kinematics with yourdfpy (no rosdep
     key either; `pip install yourdfpy`).
   -->

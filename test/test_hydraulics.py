@@ -16,7 +16,7 @@ from wheel_loader_kinematics.hydraulics.circuit import (
     HydraulicsError,
     load_circuit,
 )
-from wheel_loader_kinematics.hydraulics.coupling import simulate
+from wheel_loader_kinematics.hydraulics.coupling import simulate, SpoolCommands
 from wheel_loader_kinematics.loader.dynamics import energy
 import yaml
 
@@ -26,18 +26,29 @@ def loader():
     return load_circuit('loader_5t')
 
 
+#: Each physics test runs on both integrators of coupling.simulate: the compiled BDF on the
+#: compiled right-hand side, and solve_ivp's BDF on the Python model.
+BOTH = pytest.mark.parametrize('integrator', ['compiled', 'scipy'])
+
+
+def _held(bucket, lift):
+    return SpoolCommands.constant(bucket, lift)
+
+
 def _q(linkage, r3, r8):
     s = forward(linkage.mechanism, r3, r8)
     return float(s.theta2), float(s.theta14)
 
 
-def test_flow_limited_speed_is_pump_flow_over_piston_area(loader):
+@BOTH
+def test_flow_limited_speed_is_pump_flow_over_piston_area(loader, integrator):
     linkage, circuit = loader
     circuit = circuit.with_leakage(0.0)
     layout = initial_state(linkage.mechanism)
     q0 = (float(layout.theta2), float(layout.theta14))
     t = np.linspace(0.0, 1.6, 17)
-    run = simulate(linkage, circuit, lambda _: (0.0, 1.0), q0, (0.0, 1.6), t_eval=t)
+    run = simulate(linkage, circuit, _held(0.0, 1.0), q0, (0.0, 1.6), t_eval=t,
+                   integrator=integrator)
     lift = linkage.cylinders()[0]
     assert np.max(run.column('p_supply')) < 0.8 * circuit.relief.pressure
     assert np.max(run.flows['relief']) < 1e-6 * circuit.pump.flow
@@ -49,12 +60,13 @@ def test_flow_limited_speed_is_pump_flow_over_piston_area(loader):
     assert np.all(run.state.r3_dot[6:] > 0.8 * expected)
 
 
-def test_stall_on_the_end_stop_goes_to_relief_plus_override(loader):
+@BOTH
+def test_stall_on_the_end_stop_goes_to_relief_plus_override(loader, integrator):
     linkage, circuit = loader
     m = linkage.mechanism
     q0 = _q(linkage, float(initial_state(m).r3), m.r8_max - 0.02)
-    run = simulate(linkage, circuit, lambda _: (1.0, 0.0), q0, (0.0, 1.5),
-                   t_eval=np.linspace(0.0, 1.5, 16))
+    run = simulate(linkage, circuit, _held(1.0, 0.0), q0, (0.0, 1.5),
+                   t_eval=np.linspace(0.0, 1.5, 16), integrator=integrator)
     assert run.state.r8[-1] == pytest.approx(m.r8_max, abs=1e-3)
     assert abs(run.state.r8_dot[-1]) < 1e-5
     pump = circuit.pump.flow
@@ -65,17 +77,18 @@ def test_stall_on_the_end_stop_goes_to_relief_plus_override(loader):
     assert run.flows['to_tank'][-1] == pytest.approx(pump, rel=2e-3)
 
 
-def test_spool_commands_of_both_signs_give_mirror_responses(loader):
+@BOTH
+def test_spool_commands_of_both_signs_give_mirror_responses(loader, integrator):
     linkage, circuit = loader
     layout = initial_state(linkage.mechanism)
     q0 = (float(layout.theta2), float(layout.theta14))
     t = np.linspace(0.0, 0.4, 81)
     runs = {}
     for sign in (1.0, -1.0):
-        def command(time, sign=sign):
-            return (sign if time < 0.2 else 0.0, 0.0)
+        # +-1 up to 0.2 s, then 0 (a step, as a ramp over 1 ns).
+        command = SpoolCommands.table([0.0, 0.2, 0.2 + 1e-9], [sign, sign, 0.0], [0.0] * 3)
         runs[sign] = simulate(linkage, circuit, command, q0, (0.0, 0.4), t_eval=t,
-                              max_step=0.005)
+                              max_step=0.005, integrator=integrator)
     up, down = (runs[s].column('bucket_spool') for s in (1.0, -1.0))
     rate_up, rate_down = (runs[s].column('bucket_spool_rate') for s in (1.0, -1.0))
     np.testing.assert_allclose(down, -up, atol=1e-6)
@@ -93,13 +106,15 @@ def test_spool_commands_of_both_signs_give_mirror_responses(loader):
     np.testing.assert_allclose(up[:40], step, atol=1e-5)
 
 
-def test_compound_action_gives_the_bucket_section_priority(loader):
+@BOTH
+def test_compound_action_gives_the_bucket_section_priority(loader, integrator):
     linkage, circuit = loader
     circuit = circuit.with_leakage(0.0)
     layout = initial_state(linkage.mechanism)
     q0 = (float(layout.theta2), float(layout.theta14))
     t = np.linspace(0.0, 1.0, 101)
-    run = simulate(linkage, circuit, lambda _: (1.0, 1.0), q0, (0.0, 1.0), t_eval=t)
+    run = simulate(linkage, circuit, _held(1.0, 1.0), q0, (0.0, 1.0), t_eval=t,
+                   integrator=integrator)
     pump = circuit.pump.flow
     lift, bucket = linkage.cylinders()
     supplied = run.flows['bucket_supply'] + run.flows['lift_supply']
@@ -119,15 +134,16 @@ def test_compound_action_gives_the_bucket_section_priority(loader):
     assert speed == pytest.approx(pump / bucket.piston_area, rel=0.01)
 
 
-def test_holding_without_leakage_does_not_move(loader):
+@BOTH
+def test_holding_without_leakage_does_not_move(loader, integrator):
     linkage, circuit = loader
     layout = initial_state(linkage.mechanism)
     q0 = (float(layout.theta2), float(layout.theta14))
     drift = {}
     for leak in (0.0, 1e-12):
-        run = simulate(linkage, circuit.with_leakage(leak), lambda _: (0.0, 0.0), q0,
+        run = simulate(linkage, circuit.with_leakage(leak), _held(0.0, 0.0), q0,
                        (0.0, 10.0), payload=5000.0, t_eval=np.linspace(0.0, 10.0, 11),
-                       rtol=1e-10)
+                       rtol=1e-10, integrator=integrator)
         drift[leak] = max(np.max(np.abs(run.state.r3 - run.state.r3[0])),
                           np.max(np.abs(run.state.r8 - run.state.r8[0])))
     assert drift[0.0] < 1e-9
@@ -284,7 +300,8 @@ def test_hydraulic_command_rejects_bad_rows_with_one_line(tmp_path, capsys):
         assert len(err.strip().splitlines()) == 1 and 'Traceback' not in err, err
 
 
-def test_port_relief_limits_a_held_load_beyond_its_setting(loader):
+@BOTH
+def test_port_relief_limits_a_held_load_beyond_its_setting(loader, integrator):
     linkage, circuit = loader
     circuit = circuit.with_leakage(0.0)
     port = circuit.port_relief
@@ -293,8 +310,8 @@ def test_port_relief_limits_a_held_load_beyond_its_setting(loader):
     q0 = _q(linkage, 1.8, m.r8_max)
     heavy = 17000.0  # holding it takes 22.3 MPa in the lift's piston side, above 21 MPa
     t = np.linspace(0.0, 1.0, 11)
-    run = simulate(linkage, circuit, lambda _: (0.0, 0.0), q0, (0.0, 1.0), payload=heavy,
-                   t_eval=t)
+    run = simulate(linkage, circuit, _held(0.0, 0.0), q0, (0.0, 1.0), payload=heavy,
+                   t_eval=t, integrator=integrator)
     lift = linkage.cylinders()[0]
     p = run.column('p_lift_piston')
     # The load sinks through the port relief: the piston chamber's pressure is the relief's
@@ -306,8 +323,8 @@ def test_port_relief_limits_a_held_load_beyond_its_setting(loader):
     assert p[-1] == pytest.approx(port.full_flow_pressure(flow), rel=1e-3)
     assert np.max(p) < port.full_flow_pressure(lift.piston_area * 0.5)
     # Without port reliefs the same load is held, its pressure trapped above the setting.
-    closed = simulate(linkage, replace(circuit, port_relief=None), lambda _: (0.0, 0.0), q0,
-                      (0.0, 1.0), payload=heavy, t_eval=t)
+    closed = simulate(linkage, replace(circuit, port_relief=None), _held(0.0, 0.0), q0,
+                      (0.0, 1.0), payload=heavy, t_eval=t, integrator=integrator)
     assert abs(closed.state.r3[-1] - closed.state.r3[0]) < 1e-6
     assert closed.column('p_lift_piston')[-1] > port.pressure + 1e6
     assert np.all(closed.flows['port_relief'] == 0.0)

@@ -14,9 +14,15 @@ and the cylinder rates feed the chamber equations
 (:mod:`~wheel_loader_kinematics.hydraulics.cylinders`).
 
 The system is stiff (oil springs of small volumes, fast spools, stiff end
-stops): ``scipy.integrate.solve_ivp`` with BDF (variable-order implicit
-multistep), its Jacobian by vectorised finite differences (every
-evaluation broadcasts over columns of states).
+stops), so the integrator is implicit: the variable-order BDF of
+:mod:`~wheel_loader_kinematics.hydraulics.stiff` on the compiled
+right-hand side of :mod:`~wheel_loader_kinematics.hydraulics.kernel` (the
+same equations, checked against these to rounding), or
+``scipy.integrate.solve_ivp`` with BDF on the Python functions here, its
+Jacobian by vectorised finite differences (every evaluation broadcasts
+over columns of states).  :func:`simulate` takes the compiled path
+whenever it can (numba installed, the commands a :class:`SpoolCommands`
+table and the events :class:`LengthReached` or :class:`Stall`).
 
 Energy balance (every term integrated with the state)::
 
@@ -53,7 +59,8 @@ from wheel_loader_kinematics.loader.dynamics import (
 )
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
-__all__ = ['ENERGY_TERMS', 'HydraulicRun', 'holding_pressures', 'PRESSURES', 'simulate',
+__all__ = ['compiled_available', 'ENERGY_TERMS', 'HydraulicRun', 'holding_pressures',
+           'INTEGRATORS', 'LengthReached', 'PRESSURES', 'simulate', 'SpoolCommands', 'Stall',
            'STATE']
 
 #: Names of the integrated state, in order.
@@ -291,6 +298,106 @@ class HydraulicRun:
         return out
 
 
+@dataclass(frozen=True)
+class SpoolCommands:
+    """
+    Spool commands (bucket, lift) in [-1, 1], linear in time between rows.
+
+    ``rows`` (k, 3): t (s, increasing), bucket, lift; held beyond the first
+    and last row (``numpy.interp``).  Callable as ``commands(t) -> (bucket,
+    lift)``, and readable by the compiled right-hand side.
+    """
+
+    rows: np.ndarray
+
+    @classmethod
+    def constant(cls, bucket: float, lift: float) -> SpoolCommands:
+        """Return commands held at (bucket, lift) for all time."""
+        return cls(np.array([[0.0, float(bucket), float(lift)]]))
+
+    @classmethod
+    def table(cls, t: Any, bucket: Any, lift: Any) -> SpoolCommands:
+        """Return commands linear between the samples (t, bucket, lift)."""
+        return cls(np.column_stack([np.asarray(t, dtype=float), np.asarray(bucket, dtype=float),
+                                    np.asarray(lift, dtype=float)]))
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """Return (bucket, lift) at time t."""
+        r = self.rows
+        if len(r) == 1:
+            return float(r[0, 1]), float(r[0, 2])
+        return float(np.interp(t, r[:, 0], r[:, 1])), float(np.interp(t, r[:, 0], r[:, 2]))
+
+
+@dataclass(frozen=True)
+class LengthReached:
+    """
+    Terminal event: a cylinder's length reaches ``target`` (m).
+
+    ``cylinder`` 0 is the lift cylinder r3, 1 the bucket cylinder r8; the
+    value is r - target, which changes sign when the length passes the
+    target (``direction``: +1 lengthening, -1 shortening, 0 either, as
+    ``solve_ivp`` reads it).
+    """
+
+    linkage: Linkage
+    cylinder: int
+    target: float
+    direction: float = 0.0
+    terminal = True
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        """Return r - target at state y."""
+        s = inverse(self.linkage.mechanism, float(y[0]), float(y[1]), check_stroke=False)
+        return float(s.r3 if self.cylinder == 0 else s.r8) - self.target
+
+
+@dataclass(frozen=True)
+class Stall:
+    """
+    Terminal event: a cylinder stalls against the relief.
+
+    The value max(sense r' - speed, relief - p_supply, after - t) falls
+    through zero when, later than ``after`` (s), the cylinder's rate in the
+    commanded ``sense`` (+1 extending, -1 retracting) is below ``speed``
+    (m/s) and the supply gallery is above ``relief`` (Pa).
+    """
+
+    linkage: Linkage
+    cylinder: int
+    sense: float
+    relief: float
+    speed: float
+    after: float
+    terminal = True
+    direction = -1.0
+
+    def __call__(self, t: float, y: np.ndarray) -> float:
+        """Return the stall function at (t, y)."""
+        s = inverse(self.linkage.mechanism, float(y[0]), float(y[1]), float(y[2]),
+                    float(y[3]), check_stroke=False)
+        rate = float(s.r3_dot if self.cylinder == 0 else s.r8_dot)
+        return max(self.sense * rate - self.speed, self.relief - float(y[8]), self.after - t)
+
+
+def _event_rows(events: Any) -> np.ndarray | None:
+    """Rows of the compiled event function (kernel.events), or None if one is not declarative."""
+    rows = []
+    for e in events or ():
+        if type(e) is LengthReached:
+            rows.append((0.0, float(e.cylinder), e.target, e.direction, 0.0, 0.0, 0.0))
+        elif type(e) is Stall:
+            rows.append((1.0, float(e.cylinder), e.sense, e.direction, e.relief, e.speed,
+                         e.after))
+        else:
+            return None
+    return np.array(rows, dtype=float).reshape(len(rows), 7)
+
+
+#: The integrators of :func:`simulate`.
+INTEGRATORS = ('auto', 'compiled', 'scipy')
+
+
 def _atol(circuit: Circuit) -> np.ndarray:
     scale = np.array([1e-9, 1e-9, 1e-8, 1e-8, 1e-9, 1e-7, 1e-9, 1e-7] + [1.0] * 6
                      + [1e-4] * len(ENERGY_TERMS))
@@ -304,21 +411,39 @@ def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
              pressures0: tuple[float, ...] | None = None, payload: float = 0.0,
              t_eval: Any = None, events: Any = None, rtol: float = 1e-8,
              max_step: float = 0.05, g: float | None = None,
-             energies0: tuple[float, ...] | None = None) -> HydraulicRun:
+             energies0: tuple[float, ...] | None = None,
+             integrator: str = 'auto') -> HydraulicRun:
     """
     Integrate the coupled circuit and linkage from q0 over ``t_span``.
 
     ``commands(t) -> (bucket, lift)`` spool commands in [-1, 1].  Without
     ``pressures0`` the chambers start at :func:`holding_pressures`.
     ``events``: functions ``(t, y) -> float`` on the full state vector
-    (terminal, any direction unless set), e.g. a cylinder length reached.
+    (terminal, any direction unless set), e.g. :class:`LengthReached`.
+    ``integrator``: ``compiled`` (:mod:`.stiff` on :mod:`.kernel`; needs
+    numba, :class:`SpoolCommands` and events of :class:`LengthReached` and
+    :class:`Stall`), ``scipy`` (``solve_ivp`` BDF on the Python model), or
+    ``auto``: compiled where it can be, else scipy.
     """
     require_bodies(linkage)
+    if integrator not in INTEGRATORS:
+        raise ValueError(f'integrator must be one of {", ".join(INTEGRATORS)}, '
+                         f'got {integrator!r}')
     g = gravity() if g is None else g
     if pressures0 is None:
         pressures0 = holding_pressures(linkage, circuit, q0, payload, g)
     y0 = np.array([q0[0], q0[1], qd0[0], qd0[1], *spools0, *pressures0,
                    *(energies0 or (0.0,) * len(ENERGY_TERMS))], dtype=float)
+    rows = _event_rows(events)
+    compiled = (isinstance(commands, SpoolCommands) and rows is not None
+                and compiled_available())
+    if integrator == 'compiled' and not compiled:
+        raise ValueError('the compiled integrator needs numba, SpoolCommands and events of '
+                         'LengthReached or Stall')
+    if compiled and integrator != 'scipy':
+        tt, yy, hit = _integrate_compiled(linkage, circuit, commands, y0, t_span, payload,
+                                          g, t_eval, rows, rtol, max_step)
+        return record(linkage, circuit, tt, yy, commands, payload, hit, g)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         u = commands(t)
@@ -342,6 +467,40 @@ def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
         yy = np.concatenate([yy, sol.y_events[[len(te) > 0 for te in sol.t_events].index(
             True)][0][:, None]], axis=1)
     return record(linkage, circuit, tt, yy, commands, payload, hit, g)
+
+
+def compiled_available() -> bool:
+    """Tell whether the compiled integrator can run (numba imports)."""
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _integrate_compiled(linkage: Linkage, circuit: Circuit, commands: SpoolCommands,
+                        y0: np.ndarray, t_span: tuple[float, float], payload: float,
+                        g: float, t_eval: Any, rows: np.ndarray, rtol: float,
+                        max_step: float) -> tuple[np.ndarray, np.ndarray, tuple[float, ...]]:
+    """Integrate with the compiled BDF; return (t, y (states, samples), event times)."""
+    from wheel_loader_kinematics.hydraulics import kernel, stiff
+
+    p = kernel.parameters(linkage, circuit, payload, g)
+    result = stiff.integrate_cached(
+        kernel.plant_rates, float(t_span[0]), float(t_span[1]), y0,
+        kernel.flatten(p, commands.rows), rtol, _atol(circuit), max_step,
+        kernel.plant_events, kernel.flatten(p, rows), 10_000_000, rows[:, 3], t_eval)
+    status, ts, ys, t_event, y_event = result[:5]
+    if status == -1:
+        raise RuntimeError(f'hydraulic simulation failed at t = {ts[-1]:.6g} s: the step '
+                           'size fell below the spacing of the floating-point numbers')
+    hit = (float(t_event),) if status == 1 else ()
+    if t_eval is not None:
+        ts, ys = result[9], result[10]
+        if hit:
+            ts = np.append(ts, t_event)
+            ys = np.vstack([ys, y_event[None, :]])
+    return np.asarray(ts), np.asarray(ys).T, hit
 
 
 def record(linkage: Linkage, circuit: Circuit, tt: np.ndarray, yy: np.ndarray,

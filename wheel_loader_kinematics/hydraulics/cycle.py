@@ -59,8 +59,11 @@ from wheel_loader_kinematics.hydraulics.circuit import Circuit, load_circuit
 from wheel_loader_kinematics.hydraulics.coupling import (
     ENERGY_TERMS,
     HydraulicRun,
+    LengthReached,
     PRESSURES,
     simulate,
+    SpoolCommands,
+    Stall,
     STATE,
 )
 from wheel_loader_kinematics.loader.dynamics import check_payload, DynamicsError
@@ -116,8 +119,12 @@ def _lengths(linkage: Linkage, y: np.ndarray) -> tuple[float, float]:
 
 
 def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, *,
-              rtol: float = 3e-7) -> CycleResult:
-    """Simulate raise, dump and lower (ISO 7131) with the spools fully open."""
+              rtol: float = 3e-7, integrator: str = 'auto') -> CycleResult:
+    """
+    Simulate raise, dump and lower (ISO 7131) with the spools fully open.
+
+    ``integrator`` as for :func:`~wheel_loader_kinematics.hydraulics.coupling.simulate`.
+    """
     m = linkage.mechanism
     if payload is None:
         payload = linkage.bucket.rated_load or 0.0
@@ -133,27 +140,15 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
             'lower': (0, r3_ground, -1.0)}
     for name, command, loaded in PHASES:
         k, target, direction = ends[name]
-
-        def reached(t: float, yy: np.ndarray, k: int = k, target: float = target) -> float:
-            return _lengths(linkage, yy)[k] - target
-
-        reached.terminal, reached.direction = True, direction
-
-        def stall(t: float, yy: np.ndarray, k: int = k, direction: float = direction) -> float:
-            s = inverse(m, float(yy[0]), float(yy[1]), float(yy[2]), float(yy[3]),
-                        check_stroke=False)
-            speed = direction * float(s.r3_dot if k == 0 else s.r8_dot)
-            return max(speed - STALL_SPEED, circuit.relief.pressure - float(yy[8]),
-                       STALL_AFTER - t)
-
-        stall.terminal, stall.direction = True, -1
+        reached = LengthReached(linkage, k, target, direction)
+        stall = Stall(linkage, k, direction, circuit.relief.pressure, STALL_SPEED, STALL_AFTER)
         kw: dict[str, Any] = {}
         if y is not None:
             kw = {'qd0': (y[2], y[3]), 'spools0': tuple(y[4:8]), 'pressures0': tuple(y[8:_N])}
             q = (y[0], y[1])
-        run = simulate(linkage, circuit, lambda t, u=command: u, q, (0.0, 30.0),
+        run = simulate(linkage, circuit, SpoolCommands.constant(*command), q, (0.0, 30.0),
                        payload=payload if loaded else 0.0, events=[reached, stall],
-                       rtol=rtol, **kw)
+                       rtol=rtol, integrator=integrator, **kw)
         if not run.events:
             raise DynamicsError(f'cycle: the {name} did not reach its end in 30 s '
                                 f'(cylinder stalled: pump flow or relief too low)')
@@ -372,9 +367,7 @@ def hydraulic_main(argv: Sequence[str] | None = None) -> int:
         t = data['t']
         lift, bucket = data['lift_valve'], data['bucket_valve']
 
-        def commands(time: float) -> tuple[float, float]:
-            return float(np.interp(time, t, bucket)), float(np.interp(time, t, lift))
-
+        commands = SpoolCommands.table(t, bucket, lift)
         layout = forward(linkage.mechanism, linkage_layout_r3(linkage),
                          float(initial_layout_r8(linkage)))
         q0 = (float(layout.theta2), float(layout.theta14))

@@ -1,0 +1,234 @@
+"""
+The compiled right-hand side (hydraulics.kernel) against the Python model.
+
+hydraulics.coupling's circuit_rates with loader.dynamics.equations_of_motion
+is the model as written for the manual; the kernel is the same model in
+compiled code.  Every rate, power and event value must agree to rounding
+at states over both strokes, beyond the stroke ends (the end stops), with
+the chambers from cavitation to above the reliefs, on the layout's
+linkage and on one with the bucket cylinder based on the lift arm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from wheel_loader_kinematics.compound import forward
+from wheel_loader_kinematics.descriptions import builtin_loader_path
+from wheel_loader_kinematics.hydraulics import coupling
+from wheel_loader_kinematics.hydraulics.circuit import circuit_from_dict, load_circuit
+from wheel_loader_kinematics.loader.dynamics import equations_of_motion
+from wheel_loader_kinematics.loader.hinge import linkage_from_hinge_dict
+import yaml
+
+kernel = pytest.importorskip('wheel_loader_kinematics.hydraulics.kernel')
+
+G = 9.80665
+
+
+def _arm_based():
+    """loader_5t with the bucket cylinder's base on the lift arm (as test_hinge)."""
+    data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
+    data['name'] = 'arm_based'
+    data['hinge_points']['D'] = [0.100, 1.750]
+    data['bucket_cylinder'].update(min_length=1.0, max_length=1.45, base='lift_arm')
+    linkage = linkage_from_hinge_dict(data)
+    return linkage, circuit_from_dict(data['hydraulics'], linkage)
+
+
+def _five_t():
+    return load_circuit('loader_5t')
+
+
+def _states(linkage, circuit, n: int, seed: int) -> np.ndarray:
+    """Random states: poses over the strokes (and 2 mm beyond), rates, spools, pressures."""
+    rng = np.random.default_rng(seed)
+    m = linkage.mechanism
+    r3 = rng.uniform(m.r3_min - 0.002, m.r3_max + 0.002, n)
+    r8 = rng.uniform(m.r8_min - 0.002, m.r8_max + 0.002, n)
+    ok = (r3 >= m.r3_min) & (r3 <= m.r3_max) & (r8 >= m.r8_min) & (r8 <= m.r8_max)
+    # forward refuses lengths beyond the strokes: solve at the clipped lengths, then
+    # move the angles a little (the inverse problem is defined there too).
+    s = forward(m, np.clip(r3, m.r3_min, m.r3_max), np.clip(r8, m.r8_min, m.r8_max))
+    th2 = s.theta2 + np.where(ok, 0.0, rng.normal(0.0, 2e-3, n))
+    th14 = s.theta14 + np.where(ok, 0.0, rng.normal(0.0, 2e-3, n))
+    pv, relief = circuit.vapour_pressure, circuit.relief.pressure
+    pressures = rng.uniform(pv - 1e4, 1.3 * relief, (n, 6))
+    pressures[: n // 4] = rng.uniform(pv, pv + 2e4, (n // 4, 6))  # the cavitation band
+    return np.column_stack([th2, th14, rng.normal(0.0, 0.3, (n, 2)),
+                            rng.uniform(-1.1, 1.1, n), rng.normal(0.0, 5.0, n),
+                            rng.uniform(-1.1, 1.1, n), rng.normal(0.0, 5.0, n), pressures,
+                            np.zeros((n, len(coupling.ENERGY_TERMS)))])
+
+
+def _python_rates(linkage, circuit, y, u, payload):
+    res = coupling._eval(linkage, circuit, [float(v) for v in y[:14]], u, payload, G)
+    return np.array([float(v) for v in (*res['rates'], *res['powers'])])
+
+
+def _close(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> None:
+    """Agreement to rounding: 1e-12 of each value's magnitude or of its row's scale."""
+    assert np.all(np.isfinite(a))
+    tol = 1e-12 * np.maximum(np.abs(b), scale) + 1e-300
+    bad = np.abs(a - b) > tol
+    assert not bad.any(), (np.flatnonzero(bad), a[bad], b[bad])
+
+
+@pytest.mark.parametrize('make', [_five_t, _arm_based], ids=['loader_5t', 'arm_based'])
+@pytest.mark.parametrize('payload', [0.0, 5000.0])
+def test_the_compiled_rates_are_the_python_model(make, payload):
+    linkage, circuit = make()
+    p = kernel.parameters(linkage, circuit, payload, G)
+    rng = np.random.default_rng(7)
+    for y in _states(linkage, circuit, 60, 11):
+        u = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)))
+        got = kernel.rates(0.0, y, p, np.array([[0.0, *u]]))
+        want = _python_rates(linkage, circuit, y, u, payload)
+        # Each rate's scale: the largest term it sums (a pressure rate from a flow of
+        # order 1e-3 m^3/s; a power of order 1e5 W; an acceleration of order 10).
+        scale = np.abs(want) + 1e-6 * np.max(np.abs(want))
+        _close(got, want, scale)
+
+
+def test_without_port_reliefs_the_compiled_rates_are_the_python_model():
+    linkage, circuit = _five_t()
+    circuit = replace(circuit, port_relief=None)
+    p = kernel.parameters(linkage, circuit, 1000.0, G)
+    assert p.port_relief == 0.0
+    for y in _states(linkage, circuit, 30, 3):
+        got = kernel.rates(0.0, y, p, np.array([[0.0, 0.5, -0.7]]))
+        want = _python_rates(linkage, circuit, y, (0.5, -0.7), 1000.0)
+        _close(got, want, np.abs(want) + 1e-6 * np.max(np.abs(want)))
+
+
+@pytest.mark.parametrize('make', [_five_t, _arm_based], ids=['loader_5t', 'arm_based'])
+def test_the_compiled_equations_of_motion_are_the_python_ones(make):
+    linkage, circuit = make()
+    p = kernel.parameters(linkage, circuit, 2500.0, G)
+    for y in _states(linkage, circuit, 40, 5):
+        got = np.array(kernel.equations_of_motion(p, y[0], y[1], y[2], y[3]))
+        from wheel_loader_kinematics.compound import inverse
+        s = inverse(linkage.mechanism, float(y[0]), float(y[1]), float(y[2]), float(y[3]),
+                    check_stroke=False)
+        mass, h, jac, _ = equations_of_motion(linkage, s, 2500.0, g=G)
+        want = np.array([mass[0, 0], mass[0, 1], mass[1, 1], h[0], h[1], jac[0, 0],
+                         jac[0, 1], jac[1, 0], jac[1, 1], s.r3, s.r8, s.r3_dot, s.r8_dot])
+        _close(got, want, np.abs(want) + 1e-9 * np.max(np.abs(want[:5])))
+
+
+def test_the_command_table_is_interpolated_as_spool_commands_are():
+    linkage, circuit = _five_t()
+    p = kernel.parameters(linkage, circuit, 0.0, G)
+    commands = coupling.SpoolCommands.table([0.0, 1.0, 3.0], [0.0, 1.0, -1.0],
+                                            [0.5, -0.5, 0.25])
+    y = _states(linkage, circuit, 1, 2)[0]
+    for t in (-1.0, 0.0, 0.4, 1.0, 2.2, 3.0, 7.0):
+        got = kernel.rates(t, y, p, commands.rows)
+        want = _python_rates(linkage, circuit, y, commands(t), 0.0)
+        _close(got[4:8], want[4:8], np.abs(want[4:8]) + 1e-9)
+    assert commands(2.0) == pytest.approx((0.0, -0.125), abs=1e-15)
+
+
+def test_the_compiled_events_are_the_python_events():
+    linkage, circuit = _five_t()
+    p = kernel.parameters(linkage, circuit, 0.0, G)
+    m = linkage.mechanism
+    events = [coupling.LengthReached(linkage, 0, m.r3_max, 1.0),
+              coupling.LengthReached(linkage, 1, m.r8_min, -1.0),
+              coupling.Stall(linkage, 0, 1.0, circuit.relief.pressure, 1e-3, 0.5),
+              coupling.Stall(linkage, 1, -1.0, circuit.relief.pressure, 1e-3, 0.5)]
+    rows = coupling._event_rows(events)
+    assert coupling._event_rows([*events, lambda t, y: 0.0]) is None
+    for t, y in zip((0.1, 0.7, 2.0, 9.0), _states(linkage, circuit, 4, 9), strict=True):
+        got = kernel.events(t, y, (p, rows))
+        want = np.array([e(t, y) for e in events])
+        _close(got, want, np.abs(want) + 1e-9)
+
+
+def test_the_compiled_cycle_is_the_scipy_cycle():
+    from wheel_loader_kinematics.hydraulics.cycle import run_cycle
+
+    linkage, circuit = _five_t()
+    compiled = run_cycle(linkage, circuit, integrator='compiled')
+    reference = run_cycle(linkage, circuit, integrator='scipy')
+    for phase, time in reference.times.items():
+        # Both integrate to rtol 3e-7 (the cycle's); the event times agree far closer
+        # than the 0.01 s the figures are given to.
+        assert compiled.times[phase] == pytest.approx(time, abs=1e-5), phase
+    assert compiled.raise_stroke == pytest.approx(reference.raise_stroke, abs=1e-9)
+    assert abs(compiled.energy['relative_residual']) < 1e-6
+    assert abs(reference.energy['relative_residual']) < 1e-6
+    assert compiled.energy['pump'] == pytest.approx(reference.energy['pump'], rel=1e-5)
+    # Each phase ends on its event, and the state there is the scipy path's: the pose and
+    # rates to 1e-5, the spools to 1e-6, the pressures to 1e-3 of the relief setting (a
+    # trapped chamber's oil spring rings, and two integrators sample it differently).
+    for phase, run in compiled.runs.items():
+        other = reference.runs[phase]
+        assert run.t[-1] == compiled.times[phase]
+        np.testing.assert_allclose(run.y[-1, :4], other.y[-1, :4], rtol=0, atol=1e-5)
+        np.testing.assert_allclose(run.y[-1, 4:8], other.y[-1, 4:8], rtol=0, atol=1e-6)
+        np.testing.assert_allclose(run.y[-1, 8:14], other.y[-1, 8:14], rtol=0,
+                                   atol=1e-3 * circuit.relief.pressure)
+
+
+def test_t_eval_and_an_event_on_the_compiled_path_are_those_of_scipy():
+    linkage, circuit = _five_t()
+    m = linkage.mechanism
+    s = forward(m, m.r3_min + 0.3, m.r8_max - 0.05)
+    q0 = (float(s.theta2), float(s.theta14))
+    target = m.r3_min + 0.4
+    t = np.linspace(0.0, 3.0, 31)
+    runs = {name: coupling.simulate(linkage, circuit, coupling.SpoolCommands.constant(0.0, 1.0),
+                                    q0, (0.0, 3.0), t_eval=t, integrator=name,
+                                    events=[coupling.LengthReached(linkage, 0, target, 1.0)])
+            for name in ('compiled', 'scipy')}
+    a, b = runs['compiled'], runs['scipy']
+    assert len(a.events) == 1 and a.events[0] == pytest.approx(b.events[0], abs=1e-6)
+    assert a.t[-1] == a.events[0] and a.state.r3[-1] == pytest.approx(target, abs=1e-9)
+    np.testing.assert_array_equal(a.t[:-1], b.t[:-1])
+    assert a.t[-2] < a.events[0] and len(a.t) < len(t)
+    np.testing.assert_allclose(a.state.r3, b.state.r3, atol=1e-6)
+
+
+def test_auto_takes_scipy_without_numba_and_compiled_refuses_what_it_cannot_run(monkeypatch):
+    linkage, circuit = _five_t()
+    layout = forward(linkage.mechanism, linkage.mechanism.r3_min + 0.2,
+                     linkage.mechanism.r8_max - 0.1)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    commands = coupling.SpoolCommands.constant(0.0, 0.5)
+    with pytest.raises(ValueError, match='compiled integrator needs'):
+        coupling.simulate(linkage, circuit, lambda t: (0.0, 0.5), q0, (0.0, 0.1),
+                          integrator='compiled')
+    with pytest.raises(ValueError, match='integrator must be one of'):
+        coupling.simulate(linkage, circuit, commands, q0, (0.0, 0.1), integrator='euler')
+    used = []
+    original = coupling._integrate_compiled
+
+    def spy(*args, **kwargs):
+        used.append(True)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(coupling, '_integrate_compiled', spy)
+    fast = coupling.simulate(linkage, circuit, commands, q0, (0.0, 0.1))
+    assert used == [True]
+    monkeypatch.setattr(coupling, 'compiled_available', lambda: False)
+    slow = coupling.simulate(linkage, circuit, commands, q0, (0.0, 0.1))
+    assert used == [True]   # not called again: solve_ivp ran
+    assert slow.state.r3[-1] == pytest.approx(fast.state.r3[-1], abs=1e-8)
+    with pytest.raises(ValueError, match='compiled integrator needs'):
+        coupling.simulate(linkage, circuit, commands, q0, (0.0, 0.1), integrator='compiled')
+
+
+def test_the_flat_form_round_trips():
+    linkage, circuit = _arm_based()
+    p = kernel.parameters(linkage, circuit, 1234.0, G)
+    flat = kernel.flatten(p, np.array([[0.0, 0.1, 0.2], [1.0, 0.3, 0.4]]))
+    assert flat[kernel.SIZE] == 2.0 and flat.size == kernel.SIZE + 1 + 6
+    back = kernel._unpack(flat)
+    for name, value in zip(p._fields, p, strict=True):
+        np.testing.assert_array_equal(getattr(back, name), value, err_msg=name)
+    y = _states(linkage, circuit, 1, 4)[0]
+    np.testing.assert_array_equal(kernel.plant_rates(0.5, y, flat),
+                                  kernel.rates(0.5, y, p, flat[kernel.SIZE + 1:].reshape(2, 3)))

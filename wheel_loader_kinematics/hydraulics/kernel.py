@@ -1,0 +1,635 @@
+"""
+The coupled right-hand side compiled (numba): the same model as :mod:`.coupling`.
+
+:func:`coupling.circuit_rates <wheel_loader_kinematics.hydraulics.coupling.circuit_rates>`
+with :func:`~wheel_loader_kinematics.hydraulics.coupling.geometry` is the
+model in Python, written once for floats and arrays.  This module is the
+same model for one state, in the subset of Python that numba compiles, so
+that the stiff integrator (:mod:`.stiff`) runs without the interpreter:
+one evaluation takes about a microsecond instead of 300.
+
+* The linkage (Li, Liu & Frimpong 2015): loop 3 (Eqs. 12-15) from the
+  bucket angle th14 by the dyad of the link and bellcrank; the bellcrank
+  and lift arm rigid; loop 2 (Eqs. 8-11) gives r8, th8; loop 1 (Eqs. 4-7)
+  r3, th3; the rates and accelerations of each loop as in
+  :func:`~wheel_loader_kinematics.compound.inverse` (the reverse problem,
+  exact: no tables, no iterations).  Angles are carried as unit vectors.
+* The pins as sums of rotating vectors (Eq. 3), the bodies' centres of
+  mass fixed to their pins (:mod:`~wheel_loader_kinematics.loader.
+  dynamics`), and the equations of motion M q'' + h = J^T F by virtual
+  power: M from the partial velocities (unit rates), h from the
+  accelerations at q'' = 0.
+* The circuit of :func:`~wheel_loader_kinematics.hydraulics.coupling.
+  circuit_rates`: tilt-priority valve block, load checks, make-up and port
+  relief valves, main relief, chambers with the cavitation floor,
+  friction and end stops, the spools' second-order dynamics, and the
+  power of every loss for the energy accumulators.
+
+:func:`parameters` packs a Linkage, Circuit and payload into the tuple
+the compiled functions read.  test/test_hydraulic_kernel.py checks the
+compiled rates against the Python model at states over the whole stroke.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numba
+import numpy as np
+from wheel_loader_kinematics.hydraulics.circuit import Circuit
+from wheel_loader_kinematics.hydraulics.cylinders import CAVITATION_BAND
+from wheel_loader_kinematics.hydraulics.pump import CRACKING_BAND
+from wheel_loader_kinematics.hydraulics.valves import CRACKING_PRESSURE
+from wheel_loader_kinematics.loader.dynamics import (
+    BODY_FRAMES,
+    body_local,
+    payload_local,
+    require_bodies,
+)
+from wheel_loader_kinematics.loader.hinge import Linkage
+
+__all__ = ['equations_of_motion', 'events', 'flatten', 'lengths', 'Parameters', 'parameters',
+           'plant_events', 'plant_rates', 'rates', 'SIZE']
+
+#: Bodies in the order of the compiled arrays: the eight of BODY_FRAMES, then the payload.
+BODIES = (*BODY_FRAMES, 'payload')
+
+
+class Parameters(NamedTuple):
+    """Everything the compiled right-hand side reads (SI units, angles as cos/sin)."""
+
+    # linkage (mechanism.Mechanism and loader.hinge.Linkage)
+    r2: float
+    r9: float
+    r10: float
+    r12: float
+    r13: float
+    r14: float
+    r1x: float
+    r1y: float
+    r11x: float
+    r11y: float
+    r15x: float
+    r15y: float
+    lift_arm_c: float
+    lift_arm_s: float
+    bellcrank_c: float
+    bellcrank_s: float
+    link_branch: float
+    origin_x: float
+    origin_z: float
+    pin_b_x: float
+    pin_b_z: float
+    pin_d_x: float
+    pin_d_z: float
+    arm_pivot: float          # 1: F on the lift arm at (length, offset); 0: F = A - r10 e^(i th10)
+    pivot_length: float
+    pivot_c: float
+    pivot_s: float
+    x4_c: float               # cos, sin of x4_offset
+    x4_s: float
+    arm15_c: float            # cos, sin of theta15 + x4_offset
+    arm15_s: float
+    r15: float
+    r3_min: float
+    r3_max: float
+    r8_min: float
+    r8_max: float
+    g: float
+    # circuit
+    pump_flow: float
+    relief_pressure: float
+    relief_override: float
+    port_relief: float        # 1: port relief valves; 0: none
+    port_pressure: float
+    port_override: float
+    tank_pressure: float
+    density: float
+    cd: float
+    laminar: float
+    bulk_modulus: float
+    vapour_pressure: float
+    supply_volume: float
+    carry_over_volume: float
+    make_up_area: float
+    spool_omega: float
+    spool_damping: float
+    # bodies (BODIES order): mass, inertia, centre of mass in the body's frame
+    mass: np.ndarray
+    inertia: np.ndarray
+    local_u: np.ndarray
+    local_v: np.ndarray
+    # spools: (supply_a, supply_b, return_a, return_b, centre, overlap, centre_closed)
+    bucket_spool: np.ndarray
+    lift_spool: np.ndarray
+    # cylinders: (piston area, annulus area, dead volume a, dead volume b, leakage,
+    # coulomb, viscous, friction velocity, stop stiffness, stop damping)
+    lift_cylinder: np.ndarray
+    bucket_cylinder: np.ndarray
+
+
+def _turn(angle: float) -> tuple[float, float]:
+    return math.cos(angle), math.sin(angle)
+
+
+def parameters(linkage: Linkage, circuit: Circuit, payload: float, g: float) -> Parameters:
+    """Pack a linkage with masses, its circuit, a payload (kg) and gravity (m/s^2)."""
+    require_bodies(linkage)
+    m = linkage.mechanism
+    fixed = m.fixed
+    a = linkage.origin
+    b = (a[0] - m.r1 * math.cos(m.theta1), a[1] - m.r1 * math.sin(m.theta1))
+    d = (a[0] + m.r11 * math.cos(m.theta11), a[1] + m.r11 * math.sin(m.theta11))
+    pivot = linkage.arm_pivot
+    masses, inertias, us, vs = [], [], [], []
+    for name in BODY_FRAMES:
+        body = linkage.bodies[name]
+        u, v = body_local(linkage, name)
+        masses.append(body.mass)
+        inertias.append(body.inertia)
+        us.append(u)
+        vs.append(v)
+    load = payload_local(linkage)
+    masses.append(float(payload))
+    inertias.append(0.0)
+    us.append(float(load[0]))
+    vs.append(float(load[1]))
+    lift, bucket = linkage.cylinders()
+    port = circuit.port_relief
+
+    def spool(s: Any) -> np.ndarray:
+        return np.array([s.supply_a, s.supply_b, s.return_a, s.return_b, s.centre,
+                         s.overlap, s.centre_closed], dtype=float)
+
+    def cylinder(areas: Any, c: Any) -> np.ndarray:
+        return np.array([areas.piston_area, areas.annulus_area, c.dead_volume_piston,
+                         c.dead_volume_annulus, c.leakage, c.coulomb_friction,
+                         c.viscous_friction, c.friction_velocity, c.stop_stiffness,
+                         c.stop_damping], dtype=float)
+
+    return Parameters(
+        r2=m.r2, r9=m.r9, r10=m.r10, r12=m.r12, r13=m.r13, r14=m.r14,
+        r1x=float(fixed.r1[0]), r1y=float(fixed.r1[1]), r11x=float(fixed.r11[0]),
+        r11y=float(fixed.r11[1]), r15x=float(fixed.r15[0]), r15y=float(fixed.r15[1]),
+        lift_arm_c=fixed.lift_arm[0], lift_arm_s=fixed.lift_arm[1],
+        bellcrank_c=fixed.bellcrank[0], bellcrank_s=fixed.bellcrank[1],
+        link_branch=float(m.branch.link), origin_x=float(a[0]), origin_z=float(a[1]),
+        pin_b_x=b[0], pin_b_z=b[1], pin_d_x=d[0], pin_d_z=d[1],
+        arm_pivot=0.0 if pivot is None else 1.0,
+        pivot_length=0.0 if pivot is None else float(pivot[0]),
+        pivot_c=_turn(0.0 if pivot is None else float(pivot[1]))[0],
+        pivot_s=_turn(0.0 if pivot is None else float(pivot[1]))[1],
+        x4_c=_turn(linkage.x4_offset)[0], x4_s=_turn(linkage.x4_offset)[1],
+        arm15_c=_turn(m.theta15 + linkage.x4_offset)[0],
+        arm15_s=_turn(m.theta15 + linkage.x4_offset)[1], r15=m.r15,
+        r3_min=m.r3_min, r3_max=m.r3_max, r8_min=m.r8_min, r8_max=m.r8_max,
+        mass=np.array(masses, dtype=float), inertia=np.array(inertias, dtype=float),
+        local_u=np.array(us, dtype=float), local_v=np.array(vs, dtype=float), g=float(g),
+        pump_flow=circuit.pump.flow, relief_pressure=circuit.relief.pressure,
+        relief_override=circuit.relief.override, port_relief=0.0 if port is None else 1.0,
+        port_pressure=0.0 if port is None else port.pressure,
+        port_override=1.0 if port is None else port.override,
+        tank_pressure=circuit.tank_pressure, density=circuit.oil_density,
+        cd=circuit.discharge_coefficient, laminar=circuit.laminar_pressure,
+        bulk_modulus=circuit.bulk_modulus, vapour_pressure=circuit.vapour_pressure,
+        supply_volume=circuit.supply_volume, carry_over_volume=circuit.carry_over_volume,
+        make_up_area=circuit.anti_cavitation_area,
+        spool_omega=2.0 * math.pi * circuit.spool_frequency,
+        spool_damping=circuit.spool_damping,
+        bucket_spool=spool(circuit.bucket_spool), lift_spool=spool(circuit.lift_spool),
+        lift_cylinder=cylinder(lift, circuit.lift_cylinder),
+        bucket_cylinder=cylinder(bucket, circuit.bucket_cylinder))
+
+
+# --------------------------------------------------------------------------
+# Linkage: positions (unit vectors), rates, pins and bodies.
+
+_jit = numba.njit(cache=True, nogil=True)
+#: The functions that take the parameters and run several times per evaluation,
+#: inlined in numba's IR (a call would copy the parameter tuple each time).
+_inline = numba.njit(cache=True, nogil=True, inline='always')
+
+
+@_inline
+def _pose(p: Parameters, th2: float, th14: float) -> tuple[float, ...]:
+    """
+    Lengths and unit vectors of a pose (th2, th14): loops 3, 2, 1 (Eqs. 12-13, 8-9, 4-5).
+
+    Returns (r3, r8, c2, s2, c3, s3, c8, s8, c9, s9, c10, s10, c12, s12, c13,
+    s13, c14, s14); th12, th13, th14 in the lift-arm frame.
+    """
+    c14, s14 = math.cos(th14), math.sin(th14)
+    cx = -(p.r14 * c14 + p.r15x)
+    cy = -(p.r14 * s14 + p.r15y)
+    # The dyad of loops.dyad: r12 e^(i th12) + r13 e^(i th13) = c.
+    d2 = cx * cx + cy * cy
+    d = math.sqrt(d2)
+    ux, uy = cx / d, cy / d
+    cg = (p.r12 * p.r12 + d2 - p.r13 * p.r13) / (2.0 * p.r12 * d)
+    cg = min(max(cg, -1.0), 1.0)
+    sg = p.link_branch * math.sqrt(1.0 - cg * cg)
+    c12 = ux * cg + uy * sg
+    s12 = uy * cg - ux * sg
+    bx, by = cx - p.r12 * c12, cy - p.r12 * s12
+    lb = math.sqrt(bx * bx + by * by)
+    c13, s13 = bx / lb, by / lb
+    c2, s2 = math.cos(th2), math.sin(th2)
+    c10 = c2 * p.lift_arm_c - s2 * p.lift_arm_s
+    s10 = s2 * p.lift_arm_c + c2 * p.lift_arm_s
+    cb = c12 * p.bellcrank_c - s12 * p.bellcrank_s
+    sb = s12 * p.bellcrank_c + c12 * p.bellcrank_s
+    c9, s9 = cb * c2 - sb * s2, sb * c2 + cb * s2
+    px = -(p.r9 * c9 + p.r10 * c10 + p.r11x)
+    py = -(p.r9 * s9 + p.r10 * s10 + p.r11y)
+    r8 = math.sqrt(px * px + py * py)
+    c8, s8 = px / r8, py / r8
+    px = -(p.r1x + p.r2 * c2)
+    py = -(p.r1y + p.r2 * s2)
+    r3 = math.sqrt(px * px + py * py)
+    c3, s3 = px / r3, py / r3
+    return (r3, r8, c2, s2, c3, s3, c8, s8, c9, s9, c10, s10, c12, s12, c13, s13, c14, s14)
+
+
+@_jit
+def _dyad_rates(ra: float, ca: float, sa: float, rb: float, cb: float, sb: float,
+                vx: float, vy: float) -> tuple[float, float]:
+    sine = ca * sb - sa * cb
+    return -(vx * cb + vy * sb) / (ra * sine), (vx * ca + vy * sa) / (rb * sine)
+
+
+@_jit
+def _vector_rates(r: float, c: float, s: float, vx: float, vy: float) -> tuple[float, float]:
+    return -(vx * c + vy * s), (vx * s - vy * c) / r
+
+
+@_inline
+def _motion(p: Parameters, x: tuple[float, ...], w2: float, w14: float, a2: float,
+            a14: float) -> tuple[float, ...]:
+    """
+    Rates and accelerations of a pose (Eqs. 14-15, 10-11, 6-7).
+
+    Returns (w3, w8, w9, w12, w13, a3, a8, a9, a12, a13, r3', r8', r3'', r8'').
+    """
+    r3, r8, c2, s2, c3, s3, c8, s8, c9, s9, c10, s10, c12, s12, c13, s13, c14, s14 = x
+    # Loop 3: the crank r14 drives the dyad r12, r13 (loops.crank_dyad_rates).
+    vc = p.r14 * w14
+    w12, w13 = _dyad_rates(p.r12, c12, s12, p.r13, c13, s13, -vc * s14, vc * c14)
+    radial_c, tangential_c = -vc * w14, p.r14 * a14
+    radial_a, radial_b = -p.r12 * w12 * w12, -p.r13 * w13 * w13
+    a12, a13 = _dyad_rates(p.r12, c12, s12, p.r13, c13, s13,
+                           radial_c * c14 - tangential_c * s14 + radial_a * c12 + radial_b * c13,
+                           radial_c * s14 + tangential_c * c14 + radial_a * s12 + radial_b * s13)
+    w9, a9 = w12 + w2, a12 + a2
+    v9, v10 = p.r9 * w9, p.r10 * w2
+    r8d, w8 = _vector_rates(r8, c8, s8, -v9 * s9 - v10 * s10, v9 * c9 + v10 * c10)
+    radial8, tangential8 = -r8 * w8 * w8, 2.0 * r8d * w8
+    radial9, tangential9 = -v9 * w9, p.r9 * a9
+    radial10, tangential10 = -v10 * w2, p.r10 * a2
+    r8dd, a8 = _vector_rates(
+        r8, c8, s8,
+        radial8 * c8 - tangential8 * s8 + radial9 * c9 - tangential9 * s9
+        + radial10 * c10 - tangential10 * s10,
+        radial8 * s8 + tangential8 * c8 + radial9 * s9 + tangential9 * c9
+        + radial10 * s10 + tangential10 * c10)
+    v2 = p.r2 * w2
+    r3d, w3 = _vector_rates(r3, c3, s3, -v2 * s2, v2 * c2)
+    radial3, tangential3 = -r3 * w3 * w3, 2.0 * r3d * w3
+    radial2, tangential2 = -v2 * w2, p.r2 * a2
+    r3dd, a3 = _vector_rates(r3, c3, s3,
+                             radial3 * c3 - tangential3 * s3 + radial2 * c2 - tangential2 * s2,
+                             radial3 * s3 + tangential3 * c3 + radial2 * s2 + tangential2 * c2)
+    return (w3, w8, w9, w12, w13, a3, a8, a9, a12, a13, r3d, r8d, r3dd, r8dd)
+
+
+@_jit
+def _term(base: tuple[float, ...], length: float, c: float, s: float, w: float,
+          a: float) -> tuple[float, ...]:
+    """Return base + length e^(i th): (x, z, vx, vz, ax, az) of a rotating vector (Eq. 3)."""
+    return (base[0] + length * c, base[1] + length * s, base[2] - length * w * s,
+            base[3] + length * w * c, base[4] - length * (a * s + w * w * c),
+            base[5] + length * (a * c - w * w * s))
+
+
+@_jit
+def _rot(c: float, s: float, ca: float, sa: float) -> tuple[float, float]:
+    return c * ca - s * sa, s * ca + c * sa
+
+
+@_inline
+def _frames(p: Parameters, x: tuple[float, ...], w2: float, w14: float, a2: float,
+            a14: float) -> tuple[tuple[float, ...], tuple[float, float, float, float]]:
+    """
+    Return the frame of every body at rates (w2, w14) and accelerations (a2, a14).
+
+    Returns, in BODIES order, (x, z, vx, vz, ax, az of the body's pin, cos phi,
+    sin phi, phi', phi''), and (r3', r8', r3'', r8'').
+    """
+    r3, r8, c2, s2, c3, s3, c8, s8, c9, s9, c10, s10, c12, s12, c13, s13, c14, s14 = x
+    w3, w8, w9, w12, w13, a3, a8, a9, a12, a13, r3d, r8d, r3dd, r8dd = _motion(
+        p, x, w2, w14, a2, a14)
+    cx4, sx4 = _rot(c2, s2, p.x4_c, p.x4_s)           # phi4 = th2 + x4_offset
+    pin_a = (p.origin_x, p.origin_z, 0.0, 0.0, 0.0, 0.0)
+    pin_b = (p.pin_b_x, p.pin_b_z, 0.0, 0.0, 0.0, 0.0)
+    pin_c = _term(pin_a, p.r2, c2, s2, w2, a2)
+    if p.arm_pivot > 0.5:
+        cp, sp = _rot(c2, s2, p.pivot_c, p.pivot_s)
+        pin_f = _term(pin_a, p.pivot_length, cp, sp, w2, a2)
+        pin_d = _term(pin_f, p.r10, c10, s10, w2, a2)
+    else:
+        pin_f = _term(pin_a, -p.r10, c10, s10, w2, a2)
+        pin_d = (p.pin_d_x, p.pin_d_z, 0.0, 0.0, 0.0, 0.0)
+    pin_e = _term(pin_f, -p.r9, c9, s9, w9, a9)
+    c12x, s12x = _rot(c12, s12, cx4, sx4)
+    pin_g = _term(pin_f, p.r12, c12x, s12x, w12 + w2, a12 + a2)
+    c15, s15 = _rot(c2, s2, p.arm15_c, p.arm15_s)
+    pin_o5 = _term(pin_f, -p.r15, c15, s15, w2, a2)
+    c13x, s13x = _rot(c13, s13, cx4, sx4)
+    c14x, s14x = _rot(c14, s14, cx4, sx4)
+    bucket = (c14x, s14x, w14 + w2, a14 + a2)
+    frames = (pin_a + (c2, s2, w2, a2), pin_f + (c9, s9, w9, a9),
+              pin_g + (c13x, s13x, w13 + w2, a13 + a2), pin_o5 + bucket,
+              pin_b + (c3, s3, w3, a3), pin_c + (c3, s3, w3, a3),
+              pin_d + (c8, s8, w8, a8), pin_e + (c8, s8, w8, a8), pin_o5 + bucket)
+    return frames, (r3d, r8d, r3dd, r8dd)
+
+
+@_jit
+def _body(frame: tuple[float, ...], u: float, v: float) -> tuple[float, ...]:
+    """Return the centre of mass (x, z, vx, vz, ax, az) of a body at (u, v) in its frame."""
+    c, s, w, a = frame[6], frame[7], frame[8], frame[9]
+    rx, rz = c * u - s * v, s * u + c * v
+    return (frame[0] + rx, frame[1] + rz, frame[2] - w * rz, frame[3] + w * rx,
+            frame[4] - a * rz - w * w * rx, frame[5] + a * rx - w * w * rz)
+
+
+@_jit
+def lengths(p: Parameters, th2: float, th14: float) -> tuple[float, float]:
+    """Return r3 and r8, the cylinder lengths at (th2, th14), m."""
+    x = _pose(p, th2, th14)
+    return x[0], x[1]
+
+
+@_jit
+def equations_of_motion(p: Parameters, th2: float, th14: float, w2: float, w14: float
+                        ) -> tuple[float, ...]:
+    """
+    M, h and J at (q, q'): the equations of motion M q'' + h = J^T F (virtual power).
+
+    Returns (m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, r3', r8');
+    J's rows are d(r3, r8)/dq, as
+    :func:`~wheel_loader_kinematics.loader.dynamics.equations_of_motion`:
+    the partial velocities are the velocities at unit rates, h the
+    accelerations at q'' = 0 with the weights.
+    """
+    x = _pose(p, th2, th14)
+    f1, (j11, j21, _, _) = _frames(p, x, 1.0, 0.0, 0.0, 0.0)
+    f2, (j12, j22, _, _) = _frames(p, x, 0.0, 1.0, 0.0, 0.0)
+    fq, (v3, v8, _, _) = _frames(p, x, w2, w14, 0.0, 0.0)
+    m11 = m12 = m22 = h1 = h2 = 0.0
+    for k in range(len(f1)):
+        mk, ik = p.mass[k], p.inertia[k]
+        u, v = p.local_u[k], p.local_v[k]
+        b1, b2, bq = _body(f1[k], u, v), _body(f2[k], u, v), _body(fq[k], u, v)
+        o1, o2, oq = f1[k][8], f2[k][8], fq[k][9]
+        m11 += mk * (b1[2] * b1[2] + b1[3] * b1[3]) + ik * o1 * o1
+        m12 += mk * (b1[2] * b2[2] + b1[3] * b2[3]) + ik * o1 * o2
+        m22 += mk * (b2[2] * b2[2] + b2[3] * b2[3]) + ik * o2 * o2
+        ax, az = bq[4], bq[5] + p.g
+        h1 += mk * (ax * b1[2] + az * b1[3]) + ik * oq * o1
+        h2 += mk * (ax * b2[2] + az * b2[3]) + ik * oq * o2
+    return (m11, m12, m22, h1, h2, j11, j12, j21, j22, x[0], x[1], v3, v8)
+
+
+# --------------------------------------------------------------------------
+# Circuit (coupling.circuit_rates, one state).
+
+@_jit
+def _orifice(k: float, lam2: float, area: float, dp: float) -> float:
+    """Return the flow of valves.orifice (k = Cd sqrt(2 / rho), lam2 = dp_l^2)."""
+    return k * area * dp / math.sqrt(math.sqrt(dp * dp + lam2))
+
+
+@_jit
+def _check(k: float, lam2: float, area: float, dp: float) -> float:
+    """Return the flow of valves.check_valve (opening: a smoothstep over the cracking)."""
+    if dp <= 0.0:
+        return 0.0
+    x = min(dp / CRACKING_PRESSURE, 1.0)
+    return _orifice(k, lam2, area * x * x * (3.0 - 2.0 * x), dp)
+
+
+@_jit
+def _relief(pressure: float, override: float, p: float) -> float:
+    """Return pump.Relief.flow at an inlet pressure p above tank."""
+    x = max(p - pressure, 0.0)
+    return (x * x / (2.0 * CRACKING_BAND) if x < CRACKING_BAND
+            else x - 0.5 * CRACKING_BAND) / override
+
+
+@_jit
+def _section(k: float, lam2: float, pt: float, spool: np.ndarray, x: float, p_in: float,
+             pa: float, pb: float, p_next: float) -> tuple[float, float, float, float, float]:
+    """Return one valve section's flows: P->A, P->B, A->T, B->T, open centre."""
+    overlap, closed = spool[5], spool[6]
+    span = 1.0 - overlap
+    ext = min(max((x - overlap) / span, 0.0), 1.0)
+    ret = min(max((-x - overlap) / span, 0.0), 1.0)
+    ctr = min(max(1.0 - abs(x) / closed, 0.0), 1.0)
+    return (_check(k, lam2, spool[0] * ext, p_in - pa),
+            _check(k, lam2, spool[1] * ret, p_in - pb),
+            _orifice(k, lam2, spool[2] * ret, pa - pt),
+            _orifice(k, lam2, spool[3] * ext, pb - pt),
+            _orifice(k, lam2, spool[4] * ctr, p_in - p_next))
+
+
+@_jit
+def _pressure_rate(beta: float, vapour: float, pressure: float, volume: float,
+                   net: float) -> float:
+    """Return cylinders.pressure_rate: beta / V Q, a falling pressure floored at vapour."""
+    floor = min(max((pressure - vapour) / CAVITATION_BAND, 0.0), 1.0)
+    return beta / volume * net * (floor if net < 0.0 else 1.0)
+
+
+@_jit
+def _stop(cyl: np.ndarray, r: float, v: float, r_min: float, r_max: float
+          ) -> tuple[float, float, float]:
+    """Return cylinders.Chambers.stop: force, elastic energy, dissipated power."""
+    over, under = max(r - r_max, 0.0), max(r_min - r, 0.0)
+    k, lam = cyl[8], cyl[9]
+    return (-over * (k + lam * v) + under * (k - lam * v),
+            0.5 * k * (over * over + under * under), lam * (over + under) * v * v)
+
+
+@_jit
+def rates(t: float, y: np.ndarray, p: Parameters, commands: np.ndarray) -> np.ndarray:
+    """
+    d/dt of the state and energy accumulators (coupling.STATE, then ENERGY_TERMS).
+
+    ``commands`` (k, 3): rows (t, bucket, lift), the spool commands
+    linear in t between the rows and held beyond the first and last.
+    """
+    th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = (
+        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12],
+        y[13])
+    if commands.shape[0] == 1:
+        ub, ul = commands[0, 1], commands[0, 2]
+    else:
+        ub = np.interp(t, commands[:, 0], commands[:, 1])
+        ul = np.interp(t, commands[:, 0], commands[:, 2])
+    m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, v3, v8 = equations_of_motion(
+        p, th2, th14, w2, w14)
+    pt = p.tank_pressure
+    lift, bucket = p.lift_cylinder, p.bucket_cylinder
+    qp = p.pump_flow
+    kq, lam2 = p.cd * math.sqrt(2.0 / p.density), p.laminar * p.laminar
+    qr = _relief(p.relief_pressure, p.relief_override, ps - pt)
+    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = _section(kq, lam2, pt, p.bucket_spool, sb, ps, pba,
+                                                     pbb, pn)
+    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = _section(kq, lam2, pt, p.lift_spool, sl, pn, pla,
+                                                     plb, pt)
+    mk_la = _check(kq, lam2, p.make_up_area, pt - pla)
+    mk_lb = _check(kq, lam2, p.make_up_area, pt - plb)
+    mk_ba = _check(kq, lam2, p.make_up_area, pt - pba)
+    mk_bb = _check(kq, lam2, p.make_up_area, pt - pbb)
+    pr_la = pr_lb = pr_ba = pr_bb = 0.0
+    if p.port_relief > 0.5:
+        pr_la = _relief(p.port_pressure, p.port_override, pla - pt)
+        pr_lb = _relief(p.port_pressure, p.port_override, plb - pt)
+        pr_ba = _relief(p.port_pressure, p.port_override, pba - pt)
+        pr_bb = _relief(p.port_pressure, p.port_override, pbb - pt)
+    leak_l = lift[4] * (pla - plb)
+    leak_b = bucket[4] * (pba - pbb)
+    fr3 = lift[5] * math.tanh(v3 / lift[7]) + lift[6] * v3
+    fr8 = bucket[5] * math.tanh(v8 / bucket[7]) + bucket[6] * v8
+    st3, el3, ds3 = _stop(lift, r3, v3, p.r3_min, p.r3_max)
+    st8, el8, ds8 = _stop(bucket, r8, v8, p.r8_min, p.r8_max)
+    f3 = pla * lift[0] - plb * lift[1] - fr3 + st3
+    f8 = pba * bucket[0] - pbb * bucket[1] - fr8 + st8
+    vol = (p.supply_volume, p.carry_over_volume,
+           lift[2] + lift[0] * (r3 - p.r3_min), lift[3] + lift[1] * (p.r3_max - r3),
+           bucket[2] + bucket[0] * (r8 - p.r8_min), bucket[3] + bucket[1] * (p.r8_max - r8))
+    net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
+           q_s_n - q_n_la - q_n_lb - q_n_t,
+           q_n_la - q_la_t + mk_la - pr_la - leak_l - lift[0] * v3,
+           q_n_lb - q_lb_t + mk_lb - pr_lb + leak_l + lift[1] * v3,
+           q_s_ba - q_ba_t + mk_ba - pr_ba - leak_b - bucket[0] * v8,
+           q_s_bb - q_bb_t + mk_bb - pr_bb + leak_b + bucket[1] * v8)
+    pressures = (ps, pn, pla, plb, pba, pbb)
+    out = np.empty(23)
+    compression = cavitation = 0.0
+    for i in range(6):
+        rate = _pressure_rate(p.bulk_modulus, p.vapour_pressure, pressures[i], vol[i], net[i])
+        out[8 + i] = rate
+        compression += pressures[i] * vol[i] / p.bulk_modulus * rate
+        cavitation += pressures[i] * (net[i] - vol[i] / p.bulk_modulus * rate)
+    g1 = j11 * f3 + j21 * f8 - h1
+    g2 = j12 * f3 + j22 * f8 - h2
+    det = m11 * m22 - m12 * m12
+    omega, zeta = p.spool_omega, p.spool_damping
+    out[0], out[1] = w2, w14
+    out[2] = (m22 * g1 - m12 * g2) / det
+    out[3] = (m11 * g2 - m12 * g1) / det
+    out[4], out[5] = vb, omega * omega * (ub - sb) - 2.0 * zeta * omega * vb
+    out[6], out[7] = vl, omega * omega * (ul - sl) - 2.0 * zeta * omega * vl
+    throttled = ((ps - pba) * q_s_ba + (ps - pbb) * q_s_bb + (pba - pt) * q_ba_t
+                 + (pbb - pt) * q_bb_t + (ps - pn) * q_s_n + (pn - pla) * q_n_la
+                 + (pn - plb) * q_n_lb + (pla - pt) * q_la_t + (plb - pt) * q_lb_t
+                 + (pn - pt) * q_n_t + (pt - pla) * mk_la + (pt - plb) * mk_lb
+                 + (pt - pba) * mk_ba + (pt - pbb) * mk_bb)
+    q_port = pr_la + pr_lb + pr_ba + pr_bb
+    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t + q_port
+    from_tank = qp + mk_la + mk_lb + mk_ba + mk_bb
+    port_loss = ((pla - pt) * pr_la + (plb - pt) * pr_lb + (pba - pt) * pr_ba
+                 + (pbb - pt) * pr_bb)
+    out[14] = (ps - pt) * qp
+    out[15] = throttled
+    out[16] = (ps - pt) * qr + port_loss
+    out[17] = leak_l * (pla - plb) + leak_b * (pba - pbb)
+    out[18] = fr3 * v3 + fr8 * v8
+    out[19] = ds3 + ds8
+    out[20] = compression
+    out[21] = cavitation
+    out[22] = pt * (to_tank - from_tank)
+    return out
+
+
+@_jit
+def events(t: float, y: np.ndarray, args: tuple[Parameters, np.ndarray]) -> np.ndarray:
+    """
+    Return the value of every terminal event at (t, y): LengthReached, Stall rows.
+
+    ``args`` = (parameters, rows); a row (0, cylinder, target, direction, ...)
+    is r - target, a row (1, cylinder, sense, direction, relief, speed, after)
+    is max(sense r' - speed, relief - p_supply, after - t).
+    """
+    p, rows = args
+    out = np.empty(rows.shape[0])
+    if rows.shape[0] == 0:
+        return out
+    x = _pose(p, y[0], y[1])
+    moving = _motion(p, x, y[2], y[3], 0.0, 0.0)
+    for i in range(rows.shape[0]):
+        k = int(rows[i, 1])
+        if rows[i, 0] == 0.0:
+            out[i] = x[k] - rows[i, 2]
+        else:
+            rate = moving[10 + k]
+            out[i] = max(rows[i, 2] * rate - rows[i, 5], rows[i, 4] - y[8], rows[i, 6] - t)
+    return out
+
+
+# --------------------------------------------------------------------------
+# Flat form: the parameters, spool commands and event rows in one float64 array,
+# for the integrator's function-pointer signature (stiff.FUNCTION_TYPE).
+
+#: Length of the flattened :class:`Parameters` (its floats, then its arrays in order).
+SIZE = 124
+
+
+def flatten(p: Parameters, table: np.ndarray) -> np.ndarray:
+    """
+    Return ``p`` and a table (k, columns) as one array: SIZE values, k, the rows.
+
+    The table is the spool commands (t, bucket, lift) for :func:`plant_rates`
+    or the event rows for :func:`plant_events`.
+    """
+    values = [np.atleast_1d(np.asarray(v, dtype=float)).ravel() for v in p]
+    flat = np.concatenate(values)
+    if flat.size != SIZE:
+        raise ValueError(f'Parameters flatten to {flat.size} values, not {SIZE}')
+    table = np.asarray(table, dtype=float)
+    return np.concatenate([flat, [float(len(table))], table.ravel()])
+
+
+@_jit
+def _unpack(flat: np.ndarray) -> Parameters:
+    """Return the parameters of a flat array (the inverse of :func:`flatten`; views)."""
+    return Parameters(flat[0], flat[1], flat[2], flat[3], flat[4], flat[5], flat[6], flat[7],
+                      flat[8], flat[9], flat[10], flat[11], flat[12], flat[13], flat[14], flat[15],
+                      flat[16], flat[17], flat[18], flat[19], flat[20], flat[21], flat[22],
+                      flat[23], flat[24], flat[25], flat[26], flat[27], flat[28], flat[29],
+                      flat[30], flat[31], flat[32], flat[33], flat[34], flat[35], flat[36],
+                      flat[37], flat[38], flat[39], flat[40], flat[41], flat[42], flat[43],
+                      flat[44], flat[45], flat[46], flat[47], flat[48], flat[49], flat[50],
+                      flat[51], flat[52], flat[53], flat[54:63], flat[63:72], flat[72:81],
+                      flat[81:90], flat[90:97], flat[97:104], flat[104:114], flat[114:124])
+
+
+_SIGNATURE = numba.float64[::1](numba.float64, numba.float64[::1], numba.float64[::1])
+
+
+@numba.njit(_SIGNATURE, cache=True, nogil=True)
+def plant_rates(t: float, y: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    """Return :func:`rates` of the flat form (parameters and spool commands)."""
+    k = int(flat[SIZE])
+    commands = np.ascontiguousarray(flat[SIZE + 1:SIZE + 1 + 3 * k]).reshape((k, 3))
+    return rates(t, y, _unpack(flat), commands)
+
+
+@numba.njit(_SIGNATURE, cache=True, nogil=True)
+def plant_events(t: float, y: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    """Return :func:`events` of the flat form (parameters and event rows)."""
+    k = int(flat[SIZE])
+    rows = np.ascontiguousarray(flat[SIZE + 1:SIZE + 1 + 7 * k]).reshape((k, 7))
+    return events(t, y, (_unpack(flat), rows))
