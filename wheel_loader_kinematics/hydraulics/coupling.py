@@ -60,8 +60,8 @@ from wheel_loader_kinematics.loader.dynamics import (
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
 __all__ = ['compiled_available', 'ENERGY_TERMS', 'HydraulicRun', 'holding_pressures',
-           'INTEGRATORS', 'LengthReached', 'PRESSURES', 'simulate', 'SpoolCommands', 'Stall',
-           'STATE']
+           'INTEGRATORS', 'LengthReached', 'load_compiled', 'PRESSURES', 'simulate',
+           'SpoolCommands', 'Stall', 'STATE']
 
 #: Names of the integrated state, in order.
 STATE = ('theta2', 'theta14', 'omega2', 'omega14', 'bucket_spool', 'bucket_spool_rate',
@@ -475,6 +475,25 @@ def compiled_available() -> bool:
         import numba  # noqa: F401
     except ImportError:
         return False
+    return True
+
+
+def load_compiled(linkage: Linkage, circuit: Circuit) -> bool:
+    """
+    Compile, or load from numba's cache, the compiled integrator and kernel.
+
+    Runs it over an empty span (one evaluation), so that a timed run that
+    follows measures the integration, not the loading.  Returns whether the
+    compiled path is available.
+    """
+    if not compiled_available():
+        return False
+    y0 = np.zeros(_N + len(ENERGY_TERMS))
+    y0[:2] = linkage.mechanism.initial.theta2, linkage.mechanism.initial.theta14
+    rows = _event_rows([LengthReached(linkage, 0, linkage.mechanism.r3_max)])
+    assert rows is not None
+    _integrate_compiled(linkage, circuit, SpoolCommands.constant(0.0, 0.0), y0, (0.0, 0.0),
+                        0.0, gravity(), None, rows, 1e-6, 0.05)
     return True
 
 

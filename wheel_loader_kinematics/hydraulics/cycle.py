@@ -60,6 +60,7 @@ from wheel_loader_kinematics.hydraulics.coupling import (
     ENERGY_TERMS,
     HydraulicRun,
     LengthReached,
+    load_compiled,
     PRESSURES,
     simulate,
     SpoolCommands,
@@ -124,6 +125,9 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
     Simulate raise, dump and lower (ISO 7131) with the spools fully open.
 
     ``integrator`` as for :func:`~wheel_loader_kinematics.hydraulics.coupling.simulate`.
+    ``wall_time`` of the result is the time of the three phases' integration and
+    record, after the compiled code is loaded (:func:`~wheel_loader_kinematics.
+    hydraulics.coupling.load_compiled`).
     """
     m = linkage.mechanism
     if payload is None:
@@ -135,6 +139,8 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
     runs: dict[str, HydraulicRun] = {}
     times: dict[str, float] = {}
     stalled: list[str] = []
+    if integrator != 'scipy':
+        load_compiled(linkage, circuit)  # not timed: compiling, or loading numba's cache
     began = time.perf_counter()
     ends = {'raise': (0, m.r3_max, 1.0), 'dump': (1, m.r8_min, -1.0),
             'lower': (0, r3_ground, -1.0)}
