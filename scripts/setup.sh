@@ -100,3 +100,16 @@ if [[ $missing == 1 || ! -f $pkg_stamp || "$(<"$pkg_stamp")" != "$pkg_hash" ]]; 
     done
     echo "$pkg_hash" >"$pkg_stamp"
 fi
+
+# numba's cache of the compiled hydraulic co-simulation (hydraulics/kernel.py and
+# stiff.py, the node's plant with them): compiled here once, about 30 s, whenever the
+# hydraulics sources change or the cache is missing, so that no test, `cycle` or
+# hydraulic tick of the node waits for the compiler.
+numba_stamp="$venv/.stamp-numba"
+numba_hash="$( { echo "$pkg_hash"; cat wheel_loader_kinematics/hydraulics/*.py; } | sha)"
+cached=(wheel_loader_kinematics/hydraulics/__pycache__/kernel.*.nbi)
+if [[ ! -f $numba_stamp || "$(<"$numba_stamp")" != "$numba_hash" || ! -e ${cached[0]} ]]; then
+    echo "setup.sh: compiling the hydraulic co-simulation (numba, about 30 s)"
+    logged "$py" -m wheel_loader_kinematics.hydraulics
+    echo "$numba_hash" >"$numba_stamp"
+fi

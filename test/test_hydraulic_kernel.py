@@ -232,3 +232,72 @@ def test_the_flat_form_round_trips():
     y = _states(linkage, circuit, 1, 4)[0]
     np.testing.assert_array_equal(kernel.plant_rates(0.5, y, flat),
                                   kernel.rates(0.5, y, p, flat[kernel.SIZE + 1:].reshape(2, 3)))
+
+
+def _plants(payload=5000.0):
+    from wheel_loader_kinematics.compound import initial_state
+    from wheel_loader_kinematics.hydraulics.plant import Plant
+
+    linkage, circuit = _five_t()
+    layout = initial_state(linkage.mechanism)
+    q0 = (float(layout.theta2), float(layout.theta14))
+    return {name: Plant(linkage, circuit, q0, payload=payload, compiled=name == 'compiled')
+            for name in ('compiled', 'python')}
+
+
+def test_the_plants_frozen_circuit_and_jacobian_are_the_python_ones():
+    plants = _plants()
+    a, b = plants['compiled'], plants['python']
+    rng = np.random.default_rng(21)
+    linkage, circuit = _five_t()
+    for y in _states(linkage, circuit, 12, 8):
+        y = y[:14]
+        geo_a, geo_b = a._geometry(y), b._geometry(y)
+        assert geo_a.terms is not None and geo_b.terms is None
+        for field in ('r3', 'r8', 'jac', 'mass', 'h'):
+            np.testing.assert_allclose(np.asarray(getattr(geo_a, field)),
+                                       np.asarray(getattr(geo_b, field)), rtol=1e-12,
+                                       atol=1e-12 * np.max(np.abs(geo_b.mass)), err_msg=field)
+        # Away from the frozen pose (the lengths carried by J dq) and at it.
+        z = y.copy()
+        z[:2] += rng.normal(0.0, 1e-3, 2)
+        for state in (y, z):
+            u = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)))
+            fa, pa = a._f(state, u, geo_a)
+            fb, pb = b._f(state, u, geo_b)
+            want = np.concatenate([fb, pb])
+            _close(np.concatenate([fa, pa]), want, np.abs(want) + 1e-6 * np.max(np.abs(want)))
+        ja, jb = a._jacobian(z, u, geo_a), b._jacobian(z, u, geo_b)
+        # Forward differences of the same values: rounding of the rates over the increment.
+        scale = np.max(np.abs(jb), axis=0, keepdims=True)
+        bad = np.abs(ja - jb) > 1e-6 * scale + 1e-9
+        assert not bad.any(), (np.argwhere(bad), ja[bad], jb[bad])
+
+
+def test_the_compiled_plant_steps_as_the_python_plant():
+    plants = _plants()
+    raised = {}
+    for name, plant in plants.items():
+        start = plant.y[0]
+        plant.advance(1.5, (0.0, 1.0))
+        raised[name] = plant.y[0] - start
+        plant.advance(0.6, (-1.0, 0.0))
+        plant.set_payload(0.0)
+        plant.advance(0.8, (0.0, -1.0))
+    a, b = plants['compiled'], plants['python']
+    assert a.steps == b.steps
+    # The same scheme: the results agree to its Newton tolerances (1e-8 rad, 1e4 Pa).
+    np.testing.assert_allclose(a.y[:2], b.y[:2], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(a.y[8:], b.y[8:], rtol=0, atol=2e4)
+    np.testing.assert_allclose(a.energies, b.energies, rtol=1e-5,
+                               atol=1e-6 * abs(b.energies[0]))
+    assert raised['compiled'] > 0.1 and raised['compiled'] == pytest.approx(raised['python'],
+                                                                            abs=1e-7)
+
+
+def test_a_solver_with_a_circuit_loads_the_compiled_plant():
+    from wheel_loader_kinematics.messages import Solver
+
+    linkage, circuit = _five_t()
+    assert Solver(linkage.mechanism, circuit=circuit)._compiled_plant is True
+    assert Solver(linkage.mechanism)._compiled_plant is False

@@ -75,7 +75,12 @@ from wheel_loader_kinematics.compound import (
     verify_state,
 )
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
-from wheel_loader_kinematics.hydraulics.plant import Plant, PlantError, PlantOutput
+from wheel_loader_kinematics.hydraulics.plant import (
+    load_compiled,
+    Plant,
+    PlantError,
+    PlantOutput,
+)
 from wheel_loader_kinematics.loader.dynamics import cylinder_efforts, effort_diagnostics
 from wheel_loader_kinematics.loader.geometry import linkage_of
 from wheel_loader_kinematics.loader.joints import JointMap, JOINTS
@@ -387,6 +392,10 @@ class Solver:
         ``circuit``: the hydraulic circuit of a description with masses
         (:func:`~wheel_loader_kinematics.hydraulics.circuit.load_circuit`);
         without it every ``valve_command`` is refused (``no_hydraulics``).
+        With it the plant's compiled right-hand side is loaded here (numba's
+        cache; :func:`~wheel_loader_kinematics.hydraulics.plant.load_compiled`),
+        so that no tick waits for it; where it cannot be, the plant runs the
+        Python model.
         """
         self.mech = mech
         self.params = SolverParams() if params is None else params
@@ -414,6 +423,12 @@ class Solver:
         self._joint_map = JointMap(self._linkage)
         self.efforts: dict[str, float] | None = None
         self._circuit = circuit
+        self._compiled_plant = False
+        if circuit is not None and self._linkage.bodies is not None:
+            try:
+                self._compiled_plant = load_compiled(self._linkage, circuit)
+            except Exception:  # noqa: BLE001 - numba failing to load: the Python model
+                self._compiled_plant = False
         self._plant: Plant | None = None
         self._plant_ns = 0  # the plant's time on the tick clock
         self._valves: tuple[float, float] | None = None  # (bucket, lift) commands
@@ -632,7 +647,8 @@ class Solver:
                 self._plant = Plant(self._linkage, self._hydraulic_circuit(),
                                     (float(s.theta2), float(s.theta14)),
                                     (float(s.omega2), float(s.omega14)),
-                                    payload=self.params.payload_mass, max_step=PLANT_STEP)
+                                    payload=self.params.payload_mass, max_step=PLANT_STEP,
+                                    compiled=self._compiled_plant)
             except (PlantError, ValueError, KinematicsError) as exc:
                 self._reject('not_finite', f'cannot start the hydraulic plant: {exc}',
                              'valve_command', now_ns)

@@ -9,6 +9,10 @@ The working hydraulics of the front end: pump, valve block, cylinders, co-simula
   (pressure build-up, cavitation floor), friction, end stops;
 * :mod:`~wheel_loader_kinematics.hydraulics.circuit`: the ``hydraulics:``
   section of a hinge-point description and its validation;
+* :mod:`~wheel_loader_kinematics.hydraulics.kernel` and
+  :mod:`~wheel_loader_kinematics.hydraulics.stiff`: the coupled right-hand
+  side and SciPy's BDF, compiled with numba (``python -m
+  wheel_loader_kinematics.hydraulics`` compiles them into numba's cache);
 * :mod:`~wheel_loader_kinematics.hydraulics.coupling`: the circuit coupled
   to the forward dynamics of the linkage, integrated implicitly, with its
   energy balance;

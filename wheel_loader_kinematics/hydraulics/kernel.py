@@ -464,21 +464,31 @@ def _stop(cyl: np.ndarray, r: float, v: float, r_min: float, r_max: float
 @_jit
 def rates(t: float, y: np.ndarray, p: Parameters, commands: np.ndarray) -> np.ndarray:
     """
-    d/dt of the state and energy accumulators (coupling.STATE, then ENERGY_TERMS).
+    Return d/dt of the state and energy accumulators (coupling.STATE, then ENERGY_TERMS).
 
     ``commands`` (k, 3): rows (t, bucket, lift), the spool commands
     linear in t between the rows and held beyond the first and last.
     """
-    th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = (
-        y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12],
-        y[13])
     if commands.shape[0] == 1:
         ub, ul = commands[0, 1], commands[0, 2]
     else:
         ub = np.interp(t, commands[:, 0], commands[:, 1])
         ul = np.interp(t, commands[:, 0], commands[:, 2])
-    m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, v3, v8 = equations_of_motion(
-        p, th2, th14, w2, w14)
+    return _circuit(p, y, ub, ul, equations_of_motion(p, y[0], y[1], y[2], y[3]))
+
+
+@_inline
+def _circuit(p: Parameters, y: np.ndarray, ub: float, ul: float,
+             terms: tuple[float, ...]) -> np.ndarray:
+    """
+    Return the rates and powers of coupling.circuit_rates at y, spool commands (ub, ul).
+
+    ``terms``: the linkage's (m11, m12, m22, h1, h2, j11, j12, j21, j22, r3,
+    r8, r3', r8'), as :func:`equations_of_motion` gives them.
+    """
+    w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = (
+        y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13])
+    m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, v3, v8 = terms
     pt = p.tank_pressure
     lift, bucket = p.lift_cylinder, p.bucket_cylinder
     qp = p.pump_flow
@@ -633,3 +643,62 @@ def plant_events(t: float, y: np.ndarray, flat: np.ndarray) -> np.ndarray:
     k = int(flat[SIZE])
     rows = np.ascontiguousarray(flat[SIZE + 1:SIZE + 1 + 7 * k]).reshape((k, 7))
     return events(t, y, (_unpack(flat), rows))
+
+
+# --------------------------------------------------------------------------
+# The node's plant (hydraulics.plant): the circuit with the linkage's terms given.
+
+@numba.njit(cache=True, nogil=True)
+def linkage_terms(q: np.ndarray, flat: np.ndarray) -> np.ndarray:
+    """
+    Return :func:`equations_of_motion` at q = (th2, th14, th2', th14') as an array.
+
+    (m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, r3', r8').
+    """
+    return np.array(equations_of_motion(_unpack(flat), q[0], q[1], q[2], q[3]))
+
+
+@numba.njit(cache=True, nogil=True)
+def frozen_rates(y: np.ndarray, ub: float, ul: float, terms: np.ndarray, flat: np.ndarray,
+                 theta: np.ndarray) -> np.ndarray:
+    """
+    Return the rates and powers (23,) at y with the linkage's ``terms`` frozen.
+
+    The terms solved at the pose ``theta`` = (th2, th14), carried to y as
+    the plant carries them (:func:`_shifted`): exact at y's pose = theta.
+    """
+    return _circuit(_unpack(flat), y, ub, ul, _shifted(terms, y, theta))
+
+
+@numba.njit(cache=True, nogil=True)
+def frozen_jacobian(y: np.ndarray, ub: float, ul: float, terms: np.ndarray,
+                    flat: np.ndarray, delta: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """
+    Return d(rates)/dy (14, 14) by forward differences of ``delta``, the terms frozen.
+
+    The linkage's terms follow q as the plant's frozen pose does: r = r0 + J
+    (q - q0), v = J q' with ``theta`` = q0 (th2, th14) the pose they were
+    solved at (M and h are held).
+    """
+    p = _unpack(flat)
+    n = 14
+    out = np.empty((n, n))
+    base = _circuit(p, y, ub, ul, _shifted(terms, y, theta))
+    z = y.copy()
+    for j in range(n):
+        z[j] = y[j] + delta[j]
+        f = _circuit(p, z, ub, ul, _shifted(terms, z, theta))
+        for i in range(n):
+            out[i, j] = (f[i] - base[i]) / delta[j]
+        z[j] = y[j]
+    return out
+
+
+@_inline
+def _shifted(terms: np.ndarray, y: np.ndarray, theta: np.ndarray) -> tuple[float, ...]:
+    """Return the terms with r = r0 + J (q - q0) and v = J q' at y (the plant's freezing)."""
+    j11, j12, j21, j22 = terms[5], terms[6], terms[7], terms[8]
+    d2, d14 = y[0] - theta[0], y[1] - theta[1]
+    return (terms[0], terms[1], terms[2], terms[3], terms[4], j11, j12, j21, j22,
+            terms[9] + j11 * d2 + j12 * d14, terms[10] + j21 * d2 + j22 * d14,
+            j11 * y[2] + j12 * y[3], j21 * y[2] + j22 * y[3])

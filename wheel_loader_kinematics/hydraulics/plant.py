@@ -49,7 +49,7 @@ from wheel_loader_kinematics.hydraulics.valves import orifice
 from wheel_loader_kinematics.loader.dynamics import require_bodies
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
-__all__ = ['GAMMA', 'MAX_HALVINGS', 'Plant', 'PlantError', 'PlantOutput']
+__all__ = ['GAMMA', 'load_compiled', 'MAX_HALVINGS', 'Plant', 'PlantError', 'PlantOutput']
 
 #: The SDIRK coefficient gamma = 1 - 1/sqrt(2) (L-stable, order 2).
 GAMMA = 1.0 - math.sqrt(0.5)
@@ -68,7 +68,13 @@ _DELTA = np.array([1e-7, 1e-7, 1e-6, 1e-6, 1e-6, 1e-4, 1e-6, 1e-4] + [1e2] * 6)
 
 
 class _Frozen(NamedTuple):
-    """The linkage's terms of the right-hand side at one pose, as plain floats."""
+    """
+    The linkage's terms of the right-hand side at one pose, as plain floats.
+
+    ``terms`` and ``theta``: the same terms and pose as arrays for the
+    compiled circuit (:func:`~wheel_loader_kinematics.hydraulics.kernel.
+    frozen_rates`), None on the Python path.
+    """
 
     theta2: float
     theta14: float
@@ -77,7 +83,8 @@ class _Frozen(NamedTuple):
     jac: tuple[tuple[float, float], tuple[float, float]]
     mass: tuple[tuple[float, float], tuple[float, float]]
     h: tuple[float, float]
-    state: State
+    terms: np.ndarray | None = None
+    theta: np.ndarray | None = None
 
 
 class PlantError(RuntimeError):
@@ -141,6 +148,23 @@ def open_centre_pressures(circuit: Circuit) -> tuple[float, float]:
     return min(carry + drop(c.bucket_spool.centre), c.relief.pressure), carry
 
 
+def load_compiled(linkage: Linkage, circuit: Circuit) -> bool:
+    """
+    Compile, or load from numba's cache, the plant's compiled right-hand side.
+
+    One evaluation of each compiled function at the layout, so that no step
+    of a running plant waits for numba.  Returns whether they are available.
+    """
+    if not coupling.compiled_available() or linkage.bodies is None:
+        return False
+    m = linkage.mechanism
+    plant = Plant(linkage, circuit, (m.initial.theta2, m.initial.theta14), compiled=True)
+    geo = plant._geometry(plant.y)
+    plant._f(plant.y, (0.0, 0.0), geo)
+    plant._jacobian(plant.y, (0.0, 0.0), geo)
+    return True
+
+
 class Plant:
     """
     One loader's circuit and linkage, stepped by the L-stable SDIRK scheme.
@@ -151,16 +175,24 @@ class Plant:
     the gallery and carry-over passage at the pressures of the pump's flow
     through the open centres (:func:`open_centre_pressures`), the spools
     centred: the machine idling at rest.  ``max_step`` (s) bounds the step:
-    :meth:`advance` takes equal steps no longer than it.
+    :meth:`advance` takes equal steps no longer than it.  ``compiled``: the
+    right-hand side by :mod:`~wheel_loader_kinematics.hydraulics.kernel`
+    (the same model compiled; None: where numba imports) or by the Python
+    model (False); the scheme and every decision of it are the same.
     """
 
     def __init__(self, linkage: Linkage, circuit: Circuit, q: tuple[float, float],
                  qd: tuple[float, float] = (0.0, 0.0), *, payload: float = 0.0,
                  g: float | None = None, max_step: float = 0.01,
                  pressures: tuple[float, ...] | None = None,
-                 spools: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)) -> None:
+                 spools: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0),
+                 compiled: bool | None = None) -> None:
         """Start at q, qd (see the class docstring)."""
         require_bodies(linkage)
+        if compiled is None:
+            compiled = coupling.compiled_available()
+        self.compiled = bool(compiled)
+        self._flat: np.ndarray | None = None
         if not (math.isfinite(max_step) and max_step > 0.0):
             raise ValueError(f'max_step must be a positive number of s, got {max_step!r}')
         self.linkage = linkage
@@ -217,6 +249,7 @@ class Plant:
         self._rate = None
 
     def _forget(self) -> None:
+        self._flat = None
         self._jac = None
         self._iteration = None
         self._rate = None
@@ -224,16 +257,35 @@ class Plant:
     # ------------------------------------------------------------------
     # The right-hand side.
 
+    def _parameters(self) -> np.ndarray:
+        """Return the compiled kernel's flat parameters (kept until circuit or payload change)."""
+        if self._flat is None:
+            from wheel_loader_kinematics.hydraulics import kernel
+
+            self._flat = kernel.flatten(kernel.parameters(self.linkage, self.circuit,
+                                                          self.payload, self.g),
+                                        np.zeros((0, 3)))
+        return self._flat
+
     def _geometry(self, y: np.ndarray) -> _Frozen:
         """Solve the closed-form kinematics and equations of motion at y (plain floats)."""
         self.evaluations += 1
+        if self.compiled:
+            from wheel_loader_kinematics.hydraulics import kernel
+
+            t = kernel.linkage_terms(np.ascontiguousarray(y[:4], dtype=float),
+                                     self._parameters())
+            m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8 = (float(v) for v in t[:11])
+            return _Frozen(float(y[0]), float(y[1]), r3, r8, ((j11, j12), (j21, j22)),
+                           ((m11, m12), (m12, m22)), (h1, h2), t,
+                           np.array([float(y[0]), float(y[1])]))
         geo = coupling.geometry(self.linkage, [float(v) for v in y[:4]], self.payload, self.g)
         mass, h, jac = (np.asarray(a, dtype=float) for a in (geo.mass, geo.h, geo.jac))
         jac_rows = ((float(jac[0, 0]), float(jac[0, 1])), (float(jac[1, 0]), float(jac[1, 1])))
         mass_rows = ((float(mass[0, 0]), float(mass[0, 1])),
                      (float(mass[1, 0]), float(mass[1, 1])))
         return _Frozen(float(y[0]), float(y[1]), float(geo.r[0]), float(geo.r[1]),
-                       jac_rows, mass_rows, (float(h[0]), float(h[1])), geo.state)
+                       jac_rows, mass_rows, (float(h[0]), float(h[1])))
 
     def _circuit(self, y: Any, u: tuple[float, float], geo: _Frozen) -> dict[str, Any]:
         """
@@ -256,6 +308,13 @@ class Plant:
     def _f(self, y: np.ndarray, u: tuple[float, float], geo: _Frozen
            ) -> tuple[np.ndarray, np.ndarray]:
         """Rates (14,) and powers (9,) at one state with the linkage's terms of ``geo``."""
+        if geo.terms is not None:
+            from wheel_loader_kinematics.hydraulics import kernel
+
+            self.circuit_evaluations += 1
+            out = kernel.frozen_rates(np.ascontiguousarray(y, dtype=float), u[0], u[1],
+                                      geo.terms, self._parameters(), geo.theta)
+            return out[:_N], out[_N:]
         res = self._circuit([float(v) for v in y], u, geo)
         return (np.array([float(v) for v in res['rates']]),
                 np.array([float(v) for v in res['powers']]))
@@ -268,6 +327,12 @@ class Plant:
         is left out: it only slows Newton, the residual is exact).
         """
         self.jacobians += 1
+        if geo.terms is not None:
+            from wheel_loader_kinematics.hydraulics import kernel
+
+            self.circuit_evaluations += 1  # as the Python path's one vectorised call
+            return kernel.frozen_jacobian(np.ascontiguousarray(y, dtype=float), u[0], u[1],
+                                          geo.terms, self._parameters(), _DELTA, geo.theta)
         columns = np.repeat(y[:, None], _N + 1, axis=1)
         columns[np.arange(_N), np.arange(1, _N + 1)] += _DELTA
         res = self._circuit(columns, u, geo)
