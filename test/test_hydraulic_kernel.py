@@ -139,8 +139,10 @@ def test_the_compiled_events_are_the_python_events():
               coupling.LengthReached(linkage, 1, m.r8_min, -1.0),
               coupling.Stall(linkage, 0, 1.0, circuit.relief.pressure, 1e-3, 0.5),
               coupling.Stall(linkage, 1, -1.0, circuit.relief.pressure, 1e-3, 0.5)]
-    rows = coupling._event_rows(events)
-    assert coupling._event_rows([*events, lambda t, y: 0.0]) is None
+    rows = coupling._event_rows(events, linkage)
+    assert coupling._event_rows([*events, lambda t, y: 0.0], linkage) is None
+    other, _ = _arm_based()
+    assert coupling._event_rows([coupling.LengthReached(other, 0, m.r3_max)], linkage) is None
     for t, y in zip((0.1, 0.7, 2.0, 9.0), _states(linkage, circuit, 4, 9), strict=True):
         got = kernel.events(t, y, (p, rows))
         want = np.array([e(t, y) for e in events])
@@ -301,3 +303,24 @@ def test_a_solver_with_a_circuit_loads_the_compiled_plant():
     linkage, circuit = _five_t()
     assert Solver(linkage.mechanism, circuit=circuit)._compiled_plant is True
     assert Solver(linkage.mechanism)._compiled_plant is False
+
+
+@pytest.mark.parametrize('integrator', ['compiled', 'scipy'])
+def test_a_start_that_is_not_finite_is_refused_with_its_name(integrator):
+    linkage, circuit = _five_t()
+    s = forward(linkage.mechanism, linkage.mechanism.r3_min + 0.2, linkage.mechanism.r8_max)
+    q0 = (float(s.theta2), float(s.theta14))
+    p0 = list(coupling.holding_pressures(linkage, circuit, q0))
+    p0[3] = float('nan')
+    with pytest.raises(ValueError, match='initial state is not finite: p_lift_annulus$'):
+        coupling.simulate(linkage, circuit, coupling.SpoolCommands.constant(0.0, 1.0), q0,
+                          (0.0, 0.2), pressures0=tuple(p0), integrator=integrator)
+
+
+def test_a_run_that_turns_non_finite_is_an_error_not_a_record():
+    t = np.array([0.0, 0.1, 0.2])
+    y = np.ones((23, 3))
+    assert coupling._finite(t, y) is y
+    y[5, 2] = np.inf
+    with pytest.raises(RuntimeError, match='not finite at t = 0.2 s'):
+        coupling._finite(t, y)

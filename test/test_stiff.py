@@ -315,3 +315,26 @@ def test_t_eval_gives_the_dense_output_up_to_the_event() -> None:
     np.testing.assert_allclose(ye[:, 1], -GRAVITY * te, rtol=0, atol=1e-9)
     # not on step points only: most requested times fall inside steps
     assert len(set(te[1:]) & set(run[1])) == 0
+
+
+@numba.njit(cache=True)
+def poisoned(t: float, y: np.ndarray, args: np.ndarray) -> np.ndarray:
+    """Return -y, but NaN from t = args[0] on (a model that breaks down)."""
+    if t >= args[0]:
+        return np.array([math.nan])
+    return -y
+
+
+def test_a_start_or_a_rate_that_is_not_finite_fails_without_looping() -> None:
+    """Status -1 at once for a NaN start; near the breakdown for a rate that turns NaN."""
+    start = integrate_cached(poisoned, 0.0, 1.0, np.array([math.nan]), np.array([5.0]), RTOL,
+                             1e-9, np.inf)
+    assert start[0] == -1 and start[1].size == 1
+    broken = integrate_cached(poisoned, 0.0, 1.0, np.array([1.0]), np.array([0.5]), RTOL,
+                              1e-9, np.inf)
+    assert broken[0] == -1
+    assert 0.4 < broken[1][-1] <= 0.5
+    assert np.all(np.isfinite(broken[2]))
+    clean = integrate_cached(poisoned, 0.0, 1.0, np.array([1.0]), np.array([5.0]), RTOL,
+                             1e-9, np.inf)
+    assert clean[0] == 0 and clean[2][-1, 0] == pytest.approx(math.exp(-1.0), rel=1e-5)

@@ -380,22 +380,31 @@ class Stall:
         return max(self.sense * rate - self.speed, self.relief - float(y[8]), self.after - t)
 
 
-def _event_rows(events: Any) -> np.ndarray | None:
-    """Rows of the compiled event function (kernel.events), or None if one is not declarative."""
+def _event_rows(events: Any, linkage: Linkage) -> np.ndarray | None:
+    """
+    Return the rows of the compiled event function (kernel.events).
+
+    None if an event is not declarative, or is of another linkage than the
+    simulated one.
+    """
     rows = []
     for e in events or ():
+        if type(e) not in (LengthReached, Stall):
+            return None
+        if e.linkage is not linkage and e.linkage != linkage:
+            return None
         if type(e) is LengthReached:
             rows.append((0.0, float(e.cylinder), e.target, e.direction, 0.0, 0.0, 0.0))
-        elif type(e) is Stall:
+        else:
             rows.append((1.0, float(e.cylinder), e.sense, e.direction, e.relief, e.speed,
                          e.after))
-        else:
-            return None
     return np.array(rows, dtype=float).reshape(len(rows), 7)
 
 
 #: The integrators of :func:`simulate`.
 INTEGRATORS = ('auto', 'compiled', 'scipy')
+#: Most steps of the compiled integrator in one run (the ISO 7131 cycle takes about 6400).
+MAX_STEPS = 1_000_000
 
 
 def _atol(circuit: Circuit) -> np.ndarray:
@@ -434,7 +443,11 @@ def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
         pressures0 = holding_pressures(linkage, circuit, q0, payload, g)
     y0 = np.array([q0[0], q0[1], qd0[0], qd0[1], *spools0, *pressures0,
                    *(energies0 or (0.0,) * len(ENERGY_TERMS))], dtype=float)
-    rows = _event_rows(events)
+    bad = [name for name, value in zip((*STATE, *ENERGY_TERMS), y0, strict=True)
+           if not math.isfinite(value)]
+    if bad:
+        raise ValueError(f'the initial state is not finite: {", ".join(bad)}')
+    rows = _event_rows(events, linkage)
     compiled = (isinstance(commands, SpoolCommands) and rows is not None
                 and compiled_available())
     if integrator == 'compiled' and not compiled:
@@ -443,7 +456,7 @@ def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
     if compiled and integrator != 'scipy':
         tt, yy, hit = _integrate_compiled(linkage, circuit, commands, y0, t_span, payload,
                                           g, t_eval, rows, rtol, max_step)
-        return record(linkage, circuit, tt, yy, commands, payload, hit, g)
+        return record(linkage, circuit, tt, _finite(tt, yy), commands, payload, hit, g)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         u = commands(t)
@@ -466,7 +479,17 @@ def simulate(linkage: Linkage, circuit: Circuit, commands: Commands,
         tt = np.append(tt, hit[0])
         yy = np.concatenate([yy, sol.y_events[[len(te) > 0 for te in sol.t_events].index(
             True)][0][:, None]], axis=1)
-    return record(linkage, circuit, tt, yy, commands, payload, hit, g)
+    return record(linkage, circuit, tt, _finite(tt, yy), commands, payload, hit, g)
+
+
+def _finite(tt: np.ndarray, yy: np.ndarray) -> np.ndarray:
+    """Return yy (states, samples) if every value is finite, else raise RuntimeError."""
+    bad = ~np.all(np.isfinite(yy), axis=0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise RuntimeError(f'hydraulic simulation reached a state that is not finite at '
+                           f't = {float(tt[k]):.6g} s')
+    return yy
 
 
 def compiled_available() -> bool:
@@ -490,7 +513,7 @@ def load_compiled(linkage: Linkage, circuit: Circuit) -> bool:
         return False
     y0 = np.zeros(_N + len(ENERGY_TERMS))
     y0[:2] = linkage.mechanism.initial.theta2, linkage.mechanism.initial.theta14
-    rows = _event_rows([LengthReached(linkage, 0, linkage.mechanism.r3_max)])
+    rows = _event_rows([LengthReached(linkage, 0, linkage.mechanism.r3_max)], linkage)
     assert rows is not None
     _integrate_compiled(linkage, circuit, SpoolCommands.constant(0.0, 0.0), y0, (0.0, 0.0),
                         0.0, gravity(), None, rows, 1e-6, 0.05)
@@ -508,11 +531,12 @@ def _integrate_compiled(linkage: Linkage, circuit: Circuit, commands: SpoolComma
     result = stiff.integrate_cached(
         kernel.plant_rates, float(t_span[0]), float(t_span[1]), y0,
         kernel.flatten(p, commands.rows), rtol, _atol(circuit), max_step,
-        kernel.plant_events, kernel.flatten(p, rows), 10_000_000, rows[:, 3], t_eval)
+        kernel.plant_events, kernel.flatten(p, rows), MAX_STEPS, rows[:, 3], t_eval)
     status, ts, ys, t_event, y_event = result[:5]
     if status == -1:
         raise RuntimeError(f'hydraulic simulation failed at t = {ts[-1]:.6g} s: the step '
-                           'size fell below the spacing of the floating-point numbers')
+                           f'size fell below 10 ulp of t, or {MAX_STEPS} steps did not reach '
+                           'the end')
     hit = (float(t_event),) if status == 1 else ()
     if t_eval is not None:
         ts, ys = result[9], result[10]

@@ -40,7 +40,11 @@ integration runs without the interpreter.  The algorithm, step for step, is SciP
 Differences from SciPy: every event is terminal and triggers on a change of sign from
 the last accepted step (an event exactly zero at ``t0`` does not trigger in the first
 step; SciPy would count a zero at the previous point as a crossing); ``max_steps``
-bounds the number of accepted steps (SciPy has no such limit); rtol is a scalar; the
+bounds the number of accepted steps (SciPy has no such limit); a start that is not finite
+(y0 or f(t0, y0)) ends at once with status -1, and a step whose error estimate is not a
+number is rejected (SciPy would accept it, or fail in its LU decomposition), so that a
+right-hand side that turns non-finite ends the run with status -1 rather than looping on
+a step size that is not a number; rtol is a scalar; the
 LU decomposition is a compiled Doolittle elimination with partial pivoting (LAPACK's
 ``getrf`` pivots the same way, the rounding differs) and the matrix-vector products are
 loops, so the results agree with SciPy's to rounding and the step sequences agree until
@@ -800,6 +804,11 @@ def integrate(fun: Any, t0: float, t_end: float, y0: np.ndarray, args: Any, rtol
     if t_endf == t0f or n == 0:
         return (status, ts[:count].copy(), ys[:count].copy(), t_event, y_event, which,
                 nfev, njev, nlu, t_out[:done].copy(), y_out[:done].copy())
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(f))):
+        # Nothing to integrate from (SciPy's BDF would fail in its first LU or step).
+        status = -1
+        return (status, ts[:count].copy(), ys[:count].copy(), t_event, y_event, which,
+                nfev, njev, nlu, t_out[:done].copy(), y_out[:done].copy())
 
     h_abs = _initial_step(fun, t0f, y, args, t_endf, max_step_f, f, direction, rtol_f,
                           atol_a)
@@ -843,7 +852,7 @@ def integrate(fun: Any, t0: float, t_end: float, y0: np.ndarray, args: Any, rtol
         error_norm = 0.0
         safety = 0.0
         while True:
-            if h_abs < min_step:
+            if not h_abs >= min_step:  # also a step size that is not a number
                 failed = True
                 break
             t_new = t + h_abs * direction
@@ -882,8 +891,10 @@ def integrate(fun: Any, t0: float, t_end: float, y0: np.ndarray, args: Any, rtol
                 continue
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             error_norm = _error_norm(d, y_new, atol_a, rtol_f, error_const[order], scale)
-            if error_norm > 1.0:
-                factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
+            if not error_norm <= 1.0:  # also an error that is not a number: rejected
+                factor = MIN_FACTOR
+                if error_norm == error_norm:
+                    factor = max(MIN_FACTOR, safety * error_norm ** (-1.0 / (order + 1)))
                 h_abs *= factor
                 _change_d(d_arr, order, factor)
                 n_equal_steps = 0
