@@ -16,7 +16,11 @@ from wheel_loader_kinematics.hydraulics.circuit import (
     HydraulicsError,
     load_circuit,
 )
-from wheel_loader_kinematics.hydraulics.coupling import simulate, SpoolCommands
+from wheel_loader_kinematics.hydraulics.coupling import (
+    compiled_available,
+    simulate,
+    SpoolCommands,
+)
 from wheel_loader_kinematics.loader.dynamics import energy
 import yaml
 
@@ -28,7 +32,10 @@ def loader():
 
 #: Each physics test runs on both integrators of coupling.simulate: the compiled BDF on the
 #: compiled right-hand side, and solve_ivp's BDF on the Python model.
-BOTH = pytest.mark.parametrize('integrator', ['compiled', 'scipy'])
+BOTH = pytest.mark.parametrize('integrator', [
+    pytest.param('compiled', marks=pytest.mark.skipif(not compiled_available(),
+                                                      reason='numba is not installed')),
+    'scipy'])
 
 
 def _held(bucket, lift):

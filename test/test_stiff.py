@@ -16,11 +16,13 @@ import math
 from typing import Any
 
 from conftest import shared_scope
-import numba
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from wheel_loader_kinematics.hydraulics.stiff import integrate, integrate_cached, no_event
+
+numba = pytest.importorskip('numba', reason='numba is not installed: no compiled integrator')
+stiff = pytest.importorskip('wheel_loader_kinematics.hydraulics.stiff')
+integrate, integrate_cached, no_event = stiff.integrate, stiff.integrate_cached, stiff.no_event
 
 GRAVITY = 9.81
 MU = 1000.0

@@ -6,7 +6,8 @@ with :func:`~wheel_loader_kinematics.hydraulics.coupling.geometry` is the
 model in Python, written once for floats and arrays.  This module is the
 same model for one state, in the subset of Python that numba compiles, so
 that the stiff integrator (:mod:`.stiff`) runs without the interpreter:
-one evaluation takes about a microsecond instead of 300.
+one evaluation takes about 0.9 us inside compiled code, against about 300
+us for the Python model.
 
 * The linkage (Li, Liu & Frimpong 2015): loop 3 (Eqs. 12-15) from the
   bucket angle th14 by the dyad of the link and bellcrank; the bellcrank
@@ -26,8 +27,14 @@ one evaluation takes about a microsecond instead of 300.
   power of every loss for the energy accumulators.
 
 :func:`parameters` packs a Linkage, Circuit and payload into the tuple
-the compiled functions read.  test/test_hydraulic_kernel.py checks the
-compiled rates against the Python model at states over the whole stroke.
+the compiled functions read, :func:`flatten` into one float64 array with
+the spool commands or the event rows, for the integrator's function
+signature (:func:`plant_rates`, :func:`plant_events`).  The node's plant
+(:mod:`~wheel_loader_kinematics.hydraulics.plant`) takes the linkage's
+terms and the circuit apart, as its scheme freezes them
+(:func:`linkage_terms`, :func:`frozen_rates`, :func:`frozen_jacobian`).
+test/test_hydraulic_kernel.py checks every compiled function against the
+Python model at states over the whole stroke and beyond.
 """
 
 from __future__ import annotations
@@ -49,7 +56,8 @@ from wheel_loader_kinematics.loader.dynamics import (
 )
 from wheel_loader_kinematics.loader.hinge import Linkage
 
-__all__ = ['equations_of_motion', 'events', 'flatten', 'lengths', 'Parameters', 'parameters',
+__all__ = ['BODIES', 'equations_of_motion', 'events', 'flatten', 'frozen_jacobian',
+           'frozen_rates', 'lengths', 'linkage_terms', 'Parameters', 'parameters',
            'plant_events', 'plant_rates', 'rates', 'SIZE']
 
 #: Bodies in the order of the compiled arrays: the eight of BODY_FRAMES, then the payload.
