@@ -301,8 +301,18 @@ def test_a_solver_with_a_circuit_loads_the_compiled_plant():
     from wheel_loader_kinematics.messages import Solver
 
     linkage, circuit = _five_t()
-    assert Solver(linkage.mechanism, circuit=circuit)._compiled_plant is True
-    assert Solver(linkage.mechanism)._compiled_plant is False
+    assert Solver(linkage.mechanism, circuit=circuit).plant_model == 'compiled'
+    assert Solver(linkage.mechanism).plant_model is None
+
+
+def test_a_solver_without_numba_runs_the_plant_on_the_python_model(monkeypatch):
+    from wheel_loader_kinematics.messages import Solver
+
+    linkage, circuit = _five_t()
+    monkeypatch.setattr(coupling, 'compiled_available', lambda: False)
+    solver = Solver(linkage.mechanism, circuit=circuit)
+    assert solver.plant_model == 'python'
+
 
 
 @pytest.mark.parametrize('integrator', ['compiled', 'scipy'])

@@ -91,6 +91,15 @@ def _diagnostic(probe, after, predicate=None):
     return found
 
 
+def test_the_node_says_how_its_plant_runs(kin_node):
+    from wheel_loader_kinematics.hydraulics.coupling import compiled_available
+
+    said = kin_node.stderr() + kin_node.stdout()
+    expected = ('hydraulic plant compiled (numba)' if compiled_available()
+                else 'hydraulic plant on the Python model (numba is not installed)')
+    assert f"mechanism 'loader_5t', 50 Hz, time_scale 1{', ' + expected}" in said, said
+
+
 def test_open_lift_spool_raises_the_arm_at_the_flow_limited_speed(probe, kin_node):
     start = probe.now_ns()
     _valves(probe, 1.0, 0.0, 5.0)

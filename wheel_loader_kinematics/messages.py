@@ -460,6 +460,13 @@ class Solver:
             if self._valves is None:  # held: the closed ports carry the new load where shown
                 self._plant.hold((float(self.state.theta2), float(self.state.theta14)))
 
+    @property
+    def plant_model(self) -> str | None:
+        """Return how the hydraulic plant evaluates its model: 'compiled', 'python' or None."""
+        if self._circuit is None or self._linkage.bodies is None:
+            return None
+        return 'compiled' if self._compiled_plant else 'python'
+
     def _hydraulic_circuit(self) -> Circuit:
         """Return the circuit at the ``engine_speed_rpm`` setting (0: the description's)."""
         assert self._circuit is not None

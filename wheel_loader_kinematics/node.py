@@ -222,9 +222,11 @@ class KinematicsNode(Node):
         self._preparer.start()
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        plant = {None: '', 'compiled': ', hydraulic plant compiled (numba)',
+                 'python': ', hydraulic plant on the Python model (numba is not installed)'}
         self.get_logger().info(
             f"mechanism '{self.mechanism.name}', {values['rate_hz']} Hz, "
-            f"time_scale {values['time_scale']:g}")
+            f"time_scale {values['time_scale']:g}{plant[self.solver.plant_model]}")
 
     # ------------------------------------------------------------------
     # Parameters.  rclpy calls the validation once per parameter for
