@@ -104,12 +104,17 @@ fi
 # numba's cache of the compiled hydraulic co-simulation (hydraulics/kernel.py and
 # stiff.py, the node's plant with them): compiled here once, about 30 s, whenever the
 # hydraulics sources change or the cache is missing, so that no test, `cycle` or
-# hydraulic tick of the node waits for the compiler.
+# hydraulic tick of the node waits for the compiler. numba checks a cached function
+# against its own file only, and freezes the constants it reads from the other
+# hydraulics modules (the valves' cracking pressure, ...): the old cache is removed
+# first, so that it never outlives a change to any of them.
 numba_stamp="$venv/.stamp-numba"
 numba_hash="$( { echo "$pkg_hash"; cat wheel_loader_kinematics/hydraulics/*.py; } | sha)"
-cached=(wheel_loader_kinematics/hydraulics/__pycache__/kernel.*.nbi)
+cache_dir=wheel_loader_kinematics/hydraulics/__pycache__
+cached=("$cache_dir"/kernel.*.nbi)
 if [[ ! -f $numba_stamp || "$(<"$numba_stamp")" != "$numba_hash" || ! -e ${cached[0]} ]]; then
     echo "setup.sh: compiling the hydraulic co-simulation (numba, about 30 s)"
+    rm -f "$cache_dir"/*.nbi "$cache_dir"/*.nbc
     logged "$py" -m wheel_loader_kinematics.hydraulics
     echo "$numba_hash" >"$numba_stamp"
 fi

@@ -314,7 +314,6 @@ def test_a_solver_without_numba_runs_the_plant_on_the_python_model(monkeypatch):
     assert solver.plant_model == 'python'
 
 
-
 @pytest.mark.parametrize('integrator', ['compiled', 'scipy'])
 def test_a_start_that_is_not_finite_is_refused_with_its_name(integrator):
     linkage, circuit = _five_t()
