@@ -25,6 +25,7 @@ from wheel_loader_kinematics.compound import (
     initial_state,
     inverse,
     KinematicsError,
+    lift_arm_crank_angle,
     loop_errors,
     State,
     verify_state,
@@ -833,3 +834,45 @@ def test_numpy_scalars_ints_and_0d_arrays_are_solved_as_floats(mech):
         state = forward(mech, r3, 2.4, 0.01, 0.0)
         assert type(state.theta14) is float and type(state.r3) is float
         assert state == floats
+
+
+def test_lift_arm_crank_angle_is_the_forward_th2_without_the_bucket_loops():
+    from wheel_loader_kinematics.descriptions import load_mechanism
+
+    for mech in (li2015(), load_mechanism('loader_5t')):
+        r3 = np.linspace(mech.r3_min, mech.r3_max, 41)
+        compared = 0
+        for r8 in np.linspace(mech.r8_min, mech.r8_max, 7):
+            ok = compound.closes(mech, r3, np.full_like(r3, r8))  # where forward is defined
+            if ok.any():
+                np.testing.assert_array_equal(lift_arm_crank_angle(mech, r3[ok]),
+                                              forward(mech, r3[ok], r8).theta2)
+                compared += int(ok.sum())
+        assert compared > 100
+        one = lift_arm_crank_angle(mech, float(r3[7]))
+        assert type(one) is float and one == float(lift_arm_crank_angle(mech, r3)[7])
+        for bad, reason in ((mech.r3_max + 1e-6, 'lift_out_of_stroke'),
+                            (mech.r3_min - 1e-6, 'lift_out_of_stroke'),
+                            (float('nan'), 'not_finite')):
+            with pytest.raises(KinematicsError) as info:
+                lift_arm_crank_angle(mech, bad)
+            assert info.value.reason == reason
+        with pytest.raises(KinematicsError) as info:
+            lift_arm_crank_angle(mech, np.array([mech.r3_min, np.inf]))
+        assert info.value.reason == 'not_finite' and info.value.index == 1
+
+
+def test_lift_arm_crank_angle_is_defined_where_the_bucket_loops_cannot_close():
+    replace = dataclasses.replace
+    mech = li2015()
+    # A bucket linkage that cannot close anywhere (a link far too short): forward fails in
+    # loop 2 or 3 at every r8, the lift arm's angle is still that of loop 1.
+    broken = replace(mech, r13=0.01)
+    r3 = 0.5 * (mech.r3_min + mech.r3_max)
+    with pytest.raises(KinematicsError):
+        forward(broken, r3, 0.5 * (mech.r8_min + mech.r8_max))
+    assert lift_arm_crank_angle(broken, r3) == lift_arm_crank_angle(mech, r3)
+    # Loop 1 itself open: a crank too short for the cylinder.
+    with pytest.raises(KinematicsError) as info:
+        lift_arm_crank_angle(replace(mech, r2=0.01), r3)
+    assert info.value.reason == 'loop1_open'

@@ -54,6 +54,7 @@ __all__ = [
     'forward',
     'initial_state',
     'inverse',
+    'lift_arm_crank_angle',
     'loop_errors',
     'track_forward',
     'verify_state',
@@ -501,6 +502,32 @@ def forward(mech: Mechanism, r3: Any, r8: Any, r3_dot: Any = 0.0, r8_dot: Any = 
     if floats:
         return _one_pose(_forward, mech, *args, *signs)
     return _chunked(_forward, mech, *args, *signs)
+
+
+def lift_arm_crank_angle(mech: Mechanism, r3: Any, *, branch: Branch | None = None) -> Any:
+    """
+    Lift-arm crank angle th2 at lift-cylinder lengths r3: loop 1 alone (Eqs. 4-5).
+
+    The th2 of :func:`forward` at any bucket-cylinder length (loop 1 does
+    not involve r8), found without solving loops 2 and 3: it is defined
+    wherever the lift cylinder reaches the crank, whether or not the bucket
+    loops close at some reference r8.  On the ``lift`` branch of ``branch``
+    (default: the initial configuration's).  Floats in, a float out; arrays
+    in, an array out.  Raises :class:`KinematicsError` as :func:`forward`
+    does: a length that is not finite, outside the lift stroke, or one at
+    which loop 1 cannot close.
+    """
+    value = _as_input(r3)
+    _check_finite(('r3',), (value,))
+    bad = (value < mech.r3_min - 1e-12) | (value > mech.r3_max + 1e-12)
+    if np.any(bad):
+        _fail_where(bad, 'lift_out_of_stroke', f'lift cylinder length r3 outside its stroke '
+                    f'[{mech.r3_min:g}, {mech.r3_max:g}] m')
+    m = xp(value)
+    b = mech.branch if branch is None else branch
+    th2, _, cos1, _, _, _, _ = _lift_positions(mech, m, value, b.lift)
+    _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
+    return th2
 
 
 def closes(mech: Mechanism, r3: Any, r8: Any, *, branch: Branch | None = None) -> np.ndarray:

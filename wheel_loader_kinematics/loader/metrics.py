@@ -55,6 +55,7 @@ from wheel_loader_kinematics.compound import (
     forward,
     inverse,
     KinematicsError,
+    lift_arm_crank_angle,
     State,
     track_forward,
 )
@@ -111,10 +112,8 @@ def pose_at(linkage: Linkage, theta2: Any, floor_angle: Any, check_stroke: bool 
 
 
 def _theta2_of_r3(linkage: Linkage, r3: float) -> float:
-    """Lift-arm angle th2 at a lift-cylinder length (loop 1, the mechanism's branch)."""
-    m = linkage.mechanism
-    return float(forward(m, r3, m.initial.r8 if m.r8_min <= m.initial.r8 <= m.r8_max
-                         else 0.5 * (m.r8_min + m.r8_max)).theta2)
+    """Lift-arm angle th2 at a lift-cylinder length (loop 1 alone, the mechanism's branch)."""
+    return float(lift_arm_crank_angle(linkage.mechanism, float(r3)))
 
 
 def lift_sweep(linkage: Linkage, r8: float, samples: int = 81) -> State:
