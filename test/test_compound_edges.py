@@ -851,12 +851,28 @@ def test_lift_arm_crank_angle_is_the_forward_th2_without_the_bucket_loops():
         assert compared > 100
         one = lift_arm_crank_angle(mech, float(r3[7]))
         assert type(one) is float and one == float(lift_arm_crank_angle(mech, r3)[7])
-        for bad, reason in ((mech.r3_max + 1e-6, 'lift_out_of_stroke'),
-                            (mech.r3_min - 1e-6, 'lift_out_of_stroke'),
-                            (float('nan'), 'not_finite')):
+        for bad, reason, text in (
+                (mech.r3_max + 1e-6, 'lift_out_of_stroke',
+                 f'lift cylinder length r3 outside its stroke [{mech.r3_min:g}, '
+                 f'{mech.r3_max:g}] m'),
+                (mech.r3_min - 1e-6, 'lift_out_of_stroke', None),
+                (float('nan'), 'not_finite', 'r3 is not finite: nan')):
             with pytest.raises(KinematicsError) as info:
                 lift_arm_crank_angle(mech, bad)
             assert info.value.reason == reason
+            assert text is None or str(info.value) == text
+        # The stroke ends are taken to within 1e-12 m, as forward takes them.
+        for end in (mech.r3_min - 1e-12, mech.r3_max + 1e-12):
+            assert math.isfinite(lift_arm_crank_angle(mech, end))
+        # The other lift branch: forward's th2 on it (within a half turn of the layout's).
+        other = dataclasses.replace(mech.branch, lift=-mech.branch.lift)
+        mid, r8 = 0.5 * (mech.r3_min + mech.r3_max), 0.5 * (mech.r8_min + mech.r8_max)
+        if compound.closes(mech, mid, r8, branch=other):
+            assert lift_arm_crank_angle(mech, mid, branch=other) == float(
+                forward(mech, mid, r8, branch=other).theta2)
+        flipped = lift_arm_crank_angle(mech, mid, branch=other)
+        assert abs(flipped - lift_arm_crank_angle(mech, mid)) > 0.1
+        assert abs(flipped - mech.initial.theta2) <= math.pi
         with pytest.raises(KinematicsError) as info:
             lift_arm_crank_angle(mech, np.array([mech.r3_min, np.inf]))
         assert info.value.reason == 'not_finite' and info.value.index == 1
@@ -876,3 +892,5 @@ def test_lift_arm_crank_angle_is_defined_where_the_bucket_loops_cannot_close():
     with pytest.raises(KinematicsError) as info:
         lift_arm_crank_angle(replace(mech, r2=0.01), r3)
     assert info.value.reason == 'loop1_open'
+    assert str(info.value) == ('loop 1 cannot close: the lift cylinder cannot reach the '
+                               'lift-arm crank')

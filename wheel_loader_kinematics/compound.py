@@ -527,7 +527,7 @@ def lift_arm_crank_angle(mech: Mechanism, r3: Any, *, branch: Branch | None = No
     b = mech.branch if branch is None else branch
     th2, _, cos1, _, _, _, _ = _lift_positions(mech, m, value, b.lift)
     _check_dyad(m, cos1, 1, 'the lift cylinder cannot reach the lift-arm crank')
-    return th2
+    return _near(m, th2, mech.initial.theta2)  # within a half turn of the layout, as forward
 
 
 def closes(mech: Mechanism, r3: Any, r8: Any, *, branch: Branch | None = None) -> np.ndarray:
