@@ -54,7 +54,7 @@ import time
 from typing import Any
 
 import numpy as np
-from wheel_loader_kinematics.compound import forward, inverse, KinematicsError
+from wheel_loader_kinematics.compound import forward, KinematicsError
 from wheel_loader_kinematics.hydraulics.circuit import Circuit, load_circuit
 from wheel_loader_kinematics.hydraulics.coupling import (
     ENERGY_TERMS,
@@ -114,11 +114,6 @@ class CycleResult:
         return out
 
 
-def _lengths(linkage: Linkage, y: np.ndarray) -> tuple[float, float]:
-    s = inverse(linkage.mechanism, float(y[0]), float(y[1]), check_stroke=False)
-    return float(s.r3), float(s.r8)
-
-
 def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, *,
               rtol: float = 3e-7, integrator: str = 'auto') -> CycleResult:
     """
@@ -161,7 +156,7 @@ def run_cycle(linkage: Linkage, circuit: Circuit, payload: float | None = None, 
         runs[name] = run
         times[name] = run.events[0]
         y = run.y[-1]
-        if abs(_lengths(linkage, y)[k] - target) > 1e-4:  # ended by the stall event
+        if abs(reached(0.0, y)) > 1e-4:  # ended by the stall event
             stalled.append(name)
     wall = time.perf_counter() - began
     stroke = float(runs['raise'].state.r3[-1] - runs['raise'].state.r3[0])

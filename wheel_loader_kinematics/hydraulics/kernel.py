@@ -57,7 +57,7 @@ from wheel_loader_kinematics.loader.dynamics import (
 from wheel_loader_kinematics.loader.hinge import Linkage
 
 __all__ = ['BODIES', 'equations_of_motion', 'events', 'flatten', 'frozen_jacobian',
-           'frozen_rates', 'lengths', 'linkage_terms', 'Parameters', 'parameters',
+           'frozen_rates', 'linkage_terms', 'Parameters', 'parameters',
            'plant_events', 'plant_rates', 'rates', 'SIZE']
 
 #: Bodies in the order of the compiled arrays: the eight of BODY_FRAMES, then the payload.
@@ -369,13 +369,6 @@ def _body(frame: tuple[float, ...], u: float, v: float) -> tuple[float, ...]:
     rx, rz = c * u - s * v, s * u + c * v
     return (frame[0] + rx, frame[1] + rz, frame[2] - w * rz, frame[3] + w * rx,
             frame[4] - a * rz - w * w * rx, frame[5] + a * rx - w * w * rz)
-
-
-@_jit
-def lengths(p: Parameters, th2: float, th14: float) -> tuple[float, float]:
-    """Return r3 and r8, the cylinder lengths at (th2, th14), m."""
-    x = _pose(p, th2, th14)
-    return x[0], x[1]
 
 
 @_jit
