@@ -38,6 +38,7 @@ from wheel_loader_kinematics.compound import (
     forward,
     inverse,
     KinematicsError,
+    lift_arm_crank_angle,
     State,
 )
 from wheel_loader_kinematics.loader.geometry import (
@@ -398,11 +399,6 @@ def theta2_at_pin_height(batch: Linkage, z: Any) -> tuple[np.ndarray, np.ndarray
     return np.where(np.abs(cands[0] - ref) <= np.abs(cands[1] - ref), *cands), ok
 
 
-def _r8_reference(m: Mechanism) -> np.ndarray:
-    inside = (m.r8_min <= m.initial.r8) & (m.initial.r8 <= m.r8_max)
-    return np.where(inside, m.initial.r8, 0.5 * (m.r8_min + m.r8_max))
-
-
 def _floor_extremes(batch: Linkage, r3: np.ndarray) -> dict[str, np.ndarray]:
     """Smallest and largest floor angle over the bucket stroke at (N, 1) lift lengths."""
     m = batch.mechanism
@@ -532,11 +528,9 @@ def batch_metrics(batch: Linkage, paths: Sequence[str]) -> dict[str, np.ndarray]
     sections = {p.split('.')[0] for p in paths}
     out: dict[str, np.ndarray] = {}
     sweeps: _Sweeps = {}
-    r8ref = _r8_reference(m)
-    th2_lo = np.asarray(_solve(lambda: forward(m, m.r3_min, r8ref, rates=False),
-                               (n, 1)).theta2)
-    th2_hi = np.asarray(_solve(lambda: forward(m, m.r3_max, r8ref, rates=False),
-                               (n, 1)).theta2)
+    # The lift arm's range from loop 1 alone, as metrics._theta2_of_r3 takes it.
+    th2_lo = np.asarray(_solve(lambda: lift_arm_crank_angle(m, m.r3_min), (n, 1)))
+    th2_hi = np.asarray(_solve(lambda: lift_arm_crank_angle(m, m.r3_max), (n, 1)))
     low = _solve(lambda: pose_at(batch, th2_lo, np.zeros_like(th2_lo)), (n, 1))
     if 'lift_arm' in sections:
         high = _solve(lambda: pose_at(batch, th2_hi, np.zeros_like(th2_hi)), (n, 1))

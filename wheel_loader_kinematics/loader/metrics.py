@@ -60,6 +60,7 @@ from wheel_loader_kinematics.compound import (
     track_forward,
 )
 from wheel_loader_kinematics.loader.geometry import (
+    _arm_geometry,
     bucket_angle,
     bucket_point,
     lift_arm_angle,
@@ -381,9 +382,8 @@ def rollback_at_ground(mech_or_linkage: Mechanism | Linkage, samples: int = 41
 
     # Lowering the arm: from the stroke end with the higher bucket pivot to the lower one.
     ends = (m.r3_min, m.r3_max)
-    pivot = [float(pin_positions(linkage, forward(m, v, m.initial.r8 if m.r8_min <= m.initial.r8
-                                                  <= m.r8_max else m.r8_max))['O5'][1])
-             for v in ends]
+    rho, gamma = _arm_geometry(linkage)  # O5 = A + rho e^(i (th2 + gamma)): loop 1 alone
+    pivot = [linkage.origin[1] + rho * math.sin(_theta2_of_r3(linkage, v) + gamma) for v in ends]
     top, bottom = (ends[1], ends[0]) if pivot[1] >= pivot[0] else ends
     grid = np.linspace(top, bottom, samples)
     # The scan takes the grid's rollback; the root and the result the refined one.
@@ -555,7 +555,6 @@ def design_metrics(mech_or_linkage: Mechanism | Linkage, *, samples: int = 81,
 
 def _theta2_at_pin_height(linkage: Linkage, z: float) -> float | None:
     """Lift-arm angle at which the bucket pivot O5 is at height z (machine frame)."""
-    from wheel_loader_kinematics.loader.geometry import _arm_geometry
     rho, gamma = _arm_geometry(linkage)
     s = (z - linkage.origin[1]) / rho
     if abs(s) > 1.0:
