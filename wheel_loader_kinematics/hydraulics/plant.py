@@ -192,6 +192,11 @@ class Plant:
         if compiled is None:
             compiled = coupling.compiled_available()
         self.compiled = bool(compiled)
+        self._kernel: Any = None  # the compiled module, imported once (it needs numba)
+        if self.compiled:
+            from wheel_loader_kinematics.hydraulics import kernel
+
+            self._kernel = kernel
         self._flat: np.ndarray | None = None
         if not (math.isfinite(max_step) and max_step > 0.0):
             raise ValueError(f'max_step must be a positive number of s, got {max_step!r}')
@@ -260,8 +265,7 @@ class Plant:
     def _parameters(self) -> np.ndarray:
         """Return the compiled kernel's flat parameters (kept until circuit or payload change)."""
         if self._flat is None:
-            from wheel_loader_kinematics.hydraulics import kernel
-
+            kernel = self._kernel
             self._flat = kernel.flatten(kernel.parameters(self.linkage, self.circuit,
                                                           self.payload, self.g),
                                         np.zeros((0, 3)))
@@ -271,10 +275,8 @@ class Plant:
         """Solve the closed-form kinematics and equations of motion at y (plain floats)."""
         self.evaluations += 1
         if self.compiled:
-            from wheel_loader_kinematics.hydraulics import kernel
-
-            t = kernel.linkage_terms(np.ascontiguousarray(y[:4], dtype=float),
-                                     self._parameters())
+            t = self._kernel.linkage_terms(np.ascontiguousarray(y[:4], dtype=float),
+                                           self._parameters())
             m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8 = (float(v) for v in t[:11])
             return _Frozen(float(y[0]), float(y[1]), r3, r8, ((j11, j12), (j21, j22)),
                            ((m11, m12), (m12, m22)), (h1, h2), t,
@@ -309,11 +311,9 @@ class Plant:
            ) -> tuple[np.ndarray, np.ndarray]:
         """Rates (14,) and powers (9,) at one state with the linkage's terms of ``geo``."""
         if geo.terms is not None:
-            from wheel_loader_kinematics.hydraulics import kernel
-
             self.circuit_evaluations += 1
-            out = kernel.frozen_rates(np.ascontiguousarray(y, dtype=float), u[0], u[1],
-                                      geo.terms, self._parameters(), geo.theta)
+            out = self._kernel.frozen_rates(np.ascontiguousarray(y, dtype=float), u[0], u[1],
+                                            geo.terms, self._parameters(), geo.theta)
             return out[:_N], out[_N:]
         res = self._circuit([float(v) for v in y], u, geo)
         return (np.array([float(v) for v in res['rates']]),
@@ -328,11 +328,10 @@ class Plant:
         """
         self.jacobians += 1
         if geo.terms is not None:
-            from wheel_loader_kinematics.hydraulics import kernel
-
             self.circuit_evaluations += 1  # as the Python path's one vectorised call
-            return kernel.frozen_jacobian(np.ascontiguousarray(y, dtype=float), u[0], u[1],
-                                          geo.terms, self._parameters(), _DELTA, geo.theta)
+            return self._kernel.frozen_jacobian(np.ascontiguousarray(y, dtype=float), u[0],
+                                                u[1], geo.terms, self._parameters(), _DELTA,
+                                                geo.theta)
         columns = np.repeat(y[:, None], _N + 1, axis=1)
         columns[np.arange(_N), np.arange(1, _N + 1)] += _DELTA
         res = self._circuit(columns, u, geo)
