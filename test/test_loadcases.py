@@ -75,8 +75,12 @@ def _balance(forces):
     return math.hypot(fx, fz) / scale, abs(moment) / (scale * lever)
 
 
-def _bodies(variant, point, at, weights):
-    """Return the forces on each body: (point, force) pairs, pins signed as the manual says."""
+def _bodies(variant, point, at, weights, on_arm=False):
+    """
+    Return the forces on each body: (point, force) pairs, pins signed as the manual says.
+
+    ``on_arm``: the bucket cylinder is based on the lift arm, so D acts on the arm.
+    """
     p = {k: _vec(variant['pins'][k]) for k in PINS}
 
     def w(name):
@@ -92,7 +96,8 @@ def _bodies(variant, point, at, weights):
         'bellcrank': [(at['E'], p['E']), (at['G'], p['G']), (at['F'], p['F'])]
         + w('bellcrank'),
         'lift_arm': [(at['A'], p['A']), (at['C'], p['C']), (at['F'], _neg(p['F'])),
-                     (at['O5'], _neg(p['O5']))] + w('lift_arm'),
+                     (at['O5'], _neg(p['O5']))] + w('lift_arm')
+        + ([(at['D'], _neg(p['D']))] if on_arm else []),
         'lift_cylinder': [(at['B'], p['B']), (at['C'], _neg(p['C']))]
         + w('lift_cylinder_barrel') + w('lift_cylinder_rod'),
         'bucket_cylinder': [(at['D'], p['D']), (at['E'], _neg(p['E']))]
@@ -100,23 +105,27 @@ def _bodies(variant, point, at, weights):
     }
 
 
-def _check_every_body(data, at, weights=None, tol=1e-9):
+def _check_every_body(data, at, weights=None, tol=1e-9, on_arm=False):
     variant_key = 'without_weights' if weights is None else 'with_weights'
     checked = 0
     for name in CASES:
         case = data['cases'][name]
         variant = case[variant_key]
-        for body, forces in _bodies(variant, case['point'], at, weights).items():
+        for body, forces in _bodies(variant, case['point'], at, weights, on_arm).items():
             force_residual, moment_residual = _balance(forces)
             assert force_residual < tol, (name, variant_key, body, 'forces')
             assert moment_residual < tol, (name, variant_key, body, 'moments')
             checked += 1
-        # The whole front end: what it puts on the front frame (at A, B, D) is the load.
-        total = [variant['force'][0], variant['force'][1]]
-        for mass, _ in (weights or {}).values():
-            total[1] -= mass * G
-        assert variant['frame_load'] == pytest.approx(total, rel=1e-9, abs=1e-6)
+        _check_frame_load(variant, weights)
     assert checked == 18
+
+
+def _check_frame_load(variant, weights=None):
+    """Check the whole front end: it puts the load and the weights on the front frame."""
+    total = [variant['force'][0], variant['force'][1]]
+    for mass, _ in (weights or {}).values():
+        total[1] -= mass * G
+    assert variant['frame_load'] == pytest.approx(total, rel=1e-9, abs=1e-6)
 
 
 def test_the_dig_pose_is_loader_5t_layout_and_in_the_strokes(loader, spec):
@@ -261,6 +270,27 @@ def test_li2015_with_the_loads_given_balances_every_body(capsys):
     status, out, _ = _run(capsys, 'li2015', '--machine-mass', '16000', '--breakout-force',
                           '150000')
     assert status == 0 and 'not checked' in out and 'n/a' in out
+
+
+def test_a_bucket_cylinder_on_the_lift_arm_loads_the_frame_at_a_and_b(capsys, tmp_path):
+    """With D on the lift arm the frame carries A and B only, and still the whole load."""
+    from test_hinge import arm_based_description
+    description = arm_based_description()
+    path = tmp_path / 'arm_based.yaml'
+    path.write_text(yaml.safe_dump(description), encoding='utf-8')
+    data = _json(capsys, str(path))
+    linkage = load_linkage(str(path))
+    state = inverse(linkage.mechanism, data['pose']['theta2'], data['pose']['theta14'],
+                    check_stroke=False)
+    at = {k: (float(v[0]), float(v[1])) for k, v in pin_positions(linkage, state).items()}
+    _check_every_body(data, at, on_arm=True)
+    weights = {name: (body['mass'], tuple(body['com']))
+               for name, body in description['bodies'].items()}
+    for name in CASES:
+        _check_frame_load(data['cases'][name]['with_weights'], weights)
+    # D is a pin of the lift arm: counted on the frame, the load would be off by its force.
+    plain = data['cases']['breakout']['without_weights']
+    assert math.hypot(*_vec(plain['pins']['D'])) > 1e4
 
 
 def _key_paths(value, prefix=''):

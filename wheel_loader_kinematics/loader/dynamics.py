@@ -362,8 +362,34 @@ _ON_BODY: dict[str, tuple[tuple[str, int], ...]] = {
 }
 
 
+def frame_pins(linkage: Linkage) -> tuple[str, ...]:
+    """
+    Return the pins between the front end and the front frame.
+
+    A (lift arm), B (lift cylinders) and D (bucket cylinder); A and B only
+    when the bucket cylinder is based on the lift arm, which then carries D.
+    """
+    return ('A', 'B') if linkage.bucket_cylinder_base == 'lift_arm' else ('A', 'B', 'D')
+
+
+class PinLoads:
+    """What a set of pin forces ``pins`` with its ``frame_pins`` gives (a mixin)."""
+
+    pins: dict[str, Pair]
+    frame_pins: tuple[str, ...]
+
+    def magnitudes(self) -> dict[str, Any]:
+        """Return each pin force's magnitude (N), the total over parallel members."""
+        return {k: np.hypot(v[0], v[1]) for k, v in self.pins.items()}
+
+    def frame_load(self) -> Pair:
+        """Return the total force the front end puts on the front frame (``frame_pins``)."""
+        return (-sum(self.pins[k][0] for k in self.frame_pins),
+                -sum(self.pins[k][1] for k in self.frame_pins))
+
+
 @dataclass(frozen=True)
-class DynamicPinForces:
+class DynamicPinForces(PinLoads):
     """
     Pin forces (N) with weights and inertia; the naming of statics.PinForces.
 
@@ -387,15 +413,6 @@ class DynamicPinForces:
     transverse: dict[str, Any]
     moment: dict[str, Any]
     frame_pins: tuple[str, ...] = ('A', 'B', 'D')
-
-    def magnitudes(self) -> dict[str, Any]:
-        """Return each pin force's magnitude (N)."""
-        return {k: np.hypot(v[0], v[1]) for k, v in self.pins.items()}
-
-    def frame_load(self) -> Pair:
-        """Return the total force the front end puts on the front frame (``frame_pins``)."""
-        return (-sum(self.pins[k][0] for k in self.frame_pins),
-                -sum(self.pins[k][1] for k in self.frame_pins))
 
 
 def pin_forces_dynamic(linkage: Linkage, state: State,
@@ -479,7 +496,7 @@ def pin_forces_dynamic(linkage: Linkage, state: State,
         lift_force=out(x[:, 18]), bucket_force=out(x[:, 21]),
         transverse={'lift_cylinder': out(x[:, 19]), 'bucket_cylinder': out(x[:, 22])},
         moment={'lift_cylinder': out(x[:, 20]), 'bucket_cylinder': out(x[:, 23])},
-        frame_pins=('A', 'B') if on_arm else ('A', 'B', 'D'))
+        frame_pins=frame_pins(linkage))
 
 
 def _bucket_loads(linkage: Linkage, state: State, motions: dict[str, _Motion],

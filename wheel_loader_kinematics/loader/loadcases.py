@@ -366,7 +366,7 @@ def _variant(force: Pair, forces: PinForces | DynamicPinForces, check: CylinderC
         magnitude = math.hypot(fx, fz)
         pins[name] = {'x': fx, 'z': fz, 'magnitude': magnitude,
                       'per_pin': magnitude / counts[name]}
-    frame = [-sum(pins[k]['x'] for k in 'ABD'), -sum(pins[k]['z'] for k in 'ABD')]
+    frame = [float(v) for v in forces.frame_load()]
     return {'force': [float(force[0]), float(force[1])],
             'lift_force': check.lift_force, 'bucket_force': check.bucket_force,
             'lift_pressure': check.lift_pressure, 'bucket_pressure': check.bucket_pressure,

@@ -39,8 +39,10 @@ import numpy as np
 from wheel_loader_kinematics.kinematics.compound import inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
     DynamicPinForces,
+    frame_pins,
     inverse_dynamics,
     pin_forces_dynamic,
+    PinLoads,
 )
 from wheel_loader_kinematics.loader.geometry import (
     bucket_point,
@@ -167,7 +169,7 @@ def virtual_power(linkage: Linkage, state: State, force: Pair,
 
 
 @dataclass(frozen=True)
-class PinForces:
+class PinForces(PinLoads):
     """
     Pin and cylinder forces of one load case (N), with the equilibrium residuals.
 
@@ -185,7 +187,9 @@ class PinForces:
     ``lift_force``/``bucket_force`` are the cylinders' total forces (+ push),
     ``link_force`` the link's (+ tension).  ``residuals[body]`` is
     (abs(sum of forces), abs(sum of moments)) divided by the largest force (and
-    that times the largest lever) acting on the body.
+    that times the largest lever) acting on the body.  ``frame_pins``: the
+    pins between the front end and the front frame (A, B and D; A and B when
+    the bucket cylinder is based on the lift arm).
     """
 
     pins: dict[str, Pair]
@@ -193,10 +197,7 @@ class PinForces:
     bucket_force: Any
     link_force: Any
     residuals: dict[str, tuple[Any, Any]]
-
-    def magnitudes(self) -> dict[str, Any]:
-        """Return each pin force's magnitude (N), the total over parallel members."""
-        return {k: np.hypot(v[0], v[1]) for k, v in self.pins.items()}
+    frame_pins: tuple[str, ...] = ('A', 'B', 'D')
 
     def per_pin(self, counts: dict[str, int]) -> dict[str, Any]:
         """Return the force magnitude on one pin (N): the total / the pins sharing it."""
@@ -275,7 +276,8 @@ def pin_forces(linkage: Linkage, state: State, force: Pair,
     return PinForces(
         pins={'A': r_a, 'B': f_c, 'C': f_c, 'D': f_e, 'E': f_e, 'F': r_f, 'G': f_g, 'H': f_h,
               'O5': r_o5},
-        lift_force=f3, bucket_force=f8, link_force=s, residuals=residuals)
+        lift_force=f3, bucket_force=f8, link_force=s, residuals=residuals,
+        frame_pins=frame_pins(linkage))
 
 
 def lift_capacity(linkage: Linkage, state: State,
