@@ -51,7 +51,11 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
 from wheel_loader_kinematics.hydraulics.cylinders import pressure_rate
-from wheel_loader_kinematics.hydraulics.valves import check_valve, orifice, spool_acceleration
+from wheel_loader_kinematics.hydraulics.valves import (
+    check_valve,
+    section_flows,
+    spool_acceleration,
+)
 from wheel_loader_kinematics.kinematics.compound import inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
     energy,
@@ -131,9 +135,6 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     rho, cd, dpl = c.oil_density, c.discharge_coefficient, c.laminar_pressure
     pt = c.tank_pressure
 
-    def q(area: Any, dp: Any) -> Any:
-        return orifice(area, dp, cd, rho, dpl)
-
     def one_way(area: Any, dp: Any) -> Any:
         return check_valve(area, dp, cd, rho, dpl)
 
@@ -143,12 +144,7 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
 
     def section(spool: Any, x: Any, p_in: Any, pa: Any, pb: Any, p_next: Any
                 ) -> tuple[Any, Any, Any, Any, Any]:
-        # One valve section: inlet to A and B through load checks, A and B to
-        # tank, and the inlet on through the open centre to p_next.
-        ext, ret, ctr = spool.openings(x)
-        return (one_way(spool.supply_a * ext, p_in - pa), one_way(spool.supply_b * ret, p_in - pb),
-                q(spool.return_a * ret, pa - pt), q(spool.return_b * ext, pb - pt),
-                q(spool.centre * ctr, p_in - p_next))
+        return section_flows(spool.row(), x, p_in, pa, pb, p_next, pt, cd, rho, dpl)
 
     # Tilt (bucket) section, fed from the supply gallery; its open centre feeds
     # the carry-over passage to the lift section, whose open centre goes to tank.

@@ -71,17 +71,94 @@ dissipated power lambda d v^2.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ['BLASIUS', 'CAVITATION_BAND', 'Chambers', 'line_loss', 'pressure_rate']
+__all__ = ['BLASIUS', 'CAVITATION_BAND', 'Chambers', 'end_stop', 'line_force', 'line_loss',
+           'pressure_rate', 'seal_friction']
 
 #: Pressure band (Pa) above the vapour pressure over which the floor acts.
 CAVITATION_BAND = 1.0e4
 #: Blasius' smooth-pipe friction factor f = BLASIUS Re^(-1/4).
 BLASIUS = 0.3164
+
+# Each law below is written once, for a float, an array or numba's compiled
+# code alike (numpy's ufuncs take all three, without branches on the values):
+# the Python model (coupling) and the compiled one (kernel) call the same
+# functions; :class:`Chambers` gives them its fields.
+
+
+def seal_friction(v: Any, coulomb: float, stribeck: float, stribeck_velocity: float,
+                  viscous: float, friction_velocity: float) -> Any:
+    """
+    Return the seals' force (N) opposing a length rate v (m/s): the Stribeck curve.
+
+    F_f = tanh(v / v_w) (F_c + (F_s - F_c) exp(-(v / v_st)^2)) + sigma_2 v
+    (Tran, Hafizah and Yanada 2012: the module's docstring), with
+    ``stribeck`` = F_s - F_c.
+    """
+    s = v / stribeck_velocity
+    return np.tanh(v / friction_velocity) * (coulomb + stribeck * np.exp(-s * s)) + viscous * v
+
+
+def end_stop(r: Any, v: Any, r_min: float, r_max: float, stiffness: float,
+             damping: float) -> tuple[Any, Any, Any]:
+    """
+    End-stop force (N, + pushes the pins apart), elastic energy (J) and dissipation (W).
+
+    Zero within the stroke; beyond an end, the Hunt-Crossley contact F = k d
+    + lambda d d' pushing back (d the penetration, d' its rate).
+    """
+    over, under = np.maximum(r - r_max, 0.0), np.maximum(r_min - r, 0.0)
+    force = -over * (stiffness + damping * v) + under * (stiffness - damping * v)
+    return (force, 0.5 * stiffness * (over * over + under * under),
+            damping * (over + under) * v * v)
+
+
+def line_loss(q: Any, length: float, bore: float, fittings: float, density: float,
+              viscosity: float) -> Any:
+    """
+    Pressure drop (Pa, the sign of q) of flow q (m^3/s) through a line of length and bore (m).
+
+    sign(q) sqrt(dp_lam^2 + dp_turb^2): Hagen-Poiseuille dp_lam = 128 mu L
+    Q / (pi d^4) and Darcy-Weisbach with Blasius' f = 0.3164 Re^(-1/4)
+    and the fittings' resistance coefficients K, dp_turb = (f L / d + K)
+    rho u abs(u) / 2 (the module's docstring); ``viscosity`` nu is
+    kinematic (m^2/s, mu = rho nu).
+    """
+    u = q / (0.25 * np.pi * bore * bore)
+    laminar = 32.0 * density * viscosity * length / (bore * bore) * u
+    k = 0.5 * BLASIUS * (viscosity / bore) ** 0.25 * density * length / bore
+    fit = 0.5 * fittings * density
+    speed = np.abs(u)
+    turbulent = (k * speed ** 0.75 + fit * speed) * u
+    return np.copysign(np.sqrt(laminar * laminar + turbulent * turbulent), u)
+
+
+def line_force(v: Any, piston_area: float, annulus_area: float, length: float, bore: float,
+               fittings: float, count: float, density: float, viscosity: float
+               ) -> tuple[Any, Any]:
+    """
+    Return the lines' force on the pistons (N, opposing v) and their dissipation (W).
+
+    ``count`` equal lines in parallel on each port, each passing 1 / n of
+    the set's flow: dp(A_a v / n) A_a + dp(A_b v / n) A_b of
+    :func:`line_loss` (``viscosity`` kinematic, m^2/s; the areas the
+    set's), and its power, that force times v (>= 0).
+    """
+    dpa = line_loss(piston_area * v / count, length, bore, fittings, density, viscosity)
+    dpb = line_loss(annulus_area * v / count, length, bore, fittings, density, viscosity)
+    force = dpa * piston_area + dpb * annulus_area
+    return force, force * v
+
+
+def pressure_rate(p: Any, volume: Any, net_flow: Any, bulk_modulus: float,
+                  vapour_pressure: float) -> Any:
+    """dp/dt = beta / V Q_net, a falling pressure floored at the vapour pressure."""
+    floor = np.minimum(np.maximum((p - vapour_pressure) / CAVITATION_BAND, 0.0), 1.0)
+    # floor where the flow is negative, 1 where it is not (0 <= floor <= 1)
+    return bulk_modulus / volume * net_flow * np.maximum(floor, 1.0 * (net_flow >= 0.0))
 
 
 @dataclass(frozen=True)
@@ -120,77 +197,17 @@ class Chambers:
     line_count: float = 1.0
 
     def friction(self, v: Any) -> Any:
-        """Return the seals' force (N) opposing a length rate v (m/s): the Stribeck curve."""
-        tanh, exp = (math.tanh, math.exp) if type(v) is float else (np.tanh, np.exp)
-        s = v / self.stribeck_velocity
-        return tanh(v / self.friction_velocity) * (
-            self.coulomb_friction + self.stribeck_friction * exp(-s * s)) \
-            + self.viscous_friction * v
+        """Return the seals' force (N) opposing a length rate v (m/s): :func:`seal_friction`."""
+        return seal_friction(v, self.coulomb_friction, self.stribeck_friction,
+                             self.stribeck_velocity, self.viscous_friction,
+                             self.friction_velocity)
 
     def line_force(self, v: Any, piston_area: float, annulus_area: float, density: float,
                    viscosity: float) -> tuple[Any, Any]:
-        """
-        Return the lines' force on the pistons (N, opposing v) and their dissipation (W).
-
-        ``line_count`` equal lines in parallel on each port, each passing
-        1 / n of the set's flow: dp(A_a v / n) A_a + dp(A_b v / n) A_b of
-        :func:`line_loss` (``viscosity`` kinematic, m^2/s; the areas the
-        set's), and its power, that force times v (>= 0).
-        """
-        n = self.line_count
-        dpa = line_loss(piston_area * v / n, self.line_length, self.line_bore,
-                        self.line_fittings, density, viscosity)
-        dpb = line_loss(annulus_area * v / n, self.line_length, self.line_bore,
-                        self.line_fittings, density, viscosity)
-        force = dpa * piston_area + dpb * annulus_area
-        return force, force * v
+        """Return the lines' force (N, opposing v) and dissipation (W): :func:`line_force`."""
+        return line_force(v, piston_area, annulus_area, self.line_length, self.line_bore,
+                          self.line_fittings, self.line_count, density, viscosity)
 
     def stop(self, r: Any, v: Any, r_min: float, r_max: float) -> tuple[Any, Any, Any]:
-        """
-        End-stop force (N, + pushes the pins apart), elastic energy (J) and dissipation (W).
-
-        Zero within the stroke; beyond an end, F = k d + lambda d d' pushing
-        back (d the penetration, d' its rate).
-        """
-        if type(r) is float:
-            over, under = max(r - r_max, 0.0), max(r_min - r, 0.0)
-        else:
-            over = np.maximum(r - r_max, 0.0)
-            under = np.maximum(r_min - r, 0.0)
-        k, lam = self.stop_stiffness, self.stop_damping
-        force = -over * (k + lam * v) + under * (k - lam * v)
-        elastic = 0.5 * k * (over * over + under * under)
-        dissipation = lam * (over + under) * v * v
-        return force, elastic, dissipation
-
-
-def line_loss(q: Any, length: float, bore: float, fittings: float, density: float,
-              viscosity: float) -> Any:
-    """
-    Pressure drop (Pa, the sign of q) of flow q (m^3/s) through a line of length and bore (m).
-
-    sign(q) sqrt(dp_lam^2 + dp_turb^2): Hagen-Poiseuille dp_lam = 128 mu L
-    Q / (pi d^4) and Darcy-Weisbach with Blasius' f = 0.3164 Re^(-1/4)
-    and the fittings' resistance coefficients K, dp_turb = (f L / d + K)
-    rho u abs(u) / 2 (the module's docstring); ``viscosity`` nu is
-    kinematic (m^2/s, mu = rho nu).
-    """
-    u = q / (0.25 * math.pi * bore * bore)
-    laminar = 32.0 * density * viscosity * length / (bore * bore) * u
-    k = 0.5 * BLASIUS * (viscosity / bore) ** 0.25 * density * length / bore
-    fit = 0.5 * fittings * density
-    if type(u) is float:
-        turbulent = (k * abs(u) ** 0.75 + fit * abs(u)) * u
-        return math.copysign(math.sqrt(laminar * laminar + turbulent * turbulent), u)
-    turbulent = (k * np.abs(u) ** 0.75 + fit * np.abs(u)) * u
-    return np.copysign(np.sqrt(laminar * laminar + turbulent * turbulent), u)
-
-
-def pressure_rate(p: Any, volume: Any, net_flow: Any, bulk_modulus: float,
-                  vapour_pressure: float) -> Any:
-    """dp/dt = beta / V Q_net, a falling pressure floored at the vapour pressure."""
-    if type(p) is float and type(net_flow) is float:
-        floor = min(max((p - vapour_pressure) / CAVITATION_BAND, 0.0), 1.0)
-        return bulk_modulus / volume * net_flow * (floor if net_flow < 0.0 else 1.0)
-    floor = np.clip((p - vapour_pressure) / CAVITATION_BAND, 0.0, 1.0)
-    return bulk_modulus / volume * net_flow * np.where(net_flow < 0.0, floor, 1.0)
+        """Return the end stop's force (N), elastic energy (J) and dissipation (W)."""
+        return end_stop(r, v, r_min, r_max, self.stop_stiffness, self.stop_damping)

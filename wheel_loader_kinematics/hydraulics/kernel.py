@@ -25,7 +25,10 @@ us for the Python model.
   relief valves, main relief, chambers with the cavitation floor,
   seal friction (the Stribeck curve), the lines' losses and end stops,
   the spools' second-order dynamics, and the power of every loss for the
-  energy accumulators.
+  energy accumulators.  Each of those laws is written once, in
+  :mod:`.valves`, :mod:`.pump` and :mod:`.cylinders`, on numpy's ufuncs,
+  and compiled here from the same function (:data:`LAWS`); this module
+  composes them for one state.
 
 :func:`parameters` packs a Linkage, Circuit and payload into the tuple
 the compiled functions read, :func:`flatten` into one float64 array with
@@ -44,11 +47,24 @@ import math
 from typing import Any, NamedTuple
 
 import numba
+from numba.extending import register_jitable
 import numpy as np
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
-from wheel_loader_kinematics.hydraulics.cylinders import BLASIUS, CAVITATION_BAND
-from wheel_loader_kinematics.hydraulics.pump import CRACKING_BAND
-from wheel_loader_kinematics.hydraulics.valves import CRACKING_PRESSURE
+from wheel_loader_kinematics.hydraulics.cylinders import (
+    end_stop,
+    line_force,
+    line_loss,
+    pressure_rate,
+    seal_friction,
+)
+from wheel_loader_kinematics.hydraulics.pump import relief_flow
+from wheel_loader_kinematics.hydraulics.valves import (
+    check_valve,
+    orifice,
+    section_flows,
+    spool_acceleration,
+    spool_openings,
+)
 from wheel_loader_kinematics.loader.dynamics import (
     BODY_FRAMES,
     body_local,
@@ -122,7 +138,7 @@ class Parameters(NamedTuple):
     supply_volume: float
     carry_over_volume: float
     make_up_area: float
-    spool_omega: float
+    spool_frequency: float
     spool_damping: float
     viscosity: float          # kinematic, m^2/s
     # bodies (BODIES order): mass, inertia, centre of mass in the body's frame
@@ -208,7 +224,7 @@ def parameters(linkage: Linkage, circuit: Circuit, payload: float, g: float) -> 
         bulk_modulus=circuit.bulk_modulus, vapour_pressure=circuit.vapour_pressure,
         supply_volume=circuit.supply_volume, carry_over_volume=circuit.carry_over_volume,
         make_up_area=circuit.anti_cavitation_area,
-        spool_omega=2.0 * math.pi * circuit.spool_frequency,
+        spool_frequency=circuit.spool_frequency,
         spool_damping=circuit.spool_damping, viscosity=circuit.oil_viscosity,
         bucket_spool=spool(circuit.bucket_spool), lift_spool=spool(circuit.lift_spool),
         lift_cylinder=cylinder(lift, circuit.lift_cylinder),
@@ -408,92 +424,38 @@ def equations_of_motion(p: Parameters, th2: float, th14: float, w2: float, w14: 
 
 
 # --------------------------------------------------------------------------
-# Circuit (coupling.circuit_rates, one state).
+# Circuit (coupling.circuit_rates, one state).  The laws of the valves, the
+# pump's relief and the cylinders are the Python model's own functions: numba
+# compiles them where the code below calls them (their constants and code are
+# frozen into this module's cache, which `python -m
+# wheel_loader_kinematics.hydraulics` rebuilds when any source changes).
 
-@_jit
-def _orifice(k: float, lam2: float, area: float, dp: float) -> float:
-    """Return the flow of valves.orifice (k = Cd sqrt(2 / rho), lam2 = dp_l^2)."""
-    return k * area * dp / math.sqrt(math.sqrt(dp * dp + lam2))
-
-
-@_jit
-def _check(k: float, lam2: float, area: float, dp: float) -> float:
-    """Return the flow of valves.check_valve (opening: a smoothstep over the cracking)."""
-    if dp <= 0.0:
-        return 0.0
-    x = min(dp / CRACKING_PRESSURE, 1.0)
-    return _orifice(k, lam2, area * x * x * (3.0 - 2.0 * x), dp)
+#: The laws the compiled circuit calls, in the modules that write them.
+LAWS = (orifice, check_valve, spool_openings, section_flows, spool_acceleration, relief_flow,
+        pressure_rate, seal_friction, end_stop, line_loss, line_force)
+for _law in LAWS:
+    register_jitable(_law)
 
 
 @_jit
-def _relief(pressure: float, override: float, p: float) -> float:
-    """Return pump.Relief.flow at an inlet pressure p above tank."""
-    x = max(p - pressure, 0.0)
-    return (x * x / (2.0 * CRACKING_BAND) if x < CRACKING_BAND
-            else x - 0.5 * CRACKING_BAND) / override
-
-
-@_jit
-def _section(k: float, lam2: float, pt: float, spool: np.ndarray, x: float, p_in: float,
-             pa: float, pb: float, p_next: float) -> tuple[float, float, float, float, float]:
-    """Return one valve section's flows: P->A, P->B, A->T, B->T, open centre."""
-    overlap, closed = spool[5], spool[6]
-    span = 1.0 - overlap
-    ext = min(max((x - overlap) / span, 0.0), 1.0)
-    ret = min(max((-x - overlap) / span, 0.0), 1.0)
-    ctr = min(max(1.0 - abs(x) / closed, 0.0), 1.0)
-    return (_check(k, lam2, spool[0] * ext, p_in - pa),
-            _check(k, lam2, spool[1] * ret, p_in - pb),
-            _orifice(k, lam2, spool[2] * ret, pa - pt),
-            _orifice(k, lam2, spool[3] * ext, pb - pt),
-            _orifice(k, lam2, spool[4] * ctr, p_in - p_next))
-
-
-@_jit
-def _pressure_rate(beta: float, vapour: float, pressure: float, volume: float,
-                   net: float) -> float:
-    """Return cylinders.pressure_rate: beta / V Q, a falling pressure floored at vapour."""
-    floor = min(max((pressure - vapour) / CAVITATION_BAND, 0.0), 1.0)
-    return beta / volume * net * (floor if net < 0.0 else 1.0)
+def _friction(cyl: np.ndarray, v: float) -> float:
+    """Return cylinders.Chambers.friction of a cylinder's row (:func:`parameters`)."""
+    return seal_friction(v, cyl[5], cyl[10], cyl[11], cyl[6], cyl[7])
 
 
 @_jit
 def _stop(cyl: np.ndarray, r: float, v: float, r_min: float, r_max: float
           ) -> tuple[float, float, float]:
-    """Return cylinders.Chambers.stop: force, elastic energy, dissipated power."""
-    over, under = max(r - r_max, 0.0), max(r_min - r, 0.0)
-    k, lam = cyl[8], cyl[9]
-    return (-over * (k + lam * v) + under * (k - lam * v),
-            0.5 * k * (over * over + under * under), lam * (over + under) * v * v)
+    """Return cylinders.Chambers.stop of a cylinder's row."""
+    return end_stop(r, v, r_min, r_max, cyl[8], cyl[9])
 
 
 @_jit
-def _friction(cyl: np.ndarray, v: float) -> float:
-    """Return cylinders.Chambers.friction: the Stribeck curve and the viscous term."""
-    s = v / cyl[11]
-    return math.tanh(v / cyl[7]) * (cyl[5] + cyl[10] * math.exp(-s * s)) + cyl[6] * v
-
-
-@_jit
-def _line_loss(q: float, length: float, bore: float, fittings: float, density: float,
-               viscosity: float) -> float:
-    """Return cylinders.line_loss: Hagen-Poiseuille and Blasius, in quadrature."""
-    u = q / (0.25 * math.pi * bore * bore)
-    laminar = 32.0 * density * viscosity * length / (bore * bore) * u
-    k = 0.5 * BLASIUS * (viscosity / bore) ** 0.25 * density * length / bore
-    fit = 0.5 * fittings * density
-    turbulent = (k * abs(u) ** 0.75 + fit * abs(u)) * u
-    return math.copysign(math.sqrt(laminar * laminar + turbulent * turbulent), u)
-
-
-@_jit
-def _line_force(cyl: np.ndarray, v: float, density: float, viscosity: float
-                ) -> tuple[float, float]:
-    """Return cylinders.Chambers.line_force: the lines' force and dissipation."""
-    dpa = _line_loss(cyl[0] * v / cyl[15], cyl[12], cyl[13], cyl[14], density, viscosity)
-    dpb = _line_loss(cyl[1] * v / cyl[15], cyl[12], cyl[13], cyl[14], density, viscosity)
-    force = dpa * cyl[0] + dpb * cyl[1]
-    return force, force * v
+def _lines(cyl: np.ndarray, v: float, density: float, viscosity: float
+           ) -> tuple[float, float]:
+    """Return cylinders.Chambers.line_force of a cylinder's row."""
+    return line_force(v, cyl[0], cyl[1], cyl[12], cyl[13], cyl[14], cyl[15], density,
+                      viscosity)
 
 
 @_jit
@@ -527,28 +489,28 @@ def _circuit(p: Parameters, y: np.ndarray, ub: float, ul: float,
     pt = p.tank_pressure
     lift, bucket = p.lift_cylinder, p.bucket_cylinder
     qp = p.pump_flow
-    kq, lam2 = p.cd * math.sqrt(2.0 / p.density), p.laminar * p.laminar
-    qr = _relief(p.relief_pressure, p.relief_override, ps - pt)
-    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = _section(kq, lam2, pt, p.bucket_spool, sb, ps, pba,
-                                                     pbb, pn)
-    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = _section(kq, lam2, pt, p.lift_spool, sl, pn, pla,
-                                                     plb, pt)
-    mk_la = _check(kq, lam2, p.make_up_area, pt - pla)
-    mk_lb = _check(kq, lam2, p.make_up_area, pt - plb)
-    mk_ba = _check(kq, lam2, p.make_up_area, pt - pba)
-    mk_bb = _check(kq, lam2, p.make_up_area, pt - pbb)
+    cd, rho, lam = p.cd, p.density, p.laminar
+    qr = relief_flow(ps - pt, p.relief_pressure, p.relief_override)
+    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = section_flows(
+        p.bucket_spool, sb, ps, pba, pbb, pn, pt, cd, rho, lam)
+    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = section_flows(
+        p.lift_spool, sl, pn, pla, plb, pt, pt, cd, rho, lam)
+    mk_la = check_valve(p.make_up_area, pt - pla, cd, rho, lam)
+    mk_lb = check_valve(p.make_up_area, pt - plb, cd, rho, lam)
+    mk_ba = check_valve(p.make_up_area, pt - pba, cd, rho, lam)
+    mk_bb = check_valve(p.make_up_area, pt - pbb, cd, rho, lam)
     pr_la = pr_lb = pr_ba = pr_bb = 0.0
     if p.port_relief > 0.5:
-        pr_la = _relief(p.port_pressure, p.port_override, pla - pt)
-        pr_lb = _relief(p.port_pressure, p.port_override, plb - pt)
-        pr_ba = _relief(p.port_pressure, p.port_override, pba - pt)
-        pr_bb = _relief(p.port_pressure, p.port_override, pbb - pt)
+        pr_la = relief_flow(pla - pt, p.port_pressure, p.port_override)
+        pr_lb = relief_flow(plb - pt, p.port_pressure, p.port_override)
+        pr_ba = relief_flow(pba - pt, p.port_pressure, p.port_override)
+        pr_bb = relief_flow(pbb - pt, p.port_pressure, p.port_override)
     leak_l = lift[4] * (pla - plb)
     leak_b = bucket[4] * (pba - pbb)
     fr3 = _friction(lift, v3)
     fr8 = _friction(bucket, v8)
-    ln3, wl3 = _line_force(lift, v3, p.density, p.viscosity)
-    ln8, wl8 = _line_force(bucket, v8, p.density, p.viscosity)
+    ln3, wl3 = _lines(lift, v3, p.density, p.viscosity)
+    ln8, wl8 = _lines(bucket, v8, p.density, p.viscosity)
     st3, el3, ds3 = _stop(lift, r3, v3, p.r3_min, p.r3_max)
     st8, el8, ds8 = _stop(bucket, r8, v8, p.r8_min, p.r8_max)
     f3 = pla * lift[0] - plb * lift[1] - fr3 - ln3 + st3
@@ -566,19 +528,20 @@ def _circuit(p: Parameters, y: np.ndarray, ub: float, ul: float,
     out = np.empty(24)
     compression = cavitation = 0.0
     for i in range(6):
-        rate = _pressure_rate(p.bulk_modulus, p.vapour_pressure, pressures[i], vol[i], net[i])
+        rate = pressure_rate(pressures[i], vol[i], net[i], p.bulk_modulus, p.vapour_pressure)
         out[8 + i] = rate
         compression += pressures[i] * vol[i] / p.bulk_modulus * rate
         cavitation += pressures[i] * (net[i] - vol[i] / p.bulk_modulus * rate)
     g1 = j11 * f3 + j21 * f8 - h1
     g2 = j12 * f3 + j22 * f8 - h2
     det = m11 * m22 - m12 * m12
-    omega, zeta = p.spool_omega, p.spool_damping
     out[0], out[1] = w2, w14
     out[2] = (m22 * g1 - m12 * g2) / det
     out[3] = (m11 * g2 - m12 * g1) / det
-    out[4], out[5] = vb, omega * omega * (ub - sb) - 2.0 * zeta * omega * vb
-    out[6], out[7] = vl, omega * omega * (ul - sl) - 2.0 * zeta * omega * vl
+    out[4] = vb
+    out[5] = spool_acceleration(ub, sb, vb, p.spool_frequency, p.spool_damping)
+    out[6] = vl
+    out[7] = spool_acceleration(ul, sl, vl, p.spool_frequency, p.spool_damping)
     throttled = ((ps - pba) * q_s_ba + (ps - pbb) * q_s_bb + (pba - pt) * q_ba_t
                  + (pbb - pt) * q_bb_t + (ps - pn) * q_s_n + (pn - pla) * q_n_la
                  + (pn - plb) * q_n_lb + (pla - pt) * q_la_t + (plb - pt) * q_lb_t

@@ -21,10 +21,24 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['CRACKING_BAND', 'Pump', 'Relief']
+__all__ = ['CRACKING_BAND', 'Pump', 'Relief', 'relief_flow']
 
 #: Cracking band (Pa) of the relief valve over which it opens smoothly.
 CRACKING_BAND = 1.0e5
+
+
+def relief_flow(p: Any, pressure: float, override: float) -> Any:
+    """
+    Flow (m^3/s) through a relief valve set at ``pressure`` at an inlet pressure p (Pa).
+
+    Nothing below the setting; over :data:`CRACKING_BAND` d the opening
+    grows as x^2 / (2 d) (x = p - p_set), then Q = (x - d / 2) / override: one
+    law for a float, an array and the compiled model (numpy's ufuncs, no
+    branch on the value: with y = min(x, d), y^2 / (2 d) + (x - y) is both).
+    """
+    x = np.maximum(p - pressure, 0.0)
+    y = np.minimum(x, CRACKING_BAND)
+    return (y * y / (2.0 * CRACKING_BAND) + (x - y)) / override
 
 
 @dataclass(frozen=True)
@@ -61,12 +75,7 @@ class Relief:
 
     def flow(self, p: Any) -> Any:
         """Flow (m^3/s) through the valve at an inlet pressure p (Pa, tank at 0)."""
-        d = CRACKING_BAND
-        if type(p) is float:
-            x = max(p - self.pressure, 0.0)
-            return (x * x / (2.0 * d) if x < d else x - 0.5 * d) / self.override
-        x = np.maximum(np.asarray(p, dtype=float) - self.pressure, 0.0)
-        return np.where(x < d, x * x / (2.0 * d), x - 0.5 * d) / self.override
+        return relief_flow(p, self.pressure, self.override)
 
     def full_flow_pressure(self, flow: float) -> float:
         """Pressure (Pa) at which the open valve passes ``flow`` (m^3/s): p_set + d/2 + R Q."""

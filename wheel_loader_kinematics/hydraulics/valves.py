@@ -43,22 +43,26 @@ setting, above the main relief's).  A lift float position is not modelled.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
 from typing import Any
 
 import numpy as np
 
-__all__ = ['check_valve', 'CRACKING_PRESSURE', 'orifice', 'Spool', 'spool_acceleration']
+__all__ = ['check_valve', 'CRACKING_PRESSURE', 'orifice', 'section_flows', 'Spool',
+           'spool_acceleration', 'spool_openings']
 
 #: Pressure (Pa) over which a check valve (load check, make-up) opens fully.
 CRACKING_PRESSURE = 2.0e4
 
+# Each law below is written once, for a float, an array or numba's compiled
+# code alike (numpy's ufuncs take all three, without branches on the values):
+# the Python model (coupling) and the compiled one (kernel) call the same
+# functions.
+
 
 def orifice(area: Any, dp: Any, cd: float, density: float, laminar_pressure: float) -> Any:
     """Flow (m^3/s) through a metering edge of ``area`` (m^2) under ``dp`` (Pa)."""
-    if type(dp) is not float:  # arrays (floats take the same formula without numpy)
-        dp = np.asarray(dp, dtype=float)
-    return cd * area * math.sqrt(2.0 / density) * dp / (dp * dp + laminar_pressure ** 2) ** 0.25
+    return cd * area * np.sqrt(2.0 / density) * dp / np.sqrt(
+        np.sqrt(dp * dp + laminar_pressure * laminar_pressure))
 
 
 def check_valve(area: Any, dp: Any, cd: float, density: float,
@@ -70,20 +74,47 @@ def check_valve(area: Any, dp: Any, cd: float, density: float,
     smoothstep 3 x^2 - 2 x^3 of x = dp / dp_c, so that the flow and its
     slope are continuous at dp = 0 (nothing flows backwards, ever).
     """
-    if type(dp) is float:
-        if dp <= 0.0:
-            return 0.0 * area
-        x = min(dp / CRACKING_PRESSURE, 1.0)
-        return orifice(area * x * x * (3.0 - 2.0 * x), dp, cd, density, laminar_pressure)
-    x = np.clip(np.asarray(dp, dtype=float) / CRACKING_PRESSURE, 0.0, 1.0)
+    x = np.minimum(np.maximum(dp / CRACKING_PRESSURE, 0.0), 1.0)
     return orifice(area * x * x * (3.0 - 2.0 * x), np.maximum(dp, 0.0), cd, density,
                    laminar_pressure)
+
+
+def spool_openings(s: Any, overlap: float, centre_closed: float) -> tuple[Any, Any, Any]:
+    """
+    Return a spool's opening fractions at position s: extend edges, retract edges, centre.
+
+    The metering edges open linearly beyond the ``overlap``, the open centre
+    closes linearly by ``centre_closed`` (the module's docstring).
+    """
+    span = 1.0 - overlap
+    return (np.minimum(np.maximum((s - overlap) / span, 0.0), 1.0),
+            np.minimum(np.maximum((-s - overlap) / span, 0.0), 1.0),
+            np.minimum(np.maximum(1.0 - np.abs(s) / centre_closed, 0.0), 1.0))
+
+
+def section_flows(areas: Any, s: Any, p_in: Any, pa: Any, pb: Any, p_next: Any,
+                  pt: float, cd: float, density: float, laminar_pressure: float
+                  ) -> tuple[Any, Any, Any, Any, Any]:
+    """
+    Return one valve section's flows (m^3/s): P->A, P->B, A->T, B->T and the open centre.
+
+    ``areas``: the spool's (supply_a, supply_b, return_a, return_b, centre,
+    overlap, centre_closed), :meth:`Spool.row`; the inlet ``p_in`` feeds A
+    and B through load checks, A and B drain to the tank at ``pt``, and the
+    open centre passes the inlet on to ``p_next``.
+    """
+    ext, ret, ctr = spool_openings(s, areas[5], areas[6])
+    return (check_valve(areas[0] * ext, p_in - pa, cd, density, laminar_pressure),
+            check_valve(areas[1] * ret, p_in - pb, cd, density, laminar_pressure),
+            orifice(areas[2] * ret, pa - pt, cd, density, laminar_pressure),
+            orifice(areas[3] * ext, pb - pt, cd, density, laminar_pressure),
+            orifice(areas[4] * ctr, p_in - p_next, cd, density, laminar_pressure))
 
 
 def spool_acceleration(command: Any, position: Any, velocity: Any, frequency: float,
                        damping: float) -> Any:
     """Spool acceleration s'' = omega^2 (u - s) - 2 zeta omega s' (omega = 2 pi f)."""
-    omega = 2.0 * math.pi * frequency
+    omega = 2.0 * np.pi * frequency
     return omega * omega * (command - position) - 2.0 * damping * omega * velocity
 
 
@@ -109,13 +140,9 @@ class Spool:
 
     def openings(self, s: Any) -> tuple[Any, Any, Any]:
         """Return the opening fractions (extend edges, retract edges, open centre)."""
-        span = 1.0 - self.overlap
-        if type(s) is float:
-            return (min(max((s - self.overlap) / span, 0.0), 1.0),
-                    min(max((-s - self.overlap) / span, 0.0), 1.0),
-                    min(max(1.0 - abs(s) / self.centre_closed, 0.0), 1.0))
-        s = np.asarray(s, dtype=float)
-        extend = np.clip((s - self.overlap) / span, 0.0, 1.0)
-        retract = np.clip((-s - self.overlap) / span, 0.0, 1.0)
-        centre = np.clip(1.0 - np.abs(s) / self.centre_closed, 0.0, 1.0)
-        return extend, retract, centre
+        return spool_openings(s, self.overlap, self.centre_closed)
+
+    def row(self) -> tuple[float, ...]:
+        """Return the areas and edges in the order :func:`section_flows` reads them."""
+        return (self.supply_a, self.supply_b, self.return_a, self.return_b, self.centre,
+                self.overlap, self.centre_closed)
