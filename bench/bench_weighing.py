@@ -70,6 +70,8 @@ def main() -> None:
                         circuit.bucket_cylinder.coulomb_friction,
                         circuit.bucket_cylinder.viscous_friction)
     dynamic, static, uncal, covered = [], [], [], []
+    bottom: list[float] = []
+    top: list[float] = []
     by_command: dict[float, list[float]] = {u: [] for u in COMMANDS}
     no_lift: dict[float, int] = dict.fromkeys(COMMANDS, 0)
     skipped: dict[str, int] = {}
@@ -92,9 +94,11 @@ def main() -> None:
                     dynamic.append(e.payload_kg - kg)
                     by_command[u].append(e.payload_kg - kg)
                     covered.append(abs(e.payload_kg - kg) <= 2.0 * e.sigma_kg)
+                end = max((e.t_end for e in lifts), default=float('inf'))
                 for e in done:
                     if e.kind == 'hold':
                         static.append(e.payload_kg - kg)
+                        (top if e.t_start > end else bottom).append(e.payload_kg - kg)
                 for e in weigh(linkage, samples, plain, circuit=circuit)[0]:
                     if e.kind == 'lift':
                         uncal.append(e.payload_kg - kg)
@@ -106,6 +110,8 @@ def main() -> None:
         print(f'  command {u:4.2f}: {_figures(by_command[u], 0.01 * rated)}; records without a '
               f'weighed lift {no_lift[u]}')
     print(f'static (holds): {_figures(static, 0.005 * rated)}')
+    print(f'  before the lift: {_figures(bottom, 0.005 * rated)}')
+    print(f'  after the lift: {_figures(top, 0.005 * rated)}')
     print(f"dynamic with the description's friction, no calibration: "
           f'{_figures(uncal, 0.01 * rated)}')
     print(f'windows not weighed: {skipped}')

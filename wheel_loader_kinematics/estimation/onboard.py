@@ -155,7 +155,7 @@ class StreamWeigher:
         guard = int(math.ceil(settings.smoothing_s / samples.dt)) + 1
         low, high = settings.window
         out: list[Weighing | Window] = []
-        for w in windows(self.linkage, samples, settings):
+        for w in windows(self.linkage, samples, settings, self.circuit):
             if w.kind != 'lift' or w.t_start <= self._reported_until:
                 continue
             if w.stop + guard > n:

@@ -36,7 +36,11 @@ O5 (iterated from the estimate), so that the unknowns (m, m u, m v) enter
 linearly and a weighing window is one weighted least-squares fit, its
 standard deviation from the residuals.  The lengths' rates and
 accelerations come from a Savitzky-Golay differentiator (Savitzky & Golay
-1964, ``scipy.signal.savgol_filter``, cubic over ``smoothing_s``).
+1964, ``scipy.signal.savgol_filter``, cubic over ``smoothing_s``), the
+pressures through the kernel whose second difference is the accelerations'
+(``_smooth_pressures``), so that both sides carry the same inertia.  A hold
+is found from the length's rate and, with the circuit, from the rates that
+the closed chambers' pressures tell (:func:`oil_rates`).
 
 At rest the bucket-pivot equation gives m g (x_p - x_O5) and the lift-arm
 equation m g (x_p - x_A): the mass is identified from one pose, the
@@ -55,7 +59,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.signal import savgol_filter
+from scipy.signal import savgol_coeffs, savgol_filter
 from wheel_loader_kinematics.estimation.columns import checked_columns
 from wheel_loader_kinematics.kinematics.compound import forward, inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
@@ -67,8 +71,8 @@ from wheel_loader_kinematics.loader.geometry import bucket_point
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
 __all__ = ['Calibration', 'calibrate', 'CalibrationError', 'machine_key', 'Samples',
-           'SENSOR_COLUMNS', 'Settings', 'weigh', 'weigh_window', 'Weighing', 'WeighingError',
-           'Window', 'windows']
+           'oil_rates', 'SENSOR_COLUMNS', 'Settings', 'weigh', 'weigh_window', 'Weighing',
+           'WeighingError', 'Window', 'windows']
 
 #: The columns of a sensor record, as the ``hydraulic`` subcommand names them.
 SENSOR_COLUMNS = ('t', 'r3', 'r8', 'p_lift_piston', 'p_lift_annulus', 'p_bucket_piston',
@@ -114,7 +118,9 @@ class Settings:
     (static weighing); ``stop_margin`` (m) a cylinder closer to a stroke end
     is against its stop; ``relief_fraction`` a chamber pressure at or above
     this fraction of the relief setting means the relief is open;
-    ``lift_rise`` (m) the rise that makes a lift.
+    ``lift_rise`` (m) the rise that makes a lift; ``oil_rate_s`` (s) the
+    span of the pressures' differentiator of the cylinders' rates by the
+    oil (:func:`oil_rates`), which a hold keeps below ``hold_speed`` too.
     """
 
     window: tuple[float, float]
@@ -126,6 +132,7 @@ class Settings:
     stop_margin: float = 0.003
     relief_fraction: float = 0.95
     lift_rise: float = 0.03
+    oil_rate_s: float = 0.1
 
     @classmethod
     def default(cls, linkage: Linkage) -> Settings:
@@ -370,11 +377,33 @@ def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
 
 
 def _smooth_pressures(samples: Samples, settings: Settings) -> np.ndarray:
-    """Return the pressures through the lengths' Savitzky-Golay filter (same span, no lag)."""
+    """
+    Return the pressures through the filter matched to the accelerations (same span, no lag).
+
+    The accelerations are the Savitzky-Golay second derivative of the
+    lengths, a kernel c2 over ``smoothing_s`` (:func:`_smooth`); the
+    pressures go through K = dt^2 sum sum c2, the kernel whose second
+    difference is c2 dt^2 (Savitzky & Golay 1964's convolution, summed
+    twice; c2 annuls constants and lines, so K is finite, 2 samples
+    shorter, sums to 1 and keeps cubics).  Then K * (m r'') = m (c2 * r)
+    for any motion: the inertia in the filtered pressures is that of the
+    filtered accelerations, in and beyond the pass band.  The lengths'
+    own smoothing kernel c0 does not do that: at loader_5t's 4.5 Hz lift
+    resonance after a part-lever lift (held, the spool closed) c0 passes
+    -0.24 of the pressures' swing and c2 -0.04 of the acceleration
+    (doc/estimation.md, "Holds after a part-lever lift").  The first and last (span - 3) / 2
+    samples keep c0 (the record's ends, outside any window).
+    """
     n = len(samples.t)
     span = int(round(settings.smoothing_s / samples.dt)) | 1
     span = max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
-    return savgol_filter(samples.p, span, 3, axis=0, mode='interp')
+    out = savgol_filter(samples.p, span, 3, axis=0, mode='interp')
+    c2 = savgol_coeffs(span, 3, deriv=2, delta=samples.dt, use='conv')
+    kernel = samples.dt ** 2 * np.cumsum(np.cumsum(c2))[:-2]
+    half = len(kernel) // 2
+    for k in range(samples.p.shape[1]):
+        out[half:n - half, k] = np.convolve(samples.p[:, k], kernel, mode='valid')
+    return out
 
 
 def _model(linkage: Linkage, samples: Samples, settings: Settings,
@@ -469,7 +498,44 @@ def _extremes(r: np.ndarray, rise: float) -> list[int]:
     return sorted(set(marks))
 
 
-def windows(linkage: Linkage, samples: Samples, settings: Settings) -> list[Window]:
+def oil_rates(linkage: Linkage, circuit: Any, samples: Samples, settings: Settings
+              ) -> np.ndarray:
+    """
+    Return the cylinders' length rates (n, 2; m/s) told by the oil's compression.
+
+    With the spool centred the chambers are closed and the chamber equation
+    (:mod:`~wheel_loader_kinematics.hydraulics.cylinders`: dp/dt = beta / V
+    (Q_in - A v - Q_leak), Q_in = 0) gives, piston chamber a and annulus b,
+    p_b' - p_a' = beta (A_a / V_a + A_b / V_b) v + beta Q_leak (1 / V_a +
+    1 / V_b), V_a = V_a0 + A_a (r - r_min), V_b = V_b0 + A_b (r_max - r)
+    (the circuit's dead volumes and bulk modulus); the leakage's term is
+    left out (on loader_5t 0.03 mm/s at 10 MPa).  The pressure rates are
+    a quadratic Savitzky-Golay derivative over ``oil_rate_s``.  Where a
+    spool is open the rate is the flow's, not the piston's: a hold also
+    needs the length's rate.  A hydraulic resonance that a length sensor's
+    1 mm noise hides (loader_5t's 4.5 Hz lift mode swings r3 by +-1 mm at
+    +-25 mm/s) swings the closed chambers by MPa.
+    """
+    n = len(samples.t)
+    span = int(round(settings.oil_rate_s / samples.dt)) | 1
+    span = max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
+    rates = savgol_filter(samples.p, span, 2, deriv=1, delta=samples.dt, axis=0, mode='interp')
+    m = linkage.mechanism
+    lift, bucket = linkage.cylinders()
+    out = []
+    for k, (cyl, chambers, r, lo, hi) in enumerate((
+            (lift, circuit.lift_cylinder, samples.r3, m.r3_min, m.r3_max),
+            (bucket, circuit.bucket_cylinder, samples.r8, m.r8_min, m.r8_max))):
+        r = np.clip(r, lo, hi)
+        va = chambers.dead_volume_piston + cyl.piston_area * (r - lo)
+        vb = chambers.dead_volume_annulus + cyl.annulus_area * (hi - r)
+        stiffness = circuit.bulk_modulus * (cyl.piston_area / va + cyl.annulus_area / vb)
+        out.append((rates[:, 2 * k + 1] - rates[:, 2 * k]) / stiffness)
+    return np.stack(out, -1)
+
+
+def windows(linkage: Linkage, samples: Samples, settings: Settings, circuit: Any = None
+            ) -> list[Window]:
     """
     Find the weighing windows of a record: lifts, lowerings and holds.
 
@@ -478,10 +544,13 @@ def windows(linkage: Linkage, samples: Samples, settings: Settings) -> list[Wind
     ``window[0]`` to ``window[1]``.  A lift whose peak stays below the
     window never reaches it (fatal); one that turns back inside it, or slows
     below ``min_speed``, or goes back, is skipped (``reversal``).  A hold is
-    a stretch of ``hold_s`` or longer with abs(r3') below ``hold_speed``.
-    Any window is skipped when a chamber pressure is at the relief setting
-    (relief open) or a cylinder is within ``stop_margin`` of a stroke end
-    (against a stop).
+    a stretch of ``hold_s`` or longer with abs(r3') below ``hold_speed``,
+    r3' the slope of a linear fit over ``hold_s``; with the description's
+    ``circuit``, also both cylinders' rates by the oil (:func:`oil_rates`)
+    at every sample, which see the lift resonance that the length's slope
+    averages out.  Any window is skipped when a chamber pressure is at the
+    relief setting (relief open) or a cylinder is within ``stop_margin`` of
+    a stroke end (against a stop).
     """
     r3, v3, _, r8, _, _ = _smooth(samples, settings)
     t = samples.t
@@ -525,6 +594,9 @@ def windows(linkage: Linkage, samples: Samples, settings: Settings) -> list[Wind
     span = max(5, min(span, len(t) - 1 if (len(t) - 1) % 2 else len(t) - 2))
     still = savgol_filter(samples.r3, span, 1, deriv=1, delta=samples.dt, mode='interp')
     calm = np.abs(still) < settings.hold_speed
+    if circuit is not None:   # the arm still: no resonance in the closed chambers
+        calm &= np.all(np.abs(oil_rates(linkage, circuit, samples, settings))
+                       < settings.hold_speed, axis=1)
     if linkage.relief_pressure > 0.0:   # a hold ends where a chamber reaches the relief
         calm &= np.max(samples.p, axis=1) < settings.relief_fraction * linkage.relief_pressure
     for a, b in _runs(calm):
@@ -663,7 +735,7 @@ def weigh(linkage: Linkage, samples: Samples, cal: Calibration, *, circuit: Any 
     takes the same).
     """
     require_bodies(linkage)
-    found = windows(linkage, samples, cal.settings)
+    found = windows(linkage, samples, cal.settings, circuit)
     done, skipped = [], []
     for w in found:
         if w.kind == 'lower':
@@ -718,7 +790,7 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
     blocks = []
     loaded = []
     for k, (samples, known) in enumerate(records):
-        found = [w for w in windows(linkage, samples, settings)
+        found = [w for w in windows(linkage, samples, settings, circuit)
                  if w.kind == 'lift' and not w.reason]
         for w in found:
             model = _model(linkage, samples, settings, slice(w.start, w.stop), circuit)
