@@ -9,12 +9,15 @@ energy), and that the three ways give the same numbers.
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.cylinders import (
     CAVITATION_BAND,
+    Chambers,
     end_stop,
     pressure_rate,
     seal_friction,
@@ -26,6 +29,7 @@ from wheel_loader_kinematics.hydraulics.valves import (
     orifice,
     section_flows,
     Spool,
+    spool_acceleration,
     spool_openings,
 )
 
@@ -46,7 +50,8 @@ def test_an_orifice_is_turbulent_far_from_zero_and_laminar_near_it():
         assert ratio == pytest.approx(1.0, abs=1e-4)
     # dp -> 0: linear, of slope Cd A sqrt(2 / rho) / sqrt(dp_l) (laminar).
     slope = _slope(lambda dp: orifice(AREA, dp, CD, RHO, DPL), 0.0, 1.0)
-    assert slope == pytest.approx(CD * AREA * math.sqrt(2.0 / RHO) / math.sqrt(DPL), rel=1e-8)
+    laminar = CD * AREA * math.sqrt(2.0 / RHO) / math.sqrt(DPL)
+    assert slope == pytest.approx(laminar, rel=1e-8, abs=0.0)
     assert orifice(AREA, 0.0, CD, RHO, DPL) == 0.0
 
 
@@ -56,17 +61,23 @@ def test_a_check_valve_passes_nothing_backwards_and_opens_smoothly():
 
     for dp in (-1.0e7, -1.0, 0.0):
         assert q(dp) == 0.0
+    # Below a pascal the smoothstep of the opening still applies to dp itself.
+    x = 0.5 / CRACKING_PRESSURE
+    opened = orifice(AREA * x * x * (3.0 - 2.0 * x), 0.5, CD, RHO, DPL)
+    assert q(0.5) == pytest.approx(opened, rel=1e-14, abs=0.0)
     # Open beyond the cracking pressure: the orifice of the full area.
     for dp in (CRACKING_PRESSURE, 3.0e5, 2.0e7):
-        assert q(dp) == pytest.approx(orifice(AREA, dp, CD, RHO, DPL), rel=1e-14)
+        assert q(dp) == pytest.approx(orifice(AREA, dp, CD, RHO, DPL), rel=1e-14, abs=0.0)
     # Half open at half the cracking pressure (smoothstep 3 x^2 - 2 x^3 = 1/2).
     half = 0.5 * CRACKING_PRESSURE
-    assert q(half) == pytest.approx(0.5 * orifice(AREA, half, CD, RHO, DPL), rel=1e-14)
+    assert q(half) == pytest.approx(0.5 * orifice(AREA, half, CD, RHO, DPL), rel=1e-14,
+                                    abs=0.0)
     # Value and slope continuous at 0 and at the cracking pressure; monotone.
     h = 1e-3
-    assert _slope(q, 0.0, h) == pytest.approx(0.0, abs=1e-12)
+    assert _slope(q, 0.0, h) == pytest.approx(0.0, abs=1e-18)
     dp = CRACKING_PRESSURE
-    assert _slope(q, dp - 10 * h, h) == pytest.approx(_slope(q, dp + 10 * h, h), rel=1e-4)
+    below, above = _slope(q, dp - 10 * h, h), _slope(q, dp + 10 * h, h)
+    assert below == pytest.approx(above, rel=1e-4, abs=0.0)
     grid = np.linspace(-1e5, 1e6, 2001)
     assert np.all(np.diff(q(grid)) >= 0.0)
 
@@ -80,17 +91,21 @@ def test_a_relief_opens_over_its_band_then_follows_its_override():
 
     assert q(setting) == 0.0 and q(0.0) == 0.0 and q(setting - 1e6) == 0.0
     x = 0.3 * CRACKING_BAND                  # in the band: x^2 / (2 d R)
-    assert q(setting + x) == pytest.approx(x * x / (2.0 * CRACKING_BAND * override), rel=1e-12)
+    band = x * x / (2.0 * CRACKING_BAND * override)
+    assert q(setting + x) == pytest.approx(band, rel=1e-12, abs=0.0)
     x = 7.0 * CRACKING_BAND                  # beyond: (x - d / 2) / R
-    assert q(setting + x) == pytest.approx((x - 0.5 * CRACKING_BAND) / override, rel=1e-12)
+    beyond = (x - 0.5 * CRACKING_BAND) / override
+    assert q(setting + x) == pytest.approx(beyond, rel=1e-12, abs=0.0)
     # The two pieces meet with one slope (1 / R) at the end of the band.
     end = setting + CRACKING_BAND
-    assert q(end) == pytest.approx(0.5 * CRACKING_BAND / override, rel=1e-12)
-    assert _slope(q, end - 10.0, 1.0) == pytest.approx(_slope(q, end + 10.0, 1.0), rel=1e-3)
-    assert _slope(q, end + 10.0, 1.0) == pytest.approx(1.0 / override, rel=1e-9)
+    assert q(end) == pytest.approx(0.5 * CRACKING_BAND / override, rel=1e-12, abs=0.0)
+    below, above = _slope(q, end - 10.0, 1.0), _slope(q, end + 10.0, 1.0)
+    assert below == pytest.approx(above, rel=1e-3, abs=0.0)
+    assert _slope(q, end + 10.0, 1.0) == pytest.approx(1.0 / override, rel=1e-9, abs=0.0)
     # The full-flow pressure is the law's inverse, in the band and beyond it.
-    for flow in (1e-6, 4.9e-5, 1e-3):
-        assert relief.flow(relief.full_flow_pressure(flow)) == pytest.approx(flow, rel=1e-9)
+    for flow in (1e-6, 4.9e-5, 1e-4, 1e-3):
+        back = relief.flow(relief.full_flow_pressure(flow))
+        assert back == pytest.approx(flow, rel=1e-9, abs=0.0)
 
 
 def test_spool_edges_open_beyond_the_overlap_and_the_centre_closes():
@@ -104,25 +119,51 @@ def test_spool_edges_open_beyond_the_overlap_and_the_centre_closes():
     assert np.all(ctr[np.abs(s) >= closed] == 0.0) and spool_openings(0.0, overlap, closed)[2] \
         == 1.0
     assert spool_openings(0.5 * closed, overlap, closed)[2] == pytest.approx(0.5, rel=1e-12)
-    # A section: P->A and B->T open together with s > 0, A->T and P->B with s < 0.
-    spool = Spool(2e-4, 2e-4, 3e-4, 3e-4, 4e-4, overlap, closed)
-    flows = section_flows(spool.row(), 0.8, 1.5e7, 1.0e7, 2.0e6, 0.0, 0.0, CD, RHO, DPL)
-    assert flows[0] > 0.0 and flows[3] > 0.0 and flows[1] == 0.0 and flows[2] == 0.0
-    assert flows[4] == 0.0
-    assert flows[0] == pytest.approx(orifice(2e-4 * spool.openings(0.8)[0], 5.0e6, CD, RHO,
-                                             DPL), rel=1e-14)
+    # A spool that overshoots its stroke opens no edge beyond full.
+    for beyond in (1.05, -1.05):
+        assert max(spool_openings(beyond, overlap, closed)[:2]) == 1.0
+
+
+@pytest.mark.parametrize('s', [0.8, -0.6, 0.2])
+def test_a_section_meters_each_edge_by_its_own_area_and_pressure_drop(s):
+    """P->A and B->T open with s > 0, P->B and A->T with s < 0, the centre near s = 0."""
+    overlap, closed = 0.15, 0.32
+    areas = {'supply_a': 2e-4, 'supply_b': 3e-4, 'return_a': 5e-4, 'return_b': 7e-4,
+             'centre': 11e-4}
+    spool = Spool(**areas, overlap=overlap, centre_closed=closed)
+    p_in, pa, pb, p_next, pt = 1.5e7, 1.0e7, 2.0e6, 4.0e5, 1.5e5
+    span = 1.0 - overlap
+    extend = min(max((s - overlap) / span, 0.0), 1.0)
+    retract = min(max((-s - overlap) / span, 0.0), 1.0)
+    centre = min(max(1.0 - abs(s) / closed, 0.0), 1.0)
+
+    def edge(area, dp, one_way=False):
+        if one_way and dp <= 0.0:
+            return 0.0
+        return math.copysign(CD * area * math.sqrt(2.0 * abs(dp) / RHO), dp) \
+            * (1.0 + (DPL / dp) ** 2) ** -0.25 if area > 0.0 and dp != 0.0 else 0.0
+
+    expected = (edge(areas['supply_a'] * extend, p_in - pa, True),
+                edge(areas['supply_b'] * retract, p_in - pb, True),
+                edge(areas['return_a'] * retract, pa - pt),
+                edge(areas['return_b'] * extend, pb - pt),
+                edge(areas['centre'] * centre, p_in - p_next))
+    flows = section_flows(spool.row(), s, p_in, pa, pb, p_next, pt, CD, RHO, DPL)
+    assert flows == pytest.approx(expected, rel=1e-12, abs=1e-18)
+    assert sum(f != 0.0 for f in flows) == (3 if s == 0.2 else 2)
 
 
 def test_a_falling_pressure_stops_at_the_vapour_pressure():
     beta, volume, vapour = 1.2e9, 2.0e-3, -0.095e6
     rising = beta / volume * 1e-4
     for p in (vapour, vapour + 0.5 * CAVITATION_BAND, 1e7):
-        assert pressure_rate(p, volume, 1e-4, beta, vapour) == pytest.approx(rising, rel=1e-14)
+        rate = pressure_rate(p, volume, 1e-4, beta, vapour)
+        assert rate == pytest.approx(rising, rel=1e-14, abs=0.0)
     assert pressure_rate(vapour, volume, -1e-4, beta, vapour) == 0.0
     assert pressure_rate(vapour + 0.5 * CAVITATION_BAND, volume, -1e-4, beta, vapour) == \
-        pytest.approx(-0.5 * rising, rel=1e-12)
+        pytest.approx(-0.5 * rising, rel=1e-12, abs=0.0)
     assert pressure_rate(vapour + CAVITATION_BAND, volume, -1e-4, beta, vapour) == \
-        pytest.approx(-rising, rel=1e-14)
+        pytest.approx(-rising, rel=1e-14, abs=0.0)
 
 
 def test_an_end_stop_stores_what_it_pushes_with_and_dissipates_only():
@@ -133,12 +174,55 @@ def test_an_end_stop_stores_what_it_pushes_with_and_dissipates_only():
         force, elastic, _ = end_stop(r, 0.0, r_min, r_max, k, lam)
         # At rest the force is the elastic one: F = -dE/dr.
         de = _slope(lambda x: end_stop(x, 0.0, r_min, r_max, k, lam)[1], r, 1e-7)
-        assert force == pytest.approx(-de, rel=1e-6)
+        assert force == pytest.approx(-de, rel=1e-6, abs=0.0)
         for v in (-0.2, 0.2):
             moving, _, dissipation = end_stop(r, v, r_min, r_max, k, lam)
             # The damping force's power is what the stop dissipates (>= 0).
             assert dissipation >= 0.0
-            assert -(moving - force) * v == pytest.approx(dissipation, rel=1e-12)
+            assert -(moving - force) * v == pytest.approx(dissipation, rel=1e-12, abs=0.0)
+
+
+def test_the_lines_drop_hagen_poiseuille_at_creep_and_dissipate_their_work():
+    # Creeping flow: both ports laminar, F = 128 mu L v (A_a^2 + A_b^2) / (n pi d^4).
+    a_a, a_b, length, bore, nu = 2.0e-2, 1.2e-2, 3.5, 0.025, 46e-6
+    chambers = Chambers(1e-3, 1e-3, line_length=length, line_bore=bore, line_fittings=4.0,
+                        line_count=2.0)
+    for v in (1e-5, -2e-5):
+        force, power = chambers.line_force(v, a_a, a_b, RHO, nu)
+        laminar = 128.0 * RHO * nu * length * v * (a_a ** 2 + a_b ** 2) / (
+            2.0 * math.pi * bore ** 4)
+        assert force == pytest.approx(laminar, rel=1e-3, abs=0.0)
+        assert power == pytest.approx(force * v, rel=1e-14, abs=0.0) and power > 0.0
+    # Fast: each line passes 1 / n of the flow, so one line of the pair drops more.
+    one = replace(chambers, line_count=1.0).line_force(0.3, a_a, a_b, RHO, nu)[0]
+    two = chambers.line_force(0.3, a_a, a_b, RHO, nu)[0]
+    assert one > 2.0 * two > 0.0
+    assert replace(chambers, line_length=0.0, line_fittings=0.0).line_force(
+        0.3, a_a, a_b, RHO, nu) == (0.0, 0.0)
+
+
+def test_a_chambers_end_stop_has_its_stiffness_and_damping():
+    chambers = Chambers(1e-3, 1e-3, stop_stiffness=3.0e9, stop_damping=1.0e10)
+    # d = 1e-4 m beyond an end: k d at rest, (k - lambda v) d moving out of the stop.
+    assert chambers.stop(2.0 + 1e-4, 0.0, 1.0, 2.0)[0] == pytest.approx(-3.0e5, rel=1e-9)
+    assert chambers.stop(1.0 - 1e-4, 0.1, 1.0, 2.0)[0] == pytest.approx(2.0e5, rel=1e-9)
+    assert chambers.stop(1.5, 0.3, 1.0, 2.0) == (0.0, 0.0, 0.0)
+
+
+def test_a_spool_steps_as_a_second_order_system():
+    """The step response's overshoot exp(-zeta pi / sqrt(1 - zeta^2)) and peak time."""
+    frequency, zeta = 8.0, 0.3
+    omega = 2.0 * math.pi * frequency
+    run = solve_ivp(lambda t, y: (y[1], spool_acceleration(1.0, y[0], y[1], frequency, zeta)),
+                    (0.0, 0.2), (0.0, 0.0), rtol=1e-10, atol=1e-12, dense_output=True)
+    t = np.linspace(0.0, 0.2, 20001)
+    s = run.sol(t)[0]
+    peak = int(np.argmax(s))
+    damped = omega * math.sqrt(1.0 - zeta ** 2)
+    assert s[peak] - 1.0 == pytest.approx(math.exp(-zeta * math.pi / math.sqrt(1 - zeta ** 2)),
+                                          rel=1e-5)
+    assert t[peak] == pytest.approx(math.pi / damped, abs=2e-5)
+    assert spool_acceleration(0.4, 0.4, 0.0, frequency, zeta) == 0.0
 
 
 def test_seal_friction_opposes_the_motion():
@@ -149,10 +233,10 @@ def test_seal_friction_opposes_the_motion():
     assert np.allclose(f, -f[::-1], rtol=1e-14, atol=0.0)
     # Far beyond the Stribeck velocity: Coulomb plus viscous.
     fast = seal_friction(0.5, fc, fs, vst, sigma, vw)
-    assert fast == pytest.approx(fc + sigma * 0.5, rel=1e-12)
+    assert fast == pytest.approx(fc + sigma * 0.5, rel=1e-12, abs=0.0)
     # Just past the smoothing: static friction F_c + F_s.
     slow = seal_friction(1e-2 * vst, fc, fs, vst, sigma, 1e-6)
-    assert slow == pytest.approx(fc + fs, rel=1e-3)
+    assert slow == pytest.approx(fc + fs, rel=1e-3, abs=0.0)
 
 
 LAW_CASES = [

@@ -138,10 +138,6 @@ class Spool:
     overlap: float = 0.15
     centre_closed: float = 0.6
 
-    def openings(self, s: Any) -> tuple[Any, Any, Any]:
-        """Return the opening fractions (extend edges, retract edges, open centre)."""
-        return spool_openings(s, self.overlap, self.centre_closed)
-
     def row(self) -> tuple[float, ...]:
         """Return the areas and edges in the order :func:`section_flows` reads them."""
         return (self.supply_a, self.supply_b, self.return_a, self.return_b, self.centre,
