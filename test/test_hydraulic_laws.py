@@ -17,6 +17,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.cylinders import (
     CAVITATION_BAND,
+    chamber_volumes,
     Chambers,
     end_stop,
     pressure_rate,
@@ -259,3 +260,16 @@ def test_each_law_gives_the_same_number_on_floats_arrays_and_compiled(law, args)
         on_float = law(*args(float(x)))
         assert on_float == pytest.approx(on_array[k], rel=1e-15, abs=0.0)
         assert compiled(*args(float(x))) == pytest.approx(on_float, rel=1e-14, abs=1e-300)
+
+
+def test_the_chambers_fill_and_empty_by_their_areas_over_the_stroke():
+    a_a, a_b, dead_a, dead_b, r_min, r_max = 2.0e-2, 1.2e-2, 1e-3, 2e-3, 1.0, 2.2
+    assert chamber_volumes(r_min, r_min, r_max, a_a, a_b, dead_a, dead_b) == pytest.approx(
+        (dead_a, dead_b + a_b * 1.2), rel=1e-14, abs=0.0)
+    assert chamber_volumes(r_max, r_min, r_max, a_a, a_b, dead_a, dead_b) == pytest.approx(
+        (dead_a + a_a * 1.2, dead_b), rel=1e-14, abs=0.0)
+    # Extending by dr takes A_a dr into the piston side and pushes A_b dr out of the annulus.
+    va, vb = chamber_volumes(np.array([1.5, 1.5 + 1e-3]), r_min, r_max, a_a, a_b, dead_a,
+                             dead_b)
+    assert np.diff(va)[0] == pytest.approx(a_a * 1e-3, rel=1e-9, abs=0.0)
+    assert np.diff(vb)[0] == pytest.approx(-a_b * 1e-3, rel=1e-9, abs=0.0)

@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
 from wheel_loader_kinematics.estimation.columns import checked_columns
+from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes
 from wheel_loader_kinematics.kinematics.compound import forward, inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
     inverse_dynamics,
@@ -526,9 +527,9 @@ def oil_rates(linkage: Linkage, circuit: Any, samples: Samples, settings: Settin
     for k, (cyl, chambers, r, lo, hi) in enumerate((
             (lift, circuit.lift_cylinder, samples.r3, m.r3_min, m.r3_max),
             (bucket, circuit.bucket_cylinder, samples.r8, m.r8_min, m.r8_max))):
-        r = np.clip(r, lo, hi)
-        va = chambers.dead_volume_piston + cyl.piston_area * (r - lo)
-        vb = chambers.dead_volume_annulus + cyl.annulus_area * (hi - r)
+        va, vb = chamber_volumes(np.clip(r, lo, hi), lo, hi, cyl.piston_area,
+                                 cyl.annulus_area, chambers.dead_volume_piston,
+                                 chambers.dead_volume_annulus)
         stiffness = circuit.bulk_modulus * (cyl.piston_area / va + cyl.annulus_area / vb)
         out.append((rates[:, 2 * k + 1] - rates[:, 2 * k]) / stiffness)
     return np.stack(out, -1)

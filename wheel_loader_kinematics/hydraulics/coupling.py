@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
-from wheel_loader_kinematics.hydraulics.cylinders import pressure_rate
+from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes, pressure_rate
 from wheel_loader_kinematics.hydraulics.valves import (
     check_valve,
     section_flows,
@@ -173,10 +173,12 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     f8 = pba * bucket.piston_area - pbb * bucket.annulus_area - fr8 - ln8 + st8
 
     volumes = (c.supply_volume + 0.0 * ps, c.carry_over_volume + 0.0 * ps,
-               c.lift_cylinder.dead_volume_piston + lift.piston_area * (r3 - m.r3_min),
-               c.lift_cylinder.dead_volume_annulus + lift.annulus_area * (m.r3_max - r3),
-               c.bucket_cylinder.dead_volume_piston + bucket.piston_area * (r8 - m.r8_min),
-               c.bucket_cylinder.dead_volume_annulus + bucket.annulus_area * (m.r8_max - r8))
+               *chamber_volumes(r3, m.r3_min, m.r3_max, lift.piston_area, lift.annulus_area,
+                                c.lift_cylinder.dead_volume_piston,
+                                c.lift_cylinder.dead_volume_annulus),
+               *chamber_volumes(r8, m.r8_min, m.r8_max, bucket.piston_area,
+                                bucket.annulus_area, c.bucket_cylinder.dead_volume_piston,
+                                c.bucket_cylinder.dead_volume_annulus))
     net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
            q_s_n - q_n_la - q_n_lb - q_n_t,
            q_n_la - q_la_t + mk['la'] - pr['la'] - leak_l - lift.piston_area * v3,

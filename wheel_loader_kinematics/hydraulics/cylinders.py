@@ -75,8 +75,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['BLASIUS', 'CAVITATION_BAND', 'Chambers', 'end_stop', 'line_force', 'line_loss',
-           'pressure_rate', 'seal_friction']
+__all__ = ['BLASIUS', 'CAVITATION_BAND', 'chamber_volumes', 'Chambers', 'end_stop',
+           'line_force', 'line_loss', 'pressure_rate', 'seal_friction']
 
 #: Pressure band (Pa) above the vapour pressure over which the floor acts.
 CAVITATION_BAND = 1.0e4
@@ -87,6 +87,18 @@ BLASIUS = 0.3164
 # code alike (numpy's ufuncs take all three, without branches on the values):
 # the Python model (coupling) and the compiled one (kernel) call the same
 # functions; :class:`Chambers` gives them its fields.
+
+
+def chamber_volumes(r: Any, r_min: float, r_max: float, piston_area: float,
+                    annulus_area: float, dead_piston: float, dead_annulus: float
+                    ) -> tuple[Any, Any]:
+    """
+    Return the oil volumes (m^3) of the piston and annulus chambers at length r (m).
+
+    V_a = V_a0 + A_a (r - r_min), V_b = V_b0 + A_b (r_max - r) (the module's
+    docstring; the dead volumes with the hoses).
+    """
+    return dead_piston + piston_area * (r - r_min), dead_annulus + annulus_area * (r_max - r)
 
 
 def seal_friction(v: Any, coulomb: float, stribeck: float, stribeck_velocity: float,

@@ -51,6 +51,7 @@ from numba.extending import register_jitable
 import numpy as np
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
 from wheel_loader_kinematics.hydraulics.cylinders import (
+    chamber_volumes,
     end_stop,
     line_force,
     line_loss,
@@ -432,7 +433,7 @@ def equations_of_motion(p: Parameters, th2: float, th14: float, w2: float, w14: 
 
 #: The laws the compiled circuit calls, in the modules that write them.
 LAWS = (orifice, check_valve, spool_openings, section_flows, spool_acceleration, relief_flow,
-        pressure_rate, seal_friction, end_stop, line_loss, line_force)
+        chamber_volumes, pressure_rate, seal_friction, end_stop, line_loss, line_force)
 for _law in LAWS:
     register_jitable(_law)
 
@@ -515,9 +516,10 @@ def _circuit(p: Parameters, y: np.ndarray, ub: float, ul: float,
     st8, el8, ds8 = _stop(bucket, r8, v8, p.r8_min, p.r8_max)
     f3 = pla * lift[0] - plb * lift[1] - fr3 - ln3 + st3
     f8 = pba * bucket[0] - pbb * bucket[1] - fr8 - ln8 + st8
-    vol = (p.supply_volume, p.carry_over_volume,
-           lift[2] + lift[0] * (r3 - p.r3_min), lift[3] + lift[1] * (p.r3_max - r3),
-           bucket[2] + bucket[0] * (r8 - p.r8_min), bucket[3] + bucket[1] * (p.r8_max - r8))
+    va3, vb3 = chamber_volumes(r3, p.r3_min, p.r3_max, lift[0], lift[1], lift[2], lift[3])
+    va8, vb8 = chamber_volumes(r8, p.r8_min, p.r8_max, bucket[0], bucket[1], bucket[2],
+                               bucket[3])
+    vol = (p.supply_volume, p.carry_over_volume, va3, vb3, va8, vb8)
     net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
            q_s_n - q_n_la - q_n_lb - q_n_t,
            q_n_la - q_la_t + mk_la - pr_la - leak_l - lift[0] * v3,
