@@ -49,8 +49,8 @@ TRACTION = ('traction_required', 'traction_available', 'front_axle_load', 'rear_
 
 #: The default programme, the loading programme (doc/digging.md, "The loading programme"), as
 #: a programme file.
-KEYFRAMES = [(0.0, 0.05, -0.05, 0.0), (1.0, 0.05, -0.05, 0.35), (3.0, 0.45, 0.0, 1.0),
-             (5.5, 1.25, 0.15, 1.55), (7.5, 1.75, 0.45, 1.55), (9.0, 2.40, 0.70, 1.55)]
+KEYFRAMES = [(0.0, 0.05, -0.05, 0.0), (1.0, 0.05, -0.05, 0.3), (2.5, 0.80, 0.15, 1.0),
+             (7.5, 1.85, 0.45, 2.9), (9.0, 2.40, 0.70, 2.9)]
 
 
 def _command():
@@ -196,12 +196,11 @@ def test_the_default_dig_fills_the_bucket_as_a_loader_within_its_reliefs(gravel)
     The loading programme's pass in gravel: a loader's dig time and payload, within the relief.
 
     Against what a 5-t-class loader does (doc/digging.md, "Figures of loader_5t"): the bucket
-    fills in 4-10 s of cutting, at most the rated operating load and a fill factor at most 1.1
-    of the heaped capacity; the quasi-static model's pass falls short of the 4-6 t a loader
-    carries within the relief, and the test holds it to what the manual states (above 2.5 t,
-    a fill factor above 0.45; the shallow default programme fills 2.1 t, 0.39).  The
-    pressures, from the CSV's forces over the areas of the description's bores, stay within
-    its main relief; the cylinders within their strokes; the material is conserved.
+    fills in 4-10 s of cutting, a pass of at least 4 t and at most the rated operating load
+    (5 t), a fill factor of 0.8-1.1 of the heaped capacity (the shallow default programme
+    fills 2.1 t, 0.39).  The pressures, from the CSV's forces over the areas of the
+    description's bores, stay within its main relief; the cylinders within their strokes;
+    the material is conserved.
     """
     done, out = gravel
     s = json.loads(done.stdout)
@@ -213,8 +212,8 @@ def test_the_default_dig_fills_the_bucket_as_a_loader_within_its_reliefs(gravel)
     assert 4.0 <= cols['t'][cut[-1]] - cols['t'][cut[0]] <= 10.0
     heaped = bucket_capacity(load_linkage('loader_5t'))['heaped']
     payload = cols['contents_mass'][-1]
-    assert 2500.0 < payload <= data['bucket']['rated_load']
-    assert 0.45 < payload / (PRESETS['gravel'].loose_density * heaped) <= 1.1
+    assert 4000.0 <= payload <= data['bucket']['rated_load']
+    assert 0.8 <= payload / (PRESETS['gravel'].loose_density * heaped) <= 1.1
     for name, force in (('lift', cols['lift_force']), ('bucket', cols['bucket_force'])):
         cyl = data[f'{name}_cylinder']
         piston = cyl['count'] * math.pi * cyl['bore'] ** 2 / 4.0
@@ -231,7 +230,7 @@ def test_the_default_dig_fills_the_bucket_as_a_loader_within_its_reliefs(gravel)
 
 
 def test_a_relief_below_the_peak_pressure_is_reported_exceeded(gravel, tmp_path):
-    """The relief check compares with the description's relief: 10 MPa is below the 17 MPa peak."""
+    """The relief check compares with the description's relief: 10 MPa, below the 12.6 MPa peak."""
     peak = json.loads(gravel[0].stdout)['max_pressures_Pa']['p_lift_piston']
     data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
     data['hydraulics']['relief_pressure'] = 10.0e6

@@ -126,6 +126,41 @@ def test_when_the_resistance_exceeds_the_adhesion_limit_the_machine_stops_and_sl
     assert 0.9 < used.max() < 1.0
 
 
+def test_the_loading_programme_fills_loader_5t_in_gravel_as_a_loader_does(five_t, numbers):
+    """
+    The default pass in gravel against a 5-t-class loader's published figures, not the model's.
+
+    A pass of 4-6 t, a fill factor of 0.8-1.1 of the heaped capacity (Caterpillar Performance
+    Handbook, bucket fill factors of loose aggregates and loam), the bucket filled in 4-10 s;
+    every chamber within the YAML's 18 MPa main relief, the force over the area of its bores;
+    the traction within the tyres' adhesion (no slip), and the engine within its rated power.
+    The heaped capacity is ISO 7546's on the outline (doc/digging.md, 3.160 m^3), held here
+    within 6 % of the description's nominal 3.0 m^3.
+    """
+    from wheel_loader_kinematics.digging.material import PRESETS
+    from wheel_loader_kinematics.digging.summary import engine_powers
+    from wheel_loader_kinematics.loader.metrics import bucket_capacity
+
+    linkage = five_t.linkage
+    run = digging_run(linkage, 'gravel', LOADING_PROGRAMME, pile=_survey(linkage, 'gravel'),
+                      drive=five_t.drive)
+    payload = float(run.contents_mass[-1])
+    heaped = bucket_capacity(linkage)['heaped']
+    assert abs(heaped / numbers['bucket']['capacity'] - 1.0) < 0.06
+    assert 4000.0 <= payload <= 6000.0
+    assert 0.8 <= payload / (PRESETS['gravel'].loose_density * heaped) <= 1.1
+    cutting = run.t[run.cutting]
+    assert 4.0 <= cutting[-1] - cutting[0] <= 10.0
+    relief = numbers['relief_pressure']
+    for force, key in ((run.lift_force, 'lift_cylinder'), (run.bucket_force, 'bucket_cylinder')):
+        c = numbers[key]
+        piston = c['count'] * math.pi * c['bore'] ** 2 / 4.0
+        annulus = c['count'] * math.pi * (c['bore'] ** 2 - c['rod'] ** 2) / 4.0
+        assert force.max() / piston <= relief and -force.min() / annulus <= relief, key
+    assert np.all(run.traction_required <= run.traction_available) and not run.slip.any()
+    assert engine_powers(run).max() <= numbers['drive']['rated_power']
+
+
 def test_a_very_cohesive_pile_stops_the_machine(five_t):
     linkage = five_t.linkage
     stiff = {'preset': 'clay_loam', 'name': 'stiff_clay', 'cohesion': 80.0e3,

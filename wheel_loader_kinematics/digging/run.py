@@ -35,13 +35,16 @@ Quasi-static: the inertia of the front end and of the contents is left out
 0.64 m/s^2 and turns the bucket at most 0.32 rad/s; on ``loader_5t`` the
 front end's inertial forces reach 5.8 kN at the lift cylinders, against
 95 kN of its weight alone; :data:`LOADING_PROGRAMME` travels at most
-0.36 m/s, accelerates at most 0.31 m/s^2, turns the bucket at most
-0.18 rad/s and moves the cylinders at most 0.09 m/s: the linkage's inertia,
-with its 2.7 t payload in gravel at the load centre, reaches 7.5 kN at the
-lift cylinders (:func:`~wheel_loader_kinematics.loader.dynamics.inverse_dynamics`
-with and without the programme's accelerations), against 97 kN of the front
-end's weight alone, and the travel's acceleration adds at most 0.31 m/s^2
-times the front end's 4.3 t and the payload, 2.2 kN along the travel).  The
+0.51 m/s, accelerates at most 0.34 m/s^2, turns the bucket at most
+0.20 rad/s and moves the cylinders at most 0.12 m/s: the linkage's inertia,
+with the contents of gravel it holds at each sample at the load centre,
+reaches 11.9 kN at the lift cylinders, at 1.0 s where the edge starts to
+rise along the face
+(:func:`~wheel_loader_kinematics.loader.dynamics.inverse_dynamics` with and
+without the programme's accelerations; 36 kN with the whole 4.6 t payload
+there from the start), against 97 kN of the front end's weight alone, and
+the travel's acceleration adds at most 0.34 m/s^2 times the front end's
+4.3 t and the payload, 3.0 kN along the travel).  The
 pressures the forces need, the cylinder friction and the sensor noise belong
 to the hydraulics and the sensors:
 :mod:`~wheel_loader_kinematics.estimation.digs` adds them.
@@ -324,25 +327,26 @@ DEFAULT_PILE = (1.2, 1.5)
 #: The operator's bucket-filling cycle in a stockpile, the ``dig`` command's default
 #: programme (doc/digging.md, "The loading programme"), at 20 Hz: the bucket approaches with
 #: its floor nearly flat on the ground (tipped 0.05 rad forward, the edge 0.05 m up) and
-#: enters the pile's toe; it penetrates, the machine travelling 1.0 m in all while the edge
-#: rises to 0.45 m along the face; it crowds, the lift arm raising the edge to 1.25 m and the
-#: floor rolling back to 0.15 rad while the machine travels on to 1.55 m (1.5 m into the
-#: pile), where it stops; it breaks out, rolling the floor back to 0.45 rad while lifting the
-#: edge to 1.75 m; and it lifts clear of the 2 m pile's top, the edge at 2.4 m, the floor
+#: enters the pile's toe, the machine travelling 0.3 m; it penetrates, the edge rising to
+#: 0.8 m along the face and the floor rolling back to 0.15 rad while the machine travels on to
+#: 1.0 m; it crowds, the machine driving on slowly to 2.9 m (2.85 m past the toe) while the
+#: lift arm raises the edge to 1.85 m, less steeply than the face (the cut deepens to 0.6 m),
+#: and the floor rolls back to 0.45 rad, so that the bucket holds what it takes; and, the
+#: machine standing, it breaks out over the 2 m pile's top, the edge at 2.4 m, the floor
 #: rolled back to 0.7 rad (the bucket cylinder near its end of stroke).  The phases follow
 #: the pattern of bucket filling observed of experienced operators, from which Filla,
 #: Obermayr and Frank (2014, "A study to compare trajectory generation algorithms for
 #: automatic bucket filling in wheel loaders", 3rd Commercial Vehicle Technology Symposium,
 #: Kaiserslautern) build their parametric trajectories; the poses and times here are this
-#: package's, chosen so that ``loader_5t`` in ``gravel`` keeps its pressures within the
-#: 18 MPa main relief.
+#: package's, chosen so that ``loader_5t`` in ``gravel`` fills its bucket (4.6 t, 0.86 of
+#: the heaped capacity) with its pressures within the 18 MPa main relief, its traction within
+#: the tyres' adhesion and its engine within the rated 162 kW.
 LOADING_PROGRAMME = DigProgramme(keyframes=(
     Keyframe(0.0, 0.05, -0.05, 0.0),
-    Keyframe(1.0, 0.05, -0.05, 0.35),
-    Keyframe(3.0, 0.45, 0.0, 1.0),
-    Keyframe(5.5, 1.25, 0.15, 1.55),
-    Keyframe(7.5, 1.75, 0.45, 1.55),
-    Keyframe(9.0, 2.40, 0.70, 1.55),
+    Keyframe(1.0, 0.05, -0.05, 0.3),
+    Keyframe(2.5, 0.80, 0.15, 1.0),
+    Keyframe(7.5, 1.85, 0.45, 2.9),
+    Keyframe(9.0, 2.40, 0.70, 2.9),
 ))
 
 #: The pile of :data:`LOADING_PROGRAMME`: 2 m high, a 1.5 m top, the face at the material's
