@@ -31,7 +31,7 @@ fi
 
 sha() { sha256sum | cut -d' ' -f1; }
 
-# check_urdf (Debian's liburdfdom-tools) for test/test_urdf.py: installed when
+# check_urdf (Debian's liburdfdom-tools) for test/test_urdf_cli.py: installed when
 # it is missing and apt-get can install it (as root); otherwise the tests that
 # need it are skipped with the reason, and setup goes on.
 apt_install() {
