@@ -4,7 +4,8 @@ Run test files against surviving mutants: ``python scripts/mutation_check.py PAT
 Called by scripts/mutation_check.sh from inside ``.mutants/`` (the mutated
 copy scripts/mutation.sh left there). Imports the package and the test
 modules once, then for every survivor whose name matches PATTERN (a regular
-expression, as grep reads it) forks, makes it the active mutant and runs the
+expression, as grep reads it; a mutant of a function no selected test calls,
+"no tests", counts as a survivor) forks, makes it the active mutant and runs the
 test files in the child with ``pytest -x``, the way mutmut's own workers do:
 the imports are paid once, not once per mutant. Prints ``killed NAME`` or
 ``SURVIVES NAME`` and records the killed ones in the ``.meta`` files as
@@ -24,14 +25,14 @@ import pytest
 
 
 def _survivors(pattern: str) -> list[str]:
-    """Return the names of the survived mutants matching ``pattern``."""
+    """Return the names of the survived mutants matching ``pattern``, and of those no test ran."""
     mutmut = Path(sys.executable).with_name('mutmut')
     listing = subprocess.run([str(mutmut), 'results'], capture_output=True, text=True,
                              check=False, cwd='..')
     names = []
     for line in listing.stdout.splitlines():
         name, _, status = line.strip().rpartition(': ')
-        if status == 'survived' and re.search(pattern, name):
+        if status in ('survived', 'no tests') and re.search(pattern, name):
             names.append(name)
     return names
 

@@ -356,7 +356,9 @@ def inertia_tensor(mass: float, planar: float, points: Sequence[Pair], width: fl
     ``points`` (x, z) and the given ``planar`` moment about y.  With the
     second moments S_ab = integral a b dm about the centre: S_yy = m w^2 / 12
     (a uniform slab, Gere & Goodno, Mechanics of Materials, App. D), and the
-    in-plane S (2 x 2) the points' covariance scaled to trace ``planar``.
+    in-plane S (2 x 2) the points' covariance scaled to trace ``planar``
+    (``planar`` / 2 in each direction when the points have no spread: one
+    point, or all at one place).
     Then I_xx = S_yy + S_zz, I_yy = S_xx + S_zz = ``planar``, I_zz = S_xx +
     S_yy, I_xz = -S_xz (Meriam & Kraige, Engineering Mechanics: Dynamics,
     Eq. 7/10): positive definite and within the triangle inequalities,
