@@ -9,8 +9,10 @@ lifts only (empty and 5000 kg, each at full and at part spool command).
 Sweep: lift-spool command 0.3-1.0 x payload 0-6000 kg (0-120 % of the rated
 load) x seeds.  Dynamic: each lift through the weighing window; static:
 each hold of the arm (at the bottom before the lift, at the top after it).
+Each lift's sigma_kg against its error: the fraction within 2 sigma and
+the median sigma_kg.  70-160 s on a shared 2-core machine: run it under nice.
 
-    PYTHONPATH=. .venv/bin/python bench/bench_weighing.py [--seeds N]
+    PYTHONPATH=. nice .venv/bin/python bench/bench_weighing.py [--seeds N]
 """
 
 from __future__ import annotations
@@ -69,7 +71,7 @@ def main() -> None:
                         circuit.lift_cylinder.viscous_friction, 0.0, 0.0,
                         circuit.bucket_cylinder.coulomb_friction,
                         circuit.bucket_cylinder.viscous_friction)
-    dynamic, static, uncal, covered = [], [], [], []
+    dynamic, static, uncal, covered, sigmas = [], [], [], [], []
     bottom: list[float] = []
     top: list[float] = []
     by_command: dict[float, list[float]] = {u: [] for u in COMMANDS}
@@ -94,6 +96,7 @@ def main() -> None:
                     dynamic.append(e.payload_kg - kg)
                     by_command[u].append(e.payload_kg - kg)
                     covered.append(abs(e.payload_kg - kg) <= 2.0 * e.sigma_kg)
+                    sigmas.append(e.sigma_kg)
                 end = max((e.t_end for e in lifts), default=float('inf'))
                 for e in done:
                     if e.kind == 'hold':
@@ -105,7 +108,8 @@ def main() -> None:
     print(f'rated load {rated:g} kg: dynamic target +-{0.01 * rated:g} kg (95 %), static '
           f'+-{0.005 * rated:g} kg')
     print(f'dynamic (lift window): {_figures(dynamic, 0.01 * rated)}')
-    print(f'  within 2 sigma: {np.mean(covered) * 100:.1f} % of the lifts')
+    print(f'  within 2 sigma: {np.mean(covered) * 100:.1f} % of the lifts (median sigma_kg '
+          f'{np.median(sigmas):.2f} kg)')
     for u in COMMANDS:
         print(f'  command {u:4.2f}: {_figures(by_command[u], 0.01 * rated)}; records without a '
               f'weighed lift {no_lift[u]}')

@@ -33,8 +33,10 @@ absolute angular acceleration.  In the cylinders' forces, per sample,
 M0, h0 the front end without payload.  The last parameter is the load's
 second moment, taken as m rho^2 with rho the distance of the centre from
 O5 (iterated from the estimate), so that the unknowns (m, m u, m v) enter
-linearly and a weighing window is one weighted least-squares fit, its
-standard deviation from the residuals.  The lengths' rates and
+linearly and a weighing window is one weighted least-squares fit.  Its
+standard deviation propagates the sensors' noise through the fit and adds
+the calibration's covariance (JCGM 100:2008, the GUM, Eq. 10 and 13:
+:func:`_sensor_cov`, :func:`_fit_window`).  The lengths' rates and
 accelerations come from a Savitzky-Golay differentiator (Savitzky & Golay
 1964, ``scipy.signal.savgol_filter``, cubic over ``smoothing_s``), the
 pressures through the kernel whose second difference is the accelerations'
@@ -70,9 +72,9 @@ from wheel_loader_kinematics.loader.dynamics import (
 from wheel_loader_kinematics.loader.geometry import bucket_point
 from wheel_loader_kinematics.loader.hinge import gravity, Linkage
 
-__all__ = ['Calibration', 'calibrate', 'CalibrationError', 'machine_key', 'Samples',
-           'oil_rates', 'SENSOR_COLUMNS', 'Settings', 'weigh', 'weigh_window', 'Weighing',
-           'WeighingError', 'Window', 'windows']
+__all__ = ['Calibration', 'calibrate', 'CalibrationError', 'COVARIANCE_ORDER', 'machine_key',
+           'Samples', 'oil_rates', 'SENSOR_COLUMNS', 'Settings', 'weigh', 'weigh_window',
+           'Weighing', 'WeighingError', 'Window', 'windows']
 
 #: The columns of a sensor record, as the ``hydraulic`` subcommand names them.
 SENSOR_COLUMNS = ('t', 'r3', 'r8', 'p_lift_piston', 'p_lift_annulus', 'p_bucket_piston',
@@ -80,6 +82,9 @@ SENSOR_COLUMNS = ('t', 'r3', 'r8', 'p_lift_piston', 'p_lift_annulus', 'p_bucket_
 _PRESSURES = SENSOR_COLUMNS[3:]
 #: Version of the calibration file's layout.
 CALIBRATION_FORMAT = 1
+#: The calibrated parameters of the calibration's ``covariance``, in its order.
+COVARIANCE_ORDER = ('lift_cylinder.coulomb_friction', 'lift_cylinder.viscous_friction',
+                    'lift_cylinder.force_offset', 'bucket_cylinder.force_offset')
 
 
 class WeighingError(ValueError):
@@ -244,7 +249,10 @@ class Calibration:
     the bucket cylinders' friction is the description's.  ``machine`` and
     ``machine_key`` (:func:`machine_key`) say which machine it belongs to;
     ``lifts`` the calibration windows with the known and the re-estimated
-    payload (kg).
+    payload (kg).  ``covariance`` (4 x 4, SI units, :data:`COVARIANCE_ORDER`)
+    is that of the fitted friction and offsets by the calibration lifts'
+    sensor noise; empty for none known (a weighing's ``sigma_kg`` then
+    leaves the calibration out).
     """
 
     machine: str
@@ -257,6 +265,7 @@ class Calibration:
     bucket_coulomb: float = 0.0
     bucket_viscous: float = 0.0
     lifts: tuple[dict[str, Any], ...] = field(default=(), compare=False)
+    covariance: tuple[tuple[float, ...], ...] = field(default=(), compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """Return the calibration file's content."""
@@ -274,6 +283,7 @@ class Calibration:
             'bucket_cylinder': {'coulomb_friction': self.bucket_coulomb,
                                 'viscous_friction': self.bucket_viscous,
                                 'force_offset': self.bucket_offset},
+            'covariance': [list(row) for row in self.covariance],
             'lifts': [dict(x) for x in self.lifts],
         }
 
@@ -327,6 +337,12 @@ class Calibration:
             if not isinstance(data.get(key), str):
                 raise CalibrationError(f'{path}: {key} must be a string, '
                                        f'got {data.get(key)!r}')
+        covariance = data.get('covariance') or []
+        if not isinstance(covariance, list) or len(covariance) not in (0, 4) or any(
+                not isinstance(row, list) or len(row) != 4 for row in covariance):
+            raise CalibrationError(f'{path}: covariance must be 4 rows of 4 numbers '
+                                   f'({", ".join(COVARIANCE_ORDER)}), got {covariance!r}')
+        covariance = [[number({'v': x}, 'v', 'covariance') for x in row] for row in covariance]
         return cls(machine=data['machine'], machine_key=data['machine_key'],
                    settings=settings,
                    lift_coulomb=number(lift, 'coulomb_friction', 'lift_cylinder.coulomb_friction'),
@@ -337,7 +353,8 @@ class Calibration:
                    bucket_viscous=number(bucket, 'viscous_friction',
                                          'bucket_cylinder.viscous_friction'),
                    bucket_offset=number(bucket, 'force_offset', 'bucket_cylinder.force_offset'),
-                   lifts=tuple(data.get('lifts') or ()))
+                   lifts=tuple(data.get('lifts') or ()),
+                   covariance=tuple(tuple(row) for row in covariance))
 
     def check_machine(self, name: str, key: str, source: str = 'the calibration') -> None:
         """Raise :class:`CalibrationError` unless the calibration is of this machine."""
@@ -364,11 +381,27 @@ class _Model:
     t: np.ndarray        # (n,) sample times (s)
 
 
-def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
-    """Savitzky-Golay lengths, rates and accelerations (cubic over smoothing_s)."""
+def _span(samples: Samples, settings: Settings) -> int:
+    """Return the Savitzky-Golay span (odd, samples) of ``smoothing_s``."""
     n = len(samples.t)
     span = int(round(settings.smoothing_s / samples.dt)) | 1
-    span = max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
+    return max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
+
+
+def _length_kernels(span: int, dt: float) -> tuple[np.ndarray, ...]:
+    """Return the convolution kernels c0, c1, c2 of the lengths, rates and accelerations."""
+    return tuple(savgol_coeffs(span, 3, deriv=k, delta=dt, use='conv') for k in range(3))
+
+
+def _pressure_kernel(span: int, dt: float) -> np.ndarray:
+    """Return K = dt^2 sum sum c2 (span - 2 samples), the pressures' filter (_smooth_pressures)."""
+    c2 = savgol_coeffs(span, 3, deriv=2, delta=dt, use='conv')
+    return dt ** 2 * np.cumsum(np.cumsum(c2))[:-2]
+
+
+def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
+    """Savitzky-Golay lengths, rates and accelerations (cubic over smoothing_s)."""
+    span = _span(samples, settings)
     out = []
     for r in (samples.r3, samples.r8):
         out.append(tuple(savgol_filter(r, span, 3, deriv=k, delta=samples.dt, mode='interp')
@@ -395,11 +428,9 @@ def _smooth_pressures(samples: Samples, settings: Settings) -> np.ndarray:
     samples keep c0 (the record's ends, outside any window).
     """
     n = len(samples.t)
-    span = int(round(settings.smoothing_s / samples.dt)) | 1
-    span = max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
+    span = _span(samples, settings)
     out = savgol_filter(samples.p, span, 3, axis=0, mode='interp')
-    c2 = savgol_coeffs(span, 3, deriv=2, delta=samples.dt, use='conv')
-    kernel = samples.dt ** 2 * np.cumsum(np.cumsum(c2))[:-2]
+    kernel = _pressure_kernel(span, samples.dt)
     half = len(kernel) // 2
     for k in range(samples.p.shape[1]):
         out[half:n - half, k] = np.convolve(samples.p[:, k], kernel, mode='valid')
@@ -419,15 +450,22 @@ def _model(linkage: Linkage, samples: Samples, settings: Settings,
     v^1.75 and which the friction law, a straight line in the speed, cannot
     follow.
     """
+    kin = tuple(x[sl] for x in _smooth(samples, settings))
+    return _model_of(linkage, kin, _smooth_pressures(samples, settings)[sl], samples.t[sl],
+                     circuit)
+
+
+def _model_of(linkage: Linkage, kin: tuple[np.ndarray, ...], p: np.ndarray, t: np.ndarray,
+              circuit: Any) -> _Model:
+    """Return the :class:`_Model` of smoothed (r3, r3', r3'', r8, r8', r8'') and pressures."""
     m = linkage.mechanism
-    r3, v3, a3, r8, v8, a8 = (x[sl] for x in _smooth(samples, settings))
+    r3, v3, a3, r8, v8, a8 = kin
     r3 = np.clip(r3, m.r3_min, m.r3_max)
     r8 = np.clip(r8, m.r8_min, m.r8_max)
     state = forward(m, r3, r8, v3, v8, a3, a8)
     f3, f8 = inverse_dynamics(linkage, state, 0.0)
     empty = np.stack([np.atleast_1d(f3), np.atleast_1d(f8)], -1)
     lift, bucket = linkage.cylinders()
-    p = _smooth_pressures(samples, settings)[sl]
     hyd = np.stack([p[:, 0] * lift.piston_area - p[:, 1] * lift.annulus_area,
                     p[:, 2] * bucket.piston_area - p[:, 3] * bucket.annulus_area], -1)
     if circuit is not None:
@@ -437,7 +475,7 @@ def _model(linkage: Linkage, samples: Samples, settings: Settings,
             circuit.bucket_cylinder.line_force(v8, bucket.piston_area, bucket.annulus_area, rho,
                                                nu)[0]], -1)
     return _Model(state, np.stack([v3, v8], -1), np.stack([r3, r8], -1), hyd, empty,
-                  _basis(linkage, state), samples.t[sl])
+                  _basis(linkage, state), t)
 
 
 def _basis(linkage: Linkage, state: State) -> np.ndarray:
@@ -650,23 +688,83 @@ def _prior_scale(linkage: Linkage) -> float:
     return 0.5 * max(linkage.bucket.rated_load or 0.0, 1000.0)
 
 
-def _long_run_cov(scores: np.ndarray, lags: int) -> np.ndarray:
-    """
-    Long-run covariance of per-sample score vectors (Newey & West 1987, Bartlett weights).
+#: Difference steps of the smoothed r3, r3', r3'', r8, r8', r8'' (m, m/s, m/s^2).
+_KIN_STEPS = (1e-5, 1e-5, 1e-3, 1e-5, 1e-5, 1e-3)
 
-    ``scores`` (n, k): x_t e_t summed over a sample's equations; ``lags``
-    the bandwidth in samples.  Residuals that oscillate (the hydraulic
-    resonance of the arm) or drift are correlated in time: their sum has
-    this covariance, not n times the sample covariance.
+
+def _noise_sd(x: np.ndarray) -> np.ndarray:
     """
-    n = len(scores)
-    lags = int(min(max(lags, 0), n - 1))
-    omega = scores.T @ scores
-    for lag in range(1, lags + 1):
-        w = 1.0 - lag / (lags + 1.0)
-        gamma = scores[lag:].T @ scores[:-lag]
-        omega = omega + w * (gamma + gamma.T)
-    return omega
+    Return the white-noise standard deviation of each column of x (n, k) sampled evenly.
+
+    The pseudo-residuals of Gasser, Sroka & Jennen-Steinmetz (1986) at
+    equal spacing, x_i - (x_(i-1) + x_(i+1)) / 2 with variance 3/2 s^2: s^2 =
+    mean((x_(i-1) - 2 x_i + x_(i+1))^2) / 6.  A smooth signal hardly reaches
+    the second difference (a lift's 0.1 m/s^2 at 100 Hz adds 0.01 mm to it,
+    against 2.4 mm of a 1 mm noise; a 4.5 Hz swing keeps 0.08 of its
+    amplitude).
+    """
+    d2 = x[2:] - 2.0 * x[1:-1] + x[:-2]
+    return np.sqrt(np.mean(d2 * d2, axis=0) / 6.0)
+
+
+def _sensor_cov(linkage: Linkage, samples: Samples, settings: Settings, sl: slice,
+                circuit: Any, weights: np.ndarray, residual: Any) -> np.ndarray:
+    """
+    Return the covariance (k, k) by the sensors' noise of k estimates from the samples ``sl``.
+
+    An estimate is x = sum_t sum_j weights[t, j] e_tj + const, e (n, 2) the
+    fit's residual equations, ``residual(model)`` that of a :class:`_Model`
+    of the window.  The inputs are the raw samples, each sensor's noise
+    white, of the standard deviation :func:`_noise_sd` tells over the
+    window and its kernel's reach (quantisation included).  The law of
+    propagation of uncertainty (JCGM 100:2008, the GUM, Eq. 10, independent
+    inputs): cov = sum_s d_s d_s^T u_s^2, d_s = dx/d(raw sample s).  The
+    pressures enter e linearly through the kernel K (:func:`_pressure_kernel`,
+    both chambers' areas); the lengths through the Savitzky-Golay kernels
+    c0, c1, c2 of the lengths, rates and accelerations, whose per-sample
+    sensitivities de/d(r, r', r'') come from forward differences of the
+    model (:data:`_KIN_STEPS`).  Each raw sample reaches a kernel's span of
+    filtered ones: the filtered residuals are correlated, and the window
+    holds about n / 34 independent pressure samples where it holds n
+    filtered ones (sum K = 1, sum K^2 = 0.029), which is what this counts.
+    """
+    dt = samples.dt
+    span = _span(samples, settings)
+    half = span // 2
+    lo, hi = max(sl.start - half, 0), min(sl.stop + half, len(samples.t))
+    sd_p = _noise_sd(samples.p[lo:hi])
+    sd_r = _noise_sd(np.stack([samples.r3[lo:hi], samples.r8[lo:hi]], -1))
+    k = weights.shape[-1]
+    cov = np.zeros((k, k))
+
+    def spread(h: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+        """Return d (n + len(kernel) - 1, k): the weights h (n, k) on the raw samples."""
+        return np.stack([np.convolve(h[:, i], kernel[::-1]) for i in range(k)], -1)
+
+    kernel = _pressure_kernel(span, dt)
+    for j, cyl in enumerate(linkage.cylinders()):
+        d = spread(weights[:, j, :], kernel)
+        u2 = (cyl.piston_area * sd_p[2 * j]) ** 2 + (cyl.annulus_area * sd_p[2 * j + 1]) ** 2
+        cov += u2 * d.T @ d
+    kernels = _length_kernels(span, dt)
+    kin = [x[sl] for x in _smooth(samples, settings)]
+    p = _smooth_pressures(samples, settings)[sl]
+
+    def shifted(i: int, step: float) -> _Model:
+        moved = list(kin)
+        moved[i] = moved[i] + step
+        return _model_of(linkage, tuple(moved), p, samples.t[sl], circuit)
+
+    here = residual(shifted(0, 0.0))
+    for c in range(2):
+        d = 0.0
+        for order in range(3):
+            i = 3 * c + order
+            step = _KIN_STEPS[i]
+            h = np.einsum('nj,njk->nk', (residual(shifted(i, step)) - here) / step, weights)
+            d = d + spread(h, kernels[order])
+        cov += sd_r[c] ** 2 * d.T @ d
+    return cov
 
 
 def _solve(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -676,45 +774,71 @@ def _solve(a: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x, cov
 
 
-def _fit_window(linkage: Linkage, model: _Model, cal: Calibration
-                ) -> tuple[float, float, tuple[float, float]]:
-    """Payload (kg), its standard deviation and centre (u, v) of one window."""
+def _fit_window(linkage: Linkage, samples: Samples, sl: slice, circuit: Any, model: _Model,
+                cal: Calibration) -> tuple[float, float, tuple[float, float]]:
+    """
+    Payload (kg), its standard deviation and centre (u, v) of the window ``sl``.
+
+    The standard deviation combines (JCGM 100:2008, the GUM, Eq. 13) the
+    sensors' noise through the fit (:func:`_sensor_cov`) and the
+    calibration's own uncertainty (``cal.covariance`` through the friction
+    and offsets, d m / d(F_c, c_v, delta_lift, delta_bucket)).
+    """
     y = model.hydraulic - _friction(cal, model.v) - model.empty     # (n, 2)
     u0, v0 = payload_local(linkage)
     sd = _prior_scale(linkage)
     sigma = _nominal_sigma(linkage)
     rho2 = u0 * u0 + v0 * v0
     theta = np.zeros(3)
-    cov = np.eye(3)
     for _ in range(3):
         b = model.basis
+        fit_rho2 = rho2
         phi = np.stack([b[..., 0] + rho2 * b[..., 3], b[..., 1], b[..., 2]], -1)   # (n, 2, 3)
         for _ in range(2):
             rows = (phi / sigma[None, :, None]).reshape(-1, 3)
             rhs = (y / sigma[None, :]).reshape(-1)
             prior = np.array([[-u0, 1.0, 0.0], [-v0, 0.0, 1.0]]) / sd
-            theta, cov = _solve(np.vstack([rows, prior]), np.concatenate([rhs, [0.0, 0.0]]))
+            theta, _ = _solve(np.vstack([rows, prior]), np.concatenate([rhs, [0.0, 0.0]]))
+            used = sigma
             res = y - phi @ theta
             sigma = np.sqrt(np.mean(res * res, axis=0)) + 1e-9
         if abs(theta[0]) > 1.0:
             rho2 = float(np.clip((theta[1] ** 2 + theta[2] ** 2) / theta[0] ** 2, 0.0, 4.0))
-    res = y - phi @ theta
-    w = phi / sigma[None, :, None]
-    scores = np.einsum('ncj,nc->nj', w, res / sigma[None, :])
-    prior = np.array([[-u0, 1.0, 0.0], [-v0, 0.0, 1.0]]) / sd
+    # The last solve's weights: theta = H^-1 (sum phi_tj y_tj / sigma_j^2 + prior's), so
+    # the mass weighs e_tj by (H^-1 phi_tj)_0 / sigma_j^2.
+    w = phi / used[None, :, None]
     hess_inv = np.linalg.pinv(np.einsum('ncj,nck->jk', w, w) + prior.T @ prior)
-    lags = int(round(2.0 * cal.settings.smoothing_s / max(_step(model), 1e-9)))
-    cov = hess_inv @ _long_run_cov(scores, lags) @ hess_inv
-    sigma_m = math.sqrt(max(cov[0, 0], 0.0))
+    gain = np.einsum('j,ncj,c->nc', hess_inv[0], phi, 1.0 / used ** 2)[..., None]
+
+    def residual(m: _Model) -> np.ndarray:
+        b = m.basis
+        f = np.stack([b[..., 0] + fit_rho2 * b[..., 3], b[..., 1], b[..., 2]], -1)
+        return m.hydraulic - _friction(cal, m.v) - m.empty - f @ theta
+
+    var = float(_sensor_cov(linkage, samples, cal.settings, sl, circuit, gain, residual)[0, 0])
+    if cal.covariance:
+        # e depends on the calibration through - F_f - delta (_friction)
+        g = -np.einsum('nc,nck->k', gain[..., 0], _calibration_regressors(cal, model.v))
+        var += float(g @ np.asarray(cal.covariance) @ g)
+    sigma_m = math.sqrt(max(var, 0.0))
     mass = float(theta[0])
     centre = ((float(theta[1] / mass), float(theta[2] / mass)) if abs(mass) > 1.0
               else (float(u0), float(v0)))
     return mass, sigma_m, centre
 
 
-def _step(model: _Model) -> float:
-    t = np.asarray(model.t)
-    return float(t[1] - t[0]) if len(t) > 1 else 0.0
+def _calibration_regressors(cal: Calibration, v: np.ndarray) -> np.ndarray:
+    """
+    Return d(F_f + delta)/d(F_c, c_v, delta_lift, delta_bucket) per sample (n, 2, 4).
+
+    The columns of :data:`COVARIANCE_ORDER`: :func:`_friction` is linear in them.
+    """
+    out = np.zeros((len(v), 2, 4))
+    out[:, 0, 0] = np.tanh(v[:, 0] / cal.settings.friction_velocity)
+    out[:, 0, 1] = v[:, 0]
+    out[:, 0, 2] = 1.0
+    out[:, 1, 3] = 1.0
+    return out
 
 
 def _nominal_sigma(linkage: Linkage) -> np.ndarray:
@@ -756,8 +880,9 @@ def weigh_window(linkage: Linkage, samples: Samples, cal: Calibration, w: Window
     Savitzky-Golay rates in the window are those of the whole record (an
     on-board weigher calls it as a window closes).
     """
-    model = _model(linkage, samples, cal.settings, slice(w.start, w.stop), circuit)
-    mass, sigma, centre = _fit_window(linkage, model, cal)
+    sl = slice(w.start, w.stop)
+    model = _model(linkage, samples, cal.settings, sl, circuit)
+    mass, sigma, centre = _fit_window(linkage, samples, sl, circuit, model, cal)
     return Weighing(w.kind, w.t_start, w.t_end, mass, sigma, centre, w.stop - w.start)
 
 
@@ -810,6 +935,7 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
     rho2 = dict.fromkeys(loaded, u0 * u0 + v0 * v0)
     x = np.zeros(nx)
     for _ in range(3):
+        used = dict(rho2)
         for _ in range(2):
             rows, rhs, parts = [], [], []
             for k, _w, model, known in blocks:
@@ -842,6 +968,7 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
                     prior[4 + 2 * i + j, col[k] + j] = 1.0 / (0.5 * kg)
                     target[4 + 2 * i + j] = c0 / 0.5
             x, _ = _solve(np.vstack(rows + [prior]), np.concatenate(rhs + [target]))
+            whitened, weight = np.vstack(rows + [prior]), 1.0 / sigma ** 2
             res = np.concatenate([y - a @ x for a, y in parts])
             sigma = np.sqrt(np.mean(res * res, axis=0)) + 1e-9
         for k in loaded:
@@ -849,11 +976,32 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
             rho2[k] = float(np.clip((x[col[k]] ** 2 + x[col[k] + 1] ** 2) / kg ** 2, 0.0, 4.0))
     cal = replace(base, lift_coulomb=float(x[0]), lift_viscous=float(x[1]),
                   lift_offset=float(x[2]), bucket_offset=float(x[3]))
+    # The covariance of (F_c, c_v, delta_lift, delta_bucket) by the lifts' sensor noise
+    # (_sensor_cov): x = H^-1 (sum a_tj y_tj / sigma_j^2 + prior's), so each block weighs
+    # its equations by H^-1 a_tj / sigma_j^2, its residual e = y - a x at the fit.
+    hess_inv = np.linalg.pinv(whitened.T @ whitened)
+    cov = np.zeros((4, 4))
+    for (k, w, _model_k, known), (a, _) in zip(blocks, parts, strict=True):
+        gain = np.einsum('lk,nck,c->ncl', hess_inv[:4], a, weight)
+
+        def residual(m: _Model, k: int = k, known: float = known) -> np.ndarray:
+            b = m.basis
+            e = m.hydraulic - m.empty - _friction(base, m.v) \
+                - known * (b[..., 0] + used.get(k, 0.0) * b[..., 3])
+            e = e - np.einsum('ncl,l->nc', _calibration_regressors(base, m.v), x[:4])
+            if k in col:
+                e = e - b[..., 1] * x[col[k]] - b[..., 2] * x[col[k] + 1]
+            return e
+
+        cov += _sensor_cov(linkage, records[k][0], settings, slice(w.start, w.stop), circuit,
+                           gain, residual)
+    cal = replace(cal, covariance=tuple(tuple(float(v) for v in row) for row in cov))
     checks = []
     for k, w, model, known in blocks:
         if w.kind != 'lift':
             continue
-        mass, sigma_m, _ = _fit_window(linkage, model, cal)
+        sl = slice(w.start, w.stop)
+        mass, sigma_m, _ = _fit_window(linkage, records[k][0], sl, circuit, model, cal)
         checks.append({'record': records[k][0].source, 't_start': round(w.t_start, 4),
                        't_end': round(w.t_end, 4), 'known_kg': known,
                        'estimated_kg': round(mass, 2), 'sigma_kg': round(sigma_m, 2)})
