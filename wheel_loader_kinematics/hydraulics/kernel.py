@@ -187,8 +187,7 @@ def parameters(linkage: Linkage, circuit: Circuit, payload: float, g: float) -> 
     port = circuit.port_relief
 
     def spool(s: Any) -> np.ndarray:
-        return np.array([s.supply_a, s.supply_b, s.return_a, s.return_b, s.centre,
-                         s.overlap, s.centre_closed], dtype=float)
+        return np.array(s.row(), dtype=float)    # as valves.section_flows reads it
 
     def cylinder(areas: Any, c: Any) -> np.ndarray:
         return np.array([areas.piston_area, areas.annulus_area, c.dead_volume_piston,
