@@ -58,7 +58,7 @@ _HYDRAULICS_DATA = ('pump', 'valves', 'cylinders', 'section')
 
 #: The ranks, bottom to top: (name, modules). Each imports only its own and lower ranks.
 LAYERS: list[tuple[str, set[str]]] = [
-    ('helpers that import nothing', _top('names', 'keys', 'subcommand', '_moved')),
+    ('helpers that import nothing', _top('names', 'keys', 'subcommand', 'cluster', '_moved')),
     ('the kinematic core (kinematics/)', _folder('kinematics')),
     ("the core's CSV rows and figures", _top('csvio', 'plots')),
     ('the machine in its frame (loader/)', _folder('loader', but=_LOADER_ABOVE)),
@@ -74,7 +74,7 @@ LAYERS: list[tuple[str, set[str]]] = [
     ('design optimisation (optimize/)', _folder('optimize')),
     ('the ROS side (ros/)', _folder('ros')),
     ('bags (bag/)', _folder('bag')),
-    ('the command line', _top('cli', 'pipeline', 'dig', 'estimate')),
+    ('the command line', _top('cli', 'pipeline', 'dig', 'dig_sweep', 'estimate')),
     ("the package's own names (lazy)", {TOP}),
 ]
 

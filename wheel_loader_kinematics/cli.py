@@ -16,13 +16,15 @@ Subcommands:
   omega14, alpha2, alpha14``) -> cylinder lengths and everything else;
 * ``demo``, ``report``, ``loadcases``, ``cycle``, ``hydraulic``, ``replay``,
   ``reindex``, ``urdf``, ``optimize``, ``foxglove-layout``, ``weigh``,
-  ``calibrate-weigh``, ``calibrate-kinematics``, ``estimate-material``, ``dig``: hand over
+  ``calibrate-weigh``, ``calibrate-kinematics``, ``estimate-material``, ``dig``,
+  ``dig-sweep``: hand over
   to the ROS pipeline, the loader report, the load cases of the front end, the
   hydraulic cycle times, the valve-driven hydraulic simulation, the offline
   bag replay, the bag reindexer, the URDF generator, the hinge-point
   optimiser, the Foxglove layout under a namespace, the payload weighing and
   its calibration, the kinematic calibration, the material estimation
-  from a digging run, and the scripted dig of a pile.
+  from a digging run, the scripted dig of a pile and the sweep of loading
+  simulations.
 
 Exit status: 0 success, 1 unusable data (CSV content, a pose the mechanism
 cannot take, an output that cannot be written), 2 unusable command line
@@ -88,6 +90,9 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
                           'dig'),
     'dig': ('wheel_loader_kinematics.dig', 'main',
             'dig a pile (scripted, quasi-static): time series, payload, fill, energy, figures'),
+    'dig-sweep': ('wheel_loader_kinematics.dig_sweep', 'main',
+                  'sweep the loading programme over materials on Dask: payload, dig time, '
+                  'energy, Pareto sets'),
 }
 
 #: The State field each KinematicsError reason is about, per direction.

@@ -48,7 +48,13 @@ from pathlib import Path
 import sys
 from typing import Any
 
-from wheel_loader_kinematics.subcommand import ArgumentParser, finite_or_none, run_subcommand
+from wheel_loader_kinematics.subcommand import (
+    ArgumentParser,
+    check_output_dir,
+    finite_or_none,
+    run_subcommand,
+    write_files,
+)
 
 __all__ = ['DEFAULT_MATERIAL', 'GIF_FPS', 'main', 'OUTPUTS']
 
@@ -116,16 +122,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run_subcommand('dig', _parser(), _run, (ValueError, OSError), argv, status=1)
 
 
-def _output_dir(out: Path) -> None:
-    """Refuse DIR before the run if it cannot be made: a missing parent, a file in its place."""
-    parent = out.parent if str(out.parent) else Path('.')
-    if out.exists() and not out.is_dir():
-        raise _Refused(f'--out {out}: exists and is not a directory')
-    if not parent.is_dir():
-        raise _Refused(f'--out {out}: its parent {parent} does not exist (DIR is created, '
-                       'its parents are not)')
-
-
 def _run(args: argparse.Namespace) -> int:
     from wheel_loader_kinematics.descriptions import load_machine
     from wheel_loader_kinematics.digging.material import DiggingError, load_material
@@ -141,7 +137,7 @@ def _run(args: argparse.Namespace) -> int:
     from wheel_loader_kinematics.digging.summary import dig_columns, dig_summary
     from wheel_loader_kinematics.loader.dynamics import require_bodies
 
-    _output_dir(args.out)
+    check_output_dir(args.out)
     machine = load_machine(args.description)
     linkage = machine.linkage
     require_bodies(linkage)
@@ -173,7 +169,7 @@ def _run(args: argparse.Namespace) -> int:
              'pile.png': _png(_pile_figure(linkage, run, material.name), 'pile.png')}
     if not args.no_gif:
         files['dig.gif'] = _gif(linkage, run, material.name)
-    _write(args.out, files)
+    write_files(args.out, files)
     if args.json:
         print(text, end='')
     else:
@@ -366,25 +362,6 @@ def _gif(linkage: Any, run: Any, material: str) -> bytes:
         animate(linkage, state, path, fps=GIF_FPS, frames=frames, title=title,
                 travel=run.machine_x, overlay=overlay, limits=limits)
         return path.read_bytes()
-
-
-def _write(out: Path, files: dict[str, str | bytes]) -> None:
-    """Write every file into ``out`` atomically; on a failure remove what this run wrote."""
-    from wheel_loader_kinematics.subcommand import write_atomically
-
-    made = not out.exists()
-    written: list[Path] = []
-    try:
-        out.mkdir(exist_ok=True)
-        for name, content in files.items():
-            write_atomically(out / name, content)
-            written.append(out / name)
-    except OSError as exc:
-        for path in written:
-            path.unlink(missing_ok=True)
-        if made and out.is_dir() and not any(out.iterdir()):
-            out.rmdir()
-        raise _Refused(f'cannot write into {out}: {exc.strerror or exc}') from None
 
 
 def _report(summary: dict[str, Any]) -> str:

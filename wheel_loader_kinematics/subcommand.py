@@ -18,8 +18,8 @@ import sys
 import tempfile
 from typing import Any, NoReturn
 
-__all__ = ['ArgumentParser', 'finite_or_none', 'flush_stdout', 'quiet_broken_pipe',
-           'run_subcommand', 'write_atomically']
+__all__ = ['ArgumentParser', 'check_output_dir', 'finite_or_none', 'flush_stdout',
+           'quiet_broken_pipe', 'run_subcommand', 'write_atomically', 'write_files']
 
 #: Exit status after the reader of stdout went away (``report | head``).
 BROKEN_PIPE_STATUS = 1
@@ -97,6 +97,43 @@ def write_atomically(path: Path, text: str | bytes) -> None:
     except BaseException:
         Path(temporary).unlink(missing_ok=True)
         raise
+
+
+def check_output_dir(out: Path) -> None:
+    """
+    Refuse an output DIR before a run if it cannot be made: a file in its place, no parent.
+
+    Raises ValueError (one line); DIR itself is created by :func:`write_files`,
+    its parents are not.
+    """
+    parent = out.parent if str(out.parent) else Path('.')
+    if out.exists() and not out.is_dir():
+        raise ValueError(f'--out {out}: exists and is not a directory')
+    if not parent.is_dir():
+        raise ValueError(f'--out {out}: its parent {parent} does not exist (DIR is created, '
+                         'its parents are not)')
+
+
+def write_files(out: Path, files: dict[str, str | bytes]) -> None:
+    """
+    Write every file into ``out`` (:func:`write_atomically`); on a failure remove them all.
+
+    ``out`` is created if missing (and removed again, if a failure left it
+    empty).  Raises ValueError (one line) naming DIR and the cause.
+    """
+    made = not out.exists()
+    written: list[Path] = []
+    try:
+        out.mkdir(exist_ok=True)
+        for name, content in files.items():
+            write_atomically(out / name, content)
+            written.append(out / name)
+    except OSError as exc:
+        for path in written:
+            path.unlink(missing_ok=True)
+        if made and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise ValueError(f'cannot write into {out}: {exc.strerror or exc}') from None
 
 
 def run_subcommand(name: str, parser: argparse.ArgumentParser,

@@ -60,44 +60,31 @@ class DaskEvaluator:
 
     ``jobs`` starts a LocalCluster of that many single-threaded worker
     processes bound to 127.0.0.1; ``scheduler`` connects to a running
-    scheduler instead.  The parts come back in order, so the result is the
-    same as one process's.
+    scheduler instead (:class:`~wheel_loader_kinematics.cluster.DaskCluster`).
+    The parts come back in order, so the result is the same as one process's.
     """
 
     def __init__(self, spec: Spec, *, jobs: int | None = None,
                  scheduler: str | None = None) -> None:
         """Start or join the cluster and send the SPEC to every worker."""
-        from distributed import Client, LocalCluster
+        from wheel_loader_kinematics.cluster import DaskCluster
 
-        self.cluster = None
-        if scheduler is not None:
-            try:
-                self.client = Client(scheduler, timeout=15, set_as_default=False)
-            except (OSError, TimeoutError) as exc:
-                raise ValueError(f'cannot reach the Dask scheduler at {scheduler}: '
-                                 f'{" ".join(str(exc).split())}') from None
-        else:
-            self.cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                        host='127.0.0.1', dashboard_address=None)
-            self.client = Client(self.cluster, set_as_default=False)
-        self.workers = max(1, len(self.client.scheduler_info()['workers']))
-        self.spec = self.client.scatter(spec, broadcast=True)
+        self.dask = DaskCluster(jobs=jobs, scheduler=scheduler)
+        self.workers = self.dask.workers
+        self.spec = self.dask.scatter(spec)
         self.shape = (len(figure_list(spec)), len(constraint_names(spec)))
 
     def __call__(self, x: np.ndarray) -> Evaluation:
         """Evaluate one population, one part per worker."""
         parts = [p for p in np.array_split(x, self.workers) if len(p)]
-        futures = self.client.map(_evaluate_part, [self.spec] * len(parts), parts, pure=False)
-        results = self.client.gather(futures)
+        results = self.dask.map(_evaluate_part, [self.spec] * len(parts), parts)
         figures = np.concatenate([r[0] for r in results]).reshape(len(x), self.shape[0])
         margins = np.concatenate([r[1] for r in results]).reshape(len(x), self.shape[1])
         return Evaluation(x, figures, margins)
 
     def close(self) -> None:
         """Close the client and a cluster this evaluator started."""
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        self.dask.close()
 
 
 @dataclass
