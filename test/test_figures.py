@@ -33,7 +33,7 @@ CASE_BAG = TOP / 'test' / 'data' / 'li2015_case.mcap'
 
 #: Units an axis label may end with (SI, with prefixes that keep ticks readable).
 UNITS = {'-', 'deg', 'm', 'mm', 's', 'm/s', 'rad/s', r'rad/s$^2$', 'kN', 'MPa', 'L/min', 'kW',
-         'kJ', 'kg', 't', r'm$^3$', r'm$^2$'}
+         'kJ', 'kJ/t', 'kg', 't', r'm$^3$', r'm$^2$'}
 _UNIT = re.compile(r'[(\[]([^()\[\]]+)[)\]]\s*$')
 
 
@@ -269,8 +269,15 @@ def _dig(tmp_path) -> None:
         assert main(['loader_5t', '--material', 'gravel', '--out', str(tmp_path / 'dig')]) == 0
 
 
+def _dig_sweep(tmp_path) -> None:
+    from wheel_loader_kinematics.dig_sweep import main
+    with contextlib.redirect_stdout(None):
+        assert main(['--points', '2', '--material', 'gravel', '--material', 'dry_sand',
+                     '--jobs', '1', '--out', str(tmp_path / 'sweep')]) == 0
+
+
 PRODUCERS = {'simulate': _simulate, 'demo': _demo, 'cycle': _cycle, 'report': _report,
-             'optimize': _optimize, 'dig': _dig}
+             'optimize': _optimize, 'dig': _dig, 'dig-sweep': _dig_sweep}
 
 
 @pytest.fixture(scope='module')

@@ -4,7 +4,7 @@ The Dask cluster the package's many-run commands share (``optimize``, ``dig-swee
 :class:`DaskCluster` starts a LocalCluster of single-threaded worker
 processes bound to 127.0.0.1 (no dashboard), or joins the running
 scheduler at an address (a cluster with its own workers).  Its
-:meth:`~DaskCluster.map` sends one task per item and gathers the results in
+:meth:`~DaskCluster.map_ordered` sends one task per item and gathers the results in
 the items' order, so what comes back is what a loop in one process would
 return.  A scheduler that cannot be reached, or an address that is not
 one, is a :class:`ValueError` of one line.  ``distributed`` is imported
@@ -53,10 +53,10 @@ class DaskCluster:
         self.workers = max(1, len(self.client.scheduler_info()['workers']))
 
     def scatter(self, value: Any) -> Any:
-        """Send ``value`` to every worker once; return its future, for :meth:`map`'s arguments."""
+        """Send ``value`` to every worker once; return its future (an argument of the tasks)."""
         return self.client.scatter(value, broadcast=True)
 
-    def map(self, function: Callable[..., Any], *iterables: Iterable[Any]) -> list[Any]:
+    def map_ordered(self, function: Callable[..., Any], *iterables: Iterable[Any]) -> list[Any]:
         """Return ``[function(*items) ...]`` computed on the workers, in the items' order."""
         futures = self.client.map(function, *iterables, pure=False)
         return list(self.client.gather(futures))

@@ -172,7 +172,7 @@ def run_sweep(case: Any, jobs: list[tuple[Any, Any]], *, workers: int = 1,
     with DaskCluster(jobs=None if scheduler else workers, scheduler=scheduler) as cluster:
         chunks = _split(jobs, _TASKS_PER_WORKER * cluster.workers)
         shared = cluster.scatter(case)
-        parts = cluster.map(sweep_rows, [shared] * len(chunks), chunks)
+        parts = cluster.map_ordered(sweep_rows, [shared] * len(chunks), chunks)
         return [row for part in parts for row in part], cluster.workers
 
 
@@ -269,10 +269,14 @@ def _pareto_figure(rows: list[dict[str, Any]], machine: str) -> bytes:
               (right, 'pareto_energy', 'payload_kg', 'energy_per_tonne_J', 1e-3, 1e-3))
     for ax, flag, x_key, y_key, x_scale, y_scale in panels:
         over = [row for row in rows if row['ok'] and not makeable(row)]
-        ax.plot([row[x_key] * x_scale for row in over], [row[y_key] * y_scale for row in over],
-                'x', color='0.6', label=f'over the main relief ({len(over)} runs)')
+        if over:
+            ax.plot([row[x_key] * x_scale for row in over],
+                    [row[y_key] * y_scale for row in over], 'x', color='0.6',
+                    label=f'over the main relief ({len(over)} runs)')
         for k, material in enumerate(materials):
             mine = [row for row in rows if row['material'] == material and makeable(row)]
+            if not mine:
+                continue
             front = sorted((row for row in mine if row[flag]), key=lambda row: row[x_key])
             colour = f'C{k}'
             ax.plot([row[x_key] * x_scale for row in mine],
@@ -283,12 +287,12 @@ def _pareto_figure(rows: list[dict[str, Any]], machine: str) -> bytes:
                     markeredgecolor='k', label=f'{material}: non-dominated ({len(front)})')
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    left.set_xlabel('dig time (s): the dig phase only, first to last cutting sample '
-                    '(no loading cycle with a truck)', fontsize=8)
+    left.set_xlabel('dig time: the dig phase alone, first to last cutting sample; no loading '
+                    'cycle with a truck (s)', fontsize=8)
     left.set_ylabel('payload (t)')
     left.set_title('payload against dig time (up and left is better)', fontsize=9)
     right.set_xlabel('payload (t)')
-    right.set_ylabel('energy per tonne (kJ/t): cylinders and traction')
+    right.set_ylabel('energy per tonne: cylinders and traction (kJ/t)')
     right.set_title('energy per tonne against payload (down and right is better)', fontsize=9)
     failed = sum(not row['ok'] for row in rows)
     fig.suptitle(f'{machine}: {len(rows)} loading simulations, {failed} failed (not drawn)')

@@ -213,7 +213,7 @@ def sweep_row(case: SweepCase, material: Material, values: Sequence[float]
     except (ValueError, ArithmeticError) as exc:
         return _failed(str(exc))
     if not run.cutting.any():
-        return _failed("the bucket never cuts the pile: the cutting edge is never below the "
+        return _failed('the bucket never cuts the pile: the cutting edge is never below the '
                        "pile's surface moving into it")
     if not run.contents_mass[-1] > 0.0:
         return _failed('the bucket cuts but never fills (payload 0 kg at the end)')

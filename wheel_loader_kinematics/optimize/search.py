@@ -77,7 +77,7 @@ class DaskEvaluator:
     def __call__(self, x: np.ndarray) -> Evaluation:
         """Evaluate one population, one part per worker."""
         parts = [p for p in np.array_split(x, self.workers) if len(p)]
-        results = self.dask.map(_evaluate_part, [self.spec] * len(parts), parts)
+        results = self.dask.map_ordered(_evaluate_part, [self.spec] * len(parts), parts)
         figures = np.concatenate([r[0] for r in results]).reshape(len(x), self.shape[0])
         margins = np.concatenate([r[1] for r in results]).reshape(len(x), self.shape[1])
         return Evaluation(x, figures, margins)
