@@ -9,7 +9,9 @@ by default) as ``dig-sweep`` runs them (:func:`~wheel_loader_kinematics.dig_swee
 with 1 worker (``--jobs 1``: in this process) and then with 2 (``--jobs 2``:
 a Dask LocalCluster of 2 worker processes on 127.0.0.1, its start-up
 counted), measured in one run as wall-clock time: runs/s of each, their
-ratio, and whether the two gave the same rows.  The machine it runs on may
+ratio, and whether the two gave the same rows; and this process's CPU time
+(with 1 worker, the runs' own CPU time, which other users of the cores
+change little).  The machine it runs on may
 be shared: run it under ``nice``, and read the ratio with the load in mind.
 """
 
@@ -52,13 +54,14 @@ def main() -> None:
     print(f'{len(jobs)} loading simulations ({args.points} points x 3 materials), loader_5t')
     results = {}
     for workers in (1, 2):
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         rows, used = run_sweep(case, jobs, workers=workers)
-        seconds = time.perf_counter() - started
+        seconds, cpu = time.perf_counter() - started, time.process_time() - cpu
         results[workers] = rows
         ok = sum(row['ok'] for row in rows)
         print(f'  {used} worker{"s" if used > 1 else " "}: {seconds:8.1f} s, '
-              f'{len(jobs) / seconds:6.2f} runs/s ({ok} ok)', flush=True)
+              f'{len(jobs) / seconds:6.2f} runs/s ({ok} ok); the CPU here {cpu:.1f} s',
+              flush=True)
         results[f's{workers}'] = seconds
     print(f'ratio 2 workers / 1: {results["s1"] / results["s2"]:.2f}x; same rows: '
           f'{results[1] == results[2]}')

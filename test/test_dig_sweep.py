@@ -267,3 +267,28 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, argv, status, words)
 def test_an_out_dir_without_a_parent_is_refused_before_any_run(tmp_path):
     status, _, err = _sweep('--points', 1, '--out', tmp_path / 'no' / 'out')
     assert status == 1 and 'its parent' in err and err.count('\n') == 1
+
+
+def test_a_run_over_the_relief_or_failed_is_on_no_front():
+    """Synthetic rows: the best payload, time and energy over the relief beat nothing."""
+    from wheel_loader_kinematics.dig_sweep import mark_pareto
+
+    rng = np.random.default_rng(2)
+    rows = []
+    for k in range(40):
+        material = ('gravel', 'clay_loam')[k % 2]
+        rows.append({'run': k, 'material': material, 'ok': True, 'within_relief': k % 5 != 0,
+                     'payload_kg': float(rng.integers(1000, 1010)),
+                     'dig_time_s': float(rng.integers(3, 8)),
+                     'energy_per_tonne_J': float(rng.integers(80, 90))})
+    rows[0].update(payload_kg=9e3, dig_time_s=0.1, energy_per_tonne_J=1.0)   # over the relief
+    rows.append({'run': 40, 'material': 'gravel', 'ok': False, 'reason': 'out of stroke'})
+    mark_pareto(rows)
+    assert not rows[0]['pareto_time'] and not rows[0]['pareto_energy']
+    assert not rows[40]['pareto_time'] and not rows[40]['pareto_energy']
+    for material in ('gravel', 'clay_loam'):
+        mine = [r for r in rows if r['material'] == material and r['ok'] and r['within_relief']]
+        assert [i for i, r in enumerate(mine) if r['pareto_time']] == _brute_front(
+            [(-r['payload_kg'], r['dig_time_s']) for r in mine])
+        assert [i for i, r in enumerate(mine) if r['pareto_energy']] == _brute_front(
+            [(r['energy_per_tonne_J'], -r['payload_kg']) for r in mine])

@@ -54,7 +54,8 @@ from wheel_loader_kinematics.subcommand import (
     write_files,
 )
 
-__all__ = ['DEFAULT_MATERIALS', 'main', 'makeable', 'OUTPUTS', 'run_sweep', 'sweep_summary']
+__all__ = ['DEFAULT_MATERIALS', 'main', 'makeable', 'mark_pareto', 'OUTPUTS', 'run_sweep',
+           'sweep_summary']
 
 #: The materials of a sweep without ``--material``: the presets.
 DEFAULT_MATERIALS = ('dry_sand', 'gravel', 'clay_loam')
@@ -181,7 +182,7 @@ def makeable(row: dict[str, Any]) -> bool:
     return bool(row['ok']) and row.get('within_relief', True) is not False
 
 
-def _mark_pareto(rows: list[dict[str, Any]]) -> None:
+def mark_pareto(rows: list[dict[str, Any]]) -> None:
     """
     Mark each material's non-dominated runs of those :func:`makeable`.
 
@@ -350,7 +351,7 @@ def _run(args: argparse.Namespace) -> int:
         row = {'run': k, 'material': material.name, 'point': k % len(points),
                **{p.name: v for p, v in zip(PARAMETERS, values, strict=True)}}
         rows.append({**row, **result})
-    _mark_pareto(rows)
+    mark_pareto(rows)
     meta = {'machine': linkage.name,
             'programme': str(args.programme) if args.programme else 'LOADING_PROGRAMME',
             'breakout_keyframe': breakout, 'materials': names,
