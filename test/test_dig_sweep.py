@@ -20,7 +20,14 @@ import json
 import numpy as np
 import pytest
 from wheel_loader_kinematics import cli
-from wheel_loader_kinematics.digging.run import DigProgramme, Keyframe
+from wheel_loader_kinematics.descriptions import load_linkage
+from wheel_loader_kinematics.digging.material import DiggingError
+from wheel_loader_kinematics.digging.run import (
+    DigProgramme,
+    Keyframe,
+    LOADING_PROGRAMME,
+    programme_lengths,
+)
 from wheel_loader_kinematics.digging.sweep import (
     grid_points,
     latin_hypercube,
@@ -34,7 +41,7 @@ PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 #: A sweep small enough for the tests: 4 points in 2 materials, the rollback's range wide
 #: enough that some runs take the bucket cylinder past its stroke (they must be rows).
 SMALL = ('--points', 4, '--seed', 3, '--material', 'gravel', '--material', 'dry_sand',
-         '--range', 'rollback=0.9,1.4')
+         '--range', 'rollback=0.9,1.6')
 
 
 def _sweep(*argv):
@@ -146,9 +153,18 @@ def test_a_failed_run_is_a_row_with_its_reason(serial):
     assert len(rows) == 8 and [int(r['run']) for r in rows] == list(range(8))
     failed = [r for r in rows if r['ok'] == '0']
     assert failed, 'the rollback range reaches past the bucket cylinder stroke'
-    for r in failed:
-        assert float(r['rollback']) > 1.1
-        assert 'bucket cylinder length r8 outside its stroke' in r['reason']
+    linkage = load_linkage('loader_5t')
+    for r in rows:
+        factors = [float(r[name]) for name in ('penetration', 'crowd_time', 'breakout_lift',
+                                                'rollback')]
+        programme = scaled_programme(LOADING_PROGRAMME, *factors)
+        if r['ok'] == '1':
+            programme_lengths(linkage, programme)       # every keyframe within the strokes
+            continue
+        with pytest.raises(DiggingError) as refused:
+            programme_lengths(linkage, programme)
+        assert r['reason'] == ' '.join(str(refused.value).split())
+        assert 'outside its stroke' in r['reason']
         assert r['payload_kg'] == r['energy_J'] == ''
     for r in rows:
         if r['ok'] == '1':
