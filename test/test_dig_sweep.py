@@ -155,8 +155,8 @@ def test_a_failed_run_is_a_row_with_its_reason(serial):
     assert failed, 'the rollback range reaches past the bucket cylinder stroke'
     linkage = load_linkage('loader_5t')
     for r in rows:
-        factors = [float(r[name]) for name in ('penetration', 'crowd_time', 'breakout_lift',
-                                                'rollback')]
+        names = ('penetration', 'crowd_time', 'breakout_lift', 'rollback')
+        factors = [float(r[name]) for name in names]
         programme = scaled_programme(LOADING_PROGRAMME, *factors)
         if r['ok'] == '1':
             programme_lengths(linkage, programme)       # every keyframe within the strokes

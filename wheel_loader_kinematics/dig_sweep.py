@@ -317,8 +317,6 @@ def _run(args: argparse.Namespace) -> int:
     )
     from wheel_loader_kinematics.loader.dynamics import require_bodies
 
-    if args.grid is not None and args.seed != 0:
-        raise ValueError('--seed is for the Latin hypercube of --points, not --grid')
     check_output_dir(args.out)
     machine = load_machine(args.description)
     linkage = machine.linkage
