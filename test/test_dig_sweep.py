@@ -31,10 +31,10 @@ from wheel_loader_kinematics.digging.run import (
 from wheel_loader_kinematics.digging.sweep import (
     grid_points,
     latin_hypercube,
-    non_dominated,
     parameter_ranges,
     scaled_programme,
 )
+from wheel_loader_kinematics.pareto import non_dominated
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 

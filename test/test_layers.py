@@ -58,7 +58,8 @@ _HYDRAULICS_DATA = ('pump', 'valves', 'cylinders', 'section')
 
 #: The ranks, bottom to top: (name, modules). Each imports only its own and lower ranks.
 LAYERS: list[tuple[str, set[str]]] = [
-    ('helpers that import nothing', _top('names', 'keys', 'subcommand', 'cluster', '_moved')),
+    ('helpers that import nothing', _top('names', 'keys', 'subcommand', 'cluster', 'pareto',
+                                         '_moved')),
     ('the kinematic core (kinematics/)', _folder('kinematics')),
     ("the core's CSV rows and figures", _top('csvio', 'plots')),
     ('the machine in its frame (loader/)', _folder('loader', but=_LOADER_ABOVE)),

@@ -181,20 +181,11 @@ def _run(args: argparse.Namespace) -> int:
 
 def _check_fills(linkage: Any, run: Any, survey: Any) -> None:
     """Refuse a dig in which the bucket never cuts or ends empty: nothing to write."""
-    import numpy as np
-    from wheel_loader_kinematics.kinematics.compound import forward
-    from wheel_loader_kinematics.loader.geometry import tip_kinematics
+    from wheel_loader_kinematics.digging.summary import fill_problem
 
-    if run.cutting.any() and run.contents_mass[-1] > 0.0:
-        return
-    state = forward(linkage.mechanism, run.r3, run.r8)
-    reach = float(np.max(tip_kinematics(linkage, state).position[0] + run.machine_x))
-    if not run.cutting.any():
-        raise _Refused('the bucket never cuts the pile, so it never fills (payload 0 kg): the '
-                       "cutting edge is never below the pile's surface moving into it (it "
-                       f"reaches x = {reach:.3f} m; the pile's toe is at {survey.toe:.3f} m)")
-    raise _Refused('the bucket cuts but never fills (payload 0 kg at the end): what it cut '
-                   'spilled back')
+    problem = fill_problem(linkage, run, survey.toe)
+    if problem is not None:
+        raise _Refused(problem)
 
 
 def _csv(columns: dict[str, Any]) -> str:

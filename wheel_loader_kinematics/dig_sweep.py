@@ -190,7 +190,7 @@ def mark_pareto(rows: list[dict[str, Any]]) -> None:
     per tonne down, payload up.
     """
     import numpy as np
-    from wheel_loader_kinematics.digging.sweep import non_dominated
+    from wheel_loader_kinematics.pareto import non_dominated
 
     for row in rows:
         row['pareto_time'] = row['pareto_energy'] = False

@@ -57,13 +57,13 @@ from wheel_loader_kinematics.digging.pile import Pile
 from wheel_loader_kinematics.digging.run import DiggingRun
 from wheel_loader_kinematics.kinematics.compound import forward
 from wheel_loader_kinematics.loader.dynamics import energy
-from wheel_loader_kinematics.loader.geometry import pin_kinematics
+from wheel_loader_kinematics.loader.geometry import pin_kinematics, tip_kinematics
 from wheel_loader_kinematics.loader.hinge import Cylinder, Linkage
 from wheel_loader_kinematics.loader.metrics import bucket_capacity
 
 __all__ = ['chamber_pressures', 'CHAMBERS', 'DIG_COLUMNS', 'dig_columns', 'dig_summary',
-           'energy_ledger', 'ENERGY_TERMS', 'engine_powers', 'pile_potential_energy',
-           'TRACTION_COLUMNS', 'TRAVEL_TERMS']
+           'energy_ledger', 'ENERGY_TERMS', 'engine_powers', 'fill_problem',
+           'pile_potential_energy', 'TRACTION_COLUMNS', 'TRAVEL_TERMS']
 
 #: The columns of :func:`dig_columns`, without the pressures (SI units; ``cutting`` 0 or 1).
 DIG_COLUMNS = ('t', 'r3', 'r8', 'r3_dot', 'r8_dot', 'machine_x', 'machine_speed',
@@ -85,6 +85,24 @@ ENERGY_TERMS = ('cylinders', 'resistance', 'contents_weight', 'potential_front_e
 
 #: The terms :func:`energy_ledger` adds for a run with a drive (J).
 TRAVEL_TERMS = ('traction', 'rolling_resistance', 'kinetic_machine')
+
+
+def fill_problem(linkage: Linkage, run: DiggingRun, toe: float) -> str | None:
+    """
+    Return why a dig has no payload to report, or None: the bucket never cut, or ended empty.
+
+    ``toe`` (m) is the pile's toe, which the reason compares with the
+    cutting edge's reach (machine frame at the start).
+    """
+    if run.cutting.any() and run.contents_mass[-1] > 0.0:
+        return None
+    if not run.cutting.any():
+        state = forward(linkage.mechanism, run.r3, run.r8)
+        reach = float(np.max(tip_kinematics(linkage, state).position[0] + run.machine_x))
+        return ('the bucket never cuts the pile, so it never fills (payload 0 kg): the '
+                "cutting edge is never below the pile's surface moving into it (it "
+                f"reaches x = {reach:.3f} m; the pile's toe is at {toe:.3f} m)")
+    return 'the bucket cuts but never fills (payload 0 kg at the end): what it cut spilled back'
 
 
 def chamber_pressures(cylinder: Cylinder, force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

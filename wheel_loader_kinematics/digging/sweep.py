@@ -32,7 +32,8 @@ and :func:`sweep_row` keeps the figures of
 :func:`~wheel_loader_kinematics.digging.summary.dig_summary` a sweep
 compares, or the reason the run failed (a keyframe out of the strokes, a
 bucket that never cuts the pile or never fills): a failed run is a row, not
-an error.  :func:`non_dominated` marks the Pareto set of two figures.
+an error.  :func:`~wheel_loader_kinematics.pareto.non_dominated` marks the
+Pareto set of two figures.
 
 SI units, angles in radians.  Manual: doc/digging.md, "A sweep of loading
 simulations".
@@ -56,12 +57,12 @@ from wheel_loader_kinematics.digging.run import (
     LOADING_PILE,
     PileSurvey,
 )
-from wheel_loader_kinematics.digging.summary import CHAMBERS, dig_summary
+from wheel_loader_kinematics.digging.summary import CHAMBERS, dig_summary, fill_problem
 from wheel_loader_kinematics.loader.hinge import Cylinder, Linkage
 
-__all__ = ['breakout_index', 'grid_points', 'latin_hypercube', 'non_dominated',
-           'PARAMETERS', 'parameter_ranges', 'scaled_programme', 'SweepCase',
-           'SweepParameter', 'SWEEP_COLUMNS', 'sweep_row', 'sweep_rows']
+__all__ = ['breakout_index', 'grid_points', 'latin_hypercube', 'PARAMETERS',
+           'parameter_ranges', 'scaled_programme', 'SweepCase', 'SweepParameter',
+           'SWEEP_COLUMNS', 'sweep_row', 'sweep_rows']
 
 
 @dataclass(frozen=True)
@@ -208,15 +209,13 @@ def sweep_row(case: SweepCase, material: Material, values: Sequence[float]
     """
     try:
         programme = scaled_programme(case.programme, *values)
-        run = digging_run(case.linkage, material, programme, pile=case.survey(material),
-                          drive=case.drive)
+        survey = case.survey(material)
+        run = digging_run(case.linkage, material, programme, pile=survey, drive=case.drive)
     except (ValueError, ArithmeticError) as exc:
         return _failed(str(exc))
-    if not run.cutting.any():
-        return _failed('the bucket never cuts the pile: the cutting edge is never below the '
-                       "pile's surface moving into it")
-    if not run.contents_mass[-1] > 0.0:
-        return _failed('the bucket cuts but never fills (payload 0 kg at the end)')
+    problem = fill_problem(case.linkage, run, survey.toe)
+    if problem is not None:
+        return _failed(problem)
     summary = dig_summary(case.linkage, run, case.cylinders, case.relief_pressure)
     ledger = summary['energy_J']
     energy = ledger['cylinders'] + ledger.get('traction', 0.0)
@@ -236,18 +235,3 @@ def sweep_rows(case: SweepCase, jobs: Sequence[tuple[Material, Sequence[float]]]
                ) -> list[dict[str, Any]]:
     """Return :func:`sweep_row` of each (material, values), in order: one part of a sweep."""
     return [sweep_row(case, material, values) for material, values in jobs]
-
-
-def non_dominated(f: np.ndarray) -> np.ndarray:
-    """
-    Return the mask of the rows of ``f`` (n, k; every column minimised) no other row dominates.
-
-    Row j dominates row i where it is no worse in every column and better in
-    one; equal rows do not dominate each other (both are kept).
-    """
-    f = np.asarray(f, dtype=float)
-    if f.size == 0:
-        return np.zeros(len(f), dtype=bool)
-    no_worse = np.all(f[:, None, :] <= f[None, :, :], axis=2)     # [j, i]: j no worse than i
-    better = np.any(f[:, None, :] < f[None, :, :], axis=2)
-    return ~np.any(no_worse & better, axis=0)

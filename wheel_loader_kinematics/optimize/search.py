@@ -120,12 +120,12 @@ def objective_values(spec: Spec, figures: np.ndarray) -> np.ndarray:
 
 def pareto_indices(f: np.ndarray) -> np.ndarray:
     """Return the indices of the non-dominated rows of ``f`` (all minimised), duplicates once."""
-    keep = []
-    for i in range(len(f)):
-        dominated = np.any(np.all(f <= f[i], axis=1) & np.any(f < f[i], axis=1))
-        duplicate = any(np.array_equal(f[i], f[j]) for j in keep)
-        if not dominated and not duplicate:
-            keep.append(i)
+    from wheel_loader_kinematics.pareto import non_dominated
+
+    keep: list[int] = []
+    for i in np.flatnonzero(non_dominated(f)):
+        if not any(np.array_equal(f[i], f[j]) for j in keep):
+            keep.append(int(i))
     return np.array(keep, dtype=int)
 
 
