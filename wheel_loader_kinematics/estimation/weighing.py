@@ -380,12 +380,14 @@ class _Model:
     empty: np.ndarray    # (n, 2) J^-T (M0 q'' + h0) (N)
     basis: np.ndarray    # (n, 2, 4) J^-T Q for theta = (m, m u, m v, m rho^2)
     t: np.ndarray        # (n,) sample times (s)
+    kin: tuple[np.ndarray, ...]   # the smoothed (r3, r3', r3'', r8, r8', r8'') it is of
+    p: np.ndarray        # (n, 4) the smoothed pressures it is of (Pa)
 
 
-def _span(samples: Samples, settings: Settings) -> int:
-    """Return the Savitzky-Golay span (odd, samples) of ``smoothing_s``."""
+def _span(samples: Samples, seconds: float) -> int:
+    """Return the Savitzky-Golay span (odd, samples, 5 to the record's) of ``seconds``."""
     n = len(samples.t)
-    span = int(round(settings.smoothing_s / samples.dt)) | 1
+    span = int(round(seconds / samples.dt)) | 1
     return max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
 
 
@@ -402,7 +404,7 @@ def _pressure_kernel(span: int, dt: float) -> np.ndarray:
 
 def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
     """Savitzky-Golay lengths, rates and accelerations (cubic over smoothing_s)."""
-    span = _span(samples, settings)
+    span = _span(samples, settings.smoothing_s)
     out = []
     for r in (samples.r3, samples.r8):
         out.append(tuple(savgol_filter(r, span, 3, deriv=k, delta=samples.dt, mode='interp')
@@ -429,7 +431,7 @@ def _smooth_pressures(samples: Samples, settings: Settings) -> np.ndarray:
     samples keep c0 (the record's ends, outside any window).
     """
     n = len(samples.t)
-    span = _span(samples, settings)
+    span = _span(samples, settings.smoothing_s)
     out = savgol_filter(samples.p, span, 3, axis=0, mode='interp')
     kernel = _pressure_kernel(span, samples.dt)
     half = len(kernel) // 2
@@ -476,7 +478,7 @@ def _model_of(linkage: Linkage, kin: tuple[np.ndarray, ...], p: np.ndarray, t: n
             circuit.bucket_cylinder.line_force(v8, bucket.piston_area, bucket.annulus_area, rho,
                                                nu)[0]], -1)
     return _Model(state, np.stack([v3, v8], -1), np.stack([r3, r8], -1), hyd, empty,
-                  _basis(linkage, state), t)
+                  _basis(linkage, state), t, tuple(kin), p)
 
 
 def _basis(linkage: Linkage, state: State) -> np.ndarray:
@@ -555,9 +557,7 @@ def oil_rates(linkage: Linkage, circuit: Any, samples: Samples, settings: Settin
     1 mm noise hides (loader_5t's 4.5 Hz lift mode swings r3 by +-1 mm at
     +-25 mm/s) swings the closed chambers by MPa.
     """
-    n = len(samples.t)
-    span = int(round(settings.oil_rate_s / samples.dt)) | 1
-    span = max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
+    span = _span(samples, settings.oil_rate_s)
     rates = savgol_filter(samples.p, span, 2, deriv=1, delta=samples.dt, axis=0, mode='interp')
     m = linkage.mechanism
     lift, bucket = linkage.cylinders()
@@ -629,8 +629,7 @@ def windows(linkage: Linkage, samples: Samples, settings: Settings, circuit: Any
             w = replace(w, reason=f'reversal: the {kind} stops or goes back in the window at '
                                   f"t = {t[k]:.3f} s (r3' = {v3[k]:.3g} m/s)")
         out.append(_checked(linkage, samples, settings, w, r3, r8))
-    span = int(round(settings.hold_s / samples.dt)) | 1
-    span = max(5, min(span, len(t) - 1 if (len(t) - 1) % 2 else len(t) - 2))
+    span = _span(samples, settings.hold_s)
     still = savgol_filter(samples.r3, span, 1, deriv=1, delta=samples.dt, mode='interp')
     calm = np.abs(still) < settings.hold_speed
     if circuit is not None:   # the arm still: no resonance in the closed chambers
@@ -709,7 +708,7 @@ def _noise_sd(x: np.ndarray) -> np.ndarray:
 
 
 def _sensor_cov(linkage: Linkage, samples: Samples, settings: Settings, sl: slice,
-                circuit: Any, weights: np.ndarray, residual: Any) -> np.ndarray:
+                model: _Model, circuit: Any, weights: np.ndarray, residual: Any) -> np.ndarray:
     """
     Return the covariance (k, k) by the sensors' noise of k estimates from the samples ``sl``.
 
@@ -730,7 +729,7 @@ def _sensor_cov(linkage: Linkage, samples: Samples, settings: Settings, sl: slic
     filtered ones (sum K = 1, sum K^2 = 0.029), which is what this counts.
     """
     dt = samples.dt
-    span = _span(samples, settings)
+    span = _span(samples, settings.smoothing_s)
     half = span // 2
     lo, hi = max(sl.start - half, 0), min(sl.stop + half, len(samples.t))
     sd_p = _noise_sd(samples.p[lo:hi])
@@ -748,13 +747,11 @@ def _sensor_cov(linkage: Linkage, samples: Samples, settings: Settings, sl: slic
         u2 = (cyl.piston_area * sd_p[2 * j]) ** 2 + (cyl.annulus_area * sd_p[2 * j + 1]) ** 2
         cov += u2 * d.T @ d
     kernels = _length_kernels(span, dt)
-    kin = [x[sl] for x in _smooth(samples, settings)]
-    p = _smooth_pressures(samples, settings)[sl]
 
-    def shifted(i: int, step: float) -> _Model:
-        moved = list(kin)
+    def shifted(i: int, step: float) -> _Model:     # the window's model, one input moved
+        moved = list(model.kin)
         moved[i] = moved[i] + step
-        return _model_of(linkage, tuple(moved), p, samples.t[sl], circuit)
+        return _model_of(linkage, tuple(moved), model.p, model.t, circuit)
 
     here = residual(shifted(0, 0.0))
     for c in range(2):
@@ -816,7 +813,8 @@ def _fit_window(linkage: Linkage, samples: Samples, sl: slice, circuit: Any, mod
         f = np.stack([b[..., 0] + fit_rho2 * b[..., 3], b[..., 1], b[..., 2]], -1)
         return m.hydraulic - _friction(cal, m.v) - m.empty - f @ theta
 
-    var = float(_sensor_cov(linkage, samples, cal.settings, sl, circuit, gain, residual)[0, 0])
+    var = float(_sensor_cov(linkage, samples, cal.settings, sl, model, circuit, gain,
+                            residual)[0, 0])
     if cal.covariance:
         # e depends on the calibration through - F_f - delta (_friction)
         g = -np.einsum('nc,nck->k', gain[..., 0], _calibration_regressors(cal, model.v))
@@ -982,7 +980,7 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
     # its equations by H^-1 a_tj / sigma_j^2, its residual e = y - a x at the fit.
     hess_inv = np.linalg.pinv(whitened.T @ whitened)
     cov = np.zeros((4, 4))
-    for (k, w, _model_k, known), (a, _) in zip(blocks, parts, strict=True):
+    for (k, w, model_k, known), (a, _) in zip(blocks, parts, strict=True):
         gain = np.einsum('lk,nck,c->ncl', hess_inv[:4], a, weight)
 
         def residual(m: _Model, k: int = k, known: float = known) -> np.ndarray:
@@ -994,8 +992,8 @@ def calibrate(linkage: Linkage, records: list[tuple[Samples, float]], key: str,
                 e = e - b[..., 1] * x[col[k]] - b[..., 2] * x[col[k] + 1]
             return e
 
-        cov += _sensor_cov(linkage, records[k][0], settings, slice(w.start, w.stop), circuit,
-                           gain, residual)
+        cov += _sensor_cov(linkage, records[k][0], settings, slice(w.start, w.stop), model_k,
+                           circuit, gain, residual)
     cal = replace(cal, covariance=tuple(tuple(float(v) for v in row) for row in cov))
     checks = []
     for k, w, model, known in blocks:
