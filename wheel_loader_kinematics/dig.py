@@ -181,11 +181,19 @@ def _run(args: argparse.Namespace) -> int:
 
 def _check_fills(linkage: Any, run: Any, survey: Any) -> None:
     """Refuse a dig in which the bucket never cuts or ends empty: nothing to write."""
+    import numpy as np
     from wheel_loader_kinematics.digging.summary import fill_problem
+    from wheel_loader_kinematics.kinematics.compound import forward
+    from wheel_loader_kinematics.loader.geometry import tip_kinematics
 
-    problem = fill_problem(linkage, run, survey.toe)
-    if problem is not None:
-        raise _Refused(problem)
+    problem = fill_problem(run)
+    if problem is None:
+        return
+    if not run.cutting.any():
+        state = forward(linkage.mechanism, run.r3, run.r8)
+        reach = float(np.max(tip_kinematics(linkage, state).position[0] + run.machine_x))
+        problem += f" (it reaches x = {reach:.3f} m; the pile's toe is at {survey.toe:.3f} m)"
+    raise _Refused(problem)
 
 
 def _csv(columns: dict[str, Any]) -> str:

@@ -57,7 +57,7 @@ from wheel_loader_kinematics.digging.pile import Pile
 from wheel_loader_kinematics.digging.run import DiggingRun
 from wheel_loader_kinematics.kinematics.compound import forward
 from wheel_loader_kinematics.loader.dynamics import energy
-from wheel_loader_kinematics.loader.geometry import pin_kinematics, tip_kinematics
+from wheel_loader_kinematics.loader.geometry import pin_kinematics
 from wheel_loader_kinematics.loader.hinge import Cylinder, Linkage
 from wheel_loader_kinematics.loader.metrics import bucket_capacity
 
@@ -87,21 +87,13 @@ ENERGY_TERMS = ('cylinders', 'resistance', 'contents_weight', 'potential_front_e
 TRAVEL_TERMS = ('traction', 'rolling_resistance', 'kinetic_machine')
 
 
-def fill_problem(linkage: Linkage, run: DiggingRun, toe: float) -> str | None:
-    """
-    Return why a dig has no payload to report, or None: the bucket never cut, or ended empty.
-
-    ``toe`` (m) is the pile's toe, which the reason compares with the
-    cutting edge's reach (machine frame at the start).
-    """
+def fill_problem(run: DiggingRun) -> str | None:
+    """Return why a dig has no payload to report, or None: the bucket never cut, or ended empty."""
     if run.cutting.any() and run.contents_mass[-1] > 0.0:
         return None
     if not run.cutting.any():
-        state = forward(linkage.mechanism, run.r3, run.r8)
-        reach = float(np.max(tip_kinematics(linkage, state).position[0] + run.machine_x))
         return ('the bucket never cuts the pile, so it never fills (payload 0 kg): the '
-                "cutting edge is never below the pile's surface moving into it (it "
-                f"reaches x = {reach:.3f} m; the pile's toe is at {toe:.3f} m)")
+                "cutting edge is never below the pile's surface moving into it")
     return 'the bucket cuts but never fills (payload 0 kg at the end): what it cut spilled back'
 
 

@@ -209,11 +209,11 @@ def sweep_row(case: SweepCase, material: Material, values: Sequence[float]
     """
     try:
         programme = scaled_programme(case.programme, *values)
-        survey = case.survey(material)
-        run = digging_run(case.linkage, material, programme, pile=survey, drive=case.drive)
+        run = digging_run(case.linkage, material, programme, pile=case.survey(material),
+                          drive=case.drive)
     except (ValueError, ArithmeticError) as exc:
         return _failed(str(exc))
-    problem = fill_problem(case.linkage, run, survey.toe)
+    problem = fill_problem(run)
     if problem is not None:
         return _failed(problem)
     summary = dig_summary(case.linkage, run, case.cylinders, case.relief_pressure)
