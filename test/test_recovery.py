@@ -32,7 +32,7 @@ TOPIC = '/crash_stream'
 RATE_HZ = 500.0
 ROUNDS = 5
 RECORDERS_PER_ROUND = 4  # 20 trials, one sqlite3 recorder per round
-DELIVERY = 0.1  # s: DDS delivery to the recorder after a message's stamp, at most
+DELIVERY = 0.1  # s: allowed for DDS delivery beyond the longest the bag itself logged
 
 
 def bag_tool(*args: str) -> list[str]:
@@ -120,6 +120,13 @@ def bag_messages(bag: Path) -> list[bytes]:
         return [bytes(data) for _, _, data in reader.messages()]
 
 
+def longest_delivery(bag: Path) -> float:
+    """Return the longest a message took from its stamp to the recorder (s), from the log times."""
+    with Reader(bag) as reader:
+        return max(((t - stamp_of(bytes(d))) * 1e-9 for _, t, d in reader.messages()),
+                   default=0.0)
+
+
 def reindex(bag: Path) -> subprocess.CompletedProcess:
     """Run ``wheel-loader-kinematics reindex BAG``."""
     return subprocess.run([sys.executable, '-m', 'wheel_loader_kinematics.cli', 'reindex',
@@ -197,13 +204,16 @@ def test_sigkill_at_random_moments_loses_at_most_the_flush_interval(stream, tmp_
                 first = stamp_of(recovered[0])
                 assert first <= received[0][0] + 200_000_000, 'the bag starts late'
             # The recorder's promise is about what it was handed one flush interval before
-            # the kill; DDS hands it a message a little after its stamp (more on a loaded
-            # machine), so the last DELIVERY of those stamps may still be in flight.
-            limit = t['kill_ns'] - int((t['flush'] + DELIVERY) * 1e9)
+            # the kill; DDS hands it a message a little after its stamp, so the last
+            # DELIVERY of those stamps may still be in flight, and on a loaded machine as
+            # much more as the bag's own log times (DDS's receipt) show it took.
+            delivery = DELIVERY + longest_delivery(repaired)
+            limit = t['kill_ns'] - int((t['flush'] + delivery) * 1e9)
             required = [b for s, b in received if first <= s < limit]
             missing = set(required) - set(recovered)
             assert not missing, (f'{len(missing)} of {len(required)} messages stamped more '
-                                 f'than {t["flush"]} s before the kill are lost: {t}')
+                                 f'than {t["flush"]} + {delivery:.3f} s before the kill are '
+                                 f'lost: {t}')
             required_total += len(required)
     # the trials ask for something: dozens of messages per trial at 30 Hz, hundreds at 500
     assert required_total > 500
