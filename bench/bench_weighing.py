@@ -9,8 +9,8 @@ lifts only (empty and 5000 kg, each at full and at part spool command).
 Sweep: lift-spool command 0.3-1.0 x payload 0-6000 kg (0-120 % of the rated
 load) x seeds.  Dynamic: each lift through the weighing window; static:
 each hold of the arm (at the bottom before the lift, at the top after it).
-Each lift's sigma_kg against its error: the fraction within 2 sigma and
-the median sigma_kg.  70-160 s on a shared 2-core machine: run it under nice.
+Each lift's and each hold's sigma_kg against its error: the fraction within
+2 sigma and the median sigma_kg.  70-160 s on a shared 2-core machine: run it under nice.
 
     PYTHONPATH=. nice .venv/bin/python bench/bench_weighing.py [--seeds N]
 """
@@ -72,6 +72,8 @@ def main() -> None:
                         circuit.bucket_cylinder.coulomb_friction,
                         circuit.bucket_cylinder.viscous_friction)
     dynamic, static, uncal, covered, sigmas = [], [], [], [], []
+    held_covered: list[bool] = []
+    held_sigmas: list[float] = []
     bottom: list[float] = []
     top: list[float] = []
     by_command: dict[float, list[float]] = {u: [] for u in COMMANDS}
@@ -101,6 +103,8 @@ def main() -> None:
                 for e in done:
                     if e.kind == 'hold':
                         static.append(e.payload_kg - kg)
+                        held_covered.append(abs(e.payload_kg - kg) <= 2.0 * e.sigma_kg)
+                        held_sigmas.append(e.sigma_kg)
                         (top if e.t_start > end else bottom).append(e.payload_kg - kg)
                 for e in weigh(linkage, samples, plain, circuit=circuit)[0]:
                     if e.kind == 'lift':
@@ -114,6 +118,9 @@ def main() -> None:
         print(f'  command {u:4.2f}: {_figures(by_command[u], 0.01 * rated)}; records without a '
               f'weighed lift {no_lift[u]}')
     print(f'static (holds): {_figures(static, 0.005 * rated)}')
+    if held_sigmas:
+        print(f'  within 2 sigma: {np.mean(held_covered) * 100:.1f} % of the holds (median '
+              f'sigma_kg {np.median(held_sigmas):.2f} kg)')
     print(f'  before the lift: {_figures(bottom, 0.005 * rated)}')
     print(f'  after the lift: {_figures(top, 0.005 * rated)}')
     print(f"dynamic with the description's friction, no calibration: "

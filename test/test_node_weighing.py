@@ -316,3 +316,58 @@ def test_a_calibration_of_another_machine_disables_the_weighing(probe, files):
         response = _call(probe, probe.tare)
         assert not response.success and 'weighing disabled' in response.message
         assert diag_status(probe.diagnostics[-1]) is not None   # the kinematics go on
+
+
+def test_the_tick_only_appends_and_a_thread_of_its_own_weighs(probe, files, monkeypatch):
+    """
+    A weighing (tens of ms) never holds up the tick that closes its window.
+
+    NodeWeighing on a node of its own, fed a simulated lift tick by tick: every
+    search of the stream runs on another thread than the ticks', and the lift
+    it weighs is the one the offline weigher finds in the whole record.
+    """
+    import threading
+    from types import SimpleNamespace
+
+    from rclpy.node import Node
+    from std_msgs.msg import Header
+    from wheel_loader_kinematics.estimation.onboard import StreamWeigher
+    from wheel_loader_kinematics.ros.messages import CHAMBER_PRESSURES, ns_to_stamp
+    from wheel_loader_kinematics.ros.node_weighing import NodeWeighing
+
+    searched_on = []
+    search = StreamWeigher.search
+
+    def recorded(self, rows):
+        searched_on.append(threading.get_ident())
+        return search(self, rows)
+
+    monkeypatch.setattr(StreamWeigher, 'search', recorded)
+    cols = record_lift(LINKAGE, CIRCUIT, 3500.0, 1.0, seed=31, truth=None, rate_hz=50.0,
+                       lower=1.0)
+    node = Node('off_tick_weighing', namespace='/off_tick', context=probe.context)
+    weighing = NodeWeighing(node, 'loader_5t', LINKAGE, str(files['cal']), '',
+                            lambda: 'bucket')
+    try:
+        assert weighing.weigher is not None, weighing.disabled
+        t0 = 1_000_000_000_000
+        for k, t in enumerate(cols['t']):
+            stamp = ns_to_stamp(t0 + round(t * 1e9))
+            weighing.on_tick(Header(stamp=stamp, frame_id='base_link'),
+                             SimpleNamespace(r3=cols['r3'][k], r8=cols['r8'][k]),
+                             {name: cols[name][k] for name in CHAMBER_PRESSURES})
+        for _ in range(600):
+            weighing.publish_closed()
+            if weighing.weighed:
+                break
+            threading.Event().wait(0.05)
+    finally:
+        weighing.stop()
+        node.destroy_node()
+    assert searched_on and threading.get_ident() not in searched_on
+    assert weighing.weighed == 1 and weighing.search_failure == ''
+    done, _ = w.weigh(LINKAGE, w.Samples.from_columns(cols), w.Calibration.read(files['cal']),
+                      circuit=CIRCUIT)
+    (offline,) = [e for e in done if e.kind == 'lift']
+    assert weighing.last.payload_kg == pytest.approx(offline.payload_kg, abs=1e-6)
+    assert weighing.last_payload_kg == pytest.approx(3500.0, abs=ACCURACY)

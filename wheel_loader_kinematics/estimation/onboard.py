@@ -84,6 +84,13 @@ class StreamWeigher:
     reported.  A sample that is not finite, or a stream that jumps back or
     stalls (:meth:`~.weighing.Samples.from_columns`), starts the stream
     anew; :attr:`last_error` says why.
+
+    :meth:`add` is :meth:`append` then, when it is due, :meth:`search` of the
+    :meth:`snapshot`.  A caller that must not wait for a search (a node's
+    tick) appends on its own thread and searches the snapshots on another,
+    one search at a time: :meth:`append` and :meth:`snapshot` belong to the
+    first thread, :meth:`search` to the second; they share only the floats
+    :attr:`last_error` and the stall's end.
     """
 
     def __init__(self, linkage: Linkage, cal: Calibration, buffer_s: float = BUFFER_S, *,
@@ -96,6 +103,7 @@ class StreamWeigher:
         self._rows: deque[tuple[float, ...]] = deque()
         self._since_search = 0
         self._reported_until = -math.inf   # t_end of the last window reported
+        self._stall_until = -math.inf      # a search found a stall: samples before go
         self.last_error: str | None = None
         self.samples_taken = 0
 
@@ -103,10 +111,18 @@ class StreamWeigher:
         """Forget the stream (e.g. when the pressures stop: not in hydraulic mode)."""
         self._rows.clear()
         self._since_search = 0
+        self._stall_until = -math.inf
 
     def add(self, t: float, r3: float, r8: float, pressures: tuple[float, float, float, float]
             ) -> list[Weighing | Window]:
         """Take one sample (s, m, m, Pa x 4 in SENSOR_COLUMNS order); return what closed."""
+        if not self.append(t, r3, r8, pressures):
+            return []
+        return self.search(self.snapshot())
+
+    def append(self, t: float, r3: float, r8: float,
+               pressures: tuple[float, float, float, float]) -> bool:
+        """Take one sample (as :meth:`add`); return whether a search of the stream is due."""
         row = (float(t), float(r3), float(r8), *(float(p) for p in pressures))
         if len(row) != len(SENSOR_COLUMNS):
             raise ValueError(f'a sample has {len(SENSOR_COLUMNS)} values, got {len(row)}')
@@ -116,39 +132,46 @@ class StreamWeigher:
             self.last_error = (f'sample at t = {row[0]!r} s: {bad[0]} is not finite; '
                                'stream restarted')
             self.reset()
-            return []
+            return False
         if self._rows and row[0] <= self._rows[-1][0]:
             self.last_error = (f'sample at t = {row[0]!r} s is not after the last '
                                f'({self._rows[-1][0]!r} s); stream restarted')
             self.reset()
         self._rows.append(row)
         self.samples_taken += 1
-        while self._rows and row[0] - self._rows[0][0] > self.buffer_s:
+        stall = self._stall_until
+        if stall > row[0]:  # found in a stream before a restart back in time
+            stall = self._stall_until = -math.inf
+        while self._rows and (row[0] - self._rows[0][0] > self.buffer_s
+                              or self._rows[0][0] < stall):
             self._rows.popleft()
         self._since_search += 1
         if len(self._rows) < 10 or self._since_search * self._step() < SEARCH_EVERY_S:
-            return []
+            return False
         self._since_search = 0
-        return self._search()
+        return True
+
+    def snapshot(self) -> tuple[tuple[float, ...], ...]:
+        """Return the samples kept now (rows in SENSOR_COLUMNS order), for :meth:`search`."""
+        return tuple(self._rows)
 
     def _step(self) -> float:
         if len(self._rows) < 2:
             return math.inf
         return (self._rows[-1][0] - self._rows[0][0]) / (len(self._rows) - 1)
 
-    def _search(self) -> list[Weighing | Window]:
-        columns = np.array(self._rows)
+    def search(self, rows: tuple[tuple[float, ...], ...]) -> list[Weighing | Window]:
+        """Weigh the windows of ``rows`` (a :meth:`snapshot`) that closed; return them."""
+        columns = np.array(rows)
         try:
             samples = Samples.from_columns(dict(zip(SENSOR_COLUMNS, columns.T, strict=True)),
                                            'the sensor stream')
         except WeighingError as exc:
             # A stall (a gap of more than ten steps): keep what follows it.
             self.last_error = f'{exc}; stream restarted'
-            t = columns[:, 0]
-            steps = np.diff(t)
-            keep = int(np.argmax(steps)) + 1 if len(steps) else 0
-            for _ in range(keep):
-                self._rows.popleft()
+            steps = np.diff(columns[:, 0])
+            if len(steps):
+                self._stall_until = float(columns[int(np.argmax(steps)) + 1, 0])
             return []
         settings = self.cal.settings
         n = len(samples.t)

@@ -459,10 +459,11 @@ class KinematicsNode(Node):
             self.solver.submit_checked(prepared, key, self.get_clock().now().nanoseconds)
 
     def stop_checking(self) -> None:
-        """End the trajectory-checking thread (before the node is destroyed)."""
+        """End the trajectory-checking and the weighing threads (before the node is destroyed)."""
         self._stopping.set()
         self._trajectories.put(None)
         self._preparer.join(timeout=1.0)
+        self.weighing.stop()
 
     # ------------------------------------------------------------------
     # Outputs.

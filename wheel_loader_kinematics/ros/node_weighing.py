@@ -14,12 +14,19 @@ take the last lift as the empty bucket's zero and start a new truck.  The
 total is kept in an append-only file (:class:`~.estimation.onboard.TruckLog`).
 The weighing has its own ``DiagnosticStatus`` on ``/diagnostics``
 (:data:`WEIGHING_DIAGNOSTIC`); the tables of the manual: doc/node.md.
+
+The tick only appends the sample; the search of the stream for closed
+windows and their weighing (tens of milliseconds, more than a tick) run on
+a thread of their own, and the next tick publishes what they found, so a
+weighing never holds up the ticks.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 import math
+import queue
+import threading
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -61,8 +68,11 @@ class NodeWeighing:
     another machine: the reason is the diagnostic's message);
     ``total_file``: the truck-total file ('' keeps the total in memory);
     ``bucket_frame``: returns the URDF link whose frame the load's centre is given in.
-    Everything runs on the executor's thread (the tick, the services and the
-    diagnostics timer), so nothing here needs a lock.
+    Everything but the search runs on the executor's thread (the tick, the
+    services and the diagnostics timer); the searching thread takes the
+    newest snapshot of the stream the tick left for it (an older one not yet
+    searched is replaced: the newer covers it) and hands back what closed;
+    :meth:`stop` ends it.
     """
 
     def __init__(self, node: Node, mechanism: str, linkage: Linkage, calibration: str,
@@ -103,6 +113,16 @@ class NodeWeighing:
         self.last_estimate_kg = math.nan
         self.last_skipped: Window | None = None
         self.weighed = 0
+        self.search_failure = ''
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._snapshot: tuple[tuple[float, ...], ...] | None = None
+        self._stopping = False
+        self._closed: queue.SimpleQueue[list[Weighing | Window]] = queue.SimpleQueue()
+        self._searcher = threading.Thread(target=self._search_loop, name='weighing',
+                                          daemon=True)
+        if self.weigher is not None:
+            self._searcher.start()
         if self.disabled:
             node.get_logger().warn(self.disabled)
         if self.log.damaged:
@@ -131,18 +151,56 @@ class NodeWeighing:
                 header=header, fluid_pressure=pressures[name], variance=0.0))
         if self.weigher is None:
             return
+        self.publish_closed()
         now = _stamp_ns(header.stamp)
         if self._t0_ns is None:
             self._t0_ns = now
-        closed = self.weigher.add((now - self._t0_ns) * 1e-9, float(state.r3), float(state.r8),
-                                  tuple(pressures[name] for name in CHAMBER_PRESSURES))
-        for item in closed:
-            if isinstance(item, Weighing):
-                self._weighed(item)
-            else:
-                self.last_skipped = item
-                self.node.get_logger().warn(
-                    f'lift at t = {item.t_start:.3f} s not weighed: {item.reason}')
+        if self.weigher.append((now - self._t0_ns) * 1e-9, float(state.r3), float(state.r8),
+                               tuple(pressures[name] for name in CHAMBER_PRESSURES)):
+            with self._lock:
+                self._snapshot = self.weigher.snapshot()
+            self._wake.set()
+
+    def publish_closed(self) -> None:
+        """Publish the lifts the searching thread has weighed, and log the skipped ones."""
+        while True:
+            try:
+                closed = self._closed.get_nowait()
+            except queue.Empty:
+                return
+            for item in closed:
+                if isinstance(item, Weighing):
+                    self._weighed(item)
+                else:
+                    self.last_skipped = item
+                    self.node.get_logger().warn(
+                        f'lift at t = {item.t_start:.3f} s not weighed: {item.reason}')
+
+    def _search_loop(self) -> None:
+        """Search each snapshot the tick leaves (the searching thread), until :meth:`stop`."""
+        weigher = self.weigher
+        assert weigher is not None
+        while True:
+            self._wake.wait()
+            with self._lock:
+                self._wake.clear()
+                rows, self._snapshot = self._snapshot, None
+                if self._stopping:
+                    return
+            if rows is None:
+                continue
+            try:
+                self._closed.put(weigher.search(rows))
+            except Exception as exc:  # noqa: BLE001 - the weighing goes on; report the fault
+                self.search_failure = f'weighing failed: {type(exc).__name__}: {exc}'
+
+    def stop(self) -> None:
+        """End the searching thread (before the node is destroyed)."""
+        with self._lock:
+            self._stopping = True
+        self._wake.set()
+        if self._searcher.is_alive():
+            self._searcher.join(timeout=1.0)
 
     def _weighed(self, estimate: Weighing) -> None:
         self.last = estimate
@@ -151,6 +209,7 @@ class NodeWeighing:
         self.weighed += 1
         if self.weigher is not None:
             self.weigher.last_error = None   # reported until a lift is weighed after it
+        self.search_failure = ''
         payload = self.log.lift(self._t0_ns * 1e-9 + estimate.t_end, estimate.payload_kg)
         self.last_payload_kg = payload
         c, s = self._rotation
@@ -213,6 +272,8 @@ class NodeWeighing:
                             f'{self.last_skipped.reason}')
         if w is not None and w.last_error:
             warnings.append(f'sensor stream: {w.last_error}')
+        if self.search_failure:
+            warnings.append(self.search_failure)
         if self.disabled:
             level, message = (_ERROR if self.calibration else _OK), self.disabled
             if warnings:
