@@ -28,7 +28,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from wheel_loader_kinematics.hydraulics import coupling
+from wheel_loader_kinematics.hydraulics import balance, coupling
 from wheel_loader_kinematics.hydraulics.circuit import load_circuit
 from wheel_loader_kinematics.hydraulics.cycle import run_cycle
 from wheel_loader_kinematics.hydraulics.plant import Plant
@@ -101,7 +101,7 @@ def main() -> None:
     t_rhs = best(lambda: coupling._eval(linkage, circuit, y, (0.0, 1.0), 5000.0, g))
     state = inverse(linkage.mechanism, q0[0], q0[1], 0.1, 0.0, check_stroke=False)
     t_eom = best(lambda: equations_of_motion(linkage, state, 5000.0))
-    p = kernel.parameters(linkage, circuit, 5000.0, g)
+    p = balance.parameters(linkage, circuit, 5000.0, g)
     yy = np.array(y)
     table = np.array([[0.0, 0.0, 1.0]])
     kernel.rates(0.0, yy, p, table)

@@ -16,7 +16,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from wheel_loader_kinematics.descriptions import builtin_loader_path
-from wheel_loader_kinematics.hydraulics import coupling
+from wheel_loader_kinematics.hydraulics import balance, coupling
 from wheel_loader_kinematics.hydraulics.circuit import circuit_from_dict, load_circuit
 from wheel_loader_kinematics.kinematics.compound import forward
 from wheel_loader_kinematics.loader.dynamics import equations_of_motion
@@ -80,7 +80,7 @@ def _close(a: np.ndarray, b: np.ndarray, scale: np.ndarray) -> None:
 @pytest.mark.parametrize('payload', [0.0, 5000.0])
 def test_the_compiled_rates_are_the_python_model(make, payload):
     linkage, circuit = make()
-    p = kernel.parameters(linkage, circuit, payload, G)
+    p = balance.parameters(linkage, circuit, payload, G)
     rng = np.random.default_rng(7)
     for y in _states(linkage, circuit, 60, 11):
         u = (float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)))
@@ -95,7 +95,7 @@ def test_the_compiled_rates_are_the_python_model(make, payload):
 def test_without_port_reliefs_the_compiled_rates_are_the_python_model():
     linkage, circuit = _five_t()
     circuit = replace(circuit, port_relief=None)
-    p = kernel.parameters(linkage, circuit, 1000.0, G)
+    p = balance.parameters(linkage, circuit, 1000.0, G)
     assert p.port_relief == 0.0
     for y in _states(linkage, circuit, 30, 3):
         got = kernel.rates(0.0, y, p, np.array([[0.0, 0.5, -0.7]]))
@@ -114,7 +114,7 @@ def test_the_compiled_seal_friction_and_line_losses_are_the_python_ones(seals, l
     circuit = replace(circuit, lift_cylinder=replace(circuit.lift_cylinder, **seals, **lines),
                       bucket_cylinder=replace(circuit.bucket_cylinder, **seals),
                       oil_viscosity=32.0e-6)
-    p = kernel.parameters(linkage, circuit, 2000.0, G)
+    p = balance.parameters(linkage, circuit, 2000.0, G)
     for y in _states(linkage, circuit, 30, 5):
         got = kernel.rates(0.0, y, p, np.array([[0.0, -0.4, 0.9]]))
         want = _python_rates(linkage, circuit, y, (-0.4, 0.9), 2000.0)
@@ -124,7 +124,7 @@ def test_the_compiled_seal_friction_and_line_losses_are_the_python_ones(seals, l
 @pytest.mark.parametrize('make', [_five_t, _arm_based], ids=['loader_5t', 'arm_based'])
 def test_the_compiled_equations_of_motion_are_the_python_ones(make):
     linkage, circuit = make()
-    p = kernel.parameters(linkage, circuit, 2500.0, G)
+    p = balance.parameters(linkage, circuit, 2500.0, G)
     for y in _states(linkage, circuit, 40, 5):
         got = np.array(kernel.equations_of_motion(p, y[0], y[1], y[2], y[3]))
         from wheel_loader_kinematics.kinematics.compound import inverse
@@ -138,7 +138,7 @@ def test_the_compiled_equations_of_motion_are_the_python_ones(make):
 
 def test_the_command_table_is_interpolated_as_spool_commands_are():
     linkage, circuit = _five_t()
-    p = kernel.parameters(linkage, circuit, 0.0, G)
+    p = balance.parameters(linkage, circuit, 0.0, G)
     commands = coupling.SpoolCommands.table([0.0, 1.0, 3.0], [0.0, 1.0, -1.0],
                                             [0.5, -0.5, 0.25])
     y = _states(linkage, circuit, 1, 2)[0]
@@ -151,7 +151,7 @@ def test_the_command_table_is_interpolated_as_spool_commands_are():
 
 def test_the_compiled_events_are_the_python_events():
     linkage, circuit = _five_t()
-    p = kernel.parameters(linkage, circuit, 0.0, G)
+    p = balance.parameters(linkage, circuit, 0.0, G)
     m = linkage.mechanism
     events = [coupling.LengthReached(linkage, 0, m.r3_max, 1.0),
               coupling.LengthReached(linkage, 1, m.r8_min, -1.0),
@@ -243,7 +243,7 @@ def test_auto_takes_scipy_without_numba_and_compiled_refuses_what_it_cannot_run(
 
 def test_the_flat_form_round_trips():
     linkage, circuit = _arm_based()
-    p = kernel.parameters(linkage, circuit, 1234.0, G)
+    p = balance.parameters(linkage, circuit, 1234.0, G)
     flat = kernel.flatten(p, np.array([[0.0, 0.1, 0.2], [1.0, 0.3, 0.4]]))
     assert flat[kernel.SIZE] == 2.0 and flat.size == kernel.SIZE + 1 + 6
     back = kernel._unpack(flat)

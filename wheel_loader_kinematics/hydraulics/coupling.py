@@ -49,13 +49,8 @@ from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from wheel_loader_kinematics.hydraulics.balance import balance, Parameters, parameters
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
-from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes, pressure_rate
-from wheel_loader_kinematics.hydraulics.valves import (
-    check_valve,
-    section_flows,
-    spool_acceleration,
-)
 from wheel_loader_kinematics.kinematics.compound import inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
     energy,
@@ -118,6 +113,33 @@ def _eval(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
     return out
 
 
+#: Parameters packed for :func:`circuit_rates`, by (linkage, circuit) identity (a few).
+_PACKED: dict[tuple[int, int], tuple[Linkage, Circuit, Parameters]] = {}
+
+
+def _packed(linkage: Linkage, c: Circuit) -> Parameters:
+    """Return the :class:`~.balance.Parameters` of a linkage and circuit (kept)."""
+    key = (id(linkage), id(c))
+    kept = _PACKED.get(key)
+    if kept is None or kept[0] is not linkage or kept[1] is not c:
+        if len(_PACKED) >= 8:
+            _PACKED.clear()
+        # the payload and gravity are the linkage's part, which balance() does not read
+        kept = _PACKED[key] = (linkage, c, parameters(linkage, c, 0.0, 0.0))
+    return kept[2]
+
+
+def _linkage_terms(r: tuple[Any, Any], v: tuple[Any, Any], mass: Any, h: Any, jac: Any
+                   ) -> tuple[Any, ...]:
+    """Return balance()'s (m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, r3', r8')."""
+    if isinstance(mass, np.ndarray):
+        return (mass[..., 0, 0], mass[..., 0, 1], mass[..., 1, 1], h[..., 0], h[..., 1],
+                jac[..., 0, 0], jac[..., 0, 1], jac[..., 1, 0], jac[..., 1, 1], *r, *v)
+    (m11, m12), (_, m22) = mass
+    (j11, j12), (j21, j22) = jac
+    return (m11, m12, m22, h[0], h[1], j11, j12, j21, j22, *r, *v)
+
+
 def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any],
                   r: tuple[Any, Any], v: tuple[Any, Any], mass: Any, h: Any, jac: Any
                   ) -> dict[str, Any]:
@@ -125,114 +147,38 @@ def circuit_rates(linkage: Linkage, c: Circuit, y: Any, commands: tuple[Any, Any
     Return the rates, powers and flows of states y given lengths, rates and M, h, J.
 
     The hydraulic part of the right-hand side: the six pressure rates, the
-    spools, the cylinder forces and q'' = M^-1 (J^T F - h).  One state of
+    spools, the cylinder forces and q'' = M^-1 (J^T F - h), all of
+    :func:`~wheel_loader_kinematics.hydraulics.balance.balance` (the laws
+    composed once, for this model and the compiled one).  One state of
     plain floats (``mass``, ``h``, ``jac`` as nested pairs or arrays) takes
     scalar arithmetic; arrays broadcast over columns of states.
     """
-    m = linkage.mechanism
-    th2, th14, w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = y[:_N]
-    lift, bucket = linkage.cylinders()
-    rho, cd, dpl = c.oil_density, c.discharge_coefficient, c.laminar_pressure
-    pt = c.tank_pressure
-
-    def one_way(area: Any, dp: Any) -> Any:
-        return check_valve(area, dp, cd, rho, dpl)
-
-    out: dict[str, Any] = {}
-    qp = c.pump.flow
-    qr = c.relief.flow(ps - pt)
-
-    def section(spool: Any, x: Any, p_in: Any, pa: Any, pb: Any, p_next: Any
-                ) -> tuple[Any, Any, Any, Any, Any]:
-        return section_flows(spool.row(), x, p_in, pa, pb, p_next, pt, cd, rho, dpl)
-
-    # Tilt (bucket) section, fed from the supply gallery; its open centre feeds
-    # the carry-over passage to the lift section, whose open centre goes to tank.
-    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = section(c.bucket_spool, sb, ps, pba, pbb, pn)
-    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = section(c.lift_spool, sl, pn, pla, plb, pt)
-    # Anti-cavitation (make-up) valves from tank and leakage across the pistons.
-    mk = {name: one_way(c.anti_cavitation_area, pt - p)
-          for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
-    # Port relief valves, each cylinder port to tank (the port's pressure above its setting).
-    port = c.port_relief
-    pr = {name: (0.0 * p if port is None else port.flow(p - pt))
-          for name, p in (('la', pla), ('lb', plb), ('ba', pba), ('bb', pbb))}
-    leak_l = c.lift_cylinder.leakage * (pla - plb)
-    leak_b = c.bucket_cylinder.leakage * (pba - pbb)
-
-    (r3, r8), (v3, v8) = r, v
-    fr3 = c.lift_cylinder.friction(v3)
-    fr8 = c.bucket_cylinder.friction(v8)
-    ln3, wl3 = c.lift_cylinder.line_force(v3, lift.piston_area, lift.annulus_area, rho,
-                                          c.oil_viscosity)
-    ln8, wl8 = c.bucket_cylinder.line_force(v8, bucket.piston_area, bucket.annulus_area, rho,
-                                            c.oil_viscosity)
-    st3, el3, ds3 = c.lift_cylinder.stop(r3, v3, m.r3_min, m.r3_max)
-    st8, el8, ds8 = c.bucket_cylinder.stop(r8, v8, m.r8_min, m.r8_max)
-    f3 = pla * lift.piston_area - plb * lift.annulus_area - fr3 - ln3 + st3
-    f8 = pba * bucket.piston_area - pbb * bucket.annulus_area - fr8 - ln8 + st8
-
-    volumes = (c.supply_volume + 0.0 * ps, c.carry_over_volume + 0.0 * ps,
-               *chamber_volumes(r3, m.r3_min, m.r3_max, lift.piston_area, lift.annulus_area,
-                                c.lift_cylinder.dead_volume_piston,
-                                c.lift_cylinder.dead_volume_annulus),
-               *chamber_volumes(r8, m.r8_min, m.r8_max, bucket.piston_area,
-                                bucket.annulus_area, c.bucket_cylinder.dead_volume_piston,
-                                c.bucket_cylinder.dead_volume_annulus))
-    net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
-           q_s_n - q_n_la - q_n_lb - q_n_t,
-           q_n_la - q_la_t + mk['la'] - pr['la'] - leak_l - lift.piston_area * v3,
-           q_n_lb - q_lb_t + mk['lb'] - pr['lb'] + leak_l + lift.annulus_area * v3,
-           q_s_ba - q_ba_t + mk['ba'] - pr['ba'] - leak_b - bucket.piston_area * v8,
-           q_s_bb - q_bb_t + mk['bb'] - pr['bb'] + leak_b + bucket.annulus_area * v8)
-    pressures = (ps, pn, pla, plb, pba, pbb)
-    rates = [pressure_rate(p, v, n, c.bulk_modulus, c.vapour_pressure)
-             for p, v, n in zip(pressures, volumes, net, strict=True)]
-
-    if type(ps) is float:  # one state: q'' of the 2 x 2 system by Cramer's rule
-        (j11, j12), (j21, j22) = jac
-        (m11, m12), (m21, m22) = mass
-        g1 = j11 * f3 + j21 * f8 - h[0]
-        g2 = j12 * f3 + j22 * f8 - h[1]
-        det = m11 * m22 - m12 * m21
-        qdd = ((m22 * g1 - m12 * g2) / det, (m11 * g2 - m21 * g1) / det)
-    else:
-        forces = np.stack(np.broadcast_arrays(f3, f8), -1)
-        gen = np.einsum('...ji,...j->...i', jac, forces) - h
+    y = y[:_N]
+    b = balance(_packed(linkage, c), y, commands[0], commands[1],
+                _linkage_terms(r, v, mass, h, jac))
+    qdd = (b.qdd2, b.qdd14)
+    if np.ndim(b.qdd2):  # columns of states: numpy's LU of each M (partial pivoting)
+        gen = np.stack(np.broadcast_arrays(b.gen2, b.gen14), -1)
         solved = np.linalg.solve(mass, gen[..., None])[..., 0]
         qdd = (solved[..., 0], solved[..., 1])
-    ub, ul = commands
-    accel_b = spool_acceleration(ub, sb, vb, c.spool_frequency, c.spool_damping)
-    accel_l = spool_acceleration(ul, sl, vl, c.spool_frequency, c.spool_damping)
-
-    throttled = ((ps - pba) * q_s_ba + (ps - pbb) * q_s_bb + (pba - pt) * q_ba_t
-                 + (pbb - pt) * q_bb_t + (ps - pn) * q_s_n + (pn - pla) * q_n_la
-                 + (pn - plb) * q_n_lb + (pla - pt) * q_la_t + (plb - pt) * q_lb_t
-                 + (pn - pt) * q_n_t + (pt - pla) * mk['la'] + (pt - plb) * mk['lb']
-                 + (pt - pba) * mk['ba'] + (pt - pbb) * mk['bb'])
-    compression = sum(p * v / c.bulk_modulus * r
-                      for p, v, r in zip(pressures, volumes, rates, strict=True))
-    cavitation = sum(p * (n - v / c.bulk_modulus * r)
-                     for p, v, n, r in zip(pressures, volumes, net, rates, strict=True))
-    q_port = pr['la'] + pr['lb'] + pr['ba'] + pr['bb']
-    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t + q_port
-    from_tank = qp + mk['la'] + mk['lb'] + mk['ba'] + mk['bb']
-    port_loss = ((pla - pt) * pr['la'] + (plb - pt) * pr['lb'] + (pba - pt) * pr['ba']
-                 + (pbb - pt) * pr['bb'])
-    powers = ((ps - pt) * qp, throttled, (ps - pt) * qr + port_loss, leak_l * (pla - plb)
-              + leak_b * (pba - pbb), fr3 * v3 + fr8 * v8, ds3 + ds8, compression, cavitation,
-              pt * (to_tank - from_tank), wl3 + wl8)
-    out.update(
-        rates=(w2, w14, qdd[0], qdd[1], vb, accel_b, vl, accel_l, *rates),
-        powers=powers, forces=(f3, f8), stop_forces=(st3, st8), stop_energy=el3 + el8,
-        friction=(fr3, fr8), line_forces=(ln3, ln8), volumes=volumes,
-        flows={'pump': qp + 0.0 * ps, 'relief': qr, 'bucket_supply': q_s_ba + q_s_bb,
-               'bucket_return': q_ba_t + q_bb_t, 'carry_over': q_s_n,
-               'lift_supply': q_n_la + q_n_lb, 'lift_return': q_la_t + q_lb_t,
-               'lift_centre': q_n_t, 'make_up': mk['la'] + mk['lb'] + mk['ba'] + mk['bb'],
-               'port_relief': q_port,
-               'to_tank': to_tank})
-    return out
+    return {
+        'rates': (y[2], y[3], *qdd, y[5], b.spool_acc_bucket, y[7],
+                  b.spool_acc_lift, b.dp_supply, b.dp_carry_over, b.dp_lift_piston,
+                  b.dp_lift_annulus, b.dp_bucket_piston, b.dp_bucket_annulus),
+        'powers': (b.w_pump, b.w_throttle, b.w_relief, b.w_leak, b.w_friction, b.w_stop,
+                   b.e_compression, b.w_cavitation, b.w_tank, b.w_lines),
+        'forces': (b.f3, b.f8), 'stop_forces': (b.stop3, b.stop8),
+        'stop_energy': b.stop_energy, 'friction': (b.friction3, b.friction8),
+        'line_forces': (b.lines3, b.lines8),
+        'volumes': (b.v_supply, b.v_carry_over, b.v_lift_piston, b.v_lift_annulus,
+                    b.v_bucket_piston, b.v_bucket_annulus),
+        'flows': {'pump': b.q_pump, 'relief': b.q_relief,
+                  'bucket_supply': b.q_bucket_supply, 'bucket_return': b.q_bucket_return,
+                  'carry_over': b.q_carry_over, 'lift_supply': b.q_lift_supply,
+                  'lift_return': b.q_lift_return, 'lift_centre': b.q_lift_centre,
+                  'make_up': b.q_make_up, 'port_relief': b.q_port_relief,
+                  'to_tank': b.q_to_tank},
+    }
 
 
 def holding_pressures(linkage: Linkage, circuit: Circuit, q0: tuple[float, float],
@@ -531,7 +477,7 @@ def _integrate_compiled(linkage: Linkage, circuit: Circuit, commands: SpoolComma
     """Integrate with the compiled BDF; return (t, y (states, samples), event times)."""
     from wheel_loader_kinematics.hydraulics import kernel, stiff
 
-    p = kernel.parameters(linkage, circuit, payload, g)
+    p = parameters(linkage, circuit, payload, g)
     result = stiff.integrate_cached(
         kernel.plant_rates, float(t_span[0]), float(t_span[1]), y0,
         kernel.flatten(p, commands.rows), rtol, _atol(circuit), max_step,

@@ -27,10 +27,11 @@ us for the Python model.
   the spools' second-order dynamics, and the power of every loss for the
   energy accumulators.  Each of those laws is written once, in
   :mod:`.valves`, :mod:`.pump` and :mod:`.cylinders`, on numpy's ufuncs,
-  and compiled here from the same function (:data:`LAWS`); this module
-  composes them for one state.
+  and so is their composition, :func:`~.balance.balance`; both are
+  compiled here from the same functions (:data:`LAWS`) and called for one
+  state.
 
-:func:`parameters` packs a Linkage, Circuit and payload into the tuple
+:func:`~.balance.parameters` packs a Linkage, Circuit and payload into the tuple
 the compiled functions read, :func:`flatten` into one float64 array with
 the spool commands or the event rows, for the integrator's function
 signature (:func:`plant_rates`, :func:`plant_events`).  The node's plant
@@ -44,12 +45,17 @@ Python model at states over the whole stroke and beyond.
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
 
 import numba
 from numba.extending import register_jitable
 import numpy as np
-from wheel_loader_kinematics.hydraulics.circuit import Circuit
+from wheel_loader_kinematics.hydraulics.balance import (
+    balance,
+    cylinder_friction,
+    cylinder_lines,
+    cylinder_stop,
+    Parameters,
+)
 from wheel_loader_kinematics.hydraulics.cylinders import (
     chamber_volumes,
     end_stop,
@@ -66,170 +72,9 @@ from wheel_loader_kinematics.hydraulics.valves import (
     spool_acceleration,
     spool_openings,
 )
-from wheel_loader_kinematics.loader.dynamics import (
-    BODY_FRAMES,
-    body_local,
-    payload_local,
-    require_bodies,
-)
-from wheel_loader_kinematics.loader.hinge import Linkage
 
-__all__ = ['BODIES', 'equations_of_motion', 'events', 'flatten', 'frozen_jacobian',
-           'frozen_rates', 'linkage_terms', 'Parameters', 'parameters',
-           'plant_events', 'plant_rates', 'rates', 'SIZE']
-
-#: Bodies in the order of the compiled arrays: the eight of BODY_FRAMES, then the payload.
-BODIES = (*BODY_FRAMES, 'payload')
-
-
-class Parameters(NamedTuple):
-    """Everything the compiled right-hand side reads (SI units, angles as cos/sin)."""
-
-    # linkage (mechanism.Mechanism and loader.hinge.Linkage)
-    r2: float
-    r9: float
-    r10: float
-    r12: float
-    r13: float
-    r14: float
-    r1x: float
-    r1y: float
-    r11x: float
-    r11y: float
-    r15x: float
-    r15y: float
-    lift_arm_c: float
-    lift_arm_s: float
-    bellcrank_c: float
-    bellcrank_s: float
-    link_branch: float
-    origin_x: float
-    origin_z: float
-    pin_b_x: float
-    pin_b_z: float
-    pin_d_x: float
-    pin_d_z: float
-    arm_pivot: float          # 1: F on the lift arm at (length, offset); 0: F = A - r10 e^(i th10)
-    pivot_length: float
-    pivot_c: float
-    pivot_s: float
-    x4_c: float               # cos, sin of x4_offset
-    x4_s: float
-    arm15_c: float            # cos, sin of theta15 + x4_offset
-    arm15_s: float
-    r15: float
-    r3_min: float
-    r3_max: float
-    r8_min: float
-    r8_max: float
-    g: float
-    # circuit
-    pump_flow: float
-    relief_pressure: float
-    relief_override: float
-    port_relief: float        # 1: port relief valves; 0: none
-    port_pressure: float
-    port_override: float
-    tank_pressure: float
-    density: float
-    cd: float
-    laminar: float
-    bulk_modulus: float
-    vapour_pressure: float
-    supply_volume: float
-    carry_over_volume: float
-    make_up_area: float
-    spool_frequency: float
-    spool_damping: float
-    viscosity: float          # kinematic, m^2/s
-    # bodies (BODIES order): mass, inertia, centre of mass in the body's frame
-    mass: np.ndarray
-    inertia: np.ndarray
-    local_u: np.ndarray
-    local_v: np.ndarray
-    # spools: (supply_a, supply_b, return_a, return_b, centre, overlap, centre_closed)
-    bucket_spool: np.ndarray
-    lift_spool: np.ndarray
-    # cylinders: (piston area, annulus area, dead volume a, dead volume b, leakage,
-    # coulomb, viscous, friction velocity, stop stiffness, stop damping, stribeck friction,
-    # stribeck velocity, line length, line bore, line fittings' K, line count)
-    lift_cylinder: np.ndarray
-    bucket_cylinder: np.ndarray
-
-
-def _turn(angle: float) -> tuple[float, float]:
-    return math.cos(angle), math.sin(angle)
-
-
-def parameters(linkage: Linkage, circuit: Circuit, payload: float, g: float) -> Parameters:
-    """Pack a linkage with masses, its circuit, a payload (kg) and gravity (m/s^2)."""
-    require_bodies(linkage)
-    m = linkage.mechanism
-    fixed = m.fixed
-    a = linkage.origin
-    b = (a[0] - m.r1 * math.cos(m.theta1), a[1] - m.r1 * math.sin(m.theta1))
-    d = (a[0] + m.r11 * math.cos(m.theta11), a[1] + m.r11 * math.sin(m.theta11))
-    pivot = linkage.arm_pivot
-    masses, inertias, us, vs = [], [], [], []
-    for name in BODY_FRAMES:
-        body = linkage.bodies[name]
-        u, v = body_local(linkage, name)
-        masses.append(body.mass)
-        inertias.append(body.inertia)
-        us.append(u)
-        vs.append(v)
-    load = payload_local(linkage)
-    masses.append(float(payload))
-    inertias.append(0.0)
-    us.append(float(load[0]))
-    vs.append(float(load[1]))
-    lift, bucket = linkage.cylinders()
-    port = circuit.port_relief
-
-    def spool(s: Any) -> np.ndarray:
-        return np.array(s.row(), dtype=float)    # as valves.section_flows reads it
-
-    def cylinder(areas: Any, c: Any) -> np.ndarray:
-        return np.array([areas.piston_area, areas.annulus_area, c.dead_volume_piston,
-                         c.dead_volume_annulus, c.leakage, c.coulomb_friction,
-                         c.viscous_friction, c.friction_velocity, c.stop_stiffness,
-                         c.stop_damping, c.stribeck_friction, c.stribeck_velocity,
-                         c.line_length, c.line_bore, c.line_fittings, c.line_count],
-                        dtype=float)
-
-    return Parameters(
-        r2=m.r2, r9=m.r9, r10=m.r10, r12=m.r12, r13=m.r13, r14=m.r14,
-        r1x=float(fixed.r1[0]), r1y=float(fixed.r1[1]), r11x=float(fixed.r11[0]),
-        r11y=float(fixed.r11[1]), r15x=float(fixed.r15[0]), r15y=float(fixed.r15[1]),
-        lift_arm_c=fixed.lift_arm[0], lift_arm_s=fixed.lift_arm[1],
-        bellcrank_c=fixed.bellcrank[0], bellcrank_s=fixed.bellcrank[1],
-        link_branch=float(m.branch.link), origin_x=float(a[0]), origin_z=float(a[1]),
-        pin_b_x=b[0], pin_b_z=b[1], pin_d_x=d[0], pin_d_z=d[1],
-        arm_pivot=0.0 if pivot is None else 1.0,
-        pivot_length=0.0 if pivot is None else float(pivot[0]),
-        pivot_c=_turn(0.0 if pivot is None else float(pivot[1]))[0],
-        pivot_s=_turn(0.0 if pivot is None else float(pivot[1]))[1],
-        x4_c=_turn(linkage.x4_offset)[0], x4_s=_turn(linkage.x4_offset)[1],
-        arm15_c=_turn(m.theta15 + linkage.x4_offset)[0],
-        arm15_s=_turn(m.theta15 + linkage.x4_offset)[1], r15=m.r15,
-        r3_min=m.r3_min, r3_max=m.r3_max, r8_min=m.r8_min, r8_max=m.r8_max,
-        mass=np.array(masses, dtype=float), inertia=np.array(inertias, dtype=float),
-        local_u=np.array(us, dtype=float), local_v=np.array(vs, dtype=float), g=float(g),
-        pump_flow=circuit.pump.flow, relief_pressure=circuit.relief.pressure,
-        relief_override=circuit.relief.override, port_relief=0.0 if port is None else 1.0,
-        port_pressure=0.0 if port is None else port.pressure,
-        port_override=1.0 if port is None else port.override,
-        tank_pressure=circuit.tank_pressure, density=circuit.oil_density,
-        cd=circuit.discharge_coefficient, laminar=circuit.laminar_pressure,
-        bulk_modulus=circuit.bulk_modulus, vapour_pressure=circuit.vapour_pressure,
-        supply_volume=circuit.supply_volume, carry_over_volume=circuit.carry_over_volume,
-        make_up_area=circuit.anti_cavitation_area,
-        spool_frequency=circuit.spool_frequency,
-        spool_damping=circuit.spool_damping, viscosity=circuit.oil_viscosity,
-        bucket_spool=spool(circuit.bucket_spool), lift_spool=spool(circuit.lift_spool),
-        lift_cylinder=cylinder(lift, circuit.lift_cylinder),
-        bucket_cylinder=cylinder(bucket, circuit.bucket_cylinder))
-
+__all__ = ['equations_of_motion', 'events', 'flatten', 'frozen_jacobian', 'frozen_rates',
+           'linkage_terms', 'plant_events', 'plant_rates', 'rates', 'SIZE']
 
 # --------------------------------------------------------------------------
 # Linkage: positions (unit vectors), rates, pins and bodies.
@@ -425,37 +270,20 @@ def equations_of_motion(p: Parameters, th2: float, th14: float, w2: float, w14: 
 
 # --------------------------------------------------------------------------
 # Circuit (coupling.circuit_rates, one state).  The laws of the valves, the
-# pump's relief and the cylinders are the Python model's own functions: numba
+# pump's relief and the cylinders, and balance.balance that composes them, are
+# the Python model's own functions: numba
 # compiles them where the code below calls them (their constants and code are
 # frozen into this module's cache, which `python -m
 # wheel_loader_kinematics.hydraulics` rebuilds when any source changes).
 
 #: The laws the compiled circuit calls, in the modules that write them.
 LAWS = (orifice, check_valve, spool_openings, section_flows, spool_acceleration, relief_flow,
-        chamber_volumes, pressure_rate, seal_friction, end_stop, line_loss, line_force)
+        chamber_volumes, pressure_rate, seal_friction, end_stop, line_loss, line_force,
+        cylinder_friction, cylinder_stop, cylinder_lines)
 for _law in LAWS:
     register_jitable(_law)
-
-
-@_jit
-def _friction(cyl: np.ndarray, v: float) -> float:
-    """Return cylinders.Chambers.friction of a cylinder's row (:func:`parameters`)."""
-    return seal_friction(v, cyl[5], cyl[10], cyl[11], cyl[6], cyl[7])
-
-
-@_jit
-def _stop(cyl: np.ndarray, r: float, v: float, r_min: float, r_max: float
-          ) -> tuple[float, float, float]:
-    """Return cylinders.Chambers.stop of a cylinder's row."""
-    return end_stop(r, v, r_min, r_max, cyl[8], cyl[9])
-
-
-@_jit
-def _lines(cyl: np.ndarray, v: float, density: float, viscosity: float
-           ) -> tuple[float, float]:
-    """Return cylinders.Chambers.line_force of a cylinder's row."""
-    return line_force(v, cyl[0], cyl[1], cyl[12], cyl[13], cyl[14], cyl[15], density,
-                      viscosity)
+#: The composition of the laws (inlined: a call would copy the parameter tuple).
+register_jitable(inline='always')(balance)
 
 
 @_jit
@@ -478,91 +306,21 @@ def rates(t: float, y: np.ndarray, p: Parameters, commands: np.ndarray) -> np.nd
 def _circuit(p: Parameters, y: np.ndarray, ub: float, ul: float,
              terms: tuple[float, ...]) -> np.ndarray:
     """
-    Return the rates and powers of coupling.circuit_rates at y, spool commands (ub, ul).
+    Return the rates and powers (24,) of :func:`~.balance.balance` at y, spools (ub, ul).
 
     ``terms``: the linkage's (m11, m12, m22, h1, h2, j11, j12, j21, j22, r3,
-    r8, r3', r8'), as :func:`equations_of_motion` gives them.
+    r8, r3', r8'), as :func:`equations_of_motion` gives them.  The order is
+    coupling.STATE's rates, then coupling.ENERGY_TERMS.
     """
-    w2, w14, sb, vb, sl, vl, ps, pn, pla, plb, pba, pbb = (
-        y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13])
-    m11, m12, m22, h1, h2, j11, j12, j21, j22, r3, r8, v3, v8 = terms
-    pt = p.tank_pressure
-    lift, bucket = p.lift_cylinder, p.bucket_cylinder
-    qp = p.pump_flow
-    cd, rho, lam = p.cd, p.density, p.laminar
-    qr = relief_flow(ps - pt, p.relief_pressure, p.relief_override)
-    q_s_ba, q_s_bb, q_ba_t, q_bb_t, q_s_n = section_flows(
-        p.bucket_spool, sb, ps, pba, pbb, pn, pt, cd, rho, lam)
-    q_n_la, q_n_lb, q_la_t, q_lb_t, q_n_t = section_flows(
-        p.lift_spool, sl, pn, pla, plb, pt, pt, cd, rho, lam)
-    mk_la = check_valve(p.make_up_area, pt - pla, cd, rho, lam)
-    mk_lb = check_valve(p.make_up_area, pt - plb, cd, rho, lam)
-    mk_ba = check_valve(p.make_up_area, pt - pba, cd, rho, lam)
-    mk_bb = check_valve(p.make_up_area, pt - pbb, cd, rho, lam)
-    pr_la = pr_lb = pr_ba = pr_bb = 0.0
-    if p.port_relief > 0.5:
-        pr_la = relief_flow(pla - pt, p.port_pressure, p.port_override)
-        pr_lb = relief_flow(plb - pt, p.port_pressure, p.port_override)
-        pr_ba = relief_flow(pba - pt, p.port_pressure, p.port_override)
-        pr_bb = relief_flow(pbb - pt, p.port_pressure, p.port_override)
-    leak_l = lift[4] * (pla - plb)
-    leak_b = bucket[4] * (pba - pbb)
-    fr3 = _friction(lift, v3)
-    fr8 = _friction(bucket, v8)
-    ln3, wl3 = _lines(lift, v3, p.density, p.viscosity)
-    ln8, wl8 = _lines(bucket, v8, p.density, p.viscosity)
-    st3, el3, ds3 = _stop(lift, r3, v3, p.r3_min, p.r3_max)
-    st8, el8, ds8 = _stop(bucket, r8, v8, p.r8_min, p.r8_max)
-    f3 = pla * lift[0] - plb * lift[1] - fr3 - ln3 + st3
-    f8 = pba * bucket[0] - pbb * bucket[1] - fr8 - ln8 + st8
-    va3, vb3 = chamber_volumes(r3, p.r3_min, p.r3_max, lift[0], lift[1], lift[2], lift[3])
-    va8, vb8 = chamber_volumes(r8, p.r8_min, p.r8_max, bucket[0], bucket[1], bucket[2],
-                               bucket[3])
-    vol = (p.supply_volume, p.carry_over_volume, va3, vb3, va8, vb8)
-    net = (qp - qr - q_s_ba - q_s_bb - q_s_n,
-           q_s_n - q_n_la - q_n_lb - q_n_t,
-           q_n_la - q_la_t + mk_la - pr_la - leak_l - lift[0] * v3,
-           q_n_lb - q_lb_t + mk_lb - pr_lb + leak_l + lift[1] * v3,
-           q_s_ba - q_ba_t + mk_ba - pr_ba - leak_b - bucket[0] * v8,
-           q_s_bb - q_bb_t + mk_bb - pr_bb + leak_b + bucket[1] * v8)
-    pressures = (ps, pn, pla, plb, pba, pbb)
+    b = balance(p, y, ub, ul, terms)
     out = np.empty(24)
-    compression = cavitation = 0.0
-    for i in range(6):
-        rate = pressure_rate(pressures[i], vol[i], net[i], p.bulk_modulus, p.vapour_pressure)
-        out[8 + i] = rate
-        compression += pressures[i] * vol[i] / p.bulk_modulus * rate
-        cavitation += pressures[i] * (net[i] - vol[i] / p.bulk_modulus * rate)
-    g1 = j11 * f3 + j21 * f8 - h1
-    g2 = j12 * f3 + j22 * f8 - h2
-    det = m11 * m22 - m12 * m12
-    out[0], out[1] = w2, w14
-    out[2] = (m22 * g1 - m12 * g2) / det
-    out[3] = (m11 * g2 - m12 * g1) / det
-    out[4] = vb
-    out[5] = spool_acceleration(ub, sb, vb, p.spool_frequency, p.spool_damping)
-    out[6] = vl
-    out[7] = spool_acceleration(ul, sl, vl, p.spool_frequency, p.spool_damping)
-    throttled = ((ps - pba) * q_s_ba + (ps - pbb) * q_s_bb + (pba - pt) * q_ba_t
-                 + (pbb - pt) * q_bb_t + (ps - pn) * q_s_n + (pn - pla) * q_n_la
-                 + (pn - plb) * q_n_lb + (pla - pt) * q_la_t + (plb - pt) * q_lb_t
-                 + (pn - pt) * q_n_t + (pt - pla) * mk_la + (pt - plb) * mk_lb
-                 + (pt - pba) * mk_ba + (pt - pbb) * mk_bb)
-    q_port = pr_la + pr_lb + pr_ba + pr_bb
-    to_tank = qr + q_ba_t + q_bb_t + q_la_t + q_lb_t + q_n_t + q_port
-    from_tank = qp + mk_la + mk_lb + mk_ba + mk_bb
-    port_loss = ((pla - pt) * pr_la + (plb - pt) * pr_lb + (pba - pt) * pr_ba
-                 + (pbb - pt) * pr_bb)
-    out[14] = (ps - pt) * qp
-    out[15] = throttled
-    out[16] = (ps - pt) * qr + port_loss
-    out[17] = leak_l * (pla - plb) + leak_b * (pba - pbb)
-    out[18] = fr3 * v3 + fr8 * v8
-    out[19] = ds3 + ds8
-    out[20] = compression
-    out[21] = cavitation
-    out[22] = pt * (to_tank - from_tank)
-    out[23] = wl3 + wl8
+    out[0], out[1], out[2], out[3] = y[2], y[3], b.qdd2, b.qdd14
+    out[4], out[5], out[6], out[7] = y[5], b.spool_acc_bucket, y[7], b.spool_acc_lift
+    out[8], out[9], out[10] = b.dp_supply, b.dp_carry_over, b.dp_lift_piston
+    out[11], out[12], out[13] = b.dp_lift_annulus, b.dp_bucket_piston, b.dp_bucket_annulus
+    out[14], out[15], out[16], out[17] = b.w_pump, b.w_throttle, b.w_relief, b.w_leak
+    out[18], out[19], out[20] = b.w_friction, b.w_stop, b.e_compression
+    out[21], out[22], out[23] = b.w_cavitation, b.w_tank, b.w_lines
     return out
 
 

@@ -42,7 +42,7 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
-from wheel_loader_kinematics.hydraulics import coupling
+from wheel_loader_kinematics.hydraulics import balance, coupling
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
 from wheel_loader_kinematics.hydraulics.valves import orifice
 from wheel_loader_kinematics.kinematics.compound import inverse, State
@@ -268,8 +268,8 @@ class Plant:
         """Return the compiled kernel's flat parameters (kept until circuit or payload change)."""
         if self._flat is None:
             kernel = self._kernel
-            self._flat = kernel.flatten(kernel.parameters(self.linkage, self.circuit,
-                                                          self.payload, self.g),
+            self._flat = kernel.flatten(balance.parameters(self.linkage, self.circuit,
+                                                           self.payload, self.g),
                                         np.zeros((0, 3)))
         return self._flat
 
