@@ -33,8 +33,8 @@ from wheel_loader_kinematics.digging.material import (
 )
 from wheel_loader_kinematics.hydraulics.section import HYDRAULICS_KEYS
 from wheel_loader_kinematics.kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.loader.hinge import builtin_loader_path
-from wheel_loader_kinematics.schema import HINGE_SCHEMA, json_schema, Key
+from wheel_loader_kinematics.loader.hinge import builtin_loader_path, HINGE_SCHEMA, read_layout
+from wheel_loader_kinematics.schema import json_schema, Key
 import yaml
 
 REPO = Path(__file__).resolve().parents[1]
@@ -116,6 +116,39 @@ def test_the_schema_holds_the_ranges_of_the_tables():
     material = schema['$defs']['material']['anyOf'][1]['properties']
     assert material['friction_angle']['maximum'] == pytest.approx(math.radians(60.0))
     assert material['unit_weight']['maximum'] == 50.0e3
+
+
+def _allowed(error: Exception) -> list[str]:
+    """Return the keys a refusal of an unknown key lists as allowed."""
+    found = re.search(r'unknown field\(s\) zz_unknown \(allowed: (.*)\)$', str(error))
+    assert found, str(error)
+    return found.group(1).split(', ')
+
+
+@pytest.mark.parametrize('section', [
+    (), ('hinge_points',), ('lift_cylinder',), ('bucket_cylinder',), ('bucket',), ('bodies',),
+    ('bodies', 'link'), ('machine',), ('lateral',)], ids=lambda path: '.'.join(path) or 'top')
+def test_the_hinge_reader_takes_the_published_keys_and_no_other(section):
+    # The keys as the published file documents them (read as JSON, not the package's table):
+    # the hinge-point reader (read_layout, which optimize's designs go through without
+    # check_description) takes a description that gives every top-level one, and refuses a key
+    # outside a section naming exactly the section's published keys as the allowed ones.
+    schema = json.loads(PUBLISHED.read_text(encoding='utf-8'))
+    documented = schema
+    for name in section:
+        documented = documented['properties'][name]
+    data = _five_t()
+    data['material'] = schema['$defs']['material']['anyOf'][0]['enum'][0]
+    assert set(data) == set(schema['properties'])
+    read_layout(data, 'loader_5t')
+    target = data
+    for name in section:
+        target = target[name]
+    target['zz_unknown'] = 1.0
+    where = ': '.join(('loader_5t', *section))
+    with pytest.raises(MechanismError, match=rf'^{where}: unknown field\(s\) zz_unknown ') as err:
+        read_layout(data, 'loader_5t')
+    assert _allowed(err.value) == sorted(documented['properties'])
 
 
 def _yaml_blocks():

@@ -55,10 +55,11 @@ from wheel_loader_kinematics.loader.hinge import (
     BucketData,
     builtin_loader_path,
     Cylinder,
+    HINGE_SCHEMA,
     Linkage,
     linkage_from_hinge_dict,
 )
-from wheel_loader_kinematics.schema import check_description, check_placement, HINGE_SCHEMA
+from wheel_loader_kinematics.schema import check_description, check_placement
 
 __all__ = ['builtin_names', 'description_data', 'load_description', 'load_linkage',
            'load_machine', 'load_mechanism', 'Machine']

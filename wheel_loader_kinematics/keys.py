@@ -2,7 +2,7 @@
 The keys of a description: kind, range, default, and their JSON Schema.
 
 A :class:`Key` is one key of a description's table: the hinge-point keys
-(:data:`~wheel_loader_kinematics.schema.HINGE_SCHEMA`), the ``hydraulics:``
+(:data:`~wheel_loader_kinematics.loader.hinge.HINGE_SCHEMA`), the ``hydraulics:``
 section's (:data:`~wheel_loader_kinematics.hydraulics.section.HYDRAULICS_KEYS`),
 the ``material:`` section's
 (:data:`~wheel_loader_kinematics.digging.material.MATERIAL_KEYS`) and the

@@ -1,8 +1,10 @@
 """
 The schema of a hinge-point description, and its one validation.
 
-:data:`HINGE_SCHEMA` lists every key of a description (doc/machine.md,
-"Description file"): its kind (a number with its range, a positive integer,
+:data:`~wheel_loader_kinematics.loader.hinge.HINGE_SCHEMA` lists every key of a
+description (doc/machine.md, "Description file"), kept with the reader that
+refuses any other key (:func:`~wheel_loader_kinematics.loader.hinge.read_layout`),
+so that the keys are written once: its kind (a number with its range, a positive integer,
 a pair ``[x, z]``, a list of points, a choice, a text, a section of further
 keys) and whether it is required.  :func:`check_description` holds a parsed
 description to it before anything is built, so that every structural error
@@ -25,8 +27,8 @@ errors carry the key path too (``MechanismError.path``).
 description (li2015), held to it by :func:`check_placement`.
 
 :func:`json_schema` gives the same keys as JSON Schema (draft 2020-12), from
-:data:`HINGE_SCHEMA`, the ``hydraulics:`` section's table, the
-``material:`` section's and the ``placement:`` section's: the published
+:data:`~wheel_loader_kinematics.loader.hinge.HINGE_SCHEMA`, the ``hydraulics:``
+section's table, the ``material:`` section's and the ``placement:`` section's: the published
 ``doc/description.schema.json`` (doc/machine.md, "The published JSON
 Schema").  :data:`NOT_COVERED` says
 what it cannot say, which is checked here and by the readers in code.
@@ -35,7 +37,6 @@ what it cannot say, which is checked here and by the readers in code.
 from __future__ import annotations
 
 from collections.abc import Mapping
-import math
 from typing import Any
 
 from wheel_loader_kinematics.digging.drive import DRIVE_KEYS
@@ -48,9 +49,9 @@ from wheel_loader_kinematics.keys import (
     section_json_schema,
 )
 from wheel_loader_kinematics.kinematics.mechanism import MechanismError
-from wheel_loader_kinematics.loader.hinge import BODY_NAMES, LATERAL_KEYS, PIN_BODIES, PIN_NAMES
+from wheel_loader_kinematics.loader.hinge import HINGE_SCHEMA, PIN_BODIES
 
-__all__ = ['check_description', 'check_placement', 'HINGE_SCHEMA', 'json_schema', 'Key',
+__all__ = ['check_description', 'check_placement', 'json_schema', 'Key',
            'NOT_COVERED', 'PLACEMENT_SCHEMA']
 
 
@@ -60,52 +61,6 @@ def _number(low: float | None = None, *, strict: bool = False, high: float | Non
 
 
 _PAIR = Key('pair', required=True)
-_MASS = {'mass': _number(0.0, required=True), 'com': _PAIR,
-         'inertia': _number(0.0, required=True)}
-
-
-def _cylinder(bases: tuple[str, ...]) -> Key:
-    return Key('section', required=True, keys={
-        'min_length': _number(0.0, strict=True, required=True),
-        'max_length': _number(0.0, strict=True, required=True),
-        'bore': _number(0.0), 'rod': _number(0.0), 'count': Key('count'),
-        'base': Key('choice', choices=bases)})
-
-
-#: Every key of a hinge-point description (lengths in its ``length_unit``).
-HINGE_SCHEMA: dict[str, Key] = {
-    'name': Key('text'),
-    'description': Key('text'),
-    'length_unit': Key('choice', choices=('m', 'mm')),
-    'ground_z': _number(),
-    'front_x': _number(),
-    'carry_height': _number(),
-    'relief_pressure': _number(0.0),
-    'lift_arms': Key('count'),
-    'bellcranks': Key('count'),
-    'hinge_points': Key('section', required=True, keys={
-        **dict.fromkeys(PIN_NAMES, _PAIR), 'heel': Key('pair')}),
-    'lift_cylinder': _cylinder(('frame',)),
-    'bucket_cylinder': _cylinder(('frame', 'lift_arm')),
-    'bucket': Key('section', empty_ok=True, keys={
-        'capacity': _number(0.0), 'width': _number(0.0), 'rated_load': _number(0.0),
-        'mass': _number(0.0), 'load_point': Key('pair'), 'mass_point': Key('pair'),
-        'outline': Key('points', least=3)}),
-    'bodies': Key('section', keys={
-        name: Key('section', required=True, keys=_MASS) for name in BODY_NAMES}),
-    'machine': Key('section', empty_ok=True, keys={
-        'mass': _number(0.0, strict=True, required=True), 'com': _PAIR,
-        'front_axle_x': _number(required=True), 'rear_axle_x': _number(required=True),
-        'articulation_x': _number(required=True),
-        'track_width': _number(0.0, strict=True, required=True),
-        'articulation_angle': _number(0.0, strict=True, high=0.5 * math.pi, required=True),
-        'front_mass': _number(0.0, strict=True, required=True), 'front_com': _PAIR}),
-    'lateral': Key('section', empty_ok=True, keys={
-        name: _number(0.0, strict=True) for name in sorted(LATERAL_KEYS)}),
-    'hydraulics': Key('any'),
-    'material': Key('any'),
-    'drive': Key('any'),
-}
 
 #: The ``placement:`` section of a loop description: the Mechanism in the machine frame
 #: (:class:`~wheel_loader_kinematics.loader.hinge.Linkage`'s fields; angles in the
@@ -217,9 +172,10 @@ def _check_section(keys: Mapping[str, Key], data: dict[Any, Any], where: str,
 
 def check_description(data: Any, source: str = '<dict>') -> None:
     """
-    Hold a parsed hinge-point description to :data:`HINGE_SCHEMA`; return if it is valid.
+    Hold a parsed hinge-point description to its table of keys; return if it is valid.
 
-    Raises :class:`~wheel_loader_kinematics.kinematics.mechanism.MechanismError` with
+    The table is :data:`~wheel_loader_kinematics.loader.hinge.HINGE_SCHEMA`.  Raises
+    :class:`~wheel_loader_kinematics.kinematics.mechanism.MechanismError` with
     one line naming the key path (``path``), the value and what is expected,
     for the first key that is missing, misspelt, of the wrong type or out of
     its range; then for a cylinder whose ``min_length`` is not below its
@@ -288,7 +244,8 @@ def json_schema() -> dict[str, Any]:
     """
     Return the JSON Schema (draft 2020-12) of a hinge-point description.
 
-    Made from :data:`HINGE_SCHEMA`, the ``hydraulics:`` section's
+    Made from :data:`~wheel_loader_kinematics.loader.hinge.HINGE_SCHEMA`, the
+    ``hydraulics:`` section's
     :data:`~wheel_loader_kinematics.hydraulics.section.HYDRAULICS_KEYS`,
     the ``material:`` section's
     :data:`~wheel_loader_kinematics.digging.material.MATERIAL_KEYS` (under

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from wheel_loader_kinematics.keys import Key
 from wheel_loader_kinematics.kinematics.compound import forward, KinematicsError
 from wheel_loader_kinematics.kinematics.mechanism import (
     Mechanism,
@@ -57,6 +58,7 @@ __all__ = [
     'LATERAL_KEYS',
     'MachineData',
     'FRAME_PINS',
+    'HINGE_SCHEMA',
     'Linkage',
     'PIN_NAMES',
     'builtin_loader_path',
@@ -418,7 +420,7 @@ CYLINDER_BASES: dict[str, tuple[str, ...]] = {
 def _cylinder(data: dict[str, Any], key: str, where: str) -> Cylinder:
     spec = _mapping(data, key, where, required=True)
     here = f'{where}: {key}'
-    refuse_unknown(spec, {'min_length', 'max_length', 'bore', 'rod', 'count', 'base'}, here)
+    refuse_unknown(spec, HINGE_SCHEMA[key].keys, here)
     base = spec.get('base', 'frame')
     allowed = CYLINDER_BASES[key]
     if not isinstance(base, str) or base not in allowed:
@@ -450,12 +452,62 @@ def _scaled_cylinder(data: dict[str, Any], key: str, where: str, scale: float) -
     return cyl
 
 
-_TOP_KEYS = {'name', 'length_unit', 'hinge_points', 'lift_cylinder', 'bucket_cylinder',
-             'ground_z', 'front_x', 'bucket', 'carry_height', 'description',
-             'relief_pressure', 'lift_arms', 'bellcranks', 'bodies', 'machine', 'hydraulics',
-             'lateral', 'material', 'drive'}
-_BUCKET_KEYS = {'capacity', 'width', 'rated_load', 'mass', 'load_point', 'mass_point',
-                'outline'}
+def _number_key(low: float | None = None, *, strict: bool = False, high: float | None = None,
+                required: bool = False) -> Key:
+    return Key('number', required=required, low=low, strict=strict, high=high)
+
+
+_PAIR_KEY = Key('pair', required=True)
+_MASS_KEYS = {'mass': _number_key(0.0, required=True), 'com': _PAIR_KEY,
+              'inertia': _number_key(0.0, required=True)}
+
+
+def _cylinder_key(name: str) -> Key:
+    return Key('section', required=True, keys={
+        'min_length': _number_key(0.0, strict=True, required=True),
+        'max_length': _number_key(0.0, strict=True, required=True),
+        'bore': _number_key(0.0), 'rod': _number_key(0.0), 'count': Key('count'),
+        'base': Key('choice', choices=CYLINDER_BASES[name])})
+
+
+#: Every key of a hinge-point description (lengths in its ``length_unit``): the one table
+#: of its keys, read here by :func:`read_layout` (which refuses any other) and held to by
+#: :func:`~wheel_loader_kinematics.schema.check_description`, from which
+#: :func:`~wheel_loader_kinematics.schema.json_schema` publishes them.
+HINGE_SCHEMA: dict[str, Key] = {
+    'name': Key('text'),
+    'description': Key('text'),
+    'length_unit': Key('choice', choices=('m', 'mm')),
+    'ground_z': _number_key(),
+    'front_x': _number_key(),
+    'carry_height': _number_key(),
+    'relief_pressure': _number_key(0.0),
+    'lift_arms': Key('count'),
+    'bellcranks': Key('count'),
+    'hinge_points': Key('section', required=True, keys={
+        **dict.fromkeys(PIN_NAMES, _PAIR_KEY), 'heel': Key('pair')}),
+    'lift_cylinder': _cylinder_key('lift_cylinder'),
+    'bucket_cylinder': _cylinder_key('bucket_cylinder'),
+    'bucket': Key('section', empty_ok=True, keys={
+        'capacity': _number_key(0.0), 'width': _number_key(0.0),
+        'rated_load': _number_key(0.0), 'mass': _number_key(0.0), 'load_point': Key('pair'),
+        'mass_point': Key('pair'), 'outline': Key('points', least=3)}),
+    'bodies': Key('section', keys={
+        name: Key('section', required=True, keys=_MASS_KEYS) for name in BODY_NAMES}),
+    'machine': Key('section', empty_ok=True, keys={
+        'mass': _number_key(0.0, strict=True, required=True), 'com': _PAIR_KEY,
+        'front_axle_x': _number_key(required=True), 'rear_axle_x': _number_key(required=True),
+        'articulation_x': _number_key(required=True),
+        'track_width': _number_key(0.0, strict=True, required=True),
+        'articulation_angle': _number_key(0.0, strict=True, high=0.5 * math.pi,
+                                          required=True),
+        'front_mass': _number_key(0.0, strict=True, required=True), 'front_com': _PAIR_KEY}),
+    'lateral': Key('section', empty_ok=True, keys={
+        name: _number_key(0.0, strict=True) for name in sorted(LATERAL_KEYS)}),
+    'hydraulics': Key('any'),
+    'material': Key('any'),
+    'drive': Key('any'),
+}
 
 
 @dataclass(frozen=True)
@@ -501,14 +553,14 @@ def read_layout(data: Any, source: str = '<dict>') -> HingeLayout:
     """
     if not isinstance(data, dict):
         raise MechanismError(f'{source}: a hinge-point description must be a mapping')
-    refuse_unknown(data, _TOP_KEYS, source)
+    refuse_unknown(data, HINGE_SCHEMA, source)
     unit = data.get('length_unit', 'm')
     if unit not in ('m', 'mm'):
         raise MechanismError(f"{source}: length_unit must be 'm' or 'mm', got {unit!r}")
     scale = 1e-3 if unit == 'mm' else 1.0
     hinge = _mapping(data, 'hinge_points', source, required=True)
     where = f'{source}: hinge_points'
-    refuse_unknown(hinge, set(PIN_NAMES) | {'heel'}, where)
+    refuse_unknown(hinge, HINGE_SCHEMA['hinge_points'].keys, where)
     pins = {key: _point(hinge, key, where) * scale for key in PIN_NAMES}
     if 'heel' in hinge:
         pins['heel'] = _point(hinge, 'heel', where) * scale
@@ -517,7 +569,7 @@ def read_layout(data: Any, source: str = '<dict>') -> HingeLayout:
 
     bucket_data = _mapping(data, 'bucket', source, required=False)
     here = f'{source}: bucket'
-    refuse_unknown(bucket_data, _BUCKET_KEYS, here)
+    refuse_unknown(bucket_data, HINGE_SCHEMA['bucket'].keys, here)
     ground_z = _number(data, 'ground_z', source, 0.0) * scale
     front_x = _number(data, 'front_x', source, 0.0) * scale if 'front_x' in data else None
     carry = _number(data, 'carry_height', source, 0.5 / scale) * scale
@@ -630,11 +682,6 @@ def linkage_from_layout(layout: HingeLayout, *, check_range: bool = True) -> Lin
     return linkage
 
 
-_BODY_KEYS = {'mass', 'com', 'inertia'}
-_MACHINE_KEYS = {'mass', 'com', 'front_axle_x', 'rear_axle_x', 'articulation_x', 'track_width',
-                 'articulation_angle', 'front_mass', 'front_com'}
-
-
 def _pair(data: dict[str, Any], key: str, where: str) -> np.ndarray:
     """Read a finite [x, z] pair (a centre of mass)."""
     if key not in data:
@@ -672,7 +719,7 @@ def _bodies(data: dict[str, Any], bucket_data: dict[str, Any], scale: float,
     for name in BODY_NAMES:
         entry = _mapping(spec, name, where, required=True)
         here = f'{where}: {name}'
-        refuse_unknown(entry, _BODY_KEYS, here)
+        refuse_unknown(entry, _MASS_KEYS, here)
         mass = _positive(entry, 'mass', here, allow_zero=True)
         com = _pair(entry, 'com', here) * scale
         inertia = _positive(entry, 'inertia', here, allow_zero=True) * scale * scale
@@ -687,8 +734,9 @@ def _machine(data: dict[str, Any], scale: float, source: str,
     if not spec:
         return None
     where = f'{source}: machine'
-    refuse_unknown(spec, _MACHINE_KEYS, where)
-    missing = sorted(_MACHINE_KEYS - set(spec))
+    keys = HINGE_SCHEMA['machine'].keys
+    refuse_unknown(spec, keys, where)
+    missing = sorted(set(keys) - set(spec))
     if missing:
         raise MechanismError(f'{where}: missing field(s) {", ".join(missing)}')
     if bodies is None:
