@@ -20,6 +20,7 @@ from wheel_loader_kinematics import estimate as command
 from wheel_loader_kinematics.csvio import write_columns
 from wheel_loader_kinematics.descriptions import load_description
 from wheel_loader_kinematics.estimation import weighing as w
+from wheel_loader_kinematics.estimation.columns import smoothing_span
 from wheel_loader_kinematics.estimation.lifts import record_lift, Truth, truth_plant
 from wheel_loader_kinematics.hydraulics.circuit import load_circuit
 from wheel_loader_kinematics.hydraulics.coupling import holding_pressures
@@ -91,6 +92,28 @@ def test_savitzky_golay_rates_of_a_known_motion():
     inner = slice(60, -60)
     assert v3[inner] == pytest.approx((0.13 * np.cos(1.3 * t))[inner], abs=2e-4)
     assert a3[inner] == pytest.approx((-0.169 * np.sin(1.3 * t))[inner], abs=2e-3)
+
+
+@pytest.mark.parametrize('n, dt, seconds, span', [
+    (400, 0.01, 0.25, 25),    # 25 samples, odd: kept
+    (400, 0.01, 0.24, 25),    # 24, even: one more
+    (400, 0.01, 0.26, 27),
+    (400, 0.01, 0.256, 27),   # 25.6 rounds to 26, then 27 (not cut to 25)
+    (400, 0.004, 0.1, 25),    # 250 Hz
+    (400, 0.01, 0.02, 5),     # 2 -> 3, below the floor of 5
+    (400, 0.01, 0.0, 5),
+    (400, 0.01, 10.0, 399),   # 1001 clipped: the longest odd span below 400 samples
+    (401, 0.01, 10.0, 399),   # below 401: 399, not 401
+    (402, 0.01, 10.0, 401),
+    (10, 0.01, 0.25, 9),      # the shortest record the weigher takes
+    (11, 0.01, 0.25, 9),
+    (7, 0.01, 0.25, 5),
+    (6, 0.01, 0.25, 5),
+    (5, 0.01, 0.25, 5),       # n - 2 = 3 is below the floor: the whole record
+])
+def test_the_smoothing_span_rule_at_its_bounds(n, dt, seconds, span):
+    # Hand-counted: seconds / dt samples, made odd, within [5, the longest odd span below n].
+    assert smoothing_span(n, dt, seconds) == span
 
 
 def test_truth_plant_differs_as_specified():

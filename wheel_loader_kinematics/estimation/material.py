@@ -68,7 +68,7 @@ from wheel_loader_kinematics.digging.bucket import bucket_section, Contents
 from wheel_loader_kinematics.digging.material import DiggingError, GRAVITY, Material
 from wheel_loader_kinematics.digging.resistance import dig_step, digging_wrench
 from wheel_loader_kinematics.digging.run import PileSurvey, wrench_cylinder_forces
-from wheel_loader_kinematics.estimation.columns import checked_columns
+from wheel_loader_kinematics.estimation.columns import checked_columns, smoothing_span
 from wheel_loader_kinematics.estimation.digs import DIG_COLUMNS
 from wheel_loader_kinematics.estimation.lifts import SensorNoise
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
@@ -221,16 +221,11 @@ def material_of(values: np.ndarray | tuple[float, float, float], repose: float,
                     loose_density=rho, bank_density=rho)
 
 
-def _span(n: int, dt: float, seconds: float) -> int:
-    span = int(round(seconds / dt)) | 1
-    return max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
-
-
 def _replay(linkage: Linkage, circuit: Circuit | None, record: DigRecord, survey: PileSurvey,
             smoothing_s: float, stop_margin: float) -> _Replay:
     m = linkage.mechanism
     n, dt = len(record.t), record.dt
-    span = _span(n, dt, smoothing_s)
+    span = smoothing_span(n, dt, smoothing_s)
     r3, v3 = (savgol_filter(record.r3, span, 3, deriv=k, delta=dt, mode='interp') for k in (0, 1))
     r8, v8 = (savgol_filter(record.r8, span, 3, deriv=k, delta=dt, mode='interp') for k in (0, 1))
     speed = savgol_filter(record.machine_x, span, 3, deriv=1, delta=dt, mode='interp')

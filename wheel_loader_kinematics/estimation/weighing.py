@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 from scipy.signal import savgol_coeffs, savgol_filter
-from wheel_loader_kinematics.estimation.columns import checked_columns
+from wheel_loader_kinematics.estimation.columns import checked_columns, smoothing_span
 from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes
 from wheel_loader_kinematics.kinematics.compound import forward, inverse, State
 from wheel_loader_kinematics.loader.dynamics import (
@@ -384,13 +384,6 @@ class _Model:
     p: np.ndarray        # (n, 4) the smoothed pressures it is of (Pa)
 
 
-def _span(samples: Samples, seconds: float) -> int:
-    """Return the Savitzky-Golay span (odd, samples, 5 to the record's) of ``seconds``."""
-    n = len(samples.t)
-    span = int(round(seconds / samples.dt)) | 1
-    return max(5, min(span, n - 1 if (n - 1) % 2 else n - 2))
-
-
 def _length_kernels(span: int, dt: float) -> tuple[np.ndarray, ...]:
     """Return the convolution kernels c0, c1, c2 of the lengths, rates and accelerations."""
     return tuple(savgol_coeffs(span, 3, deriv=k, delta=dt, use='conv') for k in range(3))
@@ -404,7 +397,7 @@ def _pressure_kernel(span: int, dt: float) -> np.ndarray:
 
 def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
     """Savitzky-Golay lengths, rates and accelerations (cubic over smoothing_s)."""
-    span = _span(samples, settings.smoothing_s)
+    span = smoothing_span(len(samples.t), samples.dt, settings.smoothing_s)
     out = []
     for r in (samples.r3, samples.r8):
         out.append(tuple(savgol_filter(r, span, 3, deriv=k, delta=samples.dt, mode='interp')
@@ -431,7 +424,7 @@ def _smooth_pressures(samples: Samples, settings: Settings) -> np.ndarray:
     samples keep c0 (the record's ends, outside any window).
     """
     n = len(samples.t)
-    span = _span(samples, settings.smoothing_s)
+    span = smoothing_span(len(samples.t), samples.dt, settings.smoothing_s)
     out = savgol_filter(samples.p, span, 3, axis=0, mode='interp')
     kernel = _pressure_kernel(span, samples.dt)
     half = len(kernel) // 2
@@ -557,7 +550,7 @@ def oil_rates(linkage: Linkage, circuit: Any, samples: Samples, settings: Settin
     1 mm noise hides (loader_5t's 4.5 Hz lift mode swings r3 by +-1 mm at
     +-25 mm/s) swings the closed chambers by MPa.
     """
-    span = _span(samples, settings.oil_rate_s)
+    span = smoothing_span(len(samples.t), samples.dt, settings.oil_rate_s)
     rates = savgol_filter(samples.p, span, 2, deriv=1, delta=samples.dt, axis=0, mode='interp')
     m = linkage.mechanism
     lift, bucket = linkage.cylinders()
@@ -629,7 +622,7 @@ def windows(linkage: Linkage, samples: Samples, settings: Settings, circuit: Any
             w = replace(w, reason=f'reversal: the {kind} stops or goes back in the window at '
                                   f"t = {t[k]:.3f} s (r3' = {v3[k]:.3g} m/s)")
         out.append(_checked(linkage, samples, settings, w, r3, r8))
-    span = _span(samples, settings.hold_s)
+    span = smoothing_span(len(samples.t), samples.dt, settings.hold_s)
     still = savgol_filter(samples.r3, span, 1, deriv=1, delta=samples.dt, mode='interp')
     calm = np.abs(still) < settings.hold_speed
     if circuit is not None:   # the arm still: no resonance in the closed chambers
@@ -729,7 +722,7 @@ def _sensor_cov(linkage: Linkage, samples: Samples, settings: Settings, sl: slic
     filtered ones (sum K = 1, sum K^2 = 0.029), which is what this counts.
     """
     dt = samples.dt
-    span = _span(samples, settings.smoothing_s)
+    span = smoothing_span(len(samples.t), samples.dt, settings.smoothing_s)
     half = span // 2
     lo, hi = max(sl.start - half, 0), min(sl.stop + half, len(samples.t))
     sd_p = _noise_sd(samples.p[lo:hi])
