@@ -490,6 +490,15 @@ def test_many_bags_bad_arguments_exit_2(tmp_path, capsys):
     assert 'cannot reach the Dask scheduler' in err and len(err.strip().splitlines()) == 2
 
 
+def test_scheduler_without_the_distributed_package_is_one_line(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, 'distributed', None)  # its import fails, as uninstalled
+    assert replay_main([str(CASE_BAG), str(FORWARD_BAG), '--scheduler',
+                        'tcp://127.0.0.1:9']) == 2
+    captured = capsys.readouterr()
+    assert captured.err == 'replay: error: --scheduler needs the distributed package\n'
+    assert captured.out == ''
+
+
 @pytest.mark.parametrize('bag', BAGS, ids=lambda p: p.stem)
 def test_block_readers_and_key_lookup_agree_with_rclpy(bag):
     """All-at-once decoding of the outputs and the diagnostics key lookup equal rclpy's."""

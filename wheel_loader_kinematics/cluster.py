@@ -1,5 +1,5 @@
 """
-The Dask cluster the package's many-run commands share (``optimize``, ``dig-sweep``).
+The Dask cluster the package's many-run commands share (``optimize``, ``dig-sweep``, ``replay``).
 
 :class:`DaskCluster` starts a LocalCluster of single-threaded worker
 processes bound to 127.0.0.1 (no dashboard), or joins the running
@@ -41,7 +41,7 @@ class DaskCluster:
         if scheduler is not None:
             try:
                 self.client = Client(scheduler, timeout=timeout, set_as_default=False)
-            except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError ...
                 raise ValueError(f'cannot reach the Dask scheduler at {scheduler}: '
                                  f'{" ".join(str(exc).split())}') from None
         else:

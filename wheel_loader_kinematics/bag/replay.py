@@ -1302,22 +1302,23 @@ def replay_many(bags: Sequence[str], options: ReplayOptions, *, jobs: int = 1,
 
     ``jobs`` > 1 runs that many local processes; ``scheduler`` (a Dask distributed
     scheduler address, e.g. ``tcp://10.0.0.5:8786``) sends each bag to the cluster's
-    workers, which must be able to read the bag paths and have this package
-    installed. Raises BagError if the scheduler cannot be reached.
+    workers (joined as :class:`~wheel_loader_kinematics.cluster.DaskCluster`
+    joins it), which must be able to read the bag paths and have this package
+    installed; a bag whose task fails is UNUSABLE, the others are still
+    checked. Raises BagError if the scheduler cannot be reached.
     """
     if scheduler is not None:
+        from wheel_loader_kinematics.cluster import DaskCluster
+
         try:
-            from distributed import Client
+            cluster = DaskCluster(scheduler=scheduler)
         except ImportError:
             raise BagError('--scheduler needs the distributed package') from None
-        try:
-            client = Client(scheduler, timeout=15, set_as_default=False)
-        except Exception as exc:  # noqa: BLE001 - OSError, TimeoutError, ValueError ...
-            raise BagError(f'cannot reach the Dask scheduler at {scheduler} '
-                           f'({type(exc).__name__}: {exc})') from None
-        try:
-            futures = client.map(check_bag, [os.path.abspath(b) for b in bags],
-                                 options=options, pure=False)
+        except ValueError as exc:
+            raise BagError(str(exc)) from None
+        with cluster:
+            futures = cluster.client.map(check_bag, [os.path.abspath(b) for b in bags],
+                                         options=options, pure=False)
             outcomes = []
             for bag, future in zip(bags, futures, strict=True):
                 try:
@@ -1329,8 +1330,6 @@ def replay_many(bags: Sequence[str], options: ReplayOptions, *, jobs: int = 1,
                     outcomes.append(BagOutcome(bag, 'UNUSABLE',
                                                detail=f'worker failed: {exc}'))
             return outcomes
-        finally:
-            client.close()
     if jobs <= 1 or len(bags) <= 1:
         return [check_bag(bag, options) for bag in bags]
     from concurrent.futures import ProcessPoolExecutor
