@@ -55,12 +55,8 @@ __all__ = ['check_description', 'check_placement', 'json_schema', 'Key',
            'NOT_COVERED', 'PLACEMENT_SCHEMA']
 
 
-def _number(low: float | None = None, *, strict: bool = False, high: float | None = None,
-            required: bool = False) -> Key:
-    return Key('number', required=required, low=low, strict=strict, high=high)
-
-
 _PAIR = Key('pair', required=True)
+_NUMBER = Key('number', required=True)
 
 #: The ``placement:`` section of a loop description: the Mechanism in the machine frame
 #: (:class:`~wheel_loader_kinematics.loader.hinge.Linkage`'s fields; angles in the
@@ -68,13 +64,13 @@ _PAIR = Key('pair', required=True)
 #: :func:`~wheel_loader_kinematics.loader.geometry.assumed_linkage`.
 PLACEMENT_SCHEMA: dict[str, Key] = {
     'origin': _PAIR,
-    'x4_offset': _number(required=True),
+    'x4_offset': _NUMBER,
     'tip': _PAIR,
     'heel': _PAIR,
-    'psi_flat': _number(required=True),
+    'psi_flat': _NUMBER,
     'facing': Key('sign', required=True),
-    'ground_z': _number(required=True),
-    'front_x': _number(required=True),
+    'ground_z': _NUMBER,
+    'front_x': _NUMBER,
     'assumptions': Key('texts'),
 }
 
