@@ -12,8 +12,8 @@ from wheel_loader_kinematics.kinematics.mechanism import read_yaml
 from wheel_loader_kinematics.loader.dynamics import DynamicsError
 from wheel_loader_kinematics.loader.geometry import bucket_angle, pin_positions
 from wheel_loader_kinematics.loader.hinge import (
-    _MACHINE_KEYS,
     builtin_loader_path,
+    HINGE_SCHEMA,
     linkage_from_hinge_dict,
     loader_5t_linkage,
 )
@@ -69,11 +69,11 @@ def test_a_description_without_mass_properties_is_refused_naming_what_is_missing
 
 
 def test_the_refusal_names_every_field_of_the_machine_section():
-    # The fields the description reader requires (hinge._MACHINE_KEYS), all in the message.
+    # The fields the description reader requires (hinge.HINGE_SCHEMA), all in the message.
     with pytest.raises(DynamicsError) as err:
         static_tipping_load(replace(loader_5t_linkage(), machine=None))
     listed = str(err.value).split('(machine: ')[1].rstrip(')').split(', ')
-    assert sorted(listed) == sorted(_MACHINE_KEYS)
+    assert sorted(listed) == sorted(HINGE_SCHEMA['machine'].keys)
 
 
 # --------------------------------------------------------------------------
