@@ -61,7 +61,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.signal import savgol_coeffs, savgol_filter
 from wheel_loader_kinematics.estimation.columns import checked_columns
 from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes
 from wheel_loader_kinematics.kinematics.compound import forward, inverse, State
@@ -384,6 +383,26 @@ class _Model:
     p: np.ndarray        # (n, 4) the smoothed pressures it is of (Pa)
 
 
+def _savgol_coeffs(*args: Any, **kwargs: Any) -> np.ndarray:
+    """
+    Return ``scipy.signal.savgol_coeffs(*args, **kwargs)``.
+
+    scipy.signal is imported at the first call: it brings scipy.stats and
+    scipy.optimize, a fifth of kinematics_node's memory, which the node only
+    needs once it weighs (a weighing calibration set).
+    """
+    from scipy.signal import savgol_coeffs
+
+    return savgol_coeffs(*args, **kwargs)
+
+
+def _savgol_filter(*args: Any, **kwargs: Any) -> np.ndarray:
+    """Return ``scipy.signal.savgol_filter(*args, **kwargs)`` (see :func:`_savgol_coeffs`)."""
+    from scipy.signal import savgol_filter
+
+    return savgol_filter(*args, **kwargs)
+
+
 def _span(samples: Samples, seconds: float) -> int:
     """Return the Savitzky-Golay span (odd, samples, 5 to the record's) of ``seconds``."""
     n = len(samples.t)
@@ -393,12 +412,12 @@ def _span(samples: Samples, seconds: float) -> int:
 
 def _length_kernels(span: int, dt: float) -> tuple[np.ndarray, ...]:
     """Return the convolution kernels c0, c1, c2 of the lengths, rates and accelerations."""
-    return tuple(savgol_coeffs(span, 3, deriv=k, delta=dt, use='conv') for k in range(3))
+    return tuple(_savgol_coeffs(span, 3, deriv=k, delta=dt, use='conv') for k in range(3))
 
 
 def _pressure_kernel(span: int, dt: float) -> np.ndarray:
     """Return K = dt^2 sum sum c2 (span - 2 samples), the pressures' filter (_smooth_pressures)."""
-    c2 = savgol_coeffs(span, 3, deriv=2, delta=dt, use='conv')
+    c2 = _savgol_coeffs(span, 3, deriv=2, delta=dt, use='conv')
     return dt ** 2 * np.cumsum(np.cumsum(c2))[:-2]
 
 
@@ -407,7 +426,7 @@ def _smooth(samples: Samples, settings: Settings) -> tuple[np.ndarray, ...]:
     span = _span(samples, settings.smoothing_s)
     out = []
     for r in (samples.r3, samples.r8):
-        out.append(tuple(savgol_filter(r, span, 3, deriv=k, delta=samples.dt, mode='interp')
+        out.append(tuple(_savgol_filter(r, span, 3, deriv=k, delta=samples.dt, mode='interp')
                          for k in range(3)))
     return out[0] + out[1]
 
@@ -432,7 +451,7 @@ def _smooth_pressures(samples: Samples, settings: Settings) -> np.ndarray:
     """
     n = len(samples.t)
     span = _span(samples, settings.smoothing_s)
-    out = savgol_filter(samples.p, span, 3, axis=0, mode='interp')
+    out = _savgol_filter(samples.p, span, 3, axis=0, mode='interp')
     kernel = _pressure_kernel(span, samples.dt)
     half = len(kernel) // 2
     for k in range(samples.p.shape[1]):
@@ -558,7 +577,7 @@ def oil_rates(linkage: Linkage, circuit: Any, samples: Samples, settings: Settin
     +-25 mm/s) swings the closed chambers by MPa.
     """
     span = _span(samples, settings.oil_rate_s)
-    rates = savgol_filter(samples.p, span, 2, deriv=1, delta=samples.dt, axis=0, mode='interp')
+    rates = _savgol_filter(samples.p, span, 2, deriv=1, delta=samples.dt, axis=0, mode='interp')
     m = linkage.mechanism
     lift, bucket = linkage.cylinders()
     out = []
@@ -630,7 +649,7 @@ def windows(linkage: Linkage, samples: Samples, settings: Settings, circuit: Any
                                   f"t = {t[k]:.3f} s (r3' = {v3[k]:.3g} m/s)")
         out.append(_checked(linkage, samples, settings, w, r3, r8))
     span = _span(samples, settings.hold_s)
-    still = savgol_filter(samples.r3, span, 1, deriv=1, delta=samples.dt, mode='interp')
+    still = _savgol_filter(samples.r3, span, 1, deriv=1, delta=samples.dt, mode='interp')
     calm = np.abs(still) < settings.hold_speed
     if circuit is not None:   # the arm still: no resonance in the closed chambers
         calm &= np.all(np.abs(oil_rates(linkage, circuit, samples, settings))

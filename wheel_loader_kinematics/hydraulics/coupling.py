@@ -48,7 +48,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
 from wheel_loader_kinematics.hydraulics.cylinders import chamber_volumes, pressure_rate
 from wheel_loader_kinematics.hydraulics.valves import (
@@ -80,6 +79,18 @@ ENERGY_TERMS = ('pump', 'throttling', 'relief', 'leakage', 'friction', 'stop_dis
                 'compression', 'cavitation', 'tank', 'lines')
 _N = len(STATE)
 Commands = Callable[[float], tuple[float, float]]
+
+
+def solve_ivp(*args: Any, **kwargs: Any) -> Any:
+    """
+    Call ``scipy.integrate.solve_ivp`` (the ``scipy`` integrator of :func:`simulate`).
+
+    Imported at the first call: scipy.integrate is a third of kinematics_node's
+    memory, and the node's plant (:mod:`.plant`) never integrates with it.
+    """
+    from scipy.integrate import solve_ivp as scipy_solve_ivp
+
+    return scipy_solve_ivp(*args, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.kinematics.compound import (
     initial_state,
     inverse,
@@ -603,6 +602,10 @@ def forward_dynamics(linkage: Linkage, forces: ForceLaw,
     beyond a stroke is refused (KinematicsError).  ``g`` = 0 turns gravity
     off.
     """
+    # Imported here: scipy.integrate is a third of kinematics_node's memory, and the
+    # node (its efforts, its plant) never integrates with it.
+    from scipy.integrate import solve_ivp
+
     require_linkage(linkage)
     require_bodies(linkage)
     g = gravity() if g is None else g
