@@ -45,7 +45,8 @@ DOMAIN_OFFSETS = {'node': 0, 'efforts': 0, 'guard': 0, 'robot': 0,
                   'colcon': 1, 'fastdds': 1, 'launch': 1, 'tutorial': 1, 'markers': 1,
                   'bag': 2, 'replay': 2, 'pipeline': 2, 'recovery': 2,
                   'hydraulic': 3, 'weighing': 3,
-                  'storm': 4, 'bench_node': 4, 'bench_node_hydraulic': 4}
+                  'storm': 4, 'bench_node': 4, 'bench_node_hydraulic': 4,
+                  'bench_memory': 4}
 
 
 #: s: how long :meth:`SideNode.wait_for` takes ready callbacks between looks at its predicate.
