@@ -21,7 +21,9 @@ and has run a settling time with no input, and ``driven``, after its mode's
 input for a few seconds and the settling time again (the node back at rest,
 still ticking; the mode is taken from its diagnostics).  Read: RSS, PSS and
 USS (private clean + dirty) from /proc/<pid>/smaps_rollup, and the ratio of
-each RSS to the relay's of the same reading in this run.
+each RSS to the relay's of the same reading in this run.  PSS and USS split
+a file's pages between the processes that map it, so they change with what
+else runs from the same venv; RSS is the figure compared.
 
 Which heavy modules each node process imported (numba, llvmlite, SciPy's
 subpackages, matplotlib, yaml, dask...): the node runs as its console script
@@ -177,6 +179,7 @@ def measure(machine: str | None, mode: str, numba: bool, probe: Probe, valve_pub
         out['modes'] = modes_seen(probe)
     finally:
         code = proc.stop(signal.SIGINT)
+        probe.spin(0.5)  # take what it sent last, so that the next process reads only its own
     out['exit'] = code
     for line in proc.stdout().splitlines():
         if line.startswith('modules: '):

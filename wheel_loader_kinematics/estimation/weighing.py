@@ -387,9 +387,10 @@ def _savgol_coeffs(*args: Any, **kwargs: Any) -> np.ndarray:
     """
     Return ``scipy.signal.savgol_coeffs(*args, **kwargs)``.
 
-    scipy.signal is imported at the first call: it brings scipy.stats and
-    scipy.optimize, a fifth of kinematics_node's memory, which the node only
-    needs once it weighs (a weighing calibration set).
+    scipy.signal is imported at the first call: it brings scipy.stats,
+    scipy.optimize and more, much of the memory of a process that imports
+    them, and kinematics_node needs it only once it weighs (a weighing
+    calibration set; doc/profile.md).
     """
     from scipy.signal import savgol_coeffs
 

@@ -85,8 +85,9 @@ def solve_ivp(*args: Any, **kwargs: Any) -> Any:
     """
     Call ``scipy.integrate.solve_ivp`` (the ``scipy`` integrator of :func:`simulate`).
 
-    Imported at the first call: scipy.integrate is a third of kinematics_node's
-    memory, and the node's plant (:mod:`.plant`) never integrates with it.
+    Imported at the first call: scipy.integrate is much of the memory of a
+    process that imports it, and kinematics_node's plant (:mod:`.plant`) never
+    integrates with it (doc/profile.md).
     """
     from scipy.integrate import solve_ivp as scipy_solve_ivp
 

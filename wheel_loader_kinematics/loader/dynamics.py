@@ -602,8 +602,8 @@ def forward_dynamics(linkage: Linkage, forces: ForceLaw,
     beyond a stroke is refused (KinematicsError).  ``g`` = 0 turns gravity
     off.
     """
-    # Imported here: scipy.integrate is a third of kinematics_node's memory, and the
-    # node (its efforts, its plant) never integrates with it.
+    # Imported here: scipy.integrate is much of the memory of a process that imports it,
+    # and kinematics_node (its efforts, its plant) never integrates with it (doc/profile.md).
     from scipy.integrate import solve_ivp
 
     require_linkage(linkage)
