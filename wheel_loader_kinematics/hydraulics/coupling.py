@@ -48,7 +48,6 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy.integrate import solve_ivp
 from wheel_loader_kinematics.hydraulics.balance import balance, Parameters, parameters
 from wheel_loader_kinematics.hydraulics.circuit import Circuit
 from wheel_loader_kinematics.kinematics.compound import inverse, State
@@ -75,6 +74,19 @@ ENERGY_TERMS = ('pump', 'throttling', 'relief', 'leakage', 'friction', 'stop_dis
                 'compression', 'cavitation', 'tank', 'lines')
 _N = len(STATE)
 Commands = Callable[[float], tuple[float, float]]
+
+
+def solve_ivp(*args: Any, **kwargs: Any) -> Any:
+    """
+    Call ``scipy.integrate.solve_ivp`` (the ``scipy`` integrator of :func:`simulate`).
+
+    Imported at the first call: scipy.integrate is much of the memory of a
+    process that imports it, and kinematics_node's plant (:mod:`.plant`) never
+    integrates with it (doc/profile.md).
+    """
+    from scipy.integrate import solve_ivp as scipy_solve_ivp
+
+    return scipy_solve_ivp(*args, **kwargs)
 
 
 @dataclass(frozen=True)
