@@ -611,6 +611,7 @@ def weighing_status():
     weighing = object.__new__(NodeWeighing)  # its status alone: no node, no publishers
     weighing.weigher, weighing.last, weighing.last_skipped = None, None, None
     weighing.calibration, weighing.weighed, weighing.last_payload_kg = '', 0, math.nan
+    weighing.search_failure = ''
     weighing.disabled = 'weighing disabled: no weighing_calibration given'
     weighing.log = TruckLog.read(None)
     return weighing.status('li2015')

@@ -141,7 +141,15 @@ class NodeWeighing:
     # The tick.
 
     def on_tick(self, header: Header, state: State, pressures: dict[str, float] | None) -> None:
-        """Publish the chamber pressures of a hydraulic tick and weigh with them."""
+        """
+        Publish the chamber pressures of a hydraulic tick and weigh with them.
+
+        Every tick, hydraulic or not, first publishes what the searching thread
+        has weighed since the last (a lift whose window closed just before the
+        node left hydraulic mode is still reported).
+        """
+        if self.weigher is not None:
+            self.publish_closed()
         if pressures is None:  # not in hydraulic mode: no sensors, the stream is broken
             if self.weigher is not None:
                 self.weigher.reset()
@@ -151,7 +159,6 @@ class NodeWeighing:
                 header=header, fluid_pressure=pressures[name], variance=0.0))
         if self.weigher is None:
             return
-        self.publish_closed()
         now = _stamp_ns(header.stamp)
         if self._t0_ns is None:
             self._t0_ns = now
