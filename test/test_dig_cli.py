@@ -31,12 +31,19 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
-OUTPUTS = ('dig.csv', 'dig.json', 'dig.png', 'pile.png', 'dig.gif')
+OUTPUTS = ('dig.csv', 'cycle.csv', 'dig.json', 'dig.png', 'pile.png', 'dig.gif')
 SUMMARY_KEYS = {'machine', 'material', 'samples', 'cutting_samples', 'payload_kg', 'fill_factor',
                 'heaped_capacity_m3', 'dig_time_s', 'moved_kg', 'spilled_kg',
                 'mass_conservation_error_kg', 'peak_resistance_N', 'deepest_cut_m',
                 'max_pressures_Pa', 'relief_pressure_Pa', 'within_relief', 'energy_J',
                 'energy_balance_residual', 'pile'}
+#: The summary's keys of the short-loading cycle (test/test_loading_cycle.py checks them).
+CYCLE_KEYS = {'cycle_time_s', 'cycle_samples', 'truck_kg', 'cycle_spilt_kg', 'phase_durations_s',
+              'dump_clearance_m', 'truck', 'cycle_energy_J', 'cycle_energy_balance_residual',
+              'cycle_max_pressures_Pa'}
+#: The cycle's keys of the machine on the ground.
+CYCLE_DRIVE_KEYS = {'cycle_traction_used_max', 'cycle_rear_axle_load_min_N',
+                    'cycle_engine_power_max_W'}
 #: The summary's keys of the machine on the ground (loader_5t has a drive: section).
 DRIVE_KEYS = {'traction_used_max', 'wheel_slip_max', 'slip_samples', 'travel_m',
               'engine_power_max_W', 'rated_power_W', 'within_engine_power'}
@@ -51,6 +58,7 @@ TRACTION = ('traction_required', 'traction_available', 'front_axle_load', 'rear_
 #: a programme file.
 KEYFRAMES = [(0.0, 0.05, -0.05, 0.0), (1.0, 0.05, -0.05, 0.3), (2.5, 0.80, 0.15, 1.0),
              (7.5, 1.85, 0.45, 2.9), (9.0, 2.40, 0.70, 2.9)]
+PHASES = ['approach', 'penetrate', 'crowd', 'breakout']
 
 
 def _command():
@@ -71,16 +79,20 @@ def _dig(*args, cwd):
 
 
 def _read_csv(path):
+    """Return the numeric columns (the ``phase`` column, names, is left out)."""
     with open(path, newline='', encoding='utf-8') as handle:
         rows = list(csv.reader(handle))
     return {name: np.array([float(row[i]) for row in rows[1:]])
-            for i, name in enumerate(rows[0])}
+            for i, name in enumerate(rows[0]) if name != 'phase'}
 
 
-def _programme(path, rate_hz=20.0, keyframes=KEYFRAMES):
+def _programme(path, rate_hz=20.0, keyframes=KEYFRAMES, phases=None):
     rows = [dict(zip(('t', 'tip_z', 'floor_angle', 'travel'), k, strict=True))
             for k in keyframes]
-    path.write_text(yaml.safe_dump({'rate_hz': rate_hz, 'keyframes': rows}), encoding='utf-8')
+    data = {'rate_hz': rate_hz, 'keyframes': rows}
+    if phases is not None:
+        data['phases'] = phases
+    path.write_text(yaml.safe_dump(data), encoding='utf-8')
     return path
 
 
@@ -104,7 +116,7 @@ def test_the_dig_writes_its_files_and_prints_the_summary(gravel):
         assert (out / name).stat().st_mode & 0o777 == 0o666 & ~umask, name
     summary = json.loads(done.stdout)
     assert summary == json.loads((out / 'dig.json').read_text(encoding='utf-8'))
-    assert set(summary) == SUMMARY_KEYS | DRIVE_KEYS
+    assert set(summary) == SUMMARY_KEYS | DRIVE_KEYS | CYCLE_KEYS | CYCLE_DRIVE_KEYS
     assert set(summary['energy_J']) == ENERGY_KEYS | TRAVEL_KEYS
     assert set(summary['max_pressures_Pa']) == set(CHAMBERS)
     assert summary['machine'] == 'loader_5t' and summary['material'] == 'gravel'
@@ -296,13 +308,15 @@ def test_the_energy_ledger_balances_to_the_trapezoidal_rules_error(gravel, tmp_p
                                          - e['kinetic_machine']) / gross, rel=1e-9)
     assert residual < 1e-3
     # The manual's table as a programme file is the default: the same run, to the last digit.
-    same = _dig('--material', 'gravel', '--programme', _programme(tmp_path / 'p20.yaml'),
-                '--out', tmp_path / 'same', '--no-gif', '--json', cwd=tmp_path)
+    same = _dig('--material', 'gravel', '--programme',
+                _programme(tmp_path / 'p20.yaml', phases=PHASES), '--out', tmp_path / 'same',
+                '--no-gif', '--json', cwd=tmp_path)
     assert same.returncode == 0, same.stderr
     assert json.loads(same.stdout) == s
     # The same dig sampled twice as fast: the residual falls as h^2 (the rule's error term).
-    fine = _dig('--material', 'gravel', '--programme', _programme(tmp_path / 'p.yaml', 40.0),
-                '--out', tmp_path / 'fine', '--no-gif', '--json', cwd=tmp_path)
+    fine = _dig('--material', 'gravel', '--programme',
+                _programme(tmp_path / 'p.yaml', 40.0, phases=PHASES), '--out', tmp_path / 'fine',
+                '--no-gif', '--json', cwd=tmp_path)
     assert fine.returncode == 0, fine.stderr
     ratio = residual / json.loads(fine.stdout)['energy_balance_residual']
     assert 3.5 < ratio < 4.5

@@ -4,7 +4,8 @@ The ``dig`` subcommand: a scripted, quasi-static dig of a loader into a pile.
 Usage::
 
     wheel-loader-kinematics dig [DESCRIPTION] [--material NAME|FILE]
-                                [--pile TOE,HEIGHT,TOP] [--programme FILE] --out DIR
+                                [--pile TOE,HEIGHT,TOP] [--programme FILE]
+                                [--truck HEIGHT,DISTANCE] [--fill-fraction F] --out DIR
                                 [--no-gif] [--json]
 
 Runs :func:`~wheel_loader_kinematics.digging.run.digging_run` on the
@@ -16,9 +17,15 @@ high; ``--pile`` a toe, height and flat top in m, the face at the
 material's angle of repose) along a programme (default
 :data:`~wheel_loader_kinematics.digging.run.LOADING_PROGRAMME`, the
 operator's bucket-filling cycle; ``--programme`` a YAML file,
-:func:`~wheel_loader_kinematics.digging.run.load_programme`),
-and writes into DIR ``dig.csv`` (the samples,
-:func:`~wheel_loader_kinematics.digging.summary.dig_columns`), ``dig.json``
+:func:`~wheel_loader_kinematics.digging.run.load_programme`), then the
+short-loading cycle to a truck and back
+(:func:`~wheel_loader_kinematics.digging.cycle.loading_cycle`; ``--truck``
+the truck side's height and its distance behind the pile's toe,
+``--fill-fraction`` the fill at which the reverse starts),
+and writes into DIR ``dig.csv`` (the dig's samples,
+:func:`~wheel_loader_kinematics.digging.summary.dig_columns`, with their
+phase), ``cycle.csv`` (the cycle's samples after the dig,
+:func:`~wheel_loader_kinematics.digging.summary.cycle_columns`), ``dig.json``
 (:func:`~wheel_loader_kinematics.digging.summary.dig_summary`, with the
 pile), ``dig.png`` (forces, pressures, fill and speeds against time),
 ``pile.png`` (the pile before and after, the cutting edge's path) and
@@ -31,8 +38,8 @@ a description with a ``hydraulics:`` section only.
 Every file is computed first, then written beside its place and renamed
 (:func:`~wheel_loader_kinematics.subcommand.write_atomically`); a failure
 removes what this run wrote.  Exit status 0 written; 1 bad input (the
-description, the material, the pile, the programme, a dig in which the
-bucket never cuts or never fills, DIR whose parent does not exist, an
+description, the material, the pile, the programme, the truck, a dig in
+which the bucket never cuts or never fills, DIR whose parent does not exist, an
 output that cannot be written), one line on stderr; 2 a bad command line.
 Manual: doc/digging.md, "The dig command".
 """
@@ -62,7 +69,7 @@ __all__ = ['DEFAULT_MATERIAL', 'GIF_FPS', 'main', 'OUTPUTS']
 DEFAULT_MATERIAL = 'gravel'
 
 #: The files written into DIR, in the order written (``dig.gif`` unless ``--no-gif``).
-OUTPUTS = ('dig.csv', 'dig.json', 'dig.png', 'pile.png', 'dig.gif')
+OUTPUTS = ('dig.csv', 'cycle.csv', 'dig.json', 'dig.png', 'pile.png', 'dig.gif')
 
 #: Frames a second of ``dig.gif``: one every 0.1 s of the run, so that it plays in real time.
 GIF_FPS = 10
@@ -87,13 +94,26 @@ def _pile(text: str) -> tuple[float, float, float]:
     return toe, height, top
 
 
+def _truck(text: str) -> tuple[float, float]:
+    """Parse ``--truck HEIGHT,DISTANCE`` (m): two numbers (their ranges are the cycle's)."""
+    parts = text.split(',')
+    try:
+        height, distance = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'{text!r}: expected HEIGHT,DISTANCE, two numbers '
+                                         'in m separated by commas') from None
+    return height, distance
+
+
 def _parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog='wheel-loader-kinematics dig',
         description='Dig a pile with the loader: the scripted, quasi-static dig of the '
                     'digging model (cylinder lengths and travel from keyframes, the FEE '
                     'resistance, the fill, the cylinder forces by virtual work); write '
-                    'dig.csv, dig.json, dig.png, pile.png and dig.gif into DIR.')
+                    'dig.csv, dig.json, dig.png, pile.png and dig.gif into DIR; then the '
+                    'short-loading cycle (reverse while raising, to the truck, dump, back off, '
+                    'return) into cycle.csv.')
     p.add_argument('description', nargs='?', default='loader_5t',
                    help='built-in name or hinge-point YAML with bucket.outline: and bodies: '
                         '(default loader_5t)')
@@ -107,12 +127,18 @@ def _parser() -> argparse.ArgumentParser:
                         'a 1.5 m top, the toe 0.05 m ahead of the cutting edge)')
     p.add_argument('--programme', type=Path, default=None, metavar='FILE',
                    help='YAML of keyframes (t, tip_z, floor_angle, travel) and optional start_x, '
-                        'rate_hz (default: the built-in loading programme: approach, '
+                        'rate_hz, phases (default: the built-in loading programme: approach, '
                         'penetrate, crowd, break out)')
+    p.add_argument('--truck', type=_truck, default=None, metavar='HEIGHT,DISTANCE',
+                   help="the truck: its body's side height over the ground and its side's "
+                        "distance behind the pile's toe (m) (default: 2.5,3.0)")
+    p.add_argument('--fill-fraction', type=float, default=None, metavar='F',
+                   help='start the reverse at the first sample holding F of the heaped '
+                        'capacity (default: at the end of the programme)')
     p.add_argument('--out', type=Path, required=True, metavar='DIR',
                    help='output directory (created if missing; its parent must exist)')
     p.add_argument('--no-gif', action='store_true',
-                   help='leave out dig.gif (the cycle in real time, the slowest output)')
+                   help='leave out dig.gif (the dig in real time, the slowest output)')
     p.add_argument('--json', action='store_true', help='print the summary (dig.json) as well')
     return p
 
@@ -124,6 +150,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from wheel_loader_kinematics.descriptions import load_machine
+    from wheel_loader_kinematics.digging.cycle import (
+        fill_index,
+        loading_cycle,
+        ShortLoadingCycle,
+        truncate_run,
+    )
     from wheel_loader_kinematics.digging.material import DiggingError, load_material
     from wheel_loader_kinematics.digging.run import (
         default_survey,
@@ -134,10 +166,18 @@ def _run(args: argparse.Namespace) -> int:
         PileSurvey,
         programme_lengths,
     )
-    from wheel_loader_kinematics.digging.summary import dig_columns, dig_summary
+    from wheel_loader_kinematics.digging.summary import (
+        cycle_columns,
+        cycle_summary,
+        dig_columns,
+        dig_summary,
+    )
     from wheel_loader_kinematics.loader.dynamics import require_bodies
 
     check_output_dir(args.out)
+    keys = ('truck_side_height', 'truck_distance')
+    truck = {} if args.truck is None else dict(zip(keys, args.truck, strict=True))
+    parameters = ShortLoadingCycle(**truck, fill_fraction=args.fill_fraction)
     machine = load_machine(args.description)
     linkage = machine.linkage
     require_bodies(linkage)
@@ -155,16 +195,24 @@ def _run(args: argparse.Namespace) -> int:
     else:
         survey = PileSurvey(*args.pile, material.repose_angle)
     run = digging_run(linkage, material, programme, pile=survey, drive=machine.drive)
+    if parameters.fill_fraction is not None:
+        filled = fill_index(linkage, run, parameters.fill_fraction)
+        if filled is not None:
+            run = truncate_run(run, filled)
     _check_fills(linkage, run, survey)
+    cycle = loading_cycle(linkage, run, programme, survey.toe, parameters, machine.drive)
     hydraulics = machine.hydraulics
     cylinders = linkage.cylinders() if hydraulics is not None else None
     relief = hydraulics.relief.pressure if hydraulics is not None else None
     summary = dig_summary(linkage, run, cylinders, relief)
     summary['pile'] = {'toe_m': survey.toe, 'height_m': survey.height,
                        'top_m': survey.top_length, 'slope_rad': survey.slope}
+    cycle_summary(linkage, run, cycle, programme, parameters, summary, cylinders)
     text = json.dumps(finite_or_none(summary), indent=2) + '\n'
     columns = dig_columns(run, cylinders)
-    files = {'dig.csv': _csv(columns), 'dig.json': text,
+    files = {'dig.csv': _csv(columns, programme.phase_at(run.t)),
+             'cycle.csv': _csv(cycle_columns(cycle, cylinders), cycle.phase),
+             'dig.json': text,
              'dig.png': _png(_time_figure(run, columns, summary), 'dig.png'),
              'pile.png': _png(_pile_figure(linkage, run, material.name), 'pile.png')}
     if not args.no_gif:
@@ -196,13 +244,15 @@ def _check_fills(linkage: Any, run: Any, survey: Any) -> None:
     raise _Refused(problem)
 
 
-def _csv(columns: dict[str, Any]) -> str:
-    """Return the columns as CSV text: a header, then one row a sample (repr of floats)."""
+def _csv(columns: dict[str, Any], phases: Sequence[str]) -> str:
+    """Return CSV text: a header, one row a sample (repr of floats), the phase after ``t``."""
     import numpy as np
 
     rows = np.column_stack(list(columns.values()))
-    lines = [','.join(columns)]
-    lines += [','.join(repr(float(v)) for v in row) for row in rows]
+    names = list(columns)
+    lines = [','.join([names[0], 'phase', *names[1:]])]
+    lines += [','.join([repr(float(row[0])), phase, *(repr(float(v)) for v in row[1:])])
+              for row, phase in zip(rows, phases, strict=True)]
     return '\n'.join(lines) + '\n'
 
 
@@ -376,6 +426,13 @@ def _report(summary: dict[str, Any]) -> str:
              f'{summary["mass_conservation_error_kg"]:.2e} kg)',
              f'  cylinder work    {e["cylinders"] / 1e3:10.2f} kJ  (energy balance residual '
              f'{summary["energy_balance_residual"]:.2e})']
+    if 'cycle_time_s' in summary:
+        phases = ', '.join(f'{k} {v:.2f}' for k, v in summary['phase_durations_s'].items())
+        lines.append(f'  cycle time       {summary["cycle_time_s"]:10.2f} s   (to the truck and '
+                     f'back; {phases})')
+        lines.append(f'  in the truck     {summary["truck_kg"]:10.1f} kg  (spilt on the ground '
+                     f'{summary["cycle_spilt_kg"]:.1f} kg, dump clearance '
+                     f'{summary["dump_clearance_m"]:.3f} m)')
     for name, value in summary.get('max_pressures_Pa', {}).items():
         lines.append(f'  max {name:16s}{value / 1e6:8.2f} MPa')
     if 'relief_pressure_Pa' in summary:

@@ -25,6 +25,8 @@ hydraulics or the optimiser):
   of the loader into a pile, its cylinder forces by the loader's statics
   (the truth of the material estimation), and the loading programme, the
   operator's bucket-filling cycle the ``dig`` subcommand runs;
+* :mod:`~wheel_loader_kinematics.digging.cycle`: the short-loading cycle after
+  the dig: reverse while raising, to the truck, dump, back off, return;
 * :mod:`~wheel_loader_kinematics.digging.summary`: what a scripted dig did:
   its columns, payload, fill factor, mass balance, chamber pressures against
   the main relief and energy ledger (the ``dig`` subcommand's).

@@ -163,6 +163,21 @@ class DigProgramme:
     )
     start_x: float = 0.0
     rate_hz: float = 20.0
+    phases: tuple[str, ...] | None = None
+
+    def phase_names(self) -> tuple[str, ...]:
+        """Return the name of each interval between keyframes (``dig`` where none is given)."""
+        if self.phases is None:
+            return ('dig',) * (len(self.keyframes) - 1)
+        return tuple(self.phases)
+
+    def phase_at(self, t: np.ndarray) -> list[str]:
+        """Return the phase of each sample time: its interval's, a keyframe's time the earlier."""
+        times = np.array([f.t for f in self.keyframes], dtype=float)
+        names = self.phase_names()
+        index = np.clip(np.searchsorted(times, np.asarray(t, dtype=float), side='left') - 1,
+                        0, len(names) - 1)
+        return [names[int(i)] for i in index]
 
 
 @dataclass(frozen=True)
@@ -275,7 +290,8 @@ def programme_from_dict(data: Any) -> DigProgramme:
     if not isinstance(data, Mapping):
         raise DiggingError(f'programme: expected a mapping with keyframes: (and start_x:, '
                            f'rate_hz:), got {type(data).__name__}')
-    refuse_unknown(data, ('keyframes', 'start_x', 'rate_hz'), 'programme', DiggingError)
+    refuse_unknown(data, ('keyframes', 'start_x', 'rate_hz', 'phases'), 'programme',
+                   DiggingError)
     rows = data.get('keyframes')
     if not isinstance(rows, list) or len(rows) < 2:
         raise DiggingError('programme: keyframes: expected a list of at least 2 keyframes '
@@ -303,7 +319,14 @@ def programme_from_dict(data: Any) -> DigProgramme:
     if samples > MAX_PROGRAMME_SAMPLES:
         raise DiggingError(f'rate_hz = {rate:g} over {frames[-1].t - frames[0].t:g} s: '
                            f'{samples:.0f} samples, expected at most {MAX_PROGRAMME_SAMPLES}')
-    return DigProgramme(tuple(frames), start_x, rate)
+    phases = data.get('phases')
+    if phases is not None:
+        if not isinstance(phases, list) or len(phases) != len(frames) - 1 \
+                or not all(isinstance(p, str) and p.strip() for p in phases):
+            raise DiggingError(f'phases = {phases!r}: expected a list of {len(frames) - 1} '
+                               'non-empty names, one for each interval between keyframes')
+        phases = tuple(phases)
+    return DigProgramme(tuple(frames), start_x, rate, phases)
 
 
 def load_programme(path: str | Path) -> DigProgramme:
@@ -347,7 +370,7 @@ LOADING_PROGRAMME = DigProgramme(keyframes=(
     Keyframe(2.5, 0.80, 0.15, 1.0),
     Keyframe(7.5, 1.85, 0.45, 2.9),
     Keyframe(9.0, 2.40, 0.70, 2.9),
-))
+), phases=('approach', 'penetrate', 'crowd', 'breakout'))
 
 #: The pile of :data:`LOADING_PROGRAMME`: 2 m high, a 1.5 m top, the face at the material's
 #: angle of repose (a stockpile's), the toe 0.05 m ahead of the edge at the start.

@@ -17,7 +17,11 @@ quasi-static run computes:
   pushes, over the annulus area when it pulls, the other chamber at tank
   pressure (gauge 0), and whether the largest of each is within the main
   relief (the run is driven kinematically: nothing limits them);
-* the energy ledger (:func:`energy_ledger`).
+* the energy ledger (:func:`energy_ledger`);
+* with the short-loading cycle (:mod:`~wheel_loader_kinematics.digging.cycle`,
+  :func:`cycle_summary`): the cycle time, the mass in the truck, each
+  phase's duration, the mass balance with the truck and the ground, and the
+  cycle's energy ledger, the same terms over its samples.
 
 The energy ledger.  At each sample the cylinder forces hold the digging
 wrench and the front end's weight at rest by virtual work (statics'
@@ -51,17 +55,24 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import trapezoid
 from wheel_loader_kinematics.digging.bucket import bucket_section, contents_at
+from wheel_loader_kinematics.digging.cycle import (
+    CycleRun,
+    join_runs,
+    phase_durations,
+    ShortLoadingCycle,
+)
 from wheel_loader_kinematics.digging.drive import engine_power
 from wheel_loader_kinematics.digging.material import GRAVITY
 from wheel_loader_kinematics.digging.pile import Pile
-from wheel_loader_kinematics.digging.run import DiggingRun
+from wheel_loader_kinematics.digging.run import DiggingRun, DigProgramme
 from wheel_loader_kinematics.kinematics.compound import forward
 from wheel_loader_kinematics.loader.dynamics import energy
 from wheel_loader_kinematics.loader.geometry import pin_kinematics
 from wheel_loader_kinematics.loader.hinge import Cylinder, Linkage
 from wheel_loader_kinematics.loader.metrics import bucket_capacity
 
-__all__ = ['chamber_pressures', 'CHAMBERS', 'DIG_COLUMNS', 'dig_columns', 'dig_summary',
+__all__ = ['chamber_pressures', 'CHAMBERS', 'CYCLE_COLUMNS', 'CYCLE_ENERGY_TERMS',
+           'cycle_columns', 'cycle_summary', 'DIG_COLUMNS', 'dig_columns', 'dig_summary',
            'energy_ledger', 'ENERGY_TERMS', 'engine_powers', 'fill_problem',
            'pile_potential_energy', 'TRACTION_COLUMNS', 'TRAVEL_TERMS']
 
@@ -85,6 +96,13 @@ ENERGY_TERMS = ('cylinders', 'resistance', 'contents_weight', 'potential_front_e
 
 #: The terms :func:`energy_ledger` adds for a run with a drive (J).
 TRAVEL_TERMS = ('traction', 'rolling_resistance', 'kinetic_machine')
+
+#: The columns :func:`cycle_columns` adds to :func:`dig_columns`' (kg, after each step).
+CYCLE_COLUMNS = ('truck_mass', 'ground_mass')
+
+#: The terms of the cycle's ledger (J; with a drive, then :data:`TRAVEL_TERMS`): no pile is
+#: cut in the cycle, so the resistance's terms are 0 and left out.
+CYCLE_ENERGY_TERMS = ('cylinders', 'contents_weight', 'potential_front_end')
 
 
 def fill_problem(run: DiggingRun) -> str | None:
@@ -281,3 +299,91 @@ def dig_summary(linkage: Linkage, run: DiggingRun,
     out['energy_J'] = ledger
     out['energy_balance_residual'] = residual
     return out
+
+
+def cycle_columns(cycle: CycleRun, cylinders: tuple[Cylinder, Cylinder] | None = None
+                  ) -> dict[str, np.ndarray]:
+    """
+    Return the cycle's samples as :func:`dig_columns`' columns, then :data:`CYCLE_COLUMNS`.
+
+    With a drive, ``engine_power`` takes the traction along the motion
+    (the force times sgn(x'): a reversing machine's tyres push backward).
+    """
+    run = cycle.run
+    cols = dig_columns(run, cylinders) if run.drive is None else dig_columns(
+        _along_motion(run), cylinders)
+    if run.drive is not None:
+        for name in ('traction_required', 'traction_available', 'front_axle_load',
+                     'rear_axle_load', 'slip'):
+            cols[name] = np.asarray(getattr(run, name), dtype=float)
+    cols['truck_mass'] = np.asarray(cycle.truck_mass, dtype=float)
+    cols['ground_mass'] = np.asarray(cycle.ground_mass, dtype=float)
+    return cols
+
+
+def _along_motion(run: DiggingRun) -> DiggingRun:
+    """Return the run with its traction along the motion (for the engine's power)."""
+    from dataclasses import replace
+
+    return replace(run, traction=run.traction * np.sign(run.machine_speed))
+
+
+def cycle_summary(linkage: Linkage, run: DiggingRun, cycle: CycleRun, programme: DigProgramme,
+                  parameters: ShortLoadingCycle, summary: dict[str, object],
+                  cylinders: tuple[Cylinder, Cylinder] | None = None) -> None:
+    """
+    Add the cycle's figures to a dig's summary (:func:`dig_summary`), in place.
+
+    ``run`` is the dig as run (stopped at the fill fraction, if any).
+    ``cycle_time_s`` from the dig's first sample to the return's last,
+    ``truck_kg`` and ``cycle_spilt_kg`` (onto the ground) at the end,
+    ``phase_durations_s``, ``cycle_samples``, ``dump_clearance_m``, ``truck``
+    (the parameters), ``mass_conservation_error_kg`` with the truck and the
+    ground (the pile's loss minus the bucket, the truck and the ground at
+    the end), and ``cycle_energy_J`` with ``cycle_energy_balance_residual``:
+    :func:`energy_ledger` over the cycle's samples from the dig's last.
+    With ``cylinders``, ``cycle_max_pressures_Pa`` (as ``max_pressures_Pa``);
+    with a drive, ``cycle_traction_used_max`` (the largest required traction's
+    magnitude over the available), ``cycle_rear_axle_load_min_N`` and
+    ``cycle_engine_power_max_W`` (:func:`cycle_columns`' ``engine_power``).
+    """
+    first = 0.0 if run.first_pile is None else run.first_pile.mass
+    last = 0.0 if cycle.run.pile is None else cycle.run.pile.mass
+    bucket = float(cycle.run.contents_mass[-1])
+    truck, ground = float(cycle.truck_mass[-1]), float(cycle.ground_mass[-1])
+    summary['cycle_time_s'] = cycle.end - float(run.t[0])
+    summary['cycle_samples'] = int(cycle.run.t.size)
+    summary['truck_kg'] = truck
+    summary['cycle_spilt_kg'] = ground
+    summary['mass_conservation_error_kg'] = (first - last) - (bucket + truck + ground)
+    summary['phase_durations_s'] = phase_durations(programme, run, cycle)
+    summary['dump_clearance_m'] = cycle.dump_clearance
+    summary['truck'] = {'side_height_m': parameters.truck_side_height,
+                        'distance_m': parameters.truck_distance, 'side_x_m': cycle.truck_x,
+                        'leg_m': parameters.leg, 'speed_m_s': parameters.speed,
+                        'acceleration_m_s2': parameters.acceleration,
+                        'dump_margin_m': parameters.dump_margin,
+                        'fill_fraction': parameters.fill_fraction}
+    if cycle.run.drive is not None:
+        summary['cycle_traction_used_max'] = float(np.max(
+            np.abs(cycle.run.traction_required) / cycle.run.traction_available))
+        summary['cycle_rear_axle_load_min_N'] = float(np.min(cycle.run.rear_axle_load))
+        summary['cycle_engine_power_max_W'] = float(np.max(cycle_columns(cycle)['engine_power']))
+    if cylinders is not None:
+        cols = cycle_columns(cycle, cylinders)
+        summary['cycle_max_pressures_Pa'] = {k: float(np.max(cols[k])) for k in CHAMBERS}
+    ledger, residual = energy_ledger(linkage, join_runs(_last(run), cycle.run))
+    terms = CYCLE_ENERGY_TERMS + (TRAVEL_TERMS if cycle.run.drive is not None else ())
+    summary['cycle_energy_J'] = {k: ledger[k] for k in terms}
+    summary['cycle_energy_balance_residual'] = residual
+
+
+def _last(run: DiggingRun) -> DiggingRun:
+    """Return the run's last sample alone, as a run (the cycle's ledger starts there)."""
+    from dataclasses import fields, replace
+
+    k = run.t.size - 1
+    cut = {f.name: getattr(run, f.name)[k:] for f in fields(run)
+           if isinstance(getattr(run, f.name), np.ndarray)
+           and getattr(run, f.name).shape[:1] == run.t.shape}
+    return replace(run, first_pile=run.pile, piles=run.piles[k:], **cut)
