@@ -29,7 +29,7 @@ phase), ``cycle.csv`` (the cycle's samples after the dig,
 (:func:`~wheel_loader_kinematics.digging.summary.dig_summary`, with the
 pile), ``dig.png`` (forces, pressures, fill and speeds against time),
 ``pile.png`` (the pile before and after, the cutting edge's path) and
-``dig.gif`` (the cycle in real time, :data:`GIF_FPS` frames a second: the
+``dig.gif`` (the dig in real time, :data:`GIF_FPS` frames a second: the
 machine travelling, the pile as the bucket cuts it, the bucket's contents;
 left out with ``--no-gif``).  The
 chamber pressures, and their check against the main relief, are written for
@@ -368,7 +368,7 @@ def _pile_figure(linkage: Any, run: Any, material: str) -> Any:
 
 
 def _gif(linkage: Any, run: Any, material: str) -> bytes:
-    """Render the cycle as a GIF in real time: the machine, the pile and the bucket's contents."""
+    """Render the dig as a GIF in real time: the machine, the pile and the bucket's contents."""
     import tempfile
 
     import numpy as np
