@@ -72,7 +72,8 @@ def _command():
     return [sys.executable, '-m', 'wheel_loader_kinematics.cli'], env
 
 
-def _dig(*args, cwd):
+def run_dig(*args, cwd):
+    """Run ``wheel-loader-kinematics dig ARGS`` in ``cwd``; return the CompletedProcess."""
     command, env = _command()
     return subprocess.run([*command, 'dig', *map(str, args)], capture_output=True, text=True,
                           env=env, timeout=300, check=False, cwd=str(cwd))
@@ -99,7 +100,7 @@ def _programme(path, rate_hz=20.0, keyframes=KEYFRAMES, phases=None):
 @pytest.fixture(scope='module')
 def gravel(tmp_path_factory):
     top = tmp_path_factory.mktemp('dig')
-    done = _dig('loader_5t', '--material', 'gravel', '--out', top / 'out', '--json', cwd=top)
+    done = run_dig('loader_5t', '--material', 'gravel', '--out', top / 'out', '--json', cwd=top)
     assert done.returncode == 0, done.stderr
     return done, top / 'out'
 
@@ -153,7 +154,7 @@ def test_the_gif_plays_the_dig_in_real_time(gravel):
 
 
 def test_no_gif_leaves_the_gif_out(tmp_path):
-    done = _dig('--out', tmp_path / 'out', '--no-gif', cwd=tmp_path)
+    done = run_dig('--out', tmp_path / 'out', '--no-gif', cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert sorted(p.name for p in (tmp_path / 'out').iterdir()) == sorted(OUTPUTS[:-1])
     assert 'dig.gif' not in done.stdout and f"wrote {tmp_path / 'out' / 'dig.png'}" in done.stdout
@@ -247,7 +248,7 @@ def test_a_relief_below_the_peak_pressure_is_reported_exceeded(gravel, tmp_path)
     data = yaml.safe_load(builtin_loader_path().read_text(encoding='utf-8'))
     data['hydraulics']['relief_pressure'] = 10.0e6
     (tmp_path / 'low.yaml').write_text(yaml.safe_dump(data), encoding='utf-8')
-    done = _dig('low.yaml', '--material', 'gravel', '--out', 'out', '--no-gif', cwd=tmp_path)
+    done = run_dig('low.yaml', '--material', 'gravel', '--out', 'out', '--no-gif', cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     line = next(x for x in done.stdout.splitlines() if 'main relief' in x)
     assert line.split() == ['main', 'relief', '10.00', 'MPa', '(exceeded)']
@@ -308,15 +309,15 @@ def test_the_energy_ledger_balances_to_the_trapezoidal_rules_error(gravel, tmp_p
                                          - e['kinetic_machine']) / gross, rel=1e-9)
     assert residual < 1e-3
     # The manual's table as a programme file is the default: the same run, to the last digit.
-    same = _dig('--material', 'gravel', '--programme',
-                _programme(tmp_path / 'p20.yaml', phases=PHASES), '--out', tmp_path / 'same',
-                '--no-gif', '--json', cwd=tmp_path)
+    same = run_dig('--material', 'gravel', '--programme',
+                   _programme(tmp_path / 'p20.yaml', phases=PHASES), '--out', tmp_path / 'same',
+                   '--no-gif', '--json', cwd=tmp_path)
     assert same.returncode == 0, same.stderr
     assert json.loads(same.stdout) == s
     # The same dig sampled twice as fast: the residual falls as h^2 (the rule's error term).
-    fine = _dig('--material', 'gravel', '--programme',
-                _programme(tmp_path / 'p.yaml', 40.0, phases=PHASES), '--out', tmp_path / 'fine',
-                '--no-gif', '--json', cwd=tmp_path)
+    fine = run_dig('--material', 'gravel', '--programme',
+                   _programme(tmp_path / 'p.yaml', 40.0, phases=PHASES),
+                   '--out', tmp_path / 'fine', '--no-gif', '--json', cwd=tmp_path)
     assert fine.returncode == 0, fine.stderr
     ratio = residual / json.loads(fine.stdout)['energy_balance_residual']
     assert 3.5 < ratio < 4.5
@@ -327,7 +328,7 @@ def test_the_descriptions_material_and_no_hydraulics(tmp_path):
     del data['hydraulics']
     data['material'] = 'dry_sand'
     (tmp_path / 'sand.yaml').write_text(yaml.safe_dump(data), encoding='utf-8')
-    done = _dig('sand.yaml', '--out', 'out', '--no-gif', '--json', cwd=tmp_path)
+    done = run_dig('sand.yaml', '--out', 'out', '--no-gif', '--json', cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     s = json.loads(done.stdout)
     assert s['material'] == 'dry_sand'
@@ -335,7 +336,8 @@ def test_the_descriptions_material_and_no_hydraulics(tmp_path):
     assert not set(CHAMBERS) & set(_read_csv(tmp_path / 'out' / 'dig.csv'))
 
 
-def _one_line_error(done):
+def one_line_error(done):
+    """Check that ``dig`` failed with exit 1 and one line on stderr; return the line."""
     assert done.returncode == 1, (done.stdout, done.stderr)
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr
@@ -345,8 +347,8 @@ def _one_line_error(done):
 
 
 def test_a_pile_beyond_the_buckets_reach_never_fills(tmp_path):
-    line = _one_line_error(_dig('--pile', '30,1.2,1.5', '--out', tmp_path / 'out',
-                                cwd=tmp_path))
+    line = one_line_error(run_dig('--pile', '30,1.2,1.5', '--out', tmp_path / 'out',
+                                  cwd=tmp_path))
     assert 'never cuts' in line and 'never fills' in line and 'payload 0 kg' in line
     assert not (tmp_path / 'out').exists()
 
@@ -379,15 +381,15 @@ def test_bad_input_is_one_line_exit_1_and_leaves_nothing(tmp_path, args, says):
         '  - {t: 1, tip_z: high, floor_angle: 0, travel: 0.5}\n', encoding='utf-8')
     out = tmp_path / 'out'
     out.mkdir()
-    assert says in _one_line_error(_dig(*args, '--out', out, cwd=tmp_path))
+    assert says in one_line_error(run_dig(*args, '--out', out, cwd=tmp_path))
     assert list(out.iterdir()) == []
     fresh = tmp_path / 'fresh'
-    assert says in _one_line_error(_dig(*args, '--out', fresh, cwd=tmp_path))
+    assert says in one_line_error(run_dig(*args, '--out', fresh, cwd=tmp_path))
     assert not fresh.exists()
 
 
 def test_a_missing_parent_of_dir_is_one_line_and_creates_nothing(tmp_path):
-    line = _one_line_error(_dig('--out', tmp_path / 'no' / 'out', cwd=tmp_path))
+    line = one_line_error(run_dig('--out', tmp_path / 'no' / 'out', cwd=tmp_path))
     assert 'its parent' in line and 'does not exist' in line
     assert list(tmp_path.iterdir()) == []
 
@@ -395,7 +397,7 @@ def test_a_missing_parent_of_dir_is_one_line_and_creates_nothing(tmp_path):
 def test_a_failed_write_removes_what_the_run_wrote(tmp_path):
     out = tmp_path / 'out'
     (out / 'dig.png').mkdir(parents=True)         # a directory where a figure goes
-    line = _one_line_error(_dig('--out', out, '--no-gif', cwd=tmp_path))
+    line = one_line_error(run_dig('--out', out, '--no-gif', cwd=tmp_path))
     assert 'cannot write into' in line
     assert [p.name for p in out.iterdir()] == ['dig.png']
     assert list((out / 'dig.png').iterdir()) == []

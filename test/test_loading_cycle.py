@@ -12,14 +12,10 @@ metrics' ISO 7131 figure.
 import csv
 import json
 import math
-import os
-from pathlib import Path
-import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from test_dig_cli import one_line_error, run_dig
 from wheel_loader_kinematics.descriptions import load_machine
 from wheel_loader_kinematics.digging.cycle import (
     CYCLE_PHASES,
@@ -39,24 +35,7 @@ from wheel_loader_kinematics.kinematics.compound import forward
 from wheel_loader_kinematics.loader.geometry import tip_kinematics
 from wheel_loader_kinematics.loader.metrics import bucket_capacity, design_metrics
 
-REPO = Path(__file__).resolve().parents[1]
 DIG_PHASES = ('approach', 'penetrate', 'crowd', 'breakout')
-
-
-def _command():
-    beside = Path(sys.executable).parent / 'wheel-loader-kinematics'
-    found = str(beside) if beside.is_file() else shutil.which('wheel-loader-kinematics')
-    env = dict(os.environ, MPLBACKEND='Agg')
-    if found:
-        return [found], env
-    env['PYTHONPATH'] = os.pathsep.join(filter(None, [str(REPO), env.get('PYTHONPATH')]))
-    return [sys.executable, '-m', 'wheel_loader_kinematics.cli'], env
-
-
-def _dig(*args, cwd):
-    command, env = _command()
-    return subprocess.run([*command, 'dig', *map(str, args)], capture_output=True, text=True,
-                          env=env, timeout=300, check=False, cwd=str(cwd))
 
 
 def _read(path):
@@ -73,7 +52,7 @@ def _read(path):
 @pytest.fixture(scope='module')
 def gravel(tmp_path_factory):
     top = tmp_path_factory.mktemp('cycle')
-    done = _dig('--material', 'gravel', '--out', top / 'out', '--no-gif', '--json', cwd=top)
+    done = run_dig('--material', 'gravel', '--out', top / 'out', '--no-gif', '--json', cwd=top)
     assert done.returncode == 0, done.stderr
     dig, dig_phase = _read(top / 'out' / 'dig.csv')
     cycle, cycle_phase = _read(top / 'out' / 'cycle.csv')
@@ -231,15 +210,6 @@ def test_a_truck_the_bucket_cannot_clear_is_refused(machine):
         loading_cycle(machine.linkage, run, LOADING_PROGRAMME, survey.toe, high)
 
 
-def _one_line_error(done):
-    assert done.returncode == 1, (done.stdout, done.stderr)
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and 'Traceback' not in done.stderr, done.stderr
-    assert lines[0].startswith('wheel-loader-kinematics dig: error: ')
-    assert done.stdout == ''
-    return lines[0]
-
-
 @pytest.mark.parametrize(('truck', 'says'), [
     ('3.0,3.0', "above loader_5t's dump clearance 2.950 m (ISO 7131"),
     ('nan,3.0', 'truck_side_height = nan: expected a finite number'),
@@ -247,7 +217,7 @@ def _one_line_error(done):
 ])
 def test_the_command_refuses_a_bad_truck_in_one_line(tmp_path, truck, says):
     out = tmp_path / 'out'
-    line = _one_line_error(_dig('--truck', truck, '--out', out, '--no-gif', cwd=tmp_path))
+    line = one_line_error(run_dig('--truck', truck, '--out', out, '--no-gif', cwd=tmp_path))
     assert says in line
     assert not out.exists()
 

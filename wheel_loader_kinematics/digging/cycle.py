@@ -294,15 +294,20 @@ def loading_cycle(linkage: Linkage, run: DiggingRun, programme: DigProgramme,
         samples.append((tk, name, lift.at(tk), bucket.at(tk), lift.at(tk, 1), bucket.at(tk, 1),
                         travel.at(tk), travel.at(tk, 1), travel.at(tk, 2)))
 
+    def emit_until(t0: float, end: float, name: str, travel: _Move, lift: _Move,
+                   bucket: _Move) -> None:
+        """Emit the samples of phase ``name`` after t0 up to ``end`` (s), one each dt."""
+        k = 1
+        while t0 + k * dt <= end + 1e-9:
+            emit(t0 + k * dt, name, travel, lift, bucket)
+            k += 1
+
     # reverse_raise: from the dig's last pose and rates, the arm to full lift.
     starts['reverse_raise'] = t
     travel = leg(t, x_end, x_apex)
     lift, bucket = cylinders(t, (float(run.r3[-1]), float(run.r3_dot[-1])),
                              (float(run.r8[-1]), float(run.r8_dot[-1])), (m.r3_max, r8_carry))
-    k = 1
-    while t + k * dt <= travel.end + 1e-9:
-        emit(t + k * dt, 'reverse_raise', travel, lift, bucket)
-        k += 1
+    emit_until(t, travel.end, 'reverse_raise', travel, lift, bucket)
     t = travel.end
     starts['to_truck'] = t
     travel = leg(t, x_apex, x_dump)
@@ -325,28 +330,19 @@ def loading_cycle(linkage: Linkage, run: DiggingRun, programme: DigProgramme,
                                                   rate_hz))
     travel = _Move(t, x_dump, 0.0, x_dump, 0.0)
     end = max(bucket.end, lift.end) + math.ceil(cycle.hold * rate_hz - 1e-9) / rate_hz
-    k = 1
-    while t + k * dt <= end + 1e-9:
-        emit(t + k * dt, 'dump', travel, lift, bucket)
-        k += 1
+    emit_until(t, end, 'dump', travel, lift, bucket)
     t = samples[-1][0]
     starts['back_off'] = t
     travel = leg(t, x_dump, x_apex)
     lift, bucket = cylinders(t, (samples[-1][2], samples[-1][4]), (samples[-1][3],
                                                                    samples[-1][5]),
                              (float(start_pose.r3), float(start_pose.r8)))
-    k = 1
-    while t + k * dt <= travel.end + 1e-9:
-        emit(t + k * dt, 'back_off', travel, lift, bucket)
-        k += 1
+    emit_until(t, travel.end, 'back_off', travel, lift, bucket)
     t = travel.end
     starts['return'] = t
     travel = leg(t, x_apex, x_start)
     end = max(travel.end, lift.end, bucket.end)
-    k = 1
-    while t + k * dt <= end + 1e-9:
-        emit(t + k * dt, 'return', travel, lift, bucket)
-        k += 1
+    emit_until(t, end, 'return', travel, lift, bucket)
     return _cycle_samples(linkage, run, samples, material, truck_x, clearance, starts, drive)
 
 
