@@ -132,7 +132,7 @@ def test_the_csv_pareto_flags_are_the_brute_force_fronts(serial):
         mine = [r for r in rows if r['material'] == material and r['ok'] == '1'
                 and r['within_relief'] == '1']
         assert mine
-        time_front = _brute_front([(-float(r['payload_kg']), float(r['dig_time_s']))
+        time_front = _brute_front([(-float(r['payload_kg']), float(r['cycle_time_s']))
                                    for r in mine])
         energy_front = _brute_front([(float(r['energy_per_tonne_J']), -float(r['payload_kg']))
                                      for r in mine])
@@ -209,10 +209,12 @@ def test_factors_of_one_are_the_dig_commands_run(serial, tmp_path):
         assert cli.main(['dig', '--material', 'gravel', '--no-gif', '--out',
                          str(tmp_path / 'd')]) == 0
     dig = json.loads((tmp_path / 'd' / 'dig.json').read_text(encoding='utf-8'))
-    energy = dig['energy_J']['cylinders'] + dig['energy_J']['traction']
+    energy = sum(dig[ledger]['cylinders'] + dig[ledger]['traction']
+                 for ledger in ('energy_J', 'cycle_energy_J'))
     assert float(row['payload_kg']) == dig['payload_kg']
     assert float(row['fill_factor']) == dig['fill_factor']
     assert float(row['dig_time_s']) == dig['dig_time_s']
+    assert float(row['cycle_time_s']) == dig['cycle_time_s']
     assert float(row['energy_J']) == energy
     assert float(row['energy_per_tonne_J']) == energy / (dig['payload_kg'] / 1e3)
     assert float(row['traction_used_max']) == dig['traction_used_max']
@@ -295,9 +297,9 @@ def test_a_run_over_the_relief_or_failed_is_on_no_front():
         material = ('gravel', 'clay_loam')[k % 2]
         rows.append({'run': k, 'material': material, 'ok': True, 'within_relief': k % 5 != 0,
                      'payload_kg': float(rng.integers(1000, 1010)),
-                     'dig_time_s': float(rng.integers(3, 8)),
+                     'cycle_time_s': float(rng.integers(25, 35)),
                      'energy_per_tonne_J': float(rng.integers(80, 90))})
-    rows[0].update(payload_kg=9e3, dig_time_s=0.1, energy_per_tonne_J=1.0)   # over the relief
+    rows[0].update(payload_kg=9e3, cycle_time_s=0.1, energy_per_tonne_J=1.0)   # over the relief
     rows.append({'run': 40, 'material': 'gravel', 'ok': False, 'reason': 'out of stroke'})
     mark_pareto(rows)
     assert not rows[0]['pareto_time'] and not rows[0]['pareto_energy']
@@ -305,6 +307,6 @@ def test_a_run_over_the_relief_or_failed_is_on_no_front():
     for material in ('gravel', 'clay_loam'):
         mine = [r for r in rows if r['material'] == material and r['ok'] and r['within_relief']]
         assert [i for i, r in enumerate(mine) if r['pareto_time']] == _brute_front(
-            [(-r['payload_kg'], r['dig_time_s']) for r in mine])
+            [(-r['payload_kg'], r['cycle_time_s']) for r in mine])
         assert [i for i, r in enumerate(mine) if r['pareto_energy']] == _brute_front(
             [(r['energy_per_tonne_J'], -r['payload_kg']) for r in mine])

@@ -91,7 +91,7 @@ _PASSTHROUGH: dict[str, tuple[str, str, str]] = {
     'dig': ('wheel_loader_kinematics.dig', 'main',
             'dig a pile (scripted, quasi-static): time series, payload, fill, energy, figures'),
     'dig-sweep': ('wheel_loader_kinematics.dig_sweep', 'main',
-                  'sweep the loading programme over materials on Dask: payload, dig time, '
+                  'sweep the loading programme over materials on Dask: payload, cycle time, '
                   'energy, Pareto sets'),
 }
 

@@ -15,7 +15,9 @@ material, a preset or a YAML file) at each point of the programme's
 parameters (:data:`~wheel_loader_kinematics.digging.sweep.PARAMETERS`,
 factors on the programme's keyframes; a seeded Latin hypercube of
 ``--points`` points, or a grid of ``--grid`` levels a parameter), into the
-loading pile of the ``dig`` command.  The runs go to a LocalCluster of
+loading pile of the ``dig`` command, each followed by the ``dig``
+command's short-loading cycle with its default truck
+(:func:`~wheel_loader_kinematics.digging.cycle.loading_cycle`).  The runs go to a LocalCluster of
 ``--jobs`` worker processes on 127.0.0.1 (default 2; 1 runs them in this
 process) or to the Dask scheduler at ``--scheduler``
 (:class:`~wheel_loader_kinematics.cluster.DaskCluster`); the rows are the
@@ -24,9 +26,10 @@ same, in the same order, wherever they ran.
 Writes into DIR ``sweep.csv`` (a row a run,
 :data:`~wheel_loader_kinematics.digging.sweep.SWEEP_COLUMNS`),
 ``sweep.json`` (the sweep and its Pareto sets) and ``pareto.png`` (payload
-against dig time, energy per tonne against payload, each material's
+against cycle time, energy per tonne against payload, each material's
 non-dominated runs marked).  A run that fails (a keyframe out of the
-strokes, a bucket that never cuts the pile or never fills) is a row with
+strokes, a bucket that never cuts the pile or never fills, a cycle the
+machine cannot drive) is a row with
 ``ok`` 0 and its reason.  Exit status 0 written; 1 bad input (the
 description, a material, the programme, a scheduler out of reach, DIR
 whose parent does not exist, an output that cannot be written), one line on
@@ -186,7 +189,7 @@ def mark_pareto(rows: list[dict[str, Any]]) -> None:
     """
     Mark each material's non-dominated runs of those :func:`makeable`.
 
-    ``pareto_time``: payload up, dig time down; ``pareto_energy``: energy
+    ``pareto_time``: payload up, cycle time down; ``pareto_energy``: energy
     per tonne down, payload up.
     """
     import numpy as np
@@ -199,7 +202,7 @@ def mark_pareto(rows: list[dict[str, Any]]) -> None:
         if not mine:
             continue
         payload = np.array([row['payload_kg'] for row in mine])
-        time_ = np.array([row['dig_time_s'] for row in mine])
+        time_ = np.array([row['cycle_time_s'] for row in mine])
         energy = np.array([row['energy_per_tonne_J'] for row in mine])
         for key, f in (('pareto_time', np.column_stack([-payload, time_])),
                        ('pareto_energy', np.column_stack([energy, -payload]))):
@@ -225,6 +228,7 @@ def sweep_summary(rows: list[dict[str, Any]], meta: dict[str, Any]) -> dict[str,
             'runs': len(mine), 'ok': sum(row['ok'] for row in mine),
             'makeable': sum(makeable(row) for row in mine),
             'payload_kg': _span(mine, 'payload_kg'), 'dig_time_s': _span(mine, 'dig_time_s'),
+            'cycle_time_s': _span(mine, 'cycle_time_s'),
             'energy_per_tonne_J': _span(mine, 'energy_per_tonne_J'),
             'pareto_time': [row['run'] for row in mine if row['pareto_time']],
             'pareto_energy': [row['run'] for row in mine if row['pareto_energy']]}
@@ -258,7 +262,7 @@ def _csv(rows: list[dict[str, Any]]) -> str:
 
 
 def _pareto_figure(rows: list[dict[str, Any]], machine: str) -> bytes:
-    """Draw payload against dig time and energy per tonne against payload, fronts marked."""
+    """Draw payload against cycle time and energy per tonne against payload, fronts marked."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -266,7 +270,7 @@ def _pareto_figure(rows: list[dict[str, Any]], machine: str) -> bytes:
     FigureCanvasAgg(fig)
     left, right = fig.subplots(1, 2)
     materials = list(dict.fromkeys(row['material'] for row in rows))
-    panels = ((left, 'pareto_time', 'dig_time_s', 'payload_kg', 1.0, 1e-3),
+    panels = ((left, 'pareto_time', 'cycle_time_s', 'payload_kg', 1.0, 1e-3),
               (right, 'pareto_energy', 'payload_kg', 'energy_per_tonne_J', 1e-3, 1e-3))
     for ax, flag, x_key, y_key, x_scale, y_scale in panels:
         over = [row for row in rows if row['ok'] and not makeable(row)]
@@ -288,12 +292,12 @@ def _pareto_figure(rows: list[dict[str, Any]], machine: str) -> bytes:
                     markeredgecolor='k', label=f'{material}: non-dominated ({len(front)})')
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    left.set_xlabel('dig time: the dig phase alone, first to last cutting sample; no loading '
-                    'cycle with a truck (s)', fontsize=8)
+    left.set_xlabel('short-loading cycle time: dig, reverse, truck, dump, return (s)',
+                    fontsize=8)
     left.set_ylabel('payload (t)')
-    left.set_title('payload against dig time (up and left is better)', fontsize=9)
+    left.set_title('payload against cycle time (up and left is better)', fontsize=9)
     right.set_xlabel('payload (t)')
-    right.set_ylabel('energy per tonne: cylinders and traction (kJ/t)')
+    right.set_ylabel('energy per tonne: cylinders and traction over the cycle (kJ/t)')
     right.set_title('energy per tonne against payload (down and right is better)', fontsize=9)
     failed = sum(not row['ok'] for row in rows)
     fig.suptitle(f'{machine}: {len(rows)} loading simulations, {failed} failed (not drawn)')

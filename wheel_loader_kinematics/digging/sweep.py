@@ -28,12 +28,16 @@ The points are a Latin hypercube (McKay, Beckman and Conover 1979,
 Technometrics 21(2):239-245; ``scipy.stats.qmc.LatinHypercube``, seeded) or
 a grid over the parameters' ranges.  Each point runs
 :func:`~wheel_loader_kinematics.digging.run.digging_run` in each material,
-and :func:`sweep_row` keeps the figures of
-:func:`~wheel_loader_kinematics.digging.summary.dig_summary` a sweep
+then the short-loading cycle after it
+(:func:`~wheel_loader_kinematics.digging.cycle.loading_cycle`: reverse,
+truck, dump, return), and :func:`sweep_row` keeps the figures of
+:func:`~wheel_loader_kinematics.digging.summary.dig_summary` and
+:func:`~wheel_loader_kinematics.digging.summary.cycle_summary` a sweep
 compares, or the reason the run failed (a keyframe out of the strokes, a
-bucket that never cuts the pile or never fills): a failed run is a row, not
-an error.  :func:`~wheel_loader_kinematics.pareto.non_dominated` marks the
-Pareto set of two figures.
+bucket that never cuts the pile or never fills, a cycle the machine cannot
+drive): a failed run is a row, not an error.
+:func:`~wheel_loader_kinematics.pareto.non_dominated` marks the Pareto set
+of two figures.
 
 SI units, angles in radians.  Manual: doc/digging.md, "A sweep of loading
 simulations".
@@ -47,6 +51,7 @@ import math
 from typing import Any
 
 import numpy as np
+from wheel_loader_kinematics.digging.cycle import loading_cycle, ShortLoadingCycle
 from wheel_loader_kinematics.digging.drive import Drive
 from wheel_loader_kinematics.digging.material import DiggingError, Material
 from wheel_loader_kinematics.digging.run import (
@@ -57,7 +62,12 @@ from wheel_loader_kinematics.digging.run import (
     LOADING_PILE,
     PileSurvey,
 )
-from wheel_loader_kinematics.digging.summary import CHAMBERS, dig_summary, fill_problem
+from wheel_loader_kinematics.digging.summary import (
+    CHAMBERS,
+    cycle_summary,
+    dig_summary,
+    fill_problem,
+)
 from wheel_loader_kinematics.loader.hinge import Cylinder, Linkage
 
 __all__ = ['breakout_index', 'grid_points', 'latin_hypercube', 'PARAMETERS',
@@ -88,7 +98,8 @@ MAX_FACTOR = 3.0
 
 #: The columns of a sweep's rows, in order (doc/digging.md, "The sweep's CSV").
 SWEEP_COLUMNS = ('run', 'material', 'point', *(p.name for p in PARAMETERS), 'ok', 'reason',
-                 'payload_kg', 'fill_factor', 'dig_time_s', 'energy_J', 'energy_per_tonne_J',
+                 'payload_kg', 'fill_factor', 'dig_time_s', 'cycle_time_s', 'energy_J',
+                 'energy_per_tonne_J',
                  'traction_used_max', 'within_engine_power', 'within_relief',
                  *(f'{c}_max_Pa' for c in CHAMBERS), 'pareto_time', 'pareto_energy')
 
@@ -178,7 +189,8 @@ class SweepCase:
 
     ``cylinders`` (lift, bucket) and ``relief_pressure`` (Pa) give the
     chamber pressures and their check (a description with a ``hydraulics:``
-    section); ``drive`` puts the machine on the ground (its ``drive:``).
+    section); ``drive`` puts the machine on the ground (its ``drive:``);
+    ``cycle`` is the short-loading cycle run after each dig (the truck).
     """
 
     linkage: Linkage
@@ -187,6 +199,7 @@ class SweepCase:
     cylinders: tuple[Cylinder, Cylinder] | None = None
     relief_pressure: float | None = None
     pile: tuple[float, float] = LOADING_PILE
+    cycle: ShortLoadingCycle = ShortLoadingCycle()
 
     def survey(self, material: Material) -> PileSurvey:
         """Return the pile of every run in ``material`` (the programme's first keyframe's)."""
@@ -207,22 +220,25 @@ def sweep_row(case: SweepCase, material: Material, values: Sequence[float]
     in which the bucket never cuts or ends empty, is ``ok`` False with its
     ``reason``; the figures it has not are left out.
     """
+    survey = case.survey(material)
     try:
         programme = scaled_programme(case.programme, *values)
-        run = digging_run(case.linkage, material, programme, pile=case.survey(material),
-                          drive=case.drive)
+        run = digging_run(case.linkage, material, programme, pile=survey, drive=case.drive)
+        problem = fill_problem(run)
+        if problem is not None:
+            return _failed(problem)
+        cycle = loading_cycle(case.linkage, run, programme, survey.toe, case.cycle, case.drive)
     except (ValueError, ArithmeticError) as exc:
         return _failed(str(exc))
-    problem = fill_problem(run)
-    if problem is not None:
-        return _failed(problem)
     summary = dig_summary(case.linkage, run, case.cylinders, case.relief_pressure)
-    ledger = summary['energy_J']
-    energy = ledger['cylinders'] + ledger.get('traction', 0.0)
+    cycle_summary(case.linkage, run, cycle, programme, case.cycle, summary, case.cylinders)
+    energy = sum(ledger['cylinders'] + ledger.get('traction', 0.0)
+                 for ledger in (summary['energy_J'], summary['cycle_energy_J']))
     row: dict[str, Any] = {
         'ok': True, 'reason': '', 'payload_kg': summary['payload_kg'],
         'fill_factor': summary['fill_factor'], 'dig_time_s': summary['dig_time_s'],
-        'energy_J': energy, 'energy_per_tonne_J': energy / (summary['payload_kg'] / 1000.0)}
+        'cycle_time_s': summary['cycle_time_s'], 'energy_J': energy,
+        'energy_per_tonne_J': energy / (summary['payload_kg'] / 1000.0)}
     for key in ('traction_used_max', 'within_engine_power', 'within_relief'):
         if key in summary:
             row[key] = summary[key]
