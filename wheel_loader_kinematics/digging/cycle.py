@@ -60,7 +60,7 @@ SI units, angles in radians.  Manual: doc/digging.md, "The short-loading cycle".
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 import math
 from typing import Any
 
@@ -74,12 +74,18 @@ from wheel_loader_kinematics.digging.run import DiggingRun, DigProgramme, wrench
 from wheel_loader_kinematics.kinematics.compound import forward, KinematicsError
 from wheel_loader_kinematics.loader.geometry import pose_inverse, tip_kinematics
 from wheel_loader_kinematics.loader.hinge import Linkage
-from wheel_loader_kinematics.loader.metrics import bucket_capacity, DISCHARGE_ANGLE, pose_at
+from wheel_loader_kinematics.loader.metrics import (
+    bucket_capacity,
+    DISCHARGE_ANGLE,
+    full_lift_pose,
+    pose_at,
+)
 from wheel_loader_kinematics.loader.statics import member_weight_forces
 from wheel_loader_kinematics.loader.tipping import machine_com
 
 __all__ = ['CYCLE_PHASES', 'CycleRun', 'dump_clearance', 'fill_index', 'join_runs',
-           'loading_cycle', 'phase_durations', 'ShortLoadingCycle', 'truncate_run']
+           'loading_cycle', 'phase_durations', 'ShortLoadingCycle', 'slice_run',
+           'truncate_run']
 
 #: The phases of the cycle after the dig, in order.
 CYCLE_PHASES = ('reverse_raise', 'to_truck', 'dump', 'back_off', 'return')
@@ -170,19 +176,12 @@ def dump_clearance(linkage: Linkage) -> tuple[float, float, float]:
 
     ISO 7131: the cutting edge's height over the ground at the lift
     cylinder's full stroke with the floor at 45 deg discharge
-    (:func:`~wheel_loader_kinematics.loader.metrics.pose_at`).
+    (:func:`~wheel_loader_kinematics.loader.metrics.full_lift_pose`).
     """
     m = linkage.mechanism
-    state = forward(m, m.r3_max, float(_full_lift_pose(linkage, -DISCHARGE_ANGLE).r8))
+    state = forward(m, m.r3_max, float(full_lift_pose(linkage, -DISCHARGE_ANGLE).r8))
     section = bucket_section(linkage, state)
     return float(section.tip[1]) - linkage.ground_z, float(section.tip[0]), float(state.r8)
-
-
-def _full_lift_pose(linkage: Linkage, floor_angle: float) -> Any:
-    from wheel_loader_kinematics.kinematics.compound import lift_arm_crank_angle
-
-    m = linkage.mechanism
-    return pose_at(linkage, float(lift_arm_crank_angle(m, m.r3_max)), floor_angle)
 
 
 def fill_index(linkage: Linkage, run: DiggingRun, fraction: float) -> int | None:
@@ -192,16 +191,22 @@ def fill_index(linkage: Linkage, run: DiggingRun, fraction: float) -> int | None
     return int(at[0]) if at.size else None
 
 
+def slice_run(run: DiggingRun, start: int, stop: int) -> DiggingRun:
+    """
+    Return the run's samples start .. stop - 1 as a run (every per-sample field cut).
+
+    Its pile is the pile after its last sample; its ``first_pile`` is the
+    run's (the caller sets another where the slice starts later).
+    """
+    cut = {f.name: getattr(run, f.name)[start:stop] for f in fields(run)
+           if isinstance(getattr(run, f.name), np.ndarray)
+           and getattr(run, f.name).shape[:1] == run.t.shape}
+    return replace(run, piles=run.piles[start:stop], pile=run.piles[stop - 1], **cut)
+
+
 def truncate_run(run: DiggingRun, k: int) -> DiggingRun:
     """Return the run's samples 0 .. k: the dig stopped there (each sample needs only earlier)."""
-    cut: dict[str, Any] = {}
-    for f in fields(run):
-        value = getattr(run, f.name)
-        if isinstance(value, np.ndarray) and value.shape[:1] == run.t.shape:
-            cut[f.name] = value[:k + 1]
-    cut['piles'] = run.piles[:k + 1]
-    cut['pile'] = run.piles[k]
-    return DiggingRun(**{**{f.name: getattr(run, f.name) for f in fields(run)}, **cut})
+    return slice_run(run, 0, k + 1)
 
 
 def _duration(distance: float, rate: float, rate_hz: float, *,
@@ -269,7 +274,7 @@ def loading_cycle(linkage: Linkage, run: DiggingRun, programme: DigProgramme,
     first = programme.keyframes[0]
     try:
         start_pose = pose_inverse(linkage, first.tip_z, first.floor_angle)
-        carry = _full_lift_pose(linkage, float(_floor_angle(linkage, run)))
+        carry = full_lift_pose(linkage, float(_floor_angle(linkage, run)))
         forward(m, m.r3_max, float(carry.r8))
     except (ValueError, KinematicsError) as exc:
         raise DiggingError(f'the cycle\'s poses: {" ".join(str(exc).split())}') from None

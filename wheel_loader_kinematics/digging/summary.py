@@ -60,6 +60,7 @@ from wheel_loader_kinematics.digging.cycle import (
     join_runs,
     phase_durations,
     ShortLoadingCycle,
+    slice_run,
 )
 from wheel_loader_kinematics.digging.drive import engine_power
 from wheel_loader_kinematics.digging.material import GRAVITY
@@ -310,12 +311,7 @@ def cycle_columns(cycle: CycleRun, cylinders: tuple[Cylinder, Cylinder] | None =
     (the force times sgn(x'): a reversing machine's tyres push backward).
     """
     run = cycle.run
-    cols = dig_columns(run, cylinders) if run.drive is None else dig_columns(
-        _along_motion(run), cylinders)
-    if run.drive is not None:
-        for name in ('traction_required', 'traction_available', 'front_axle_load',
-                     'rear_axle_load', 'slip'):
-            cols[name] = np.asarray(getattr(run, name), dtype=float)
+    cols = dig_columns(run if run.drive is None else _along_motion(run), cylinders)
     cols['truck_mass'] = np.asarray(cycle.truck_mass, dtype=float)
     cols['ground_mass'] = np.asarray(cycle.ground_mass, dtype=float)
     return cols
@@ -364,13 +360,13 @@ def cycle_summary(linkage: Linkage, run: DiggingRun, cycle: CycleRun, programme:
                         'acceleration_m_s2': parameters.acceleration,
                         'dump_margin_m': parameters.dump_margin,
                         'fill_fraction': parameters.fill_fraction}
+    cols = cycle_columns(cycle, cylinders)
     if cycle.run.drive is not None:
         summary['cycle_traction_used_max'] = float(np.max(
             np.abs(cycle.run.traction_required) / cycle.run.traction_available))
         summary['cycle_rear_axle_load_min_N'] = float(np.min(cycle.run.rear_axle_load))
-        summary['cycle_engine_power_max_W'] = float(np.max(cycle_columns(cycle)['engine_power']))
+        summary['cycle_engine_power_max_W'] = float(np.max(cols['engine_power']))
     if cylinders is not None:
-        cols = cycle_columns(cycle, cylinders)
         summary['cycle_max_pressures_Pa'] = {k: float(np.max(cols[k])) for k in CHAMBERS}
     ledger, residual = energy_ledger(linkage, join_runs(_last(run), cycle.run))
     terms = CYCLE_ENERGY_TERMS + (TRAVEL_TERMS if cycle.run.drive is not None else ())
@@ -380,10 +376,7 @@ def cycle_summary(linkage: Linkage, run: DiggingRun, cycle: CycleRun, programme:
 
 def _last(run: DiggingRun) -> DiggingRun:
     """Return the run's last sample alone, as a run (the cycle's ledger starts there)."""
-    from dataclasses import fields, replace
+    from dataclasses import replace
 
-    k = run.t.size - 1
-    cut = {f.name: getattr(run, f.name)[k:] for f in fields(run)
-           if isinstance(getattr(run, f.name), np.ndarray)
-           and getattr(run, f.name).shape[:1] == run.t.shape}
-    return replace(run, first_pile=run.pile, piles=run.piles[k:], **cut)
+    n = run.t.size
+    return replace(slice_run(run, n - 1, n), first_pile=run.pile)

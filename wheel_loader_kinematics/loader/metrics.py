@@ -85,6 +85,7 @@ __all__ = [
     'DISCHARGE_ANGLE',
     'bucket_capacity',
     'design_metrics',
+    'full_lift_pose',
     'levelling',
     'lift_sweep',
     'mass_figures',
@@ -116,6 +117,15 @@ def pose_at(linkage: Linkage, theta2: Any, floor_angle: Any, check_stroke: bool 
 def _theta2_of_r3(linkage: Linkage, r3: float) -> float:
     """Lift-arm angle th2 at a lift-cylinder length (loop 1 alone, the mechanism's branch)."""
     return float(lift_arm_crank_angle(linkage.mechanism, float(r3)))
+
+
+def full_lift_pose(linkage: Linkage, floor_angle: Any) -> State:
+    """
+    State at maximum height (the lift cylinder at its full stroke), floor at ``floor_angle``.
+
+    At -:data:`DISCHARGE_ANGLE` it is the pose of ISO 7131's dump clearance and reach.
+    """
+    return pose_at(linkage, _theta2_of_r3(linkage, linkage.mechanism.r3_max), floor_angle)
 
 
 def lift_sweep(linkage: Linkage, r8: float, samples: int = 81) -> State:
@@ -424,7 +434,7 @@ def design_metrics(linkage: Linkage, *, samples: int = 81,
     ground = linkage.ground_z
     th2_lo, th2_hi = _theta2_of_r3(linkage, m.r3_min), _theta2_of_r3(linkage, m.r3_max)
     low = pose_at(linkage, th2_lo, 0.0)
-    high = pose_at(linkage, th2_hi, 0.0)
+    high = full_lift_pose(linkage, 0.0)
     o5_lo = pin_positions(linkage, low)['O5']
     o5_hi = pin_positions(linkage, high)['O5']
     out: dict[str, Any] = {'name': m.name}
@@ -440,7 +450,7 @@ def design_metrics(linkage: Linkage, *, samples: int = 81,
     dump: dict[str, Any] = {}
     lowest, highest = _at_r8_extremes(linkage, th2_hi)
     dump['discharge_angle_max_height'] = -lowest
-    state45 = pose_at(linkage, th2_hi, -DISCHARGE_ANGLE)
+    state45 = full_lift_pose(linkage, -DISCHARGE_ANGLE)
     reachable = m.r8_min - 1e-9 <= float(state45.r8) <= m.r8_max + 1e-9 \
         and -lowest >= DISCHARGE_ANGLE - 1e-9
     tip = tip_kinematics(linkage, state45).position
